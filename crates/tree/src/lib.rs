@@ -1,0 +1,45 @@
+//! bridgerecon-tree: the structural parse tree (paper §2.3.3, Algorithm 1, Fig. 4).
+//!
+//! * [`Node`] — `Split(left, right)`, `Similar(child, SimilarParams)`, `Shape(Leaf)`.
+//! * [`SimilarParams`] — translate-1D / translate-2D / reflect, with the paper's
+//!   16-float form ([`SimilarParams::to_vec16`], [`SimilarParams::from_vec16`]).
+//! * [`Shape`] — geom's [`Cuboid`](bridgerecon_geom::Cuboid) (8 floats) and
+//!   [`Cylinder`](bridgerecon_geom::Cylinder) (7 floats), or an [`Irregular`]
+//!   occupancy grid.
+//! * [`LocalFrame`] — the bridge-local normalised frame, from the 7-DoF OBB.
+//! * [`Component`] — the output of assembly: one copy of one shape, in local and
+//!   world frames.
+//!
+//! # Tree paths
+//! A node is named by the steps from the root: the root is `"/"`, a split's children
+//! append `/0` (left) and `/1` (right), a similar node's child appends `/s`.
+//! Example: `"/0/s/1"` is the right child of the child of the similar node that is
+//! the root's left child.
+
+mod component;
+mod error;
+mod frame;
+mod node;
+
+pub use component::Component;
+pub use error::{Result, TreeError};
+pub use frame::LocalFrame;
+pub use node::{
+    Affine, ComponentKind, Irregular, Leaf, Node, NodeType, Shape, SimilarParams, SimilarType,
+    MAX_COPIES, MIN_DIR_NORM,
+};
+
+/// Tree-path syntax (see the crate docs): the root is `"/"`, children of a split are
+/// `/0` and `/1`, the child of a similar node is `/s`.
+pub mod path {
+    /// The root's path.
+    pub const ROOT: &str = "/";
+    /// The path of a child: `parent` + `/` + `step` (`"0"`, `"1"` or `"s"`).
+    pub fn child(parent: &str, step: &str) -> String {
+        if parent == ROOT {
+            format!("/{step}")
+        } else {
+            format!("{parent}/{step}")
+        }
+    }
+}
