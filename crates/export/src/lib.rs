@@ -1,0 +1,1 @@
+//! bridgerecon-export (in progress)

@@ -1,0 +1,1 @@
+//! bridgerecon-roi (in progress)
