@@ -65,7 +65,9 @@ impl LocalFrame {
     }
     /// `(tx, ty, rz, dx, dy, tz, dz)`.
     pub fn to_obb7(&self) -> [f64; 7] {
-        [self.tx, self.ty, self.rz, self.dx, self.dy, self.tz, self.dz]
+        [
+            self.tx, self.ty, self.rz, self.dx, self.dy, self.tz, self.dz,
+        ]
     }
     pub(crate) fn check(&self, path: &str) -> crate::Result<()> {
         let names = ["tx", "ty", "rz", "dx", "dy", "tz", "dz"];

@@ -16,10 +16,26 @@
 //! Example: `"/0/s/1"` is the right child of the child of the similar node that is
 //! the root's left child.
 
+mod assemble;
+mod compare;
 mod component;
 mod error;
 mod frame;
+mod json;
 mod node;
+mod stats;
+mod validate;
+
+pub use assemble::{
+    assemble, assemble_doc, component_count, map_shape, merge_distances, move_endpoints,
+    reflection, shape_to_local, shape_to_world, similar_copy, AssembleOptions,
+    DEFAULT_MAX_COMPONENTS, DEFAULT_MERGE_TOLERANCE,
+};
+pub use compare::{
+    compare, node_label, nodes_by_path, shape_error, tree_edit_distance, Comparison, ShapeError,
+};
+pub use json::{TreeDoc, FORMAT, VERSION};
+pub use stats::{shape_data_size, TreeStats};
 
 pub use component::Component;
 pub use error::{Result, TreeError};

@@ -385,10 +385,7 @@ impl Shape {
         match self {
             Shape::Cuboid(c) => (c.a, c.b),
             Shape::Cylinder(c) => (c.a, c.b),
-            Shape::Irregular(g) => (
-                g.placement.apply(g.bbox.min),
-                g.placement.apply(g.bbox.max),
-            ),
+            Shape::Irregular(g) => (g.placement.apply(g.bbox.min), g.placement.apply(g.bbox.max)),
         }
     }
 }
@@ -454,7 +451,11 @@ impl Irregular {
         let m = self.mesh.as_ref()?;
         let flip = self.placement.determinant() < 0.0;
         Some(TriMesh {
-            vertices: m.vertices.iter().map(|&v| self.placement.apply(v)).collect(),
+            vertices: m
+                .vertices
+                .iter()
+                .map(|&v| self.placement.apply(v))
+                .collect(),
             faces: m
                 .faces
                 .iter()
