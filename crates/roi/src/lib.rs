@@ -1,1 +1,48 @@
-//! bridgerecon-roi (in progress)
+//! bridgerecon-roi: the region of interest of paper §2.2 — from a dense cloud of
+//! millions of points (mostly terrain) to the bridge's own points in its own frame,
+//! and a foreground mask for every photograph.
+//!
+//! * [`sphere`] — the sphere filter `‖p − μ‖ < kσ` (σ = RMS distance to μ).
+//! * [`view`] — bird view (along `z`) and front view (along the box's local `y`)
+//!   rasterised into `[0, 1]` grey images, with the exact pixel ↔ metre [`ViewMap`].
+//! * [`obb`] — the 7-DoF box [`Obb7`] `(tx, ty, rz, dx, dy, tz, dz)`: inside test,
+//!   crop, the bridge-local normalised frame (`to_local` / `to_world`), exact 3D IoU,
+//!   and the paper's relative-error loss [`obb_loss`].
+//! * [`estimate`] — the [`BoxEstimator`] trait (learned and classical estimators plug
+//!   in the same way), the classical estimator (minimum-area rectangle by rotating
+//!   calipers + height quantiles), and the [`estimate_roi`] driver.
+//! * [`mask`] — projection with the full COLMAP camera model and bilinear splatting
+//!   into masks at any size ([`splat_mask`], [`splat_masks`]).
+//!
+//! Frames: world = COLMAP frame (metres if scaled); the bridge-local normalised frame
+//! is described in [`obb`]. Every kernel checks its input and returns [`RoiError`]
+//! instead of an empty result.
+//!
+//! ```
+//! use bridgerecon_roi::{Obb7, ClassicalEstimator};
+//! let b = Obb7 { tx: 10.0, ty: -5.0, rz: 0.3, dx: 40.0, dy: 8.0, tz: 2.0, dz: 4.0 };
+//! let q = b.to_local(&[10.0, -5.0, 4.0]);
+//! assert!((q[2] - 0.5).abs() < 1e-12); // top face at z = 1/2 in the local frame
+//! assert!((b.iou(&b).unwrap() - 1.0).abs() < 1e-12);
+//! let _ = ClassicalEstimator::default();
+//! ```
+
+pub mod error;
+pub mod estimate;
+pub mod mask;
+pub mod obb;
+pub mod sphere;
+pub mod view;
+
+pub use error::{Result, RoiError};
+pub use estimate::{
+    estimate_roi, footprint_classical, height_classical, BirdInput, BoxEstimator,
+    ClassicalEstimator, FrontInput, Roi, RoiConfig,
+};
+pub use mask::{
+    splat_accumulate, splat_mask, splat_masks, CameraView, EmptyViewPolicy, Mask, MaskSet,
+    RoiWarning,
+};
+pub use obb::{obb_loss, Obb2, Obb7};
+pub use sphere::{sphere_filter, Sphere};
+pub use view::{bird_view, front_view, RasterOptions, View, ViewMap};
