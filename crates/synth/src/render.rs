@@ -1,0 +1,421 @@
+//! A z-buffered triangle rasteriser for grey renders and depth maps.
+//!
+//! Scenes are triangles in the world frame with a grey level per vertex (shading is
+//! precomputed: two-sided Lambert from one sun, so it does not depend on the view).
+//! [`render_pinhole`] rasterises through an undistorted pinhole `(fx, fy, cx, cy)`
+//! with near-plane clipping and perspective-correct depth; [`render_view`] renders a
+//! COLMAP camera *with* its distortion by rendering a pinhole image with a margin and
+//! resampling it through `Camera::pixel_to_cam` (exact up to bilinear resampling).
+//!
+//! Pixel convention (COLMAP): pixel `(i, j)` covers `[i, i+1) × [j, j+1)`, its centre
+//! is `(i + 0.5, j + 0.5)`.
+
+use crate::vecmath::{cross, dot, normalize, sub, V3};
+use bridgerecon_geom::camera::Camera;
+use bridgerecon_geom::colmap::Image;
+
+/// Triangles (world frame, metres) with a grey level in `[0, 1]` per vertex.
+#[derive(Debug, Clone, Default)]
+pub struct Scene {
+    pub tris: Vec<[V3; 3]>,
+    pub shade: Vec<[f32; 3]>,
+}
+
+impl Scene {
+    /// Appends a mesh shaded flat, two-sided Lambert: `albedo · (ambient + (1 −
+    /// ambient) · |n · sun|)`.
+    pub fn add_flat(
+        &mut self,
+        verts: &[V3],
+        faces: &[[u32; 3]],
+        albedo: f32,
+        sun: V3,
+        ambient: f32,
+    ) {
+        for f in faces {
+            let t = [
+                verts[f[0] as usize],
+                verts[f[1] as usize],
+                verts[f[2] as usize],
+            ];
+            let n = normalize(cross(sub(t[1], t[0]), sub(t[2], t[0])));
+            let s = albedo * (ambient + (1.0 - ambient) * dot(n, sun).abs() as f32);
+            self.tris.push(t);
+            self.shade.push([s; 3]);
+        }
+    }
+}
+
+/// A pinhole render: grey levels (NaN where nothing was hit) and camera-frame depth
+/// `z` (metres, `+∞` where nothing was hit), row-major `height × width`.
+#[derive(Debug, Clone)]
+pub struct PinholeBuffer {
+    pub width: usize,
+    pub height: usize,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub grey: Vec<f32>,
+    pub depth: Vec<f32>,
+}
+
+impl PinholeBuffer {
+    /// Pinhole pixel of a camera-frame point (no distortion).
+    pub fn project(&self, pc: V3) -> Option<[f64; 2]> {
+        (pc[2] > 0.0).then(|| {
+            [
+                self.fx * pc[0] / pc[2] + self.cx,
+                self.fy * pc[1] / pc[2] + self.cy,
+            ]
+        })
+    }
+    /// Depth at the pixel containing `px`; `None` outside.
+    pub fn depth_at(&self, px: [f64; 2]) -> Option<f32> {
+        if !(px[0] >= 0.0 && px[1] >= 0.0) {
+            return None;
+        }
+        let (i, j) = (px[0] as usize, px[1] as usize);
+        (i < self.width && j < self.height).then(|| self.depth[j * self.width + i])
+    }
+}
+
+const NEAR: f64 = 0.5;
+
+fn clip_near(v: &[(V3, f32); 3]) -> Vec<(V3, f32)> {
+    let mut out = Vec::with_capacity(4);
+    for k in 0..3 {
+        let (p, s) = v[k];
+        let (q, t) = v[(k + 1) % 3];
+        let pin = p[2] >= NEAR;
+        let qin = q[2] >= NEAR;
+        if pin {
+            out.push((p, s));
+        }
+        if pin != qin {
+            let a = (NEAR - p[2]) / (q[2] - p[2]);
+            let x = [p[0] + a * (q[0] - p[0]), p[1] + a * (q[1] - p[1]), NEAR];
+            out.push((x, s + a as f32 * (t - s)));
+        }
+    }
+    out
+}
+
+/// Rasterises `scene` seen by the world-to-camera pose `image` through a pinhole.
+pub fn render_pinhole(
+    scene: &Scene,
+    image: &Image,
+    (fx, fy, cx, cy): (f64, f64, f64, f64),
+    width: usize,
+    height: usize,
+) -> PinholeBuffer {
+    let mut buf = PinholeBuffer {
+        width,
+        height,
+        fx,
+        fy,
+        cx,
+        cy,
+        grey: vec![f32::NAN; width * height],
+        depth: vec![f32::INFINITY; width * height],
+    };
+    let r = image.rotation();
+    let t = image.tvec;
+    let to_cam = |p: V3| -> V3 {
+        [
+            r[(0, 0)] * p[0] + r[(0, 1)] * p[1] + r[(0, 2)] * p[2] + t[0],
+            r[(1, 0)] * p[0] + r[(1, 1)] * p[1] + r[(1, 2)] * p[2] + t[1],
+            r[(2, 0)] * p[0] + r[(2, 1)] * p[1] + r[(2, 2)] * p[2] + t[2],
+        ]
+    };
+    // inverse depth buffer: larger is nearer
+    let mut inv = vec![0f32; width * height];
+    for (tri, sh) in scene.tris.iter().zip(&scene.shade) {
+        let v = [
+            (to_cam(tri[0]), sh[0]),
+            (to_cam(tri[1]), sh[1]),
+            (to_cam(tri[2]), sh[2]),
+        ];
+        if v.iter().all(|(p, _)| p[2] < NEAR) {
+            continue;
+        }
+        let poly = if v.iter().all(|(p, _)| p[2] >= NEAR) {
+            v.to_vec()
+        } else {
+            clip_near(&v)
+        };
+        for k in 1..poly.len().saturating_sub(1) {
+            raster_tri(
+                [poly[0], poly[k], poly[k + 1]],
+                (fx, fy, cx, cy),
+                width,
+                height,
+                &mut inv,
+                &mut buf.grey,
+            );
+        }
+    }
+    for (d, i) in buf.depth.iter_mut().zip(&inv) {
+        if *i > 0.0 {
+            *d = 1.0 / *i;
+        }
+    }
+    buf
+}
+
+fn raster_tri(
+    v: [(V3, f32); 3],
+    (fx, fy, cx, cy): (f64, f64, f64, f64),
+    width: usize,
+    height: usize,
+    inv: &mut [f32],
+    grey: &mut [f32],
+) {
+    let s: Vec<[f64; 3]> = v
+        .iter()
+        .map(|(p, _)| [fx * p[0] / p[2] + cx, fy * p[1] / p[2] + cy, 1.0 / p[2]])
+        .collect();
+    let area =
+        (s[1][0] - s[0][0]) * (s[2][1] - s[0][1]) - (s[2][0] - s[0][0]) * (s[1][1] - s[0][1]);
+    if area.abs() <= 1e-12 || !area.is_finite() {
+        return;
+    }
+    let minx = s
+        .iter()
+        .map(|q| q[0])
+        .fold(f64::INFINITY, f64::min)
+        .floor()
+        .max(0.0);
+    let maxx = s
+        .iter()
+        .map(|q| q[0])
+        .fold(f64::NEG_INFINITY, f64::max)
+        .ceil()
+        .min(width as f64);
+    let miny = s
+        .iter()
+        .map(|q| q[1])
+        .fold(f64::INFINITY, f64::min)
+        .floor()
+        .max(0.0);
+    let maxy = s
+        .iter()
+        .map(|q| q[1])
+        .fold(f64::NEG_INFINITY, f64::max)
+        .ceil()
+        .min(height as f64);
+    if minx >= maxx || miny >= maxy {
+        return;
+    }
+    let (x0, x1, y0, y1) = (minx as usize, maxx as usize, miny as usize, maxy as usize);
+    let ia = 1.0 / area;
+    for j in y0..y1 {
+        let py = j as f64 + 0.5;
+        for i in x0..x1 {
+            let px = i as f64 + 0.5;
+            let w0 = ((s[1][0] - px) * (s[2][1] - py) - (s[2][0] - px) * (s[1][1] - py)) * ia;
+            let w1 = ((s[2][0] - px) * (s[0][1] - py) - (s[0][0] - px) * (s[2][1] - py)) * ia;
+            let w2 = 1.0 - w0 - w1;
+            if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                continue;
+            }
+            let iz = (w0 * s[0][2] + w1 * s[1][2] + w2 * s[2][2]) as f32;
+            let k = j * width + i;
+            if iz > inv[k] {
+                inv[k] = iz;
+                grey[k] = (w0 as f32) * v[0].1 + (w1 as f32) * v[1].1 + (w2 as f32) * v[2].1;
+            }
+        }
+    }
+}
+
+/// The pinhole buffer a distorted camera's render is resampled from: same focal
+/// lengths, a margin of `margin` × the image size on every side.
+pub fn pinhole_for(camera: &Camera, margin: f64) -> ((f64, f64, f64, f64), usize, usize) {
+    let (fx, fy, cx, cy) = camera.intrinsics();
+    let mx = (camera.width as f64 * margin).ceil();
+    let my = (camera.height as f64 * margin).ceil();
+    (
+        (fx, fy, cx + mx, cy + my),
+        camera.width as usize + 2 * mx as usize,
+        camera.height as usize + 2 * my as usize,
+    )
+}
+
+/// For every pixel centre of `camera`, the pinhole-buffer coordinate it samples
+/// (the undistorted ray through the pixel), row-major.
+pub fn undistort_map(camera: &Camera, pin: (f64, f64, f64, f64)) -> Vec<[f32; 2]> {
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let mut out = Vec::with_capacity(w * h);
+    for j in 0..h {
+        for i in 0..w {
+            let n = camera.pixel_to_cam([i as f64 + 0.5, j as f64 + 0.5]);
+            out.push([(pin.0 * n[0] + pin.2) as f32, (pin.1 * n[1] + pin.3) as f32]);
+        }
+    }
+    out
+}
+
+/// Resamples a pinhole grey buffer through `map` into the distorted image, filling
+/// misses with `background(i, j)`; values in `[0, 1]`.
+pub fn resample(
+    buf: &PinholeBuffer,
+    map: &[[f32; 2]],
+    width: usize,
+    background: &dyn Fn(usize, usize) -> f32,
+) -> Vec<f32> {
+    let mut out = vec![0f32; map.len()];
+    for (k, m) in map.iter().enumerate() {
+        let (i, j) = (k % width, k / width);
+        let bg = background(i, j);
+        // bilinear over pixel centres
+        let x = m[0] - 0.5;
+        let y = m[1] - 0.5;
+        let (xi, yi) = (x.floor(), y.floor());
+        let (fx, fy) = (x - xi, y - yi);
+        let mut acc = 0f32;
+        for (dx, dy, wgt) in [
+            (0, 0, (1.0 - fx) * (1.0 - fy)),
+            (1, 0, fx * (1.0 - fy)),
+            (0, 1, (1.0 - fx) * fy),
+            (1, 1, fx * fy),
+        ] {
+            let (u, v) = (xi as i64 + dx, yi as i64 + dy);
+            let g = if u >= 0 && v >= 0 && (u as usize) < buf.width && (v as usize) < buf.height {
+                let g = buf.grey[v as usize * buf.width + u as usize];
+                if g.is_nan() {
+                    bg
+                } else {
+                    g
+                }
+            } else {
+                bg
+            };
+            acc += wgt * g;
+        }
+        out[k] = acc;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam_image() -> (Camera, Image) {
+        let cam = Camera::new(
+            1,
+            bridgerecon_geom::camera::CameraModel::Pinhole,
+            64,
+            48,
+            vec![50.0, 50.0, 32.0, 24.0],
+        )
+        .expect("camera");
+        let img = Image::look_at(
+            1,
+            1,
+            "a",
+            [0.0, -10.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0],
+        )
+        .expect("pose");
+        (cam, img)
+    }
+
+    /// Brute force: per pixel, the nearest ray–triangle hit (Möller–Trumbore).
+    fn brute_depth(
+        scene: &Scene,
+        img: &Image,
+        k: (f64, f64, f64, f64),
+        w: usize,
+        h: usize,
+    ) -> Vec<f32> {
+        let c = img.center();
+        let rt = img.rotation().transpose();
+        let mut out = vec![f32::INFINITY; w * h];
+        for j in 0..h {
+            for i in 0..w {
+                let dcam = nalgebra::Vector3::new(
+                    (i as f64 + 0.5 - k.2) / k.0,
+                    (j as f64 + 0.5 - k.3) / k.1,
+                    1.0,
+                );
+                let d = rt * dcam;
+                let d = [d.x, d.y, d.z];
+                for t in &scene.tris {
+                    let e1 = sub(t[1], t[0]);
+                    let e2 = sub(t[2], t[0]);
+                    let pv = cross(d, e2);
+                    let det = dot(e1, pv);
+                    if det.abs() < 1e-12 {
+                        continue;
+                    }
+                    let tv = sub(c, t[0]);
+                    let u = dot(tv, pv) / det;
+                    let qv = cross(tv, e1);
+                    let v = dot(d, qv) / det;
+                    let s = dot(e2, qv) / det;
+                    if u >= 0.0 && v >= 0.0 && u + v <= 1.0 && s > 0.0 {
+                        // s is the ray parameter with dcam.z = 1, so it is the depth
+                        out[j * w + i] = out[j * w + i].min(s as f32);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn depth_matches_brute_force_ray_casting() {
+        let (cam, img) = cam_image();
+        let mut scene = Scene::default();
+        let verts = [
+            [-3.0, 0.0, -2.0],
+            [3.0, 2.0, -2.0],
+            [0.0, -1.0, 3.0],
+            [-1.0, 5.0, 1.0],
+        ];
+        scene.add_flat(
+            &verts,
+            &[[0, 1, 2], [0, 3, 1], [3, 2, 1]],
+            0.8,
+            [0.0, -1.0, 0.0],
+            0.3,
+        );
+        let k = cam.intrinsics();
+        let buf = render_pinhole(&scene, &img, k, 64, 48);
+        let bf = brute_depth(&scene, &img, k, 64, 48);
+        let mut agree = 0;
+        for (a, b) in buf.depth.iter().zip(&bf) {
+            if a.is_finite() == b.is_finite() && (!a.is_finite() || (a - b).abs() < 1e-3 * b) {
+                agree += 1;
+            }
+        }
+        // only pixels whose centre lies on an edge may disagree
+        assert!(
+            agree as f64 >= 0.99 * bf.len() as f64,
+            "{agree} of {}",
+            bf.len()
+        );
+        assert!(buf.depth.iter().any(|d| d.is_finite()));
+    }
+
+    #[test]
+    fn near_plane_clipping_keeps_the_visible_part() {
+        let (cam, img) = cam_image();
+        let mut scene = Scene::default();
+        // a ground quad running from behind the camera to far ahead
+        let verts = [
+            [-50.0, -30.0, -2.0],
+            [50.0, -30.0, -2.0],
+            [50.0, 200.0, -2.0],
+            [-50.0, 200.0, -2.0],
+        ];
+        scene.add_flat(&verts, &[[0, 1, 2], [0, 2, 3]], 1.0, [0.0, 0.0, 1.0], 0.0);
+        let buf = render_pinhole(&scene, &img, cam.intrinsics(), 64, 48);
+        // the lower half of the image sees the ground, the upper half the sky
+        assert!(buf.depth[47 * 64 + 32].is_finite());
+        assert!(!buf.depth[0].is_finite());
+    }
+}
