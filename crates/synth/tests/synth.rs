@@ -286,7 +286,7 @@ fn every_cropped_point_lands_in_the_mask() {
         }
         assert!(inside > 0);
         assert!(
-            v.mask.iter().any(|&m| m == 0),
+            v.mask.contains(&0),
             "a mask must not be all foreground"
         );
     }
