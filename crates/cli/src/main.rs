@@ -1,1 +1,43 @@
-fn main() {}
+//! `bridgerecon-cli`: UAV photogrammetry of long-span bridges → component models.
+//!
+//! Exit codes: 0 success, 1 failure (bad input, I/O), 2 usage error (from clap).
+
+mod eval;
+mod info;
+mod progress;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "bridgerecon-cli", version, about = "UAV photographs of a long-span bridge → a component-level, topology-aware 3D model", long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Chamfer distance, F-score and Hausdorff between two models (point clouds or meshes).
+    Eval(eval::EvalArgs),
+    /// Report what a COLMAP workspace holds and what is missing.
+    Info(info::InfoArgs),
+}
+
+fn run() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Eval(a) => eval::run(a),
+        Command::Info(a) => info::run(a),
+    }
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -267,6 +267,12 @@ impl Reconstruction {
         s.push_str("# Image list with two lines of data per image:\n#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n#   POINTS2D[] as (X, Y, POINT3D_ID)\n");
         let _ = writeln!(s, "# Number of images: {}, mean observations per image: {mean}", self.images.len());
         for im in self.images.values() {
+            if im.name.is_empty() || im.name.contains(char::is_whitespace) {
+                return Err(GeomError::Invalid(format!(
+                    "image {}: name {:?} is empty or contains whitespace, which COLMAP's text format cannot hold; write the model as binary",
+                    im.id, im.name
+                )));
+            }
             let [qw, qx, qy, qz] = im.qvec;
             let [tx, ty, tz] = im.tvec;
             let _ = writeln!(s, "{} {qw} {qx} {qy} {qz} {tx} {ty} {tz} {} {}", im.id, im.camera_id, im.name);
@@ -673,7 +679,7 @@ mod tests {
         let mut r = Reconstruction::default();
         r.cameras.insert(1, Camera::new(1, CameraModel::OpenCv, 640, 480, vec![500.0, 510.0, 320.0, 240.0, -0.05, 0.01, 0.001, -0.002]).expect("cam"));
         r.cameras.insert(2, Camera::new(2, CameraModel::SimpleRadial, 800, 600, vec![700.0, 400.0, 300.0, 0.01]).expect("cam"));
-        let mut im = Image::look_at(1, 1, "dir with space/a 1.png", [10.0, 0.0, 5.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]).expect("pose");
+        let mut im = Image::look_at(1, 1, "dir/a_1.png", [10.0, 0.0, 5.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]).expect("pose");
         im.points2d = vec![Point2D { xy: [10.5, 20.25], point3d_id: Some(7) }, Point2D { xy: [1.0, 2.0], point3d_id: None }];
         r.images.insert(1, im);
         let im2 = Image::look_at(3, 2, "b.png", [0.0, 10.0, 5.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]).expect("pose");
@@ -691,6 +697,19 @@ mod tests {
         let d2 = tempfile::tempdir().expect("tmp");
         r.write_binary(d2.path()).expect("write");
         assert_eq!(Reconstruction::read(d2.path()).expect("read"), r);
+    }
+
+    #[test]
+    fn text_rejects_names_with_spaces() {
+        let mut r = sample();
+        if let Some(im) = r.images.get_mut(&1) {
+            im.name = "a b.png".into();
+        }
+        let d = tempfile::tempdir().expect("tmp");
+        let e = r.write_text(d.path()).unwrap_err().to_string();
+        assert!(e.contains("write the model as binary"), "{e}");
+        r.write_binary(d.path()).expect("binary holds any name");
+        assert_eq!(Reconstruction::read_binary(d.path()).expect("read").images[&1].name, "a b.png");
     }
 
     #[test]
