@@ -40,3 +40,19 @@ impl Component {
         format!("{}#{}", self.path, c.join("."))
     }
 }
+
+impl Component {
+    /// The JSON object form: `{"id", "kind", "family", "path", "copy", "local",
+    /// "world"}`, the shapes in the tree JSON shape form (without family).
+    pub fn to_json_value(&self) -> serde_json::Value {
+        serde_json::json!({
+            "id": self.id,
+            "kind": self.kind.name(),
+            "family": self.family,
+            "path": self.path,
+            "copy": self.copy,
+            "local": self.local.to_json_value(),
+            "world": self.world.to_json_value(),
+        })
+    }
+}

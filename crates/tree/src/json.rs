@@ -62,10 +62,14 @@ impl TreeDoc {
     }
     /// Parses and validates a document (envelope or bare root array).
     pub fn from_json_str(s: &str) -> Result<TreeDoc> {
-        let v: Value = serde_json::from_str(s).map_err(|e| TreeError::Syntax {
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
+        let v: Value = serde_json::from_str(s).map_err(|e| {
+            let full = e.to_string();
+            let suffix = format!(" at line {} column {}", e.line(), e.column());
+            TreeError::Syntax {
+                line: e.line(),
+                column: e.column(),
+                message: full.strip_suffix(&suffix).unwrap_or(&full).to_string(),
+            }
         })?;
         TreeDoc::from_json_value(&v)
     }
