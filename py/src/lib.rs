@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 
 mod errors;
 mod geom;
+mod synth;
 
 #[pymodule]
 #[pyo3(name = "_native")]
@@ -15,5 +16,6 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     geom::register(m)?;
+    synth::register(m)?;
     Ok(())
 }
