@@ -12,7 +12,8 @@ pub struct InfoArgs {
 }
 
 pub fn run(a: InfoArgs) -> anyhow::Result<()> {
-    let ws = Workspace::open(&a.workspace).with_context(|| format!("opening workspace {}", a.workspace.display()))?;
+    let ws = Workspace::open(&a.workspace)
+        .with_context(|| format!("opening workspace {}", a.workspace.display()))?;
     if a.json {
         let v = serde_json::json!({
             "root": ws.root,

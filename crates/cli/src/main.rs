@@ -3,8 +3,10 @@
 //! Exit codes: 0 success, 1 failure (bad input, I/O), 2 usage error (from clap).
 
 mod eval;
+mod export;
 mod info;
 mod progress;
+mod synth;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -22,6 +24,10 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Report what a COLMAP workspace holds and what is missing.
     Info(info::InfoArgs),
+    /// Generate synthetic bridges with simulated UAV photogrammetry (COLMAP workspaces + ground truth).
+    Synth(synth::SynthArgs),
+    /// Convert a parse tree (tree.json + OBB) into .glb / .obj / .ply / components.csv / viewer page.
+    Export(export::ExportArgs),
 }
 
 fn run() -> anyhow::Result<()> {
@@ -29,6 +35,8 @@ fn run() -> anyhow::Result<()> {
     match cli.command {
         Command::Eval(a) => eval::run(a),
         Command::Info(a) => info::run(a),
+        Command::Synth(a) => synth::run(a),
+        Command::Export(a) => export::run(a),
     }
 }
 

@@ -119,7 +119,13 @@ pub struct Camera {
 
 impl Camera {
     /// A camera, checking the parameter count and that every parameter is finite.
-    pub fn new(id: u32, model: CameraModel, width: u64, height: u64, params: Vec<f64>) -> Result<Camera> {
+    pub fn new(
+        id: u32,
+        model: CameraModel,
+        width: u64,
+        height: u64,
+        params: Vec<f64>,
+    ) -> Result<Camera> {
         if params.len() != model.num_params() {
             return Err(GeomError::Invalid(format!(
                 "camera {id}: model {} takes {} parameters ({}), got {}",
@@ -268,7 +274,10 @@ impl Camera {
     pub fn pixel_to_cam(&self, px: [f64; 2]) -> [f64; 2] {
         let (fx, fy, cx, cy) = self.intrinsics();
         let xd = [(px[0] - cx) / fx, (px[1] - cy) / fy];
-        if matches!(self.model, CameraModel::SimplePinhole | CameraModel::Pinhole) {
+        if matches!(
+            self.model,
+            CameraModel::SimplePinhole | CameraModel::Pinhole
+        ) {
             return xd;
         }
         // Solve g(x) = x + d(x) - xd = 0.
@@ -313,11 +322,20 @@ mod tests {
             p(CameraModel::Pinhole, &[500.0, 510.0, 320.0, 240.0]),
             p(CameraModel::SimpleRadial, &[500.0, 320.0, 240.0, -0.05]),
             p(CameraModel::Radial, &[500.0, 320.0, 240.0, -0.05, 0.01]),
-            p(CameraModel::OpenCv, &[500.0, 510.0, 320.0, 240.0, -0.05, 0.01, 0.001, -0.002]),
-            p(CameraModel::OpenCvFisheye, &[500.0, 510.0, 320.0, 240.0, 0.02, -0.01, 0.003, -0.001]),
+            p(
+                CameraModel::OpenCv,
+                &[500.0, 510.0, 320.0, 240.0, -0.05, 0.01, 0.001, -0.002],
+            ),
+            p(
+                CameraModel::OpenCvFisheye,
+                &[500.0, 510.0, 320.0, 240.0, 0.02, -0.01, 0.003, -0.001],
+            ),
             p(
                 CameraModel::FullOpenCv,
-                &[500.0, 510.0, 320.0, 240.0, -0.05, 0.01, 0.001, -0.002, 0.001, 0.002, -0.001, 0.0005],
+                &[
+                    500.0, 510.0, 320.0, 240.0, -0.05, 0.01, 0.001, -0.002, 0.001, 0.002, -0.001,
+                    0.0005,
+                ],
             ),
         ]
     }
@@ -328,7 +346,11 @@ mod tests {
             for &(u, v) in &[(0.0, 0.0), (0.3, -0.2), (-0.5, 0.4), (0.1, 0.55)] {
                 let px = c.normalized_to_pixel([u, v]);
                 let back = c.pixel_to_cam(px);
-                assert!((back[0] - u).abs() < 1e-10 && (back[1] - v).abs() < 1e-10, "{:?}", c.model);
+                assert!(
+                    (back[0] - u).abs() < 1e-10 && (back[1] - v).abs() < 1e-10,
+                    "{:?}",
+                    c.model
+                );
             }
         }
     }

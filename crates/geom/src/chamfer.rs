@@ -49,7 +49,10 @@ pub struct ChamferOptions {
 
 impl Default for ChamferOptions {
     fn default() -> Self {
-        ChamferOptions { thresholds: vec![0.05, 0.1, 0.25], precision: Precision::F32 }
+        ChamferOptions {
+            thresholds: vec![0.05, 0.1, 0.25],
+            precision: Precision::F32,
+        }
     }
 }
 
@@ -97,7 +100,10 @@ struct Acc {
 
 impl Acc {
     fn new(k: usize) -> Self {
-        Acc { within: vec![0; k], ..Default::default() }
+        Acc {
+            within: vec![0; k],
+            ..Default::default()
+        }
     }
     fn add(&mut self, d2: f64, t2: &[f64]) {
         let d = d2.sqrt();
@@ -137,16 +143,25 @@ fn spread(v: u64) -> u64 {
 
 /// The visiting order of `pts` along a Z-order curve over `[lo, hi]`.
 fn morton_order(pts: &[[f64; 3]], lo: [f64; 3], hi: [f64; 3]) -> Vec<u32> {
-    let scale: Vec<f64> = (0..3).map(|k| {
-        let e = hi[k] - lo[k];
-        if e > 0.0 { 2_097_151.0 / e } else { 0.0 }
-    }).collect();
+    let scale: Vec<f64> = (0..3)
+        .map(|k| {
+            let e = hi[k] - lo[k];
+            if e > 0.0 {
+                2_097_151.0 / e
+            } else {
+                0.0
+            }
+        })
+        .collect();
     let mut keyed: Vec<(u64, u32)> = pts
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
             let q = |k: usize| (((p[k] - lo[k]) * scale[k]).clamp(0.0, 2_097_151.0)) as u64;
-            (spread(q(0)) | (spread(q(1)) << 1) | (spread(q(2)) << 2), i as u32)
+            (
+                spread(q(0)) | (spread(q(1)) << 1) | (spread(q(2)) << 2),
+                i as u32,
+            )
         })
         .collect();
     keyed.par_sort_unstable();
@@ -155,19 +170,33 @@ fn morton_order(pts: &[[f64; 3]], lo: [f64; 3], hi: [f64; 3]) -> Vec<u32> {
 
 fn bounds(a: &[[f64; 3]], b: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
     let f = |s: &[[f64; 3]]| {
-        s.par_iter().fold(|| ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(mut lo, mut hi), p| {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-            (lo, hi)
-        }).reduce(|| ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(l1, h1), (l2, h2)| {
-            ([0, 1, 2].map(|k| l1[k].min(l2[k])), [0, 1, 2].map(|k| h1[k].max(h2[k])))
-        })
+        s.par_iter()
+            .fold(
+                || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+                |(mut lo, mut hi), p| {
+                    for k in 0..3 {
+                        lo[k] = lo[k].min(p[k]);
+                        hi[k] = hi[k].max(p[k]);
+                    }
+                    (lo, hi)
+                },
+            )
+            .reduce(
+                || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+                |(l1, h1), (l2, h2)| {
+                    (
+                        [0, 1, 2].map(|k| l1[k].min(l2[k])),
+                        [0, 1, 2].map(|k| h1[k].max(h2[k])),
+                    )
+                },
+            )
     };
     let (la, ha) = f(a);
     let (lb, hb) = f(b);
-    ([0, 1, 2].map(|k| la[k].min(lb[k])), [0, 1, 2].map(|k| ha[k].max(hb[k])))
+    (
+        [0, 1, 2].map(|k| la[k].min(lb[k])),
+        [0, 1, 2].map(|k| ha[k].max(hb[k])),
+    )
 }
 
 fn d2(p: &[f64; 3], q: &[f64; 3]) -> f64 {
@@ -177,7 +206,14 @@ fn d2(p: &[f64; 3], q: &[f64; 3]) -> f64 {
 
 /// Nearest-neighbour statistics of `queries` against `targets`; returns the
 /// accumulator and (build, query) seconds.
-fn direction(queries: &[[f64; 3]], targets: &[[f64; 3]], lo: [f64; 3], hi: [f64; 3], t2: &[f64], precision: Precision) -> Result<(Acc, f64, f64)> {
+fn direction(
+    queries: &[[f64; 3]],
+    targets: &[[f64; 3]],
+    lo: [f64; 3],
+    hi: [f64; 3],
+    t2: &[f64],
+    precision: Precision,
+) -> Result<(Acc, f64, f64)> {
     let origin = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
     let order = morton_order(queries, lo, hi);
     let k = t2.len();
@@ -197,7 +233,10 @@ fn direction(queries: &[[f64; 3]], targets: &[[f64; 3]], lo: [f64; 3], hi: [f64;
                     let mut acc = Acc::new(k);
                     for &i in ids {
                         let q = &queries[i as usize];
-                        let nn = tree.query(&conv(q)).nearest_one::<SquaredEuclidean<$ty>>().execute();
+                        let nn = tree
+                            .query(&conv(q))
+                            .nearest_one::<SquaredEuclidean<$ty>>()
+                            .execute();
                         acc.add(d2(q, &targets[nn.item as usize]), t2);
                     }
                     acc
@@ -211,8 +250,16 @@ fn direction(queries: &[[f64; 3]], targets: &[[f64; 3]], lo: [f64; 3], hi: [f64;
         }};
     }
     match precision {
-        Precision::F32 => run!(f32, |p: &[f64; 3]| [(p[0] - origin[0]) as f32, (p[1] - origin[1]) as f32, (p[2] - origin[2]) as f32]),
-        Precision::F64 => run!(f64, |p: &[f64; 3]| [p[0] - origin[0], p[1] - origin[1], p[2] - origin[2]]),
+        Precision::F32 => run!(f32, |p: &[f64; 3]| [
+            (p[0] - origin[0]) as f32,
+            (p[1] - origin[1]) as f32,
+            (p[2] - origin[2]) as f32
+        ]),
+        Precision::F64 => run!(f64, |p: &[f64; 3]| [
+            p[0] - origin[0],
+            p[1] - origin[1],
+            p[2] - origin[2]
+        ]),
     }
 }
 
@@ -232,17 +279,30 @@ fn direction(queries: &[[f64; 3]], targets: &[[f64; 3]], lo: [f64; 3], hi: [f64;
 pub fn chamfer(a: &[[f64; 3]], b: &[[f64; 3]], opts: &ChamferOptions) -> Result<ChamferReport> {
     for (name, s) in [("A", a), ("B", b)] {
         if s.is_empty() {
-            return Err(GeomError::Invalid(format!("Chamfer: cloud {name} has no points")));
+            return Err(GeomError::Invalid(format!(
+                "Chamfer: cloud {name} has no points"
+            )));
         }
         if s.len() >= u32::MAX as usize {
-            return Err(GeomError::Invalid(format!("Chamfer: cloud {name} has {} points; at most 4294967294 are supported", s.len())));
+            return Err(GeomError::Invalid(format!(
+                "Chamfer: cloud {name} has {} points; at most 4294967294 are supported",
+                s.len()
+            )));
         }
-        if let Some(i) = s.par_iter().position_any(|p| !p.iter().all(|v| v.is_finite())) {
-            return Err(GeomError::Invalid(format!("Chamfer: cloud {name} point {i} has a non-finite coordinate {:?}", s[i])));
+        if let Some(i) = s
+            .par_iter()
+            .position_any(|p| !p.iter().all(|v| v.is_finite()))
+        {
+            return Err(GeomError::Invalid(format!(
+                "Chamfer: cloud {name} point {i} has a non-finite coordinate {:?}",
+                s[i]
+            )));
         }
     }
     if let Some(t) = opts.thresholds.iter().find(|t| !(**t >= 0.0)) {
-        return Err(GeomError::Invalid(format!("Chamfer: F-score threshold {t} must be a non-negative number")));
+        return Err(GeomError::Invalid(format!(
+            "Chamfer: F-score threshold {t} must be a non-negative number"
+        )));
     }
     let t2: Vec<f64> = opts.thresholds.iter().map(|t| t * t).collect();
     let (lo, hi) = bounds(a, b);
@@ -258,7 +318,16 @@ pub fn chamfer(a: &[[f64; 3]], b: &[[f64; 3]], opts: &ChamferOptions) -> Result<
         .map(|(i, &tau)| {
             let p = ab.within[i] as f64 / na;
             let r = ba.within[i] as f64 / nb;
-            FScore { tau, precision: p, recall: r, fscore: if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 } }
+            FScore {
+                tau,
+                precision: p,
+                recall: r,
+                fscore: if p + r > 0.0 {
+                    2.0 * p * r / (p + r)
+                } else {
+                    0.0
+                },
+            }
         })
         .collect();
     Ok(ChamferReport {
@@ -286,8 +355,19 @@ mod tests {
 
     fn brute(a: &[[f64; 3]], b: &[[f64; 3]]) -> (f64, f64, f64) {
         let dir = |p: &[[f64; 3]], q: &[[f64; 3]]| {
-            let d: Vec<f64> = p.iter().map(|x| q.iter().map(|y| d2(x, y)).fold(f64::INFINITY, f64::min).sqrt()).collect();
-            (d.iter().sum::<f64>() / d.len() as f64, d.iter().cloned().fold(0.0, f64::max))
+            let d: Vec<f64> = p
+                .iter()
+                .map(|x| {
+                    q.iter()
+                        .map(|y| d2(x, y))
+                        .fold(f64::INFINITY, f64::min)
+                        .sqrt()
+                })
+                .collect();
+            (
+                d.iter().sum::<f64>() / d.len() as f64,
+                d.iter().cloned().fold(0.0, f64::max),
+            )
         };
         let (m1, x1) = dir(a, b);
         let (m2, x2) = dir(b, a);
@@ -300,9 +380,17 @@ mod tests {
             .map(|_| {
                 if clustered {
                     let c = (r.random_range(0..5) as f64) * 20.0;
-                    [offset + c + r.random::<f64>() * 0.1, offset + r.random::<f64>() * 100.0, r.random::<f64>()]
+                    [
+                        offset + c + r.random::<f64>() * 0.1,
+                        offset + r.random::<f64>() * 100.0,
+                        r.random::<f64>(),
+                    ]
                 } else {
-                    [offset + r.random::<f64>() * 50.0, offset + r.random::<f64>() * 50.0, r.random::<f64>() * 10.0]
+                    [
+                        offset + r.random::<f64>() * 50.0,
+                        offset + r.random::<f64>() * 50.0,
+                        r.random::<f64>() * 10.0,
+                    ]
                 }
             })
             .collect()
@@ -315,9 +403,21 @@ mod tests {
             let b = cloud(900, 2, offset, clustered);
             let (m1, m2, h) = brute(&a, &b);
             for prec in [Precision::F64, Precision::F32] {
-                let r = chamfer(&a, &b, &ChamferOptions { thresholds: vec![0.5, 2.0], precision: prec }).expect("chamfer");
+                let r = chamfer(
+                    &a,
+                    &b,
+                    &ChamferOptions {
+                        thresholds: vec![0.5, 2.0],
+                        precision: prec,
+                    },
+                )
+                .expect("chamfer");
                 let tol = if prec == Precision::F64 { 1e-12 } else { 1e-6 };
-                assert!((r.accuracy - m1).abs() <= tol * m1, "{prec:?} {offset} {} {m1}", r.accuracy);
+                assert!(
+                    (r.accuracy - m1).abs() <= tol * m1,
+                    "{prec:?} {offset} {} {m1}",
+                    r.accuracy
+                );
                 assert!((r.completeness - m2).abs() <= tol * m2);
                 assert!((r.hausdorff - h).abs() <= tol * h);
             }
@@ -331,7 +431,15 @@ mod tests {
         assert_eq!(r.chamfer, 0.0);
         assert!(r.fscores.iter().all(|f| f.fscore == 1.0));
         let b: Vec<[f64; 3]> = a.iter().map(|p| [p[0], p[1], p[2] + 1.0]).collect();
-        let r = chamfer(&a, &b, &ChamferOptions { thresholds: vec![0.5, 1.5], precision: Precision::F64 }).expect("chamfer");
+        let r = chamfer(
+            &a,
+            &b,
+            &ChamferOptions {
+                thresholds: vec![0.5, 1.5],
+                precision: Precision::F64,
+            },
+        )
+        .expect("chamfer");
         assert!(r.accuracy <= 1.0 + 1e-12);
         assert_eq!(r.fscores[1].fscore, 1.0);
     }
@@ -339,10 +447,24 @@ mod tests {
     #[test]
     fn bad_input_is_an_error() {
         let a = [[0.0, 0.0, 0.0]];
-        assert!(chamfer(&a, &[], &ChamferOptions::default()).unwrap_err().to_string().contains("cloud B has no points"));
-        let e = chamfer(&a, &[[f64::NAN, 0.0, 0.0]], &ChamferOptions::default()).unwrap_err().to_string();
+        assert!(chamfer(&a, &[], &ChamferOptions::default())
+            .unwrap_err()
+            .to_string()
+            .contains("cloud B has no points"));
+        let e = chamfer(&a, &[[f64::NAN, 0.0, 0.0]], &ChamferOptions::default())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("non-finite"), "{e}");
-        let e = chamfer(&a, &a, &ChamferOptions { thresholds: vec![-1.0], precision: Precision::F32 }).unwrap_err().to_string();
+        let e = chamfer(
+            &a,
+            &a,
+            &ChamferOptions {
+                thresholds: vec![-1.0],
+                precision: Precision::F32,
+            },
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("threshold"), "{e}");
     }
 

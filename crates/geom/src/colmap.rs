@@ -38,7 +38,9 @@ impl Image {
     /// The world-to-camera rotation matrix of the normalised `qvec`.
     pub fn rotation(&self) -> Matrix3<f64> {
         let q = Quaternion::new(self.qvec[0], self.qvec[1], self.qvec[2], self.qvec[3]);
-        *UnitQuaternion::from_quaternion(q).to_rotation_matrix().matrix()
+        *UnitQuaternion::from_quaternion(q)
+            .to_rotation_matrix()
+            .matrix()
     }
     /// World point → camera frame.
     pub fn world_to_cam(&self, p: [f64; 3]) -> [f64; 3] {
@@ -48,8 +50,8 @@ impl Image {
     }
     /// The projection centre in the world, `-Rᵀ t`.
     pub fn center(&self) -> [f64; 3] {
-        let c = -(self.rotation().transpose()
-            * Vector3::new(self.tvec[0], self.tvec[1], self.tvec[2]));
+        let c =
+            -(self.rotation().transpose() * Vector3::new(self.tvec[0], self.tvec[1], self.tvec[2]));
         [c.x, c.y, c.z]
     }
     /// An image at `center` looking at `target` with `up` roughly up in the picture
@@ -116,7 +118,11 @@ impl Reconstruction {
     /// Which encoding `dir` holds: binary when `cameras.bin`, `images.bin` and
     /// `points3D.bin` all exist, else text when the three `.txt` files exist.
     pub fn detect(dir: &Path) -> Result<ModelFormat> {
-        let all = |ext| ["cameras", "images", "points3D"].iter().all(|s| exists(dir, s, ext));
+        let all = |ext| {
+            ["cameras", "images", "points3D"]
+                .iter()
+                .all(|s| exists(dir, s, ext))
+        };
         if all("bin") {
             Ok(ModelFormat::Binary)
         } else if all("txt") {
@@ -175,14 +181,23 @@ impl Reconstruction {
             let t: Vec<&str> = line.split_whitespace().collect();
             let at = |m: String| GeomError::parse(&path, format!("line {ln}"), m);
             if t.len() < 4 {
-                return Err(at(format!("expected CAMERA_ID MODEL WIDTH HEIGHT PARAMS[], found {} fields", t.len())));
+                return Err(at(format!(
+                    "expected CAMERA_ID MODEL WIDTH HEIGHT PARAMS[], found {} fields",
+                    t.len()
+                )));
             }
             let id: u32 = num(t[0]).map_err(|m| at(format!("CAMERA_ID: {m}")))?;
-            let model = CameraModel::from_name(t[1]).ok_or_else(|| at(format!("unknown or unsupported camera model {:?}", t[1])))?;
+            let model = CameraModel::from_name(t[1])
+                .ok_or_else(|| at(format!("unknown or unsupported camera model {:?}", t[1])))?;
             let width = num(t[2]).map_err(|m| at(format!("WIDTH: {m}")))?;
             let height = num(t[3]).map_err(|m| at(format!("HEIGHT: {m}")))?;
-            let params = t[4..].iter().map(|s| num::<f64>(s)).collect::<std::result::Result<Vec<_>, _>>().map_err(|m| at(format!("PARAMS: {m}")))?;
-            let cam = Camera::new(id, model, width, height, params).map_err(|e| at(e.to_string()))?;
+            let params = t[4..]
+                .iter()
+                .map(|s| num::<f64>(s))
+                .collect::<std::result::Result<Vec<_>, _>>()
+                .map_err(|m| at(format!("PARAMS: {m}")))?;
+            let cam =
+                Camera::new(id, model, width, height, params).map_err(|e| at(e.to_string()))?;
             if r.cameras.insert(id, cam).is_some() {
                 return Err(at(format!("camera {id} appears twice")));
             }
@@ -194,9 +209,16 @@ impl Reconstruction {
             let at = |l: usize, m: String| GeomError::parse(&path, format!("line {l}"), m);
             let t: Vec<&str> = line.split_whitespace().collect();
             if t.len() < 10 {
-                return Err(at(ln, format!("expected IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME, found {} fields", t.len())));
+                return Err(at(
+                    ln,
+                    format!(
+                        "expected IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME, found {} fields",
+                        t.len()
+                    ),
+                ));
             }
-            let f = |k: usize, what: &str| num::<f64>(t[k]).map_err(|m| at(ln, format!("{what}: {m}")));
+            let f =
+                |k: usize, what: &str| num::<f64>(t[k]).map_err(|m| at(ln, format!("{what}: {m}")));
             let id: u32 = num(t[0]).map_err(|m| at(ln, format!("IMAGE_ID: {m}")))?;
             let qvec = [f(1, "QW")?, f(2, "QX")?, f(3, "QY")?, f(4, "QZ")?];
             let tvec = [f(5, "TX")?, f(6, "TY")?, f(7, "TZ")?];
@@ -209,16 +231,38 @@ impl Reconstruction {
             if let Some((ln2, pl)) = it.next() {
                 let p: Vec<&str> = pl.split_whitespace().collect();
                 if p.len() % 3 != 0 {
-                    return Err(at(ln2, format!("POINTS2D must be triples (X Y POINT3D_ID), found {} numbers", p.len())));
+                    return Err(at(
+                        ln2,
+                        format!(
+                            "POINTS2D must be triples (X Y POINT3D_ID), found {} numbers",
+                            p.len()
+                        ),
+                    ));
                 }
                 for c in p.chunks(3) {
                     let x = num::<f64>(c[0]).map_err(|m| at(ln2, format!("X: {m}")))?;
                     let y = num::<f64>(c[1]).map_err(|m| at(ln2, format!("Y: {m}")))?;
                     let pid = num::<i64>(c[2]).map_err(|m| at(ln2, format!("POINT3D_ID: {m}")))?;
-                    points2d.push(Point2D { xy: [x, y], point3d_id: if pid < 0 { None } else { Some(pid as u64) } });
+                    points2d.push(Point2D {
+                        xy: [x, y],
+                        point3d_id: if pid < 0 { None } else { Some(pid as u64) },
+                    });
                 }
             }
-            if r.images.insert(id, Image { id, qvec, tvec, camera_id, name, points2d }).is_some() {
+            if r.images
+                .insert(
+                    id,
+                    Image {
+                        id,
+                        qvec,
+                        tvec,
+                        camera_id,
+                        name,
+                        points2d,
+                    },
+                )
+                .is_some()
+            {
                 return Err(at(ln, format!("image {id} appears twice")));
             }
         }
@@ -227,7 +271,10 @@ impl Reconstruction {
             let at = |m: String| GeomError::parse(&path, format!("line {ln}"), m);
             let t: Vec<&str> = line.split_whitespace().collect();
             if t.len() < 8 || (t.len() - 8) % 2 != 0 {
-                return Err(at(format!("expected POINT3D_ID X Y Z R G B ERROR TRACK[] (pairs), found {} fields", t.len())));
+                return Err(at(format!(
+                    "expected POINT3D_ID X Y Z R G B ERROR TRACK[] (pairs), found {} fields",
+                    t.len()
+                )));
             }
             let id: u64 = num(t[0]).map_err(|m| at(format!("POINT3D_ID: {m}")))?;
             let c = |k: usize| num::<f64>(t[k]).map_err(|m| at(format!("coordinate: {m}")));
@@ -237,7 +284,12 @@ impl Reconstruction {
                 .map(|p| Ok((num::<u32>(p[0])?, num::<u32>(p[1])?)))
                 .collect::<std::result::Result<Vec<_>, String>>()
                 .map_err(|m| at(format!("TRACK: {m}")))?;
-            let p = Point3D { xyz: [c(1)?, c(2)?, c(3)?], rgb: [u(4)?, u(5)?, u(6)?], error: c(7)?, track };
+            let p = Point3D {
+                xyz: [c(1)?, c(2)?, c(3)?],
+                rgb: [u(4)?, u(5)?, u(6)?],
+                error: c(7)?,
+                track,
+            };
             if r.points3d.insert(id, p).is_some() {
                 return Err(at(format!("point {id} appears twice")));
             }
@@ -262,10 +314,22 @@ impl Reconstruction {
         write_atomic(&dir.join("cameras.txt"), s.as_bytes())?;
 
         let mut s = String::new();
-        let obs: usize = self.images.values().map(|i| i.points2d.iter().filter(|p| p.point3d_id.is_some()).count()).sum();
-        let mean = if self.images.is_empty() { 0.0 } else { obs as f64 / self.images.len() as f64 };
+        let obs: usize = self
+            .images
+            .values()
+            .map(|i| i.points2d.iter().filter(|p| p.point3d_id.is_some()).count())
+            .sum();
+        let mean = if self.images.is_empty() {
+            0.0
+        } else {
+            obs as f64 / self.images.len() as f64
+        };
         s.push_str("# Image list with two lines of data per image:\n#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n#   POINTS2D[] as (X, Y, POINT3D_ID)\n");
-        let _ = writeln!(s, "# Number of images: {}, mean observations per image: {mean}", self.images.len());
+        let _ = writeln!(
+            s,
+            "# Number of images: {}, mean observations per image: {mean}",
+            self.images.len()
+        );
         for im in self.images.values() {
             if im.name.is_empty() || im.name.contains(char::is_whitespace) {
                 return Err(GeomError::Invalid(format!(
@@ -275,7 +339,11 @@ impl Reconstruction {
             }
             let [qw, qx, qy, qz] = im.qvec;
             let [tx, ty, tz] = im.tvec;
-            let _ = writeln!(s, "{} {qw} {qx} {qy} {qz} {tx} {ty} {tz} {} {}", im.id, im.camera_id, im.name);
+            let _ = writeln!(
+                s,
+                "{} {qw} {qx} {qy} {qz} {tx} {ty} {tz} {} {}",
+                im.id, im.camera_id, im.name
+            );
             let mut first = true;
             for p in &im.points2d {
                 if !first {
@@ -283,8 +351,12 @@ impl Reconstruction {
                 }
                 first = false;
                 match p.point3d_id {
-                    Some(id) => { let _ = write!(s, "{} {} {id}", p.xy[0], p.xy[1]); }
-                    None => { let _ = write!(s, "{} {} -1", p.xy[0], p.xy[1]); }
+                    Some(id) => {
+                        let _ = write!(s, "{} {} {id}", p.xy[0], p.xy[1]);
+                    }
+                    None => {
+                        let _ = write!(s, "{} {} -1", p.xy[0], p.xy[1]);
+                    }
                 }
             }
             s.push('\n');
@@ -293,11 +365,23 @@ impl Reconstruction {
 
         let mut s = String::new();
         let tl: usize = self.points3d.values().map(|p| p.track.len()).sum();
-        let mean = if self.points3d.is_empty() { 0.0 } else { tl as f64 / self.points3d.len() as f64 };
+        let mean = if self.points3d.is_empty() {
+            0.0
+        } else {
+            tl as f64 / self.points3d.len() as f64
+        };
         s.push_str("# 3D point list with one line of data per point:\n#   POINT3D_ID, X, Y, Z, R, G, B, ERROR, TRACK[] as (IMAGE_ID, POINT2D_IDX)\n");
-        let _ = writeln!(s, "# Number of points: {}, mean track length: {mean}", self.points3d.len());
+        let _ = writeln!(
+            s,
+            "# Number of points: {}, mean track length: {mean}",
+            self.points3d.len()
+        );
         for (id, p) in &self.points3d {
-            let _ = write!(s, "{id} {} {} {} {} {} {} {}", p.xyz[0], p.xyz[1], p.xyz[2], p.rgb[0], p.rgb[1], p.rgb[2], p.error);
+            let _ = write!(
+                s,
+                "{id} {} {} {} {} {} {} {}",
+                p.xyz[0], p.xyz[1], p.xyz[2], p.rgb[0], p.rgb[1], p.rgb[2], p.error
+            );
             for (i, k) in &p.track {
                 let _ = write!(s, " {i} {k}");
             }
@@ -318,14 +402,20 @@ impl Reconstruction {
             let at = c.pos;
             let id = c.u32("CAMERA_ID")?;
             let model_id = c.i32("MODEL_ID")?;
-            let model = CameraModel::from_id(model_id).ok_or_else(|| c.err_at(at + 4, format!("camera {id}: unknown or unsupported model id {model_id}")))?;
+            let model = CameraModel::from_id(model_id).ok_or_else(|| {
+                c.err_at(
+                    at + 4,
+                    format!("camera {id}: unknown or unsupported model id {model_id}"),
+                )
+            })?;
             let width = c.u64("WIDTH")?;
             let height = c.u64("HEIGHT")?;
             let mut params = Vec::with_capacity(model.num_params());
             for _ in 0..model.num_params() {
                 params.push(c.f64("PARAMS")?);
             }
-            let cam = Camera::new(id, model, width, height, params).map_err(|e| c.err_at(at, e.to_string()))?;
+            let cam = Camera::new(id, model, width, height, params)
+                .map_err(|e| c.err_at(at, e.to_string()))?;
             r.cameras.insert(id, cam);
         }
         c.finish()?;
@@ -348,9 +438,22 @@ impl Reconstruction {
                 let x = c.f64("X")?;
                 let y = c.f64("Y")?;
                 let pid = c.u64("POINT3D_ID")?;
-                points2d.push(Point2D { xy: [x, y], point3d_id: if pid == u64::MAX { None } else { Some(pid) } });
+                points2d.push(Point2D {
+                    xy: [x, y],
+                    point3d_id: if pid == u64::MAX { None } else { Some(pid) },
+                });
             }
-            r.images.insert(id, Image { id, qvec, tvec, camera_id, name, points2d });
+            r.images.insert(
+                id,
+                Image {
+                    id,
+                    qvec,
+                    tvec,
+                    camera_id,
+                    name,
+                    points2d,
+                },
+            );
         }
         c.finish()?;
 
@@ -370,7 +473,15 @@ impl Reconstruction {
             for _ in 0..tl {
                 track.push((c.u32("IMAGE_ID")?, c.u32("POINT2D_IDX")?));
             }
-            r.points3d.insert(id, Point3D { xyz, rgb, error, track });
+            r.points3d.insert(
+                id,
+                Point3D {
+                    xyz,
+                    rgb,
+                    error,
+                    track,
+                },
+            );
         }
         c.finish()?;
         Ok(r)
@@ -456,7 +567,8 @@ fn nth_field_rest(line: &str, n: usize) -> &str {
 }
 
 fn num<T: std::str::FromStr>(s: &str) -> std::result::Result<T, String> {
-    s.parse::<T>().map_err(|_| format!("cannot parse {s:?} as {}", std::any::type_name::<T>()))
+    s.parse::<T>()
+        .map_err(|_| format!("cannot parse {s:?} as {}", std::any::type_name::<T>()))
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>> {
@@ -468,7 +580,11 @@ fn read_file(path: &Path) -> Result<Vec<u8>> {
 fn text_lines(path: &Path) -> Result<Vec<(usize, String)>> {
     let data = read_file(path)?;
     let text = String::from_utf8(data).map_err(|e| {
-        GeomError::parse(path, format!("byte {}", e.utf8_error().valid_up_to()), "not valid UTF-8 text")
+        GeomError::parse(
+            path,
+            format!("byte {}", e.utf8_error().valid_up_to()),
+            "not valid UTF-8 text",
+        )
     })?;
     let keep_blank = path.file_name().is_some_and(|n| n == "images.txt");
     Ok(text
@@ -498,7 +614,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// The temporary sibling `path` is written through: `.NAME.partial`.
 pub fn tmp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     path.with_file_name(format!(".{name}.partial"))
 }
 
@@ -520,7 +639,10 @@ impl<'a> Cursor<'a> {
         if self.data.len() - self.pos < n {
             return Err(self.err_at(
                 self.pos,
-                format!("file ends while reading {what} ({n} bytes needed, {} left): truncated?", self.data.len() - self.pos),
+                format!(
+                    "file ends while reading {what} ({n} bytes needed, {} left): truncated?",
+                    self.data.len() - self.pos
+                ),
             ));
         }
         let s = &self.data[self.pos..self.pos + n];
@@ -550,9 +672,15 @@ impl<'a> Cursor<'a> {
     }
     fn cstr(&mut self, what: &str) -> Result<String> {
         let start = self.pos;
-        let end = self.data[start..].iter().position(|&b| b == 0).ok_or_else(|| {
-            self.err_at(start, format!("{what}: no terminating NUL before the end of the file"))
-        })?;
+        let end = self.data[start..]
+            .iter()
+            .position(|&b| b == 0)
+            .ok_or_else(|| {
+                self.err_at(
+                    start,
+                    format!("{what}: no terminating NUL before the end of the file"),
+                )
+            })?;
         let s = std::str::from_utf8(&self.data[start..start + end])
             .map_err(|_| self.err_at(start, format!("{what} is not valid UTF-8")))?
             .to_string();
@@ -572,7 +700,13 @@ impl<'a> Cursor<'a> {
     }
     fn finish(&self) -> Result<()> {
         if self.pos != self.data.len() {
-            return Err(self.err_at(self.pos, format!("{} unexpected bytes after the last record", self.data.len() - self.pos)));
+            return Err(self.err_at(
+                self.pos,
+                format!(
+                    "{} unexpected bytes after the last record",
+                    self.data.len() - self.pos
+                ),
+            ));
         }
         Ok(())
     }
@@ -612,7 +746,11 @@ impl Workspace {
         let mut found = Vec::new();
         let mut missing = Vec::new();
         let mut warnings = Vec::new();
-        let candidates = [root.join("sparse/0"), root.join("sparse"), root.to_path_buf()];
+        let candidates = [
+            root.join("sparse/0"),
+            root.join("sparse"),
+            root.to_path_buf(),
+        ];
         let sparse_dir = candidates
             .iter()
             .find(|d| Reconstruction::detect(d).is_ok())
@@ -625,14 +763,19 @@ impl Workspace {
         let reconstruction = Reconstruction::read(&sparse_dir)?;
         found.push(format!(
             "sparse model {} ({:?}): {} cameras, {} images, {} points",
-            sparse_dir.strip_prefix(root).unwrap_or(&sparse_dir).display(),
+            sparse_dir
+                .strip_prefix(root)
+                .unwrap_or(&sparse_dir)
+                .display(),
             sparse_format,
             reconstruction.cameras.len(),
             reconstruction.images.len(),
             reconstruction.points3d.len()
         ));
         for f in &reconstruction.rig_files {
-            found.push(format!("COLMAP 4 {f} (accepted; poses read from the images file)"));
+            found.push(format!(
+                "COLMAP 4 {f} (accepted; poses read from the images file)"
+            ));
         }
         let images_dir = root.join("images");
         let images_dir = if images_dir.is_dir() {
@@ -642,9 +785,17 @@ impl Workspace {
                 .filter(|im| !images_dir.join(&im.name).is_file())
                 .map(|im| im.name.as_str())
                 .collect();
-            found.push(format!("images/ ({} of {} registered images present)", reconstruction.images.len() - absent.len(), reconstruction.images.len()));
+            found.push(format!(
+                "images/ ({} of {} registered images present)",
+                reconstruction.images.len() - absent.len(),
+                reconstruction.images.len()
+            ));
             if !absent.is_empty() {
-                warnings.push(format!("{} registered images are missing from images/, e.g. {}", absent.len(), absent[0]));
+                warnings.push(format!(
+                    "{} registered images are missing from images/, e.g. {}",
+                    absent.len(),
+                    absent[0]
+                ));
             }
             Some(images_dir)
         } else {
@@ -656,7 +807,9 @@ impl Workspace {
             found.push("dense/fused.ply".into());
             Some(dense)
         } else {
-            missing.push("dense/fused.ply (dense cloud; the sparse points will be used instead)".into());
+            missing.push(
+                "dense/fused.ply (dense cloud; the sparse points will be used instead)".into(),
+            );
             None
         };
         Ok(Workspace {
@@ -666,7 +819,11 @@ impl Workspace {
             sparse_format,
             dense_ply,
             reconstruction,
-            report: WorkspaceReport { found, missing, warnings },
+            report: WorkspaceReport {
+                found,
+                missing,
+                warnings,
+            },
         })
     }
 }
@@ -677,14 +834,67 @@ mod tests {
 
     fn sample() -> Reconstruction {
         let mut r = Reconstruction::default();
-        r.cameras.insert(1, Camera::new(1, CameraModel::OpenCv, 640, 480, vec![500.0, 510.0, 320.0, 240.0, -0.05, 0.01, 0.001, -0.002]).expect("cam"));
-        r.cameras.insert(2, Camera::new(2, CameraModel::SimpleRadial, 800, 600, vec![700.0, 400.0, 300.0, 0.01]).expect("cam"));
-        let mut im = Image::look_at(1, 1, "dir/a_1.png", [10.0, 0.0, 5.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]).expect("pose");
-        im.points2d = vec![Point2D { xy: [10.5, 20.25], point3d_id: Some(7) }, Point2D { xy: [1.0, 2.0], point3d_id: None }];
+        r.cameras.insert(
+            1,
+            Camera::new(
+                1,
+                CameraModel::OpenCv,
+                640,
+                480,
+                vec![500.0, 510.0, 320.0, 240.0, -0.05, 0.01, 0.001, -0.002],
+            )
+            .expect("cam"),
+        );
+        r.cameras.insert(
+            2,
+            Camera::new(
+                2,
+                CameraModel::SimpleRadial,
+                800,
+                600,
+                vec![700.0, 400.0, 300.0, 0.01],
+            )
+            .expect("cam"),
+        );
+        let mut im = Image::look_at(
+            1,
+            1,
+            "dir/a_1.png",
+            [10.0, 0.0, 5.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0],
+        )
+        .expect("pose");
+        im.points2d = vec![
+            Point2D {
+                xy: [10.5, 20.25],
+                point3d_id: Some(7),
+            },
+            Point2D {
+                xy: [1.0, 2.0],
+                point3d_id: None,
+            },
+        ];
         r.images.insert(1, im);
-        let im2 = Image::look_at(3, 2, "b.png", [0.0, 10.0, 5.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]).expect("pose");
+        let im2 = Image::look_at(
+            3,
+            2,
+            "b.png",
+            [0.0, 10.0, 5.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0],
+        )
+        .expect("pose");
         r.images.insert(3, im2);
-        r.points3d.insert(7, Point3D { xyz: [0.1, -0.2, 0.3], rgb: [1, 2, 3], error: 0.5, track: vec![(1, 0)] });
+        r.points3d.insert(
+            7,
+            Point3D {
+                xyz: [0.1, -0.2, 0.3],
+                rgb: [1, 2, 3],
+                error: 0.5,
+                track: vec![(1, 0)],
+            },
+        );
         r
     }
 
@@ -709,12 +919,23 @@ mod tests {
         let e = r.write_text(d.path()).unwrap_err().to_string();
         assert!(e.contains("write the model as binary"), "{e}");
         r.write_binary(d.path()).expect("binary holds any name");
-        assert_eq!(Reconstruction::read_binary(d.path()).expect("read").images[&1].name, "a b.png");
+        assert_eq!(
+            Reconstruction::read_binary(d.path()).expect("read").images[&1].name,
+            "a b.png"
+        );
     }
 
     #[test]
     fn look_at_points_the_camera() {
-        let im = Image::look_at(1, 1, "a", [10.0, 0.0, 5.0], [0.0, 0.0, 5.0], [0.0, 0.0, 1.0]).expect("pose");
+        let im = Image::look_at(
+            1,
+            1,
+            "a",
+            [10.0, 0.0, 5.0],
+            [0.0, 0.0, 5.0],
+            [0.0, 0.0, 1.0],
+        )
+        .expect("pose");
         let p = im.world_to_cam([0.0, 0.0, 5.0]);
         assert!(p[0].abs() < 1e-12 && p[1].abs() < 1e-12 && (p[2] - 10.0).abs() < 1e-12);
         // World up is image up (negative camera y).
@@ -731,7 +952,10 @@ mod tests {
         let b = std::fs::read(&p).expect("read");
         std::fs::write(&p, &b[..b.len() - 5]).expect("write");
         let e = Reconstruction::read(d.path()).unwrap_err().to_string();
-        assert!(e.contains("images.bin") && e.contains("byte") && e.contains("truncated"), "{e}");
+        assert!(
+            e.contains("images.bin") && e.contains("byte") && e.contains("truncated"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -751,21 +975,30 @@ mod tests {
         let d = tempfile::tempdir().expect("tmp");
         sample().write_text(d.path()).expect("write");
         let p = d.path().join("cameras.txt");
-        let s = std::fs::read_to_string(&p).expect("read").replace("OPENCV", "NOPE");
+        let s = std::fs::read_to_string(&p)
+            .expect("read")
+            .replace("OPENCV", "NOPE");
         std::fs::write(&p, s).expect("write");
         let e = Reconstruction::read(d.path()).unwrap_err().to_string();
-        assert!(e.contains("cameras.txt: line 4") && e.contains("NOPE"), "{e}");
+        assert!(
+            e.contains("cameras.txt: line 4") && e.contains("NOPE"),
+            "{e}"
+        );
     }
 
     #[test]
     fn workspace_reports_what_is_missing() {
         let d = tempfile::tempdir().expect("tmp");
-        sample().write_binary(&d.path().join("sparse/0")).expect("write");
+        sample()
+            .write_binary(&d.path().join("sparse/0"))
+            .expect("write");
         let ws = Workspace::open(d.path()).expect("open");
         assert_eq!(ws.sparse_format, ModelFormat::Binary);
         assert!(ws.dense_ply.is_none());
         assert!(ws.report.missing.iter().any(|m| m.starts_with("images/")));
-        let e = Workspace::open(&d.path().join("sparse/0/cameras.bin")).map(|_| ()).unwrap_err();
+        let e = Workspace::open(&d.path().join("sparse/0/cameras.bin"))
+            .map(|_| ())
+            .unwrap_err();
         assert!(e.to_string().contains("not a folder"), "{e}");
         let empty = tempfile::tempdir().expect("tmp");
         let e = Workspace::open(empty.path()).map(|_| ()).unwrap_err();

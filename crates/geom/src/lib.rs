@@ -26,9 +26,9 @@ pub mod primitives;
 pub mod sample;
 mod types;
 
+pub use camera::{Camera, CameraModel};
 pub use chamfer::{chamfer, ChamferOptions, ChamferReport, Precision};
 pub use colmap::{Image, Reconstruction, Workspace};
-pub use camera::{Camera, CameraModel};
 pub use error::{GeomError, Result};
 pub use primitives::{Cuboid, Cylinder};
 pub use types::{Aabb, PointCloud, TriMesh};

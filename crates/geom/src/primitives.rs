@@ -101,10 +101,7 @@ impl Cuboid {
     /// A closed 8-vertex, 12-triangle mesh with outward faces.
     pub fn to_mesh(&self) -> Result<TriMesh> {
         let c = self.corners().ok_or_else(|| {
-            GeomError::Invalid(format!(
-                "cuboid with zero-length axis a = b = {:?}",
-                self.a
-            ))
+            GeomError::Invalid(format!("cuboid with zero-length axis a = b = {:?}", self.a))
         })?;
         // (u, v, d) is right-handed: the a-end cap faces -d, the b-end cap +d.
         let faces = vec![
@@ -190,7 +187,12 @@ impl Cylinder {
         let mut faces = Vec::with_capacity(4 * n);
         for i in 0..n {
             let j = (i + 1) % n;
-            let (a0, b0, a1, b1) = (2 * i as u32, 2 * i as u32 + 1, 2 * j as u32, 2 * j as u32 + 1);
+            let (a0, b0, a1, b1) = (
+                2 * i as u32,
+                2 * i as u32 + 1,
+                2 * j as u32,
+                2 * j as u32 + 1,
+            );
             faces.push([a0, a1, b1]);
             faces.push([a0, b1, b0]);
             faces.push([ca, a1, a0]);

@@ -22,24 +22,33 @@ pub fn sample_surface(mesh: &TriMesh, n: usize, seed: u64) -> Result<Vec<[f64; 3
         cdf.push(acc);
     }
     if !(acc > 0.0) {
-        return Err(GeomError::Invalid("cannot sample a mesh with zero surface area".into()));
+        return Err(GeomError::Invalid(
+            "cannot sample a mesh with zero surface area".into(),
+        ));
     }
     let total = acc;
     let mut out = vec![[0.0; 3]; n];
-    out.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, chunk)| {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (ci as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-        rng.set_stream(ci as u64);
-        for slot in chunk.iter_mut() {
-            let t = rng.random::<f64>() * total;
-            let k = cdf.partition_point(|&c| c <= t).min(cdf.len() - 1);
-            let f = mesh.faces[k];
-            let (a, b, c) = (mesh.vertices[f[0] as usize], mesh.vertices[f[1] as usize], mesh.vertices[f[2] as usize]);
-            let r1: f64 = rng.random::<f64>().sqrt();
-            let r2: f64 = rng.random();
-            let (wa, wb, wc) = (1.0 - r1, r1 * (1.0 - r2), r1 * r2);
-            *slot = [0, 1, 2].map(|i| wa * a[i] + wb * b[i] + wc * c[i]);
-        }
-    });
+    out.par_chunks_mut(CHUNK)
+        .enumerate()
+        .for_each(|(ci, chunk)| {
+            let mut rng =
+                ChaCha8Rng::seed_from_u64(seed ^ (ci as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            rng.set_stream(ci as u64);
+            for slot in chunk.iter_mut() {
+                let t = rng.random::<f64>() * total;
+                let k = cdf.partition_point(|&c| c <= t).min(cdf.len() - 1);
+                let f = mesh.faces[k];
+                let (a, b, c) = (
+                    mesh.vertices[f[0] as usize],
+                    mesh.vertices[f[1] as usize],
+                    mesh.vertices[f[2] as usize],
+                );
+                let r1: f64 = rng.random::<f64>().sqrt();
+                let r2: f64 = rng.random();
+                let (wa, wb, wc) = (1.0 - r1, r1 * (1.0 - r2), r1 * r2);
+                *slot = [0, 1, 2].map(|i| wa * a[i] + wb * b[i] + wc * c[i]);
+            }
+        });
     Ok(out)
 }
 
@@ -50,11 +59,20 @@ mod tests {
 
     #[test]
     fn samples_lie_on_the_surface_and_are_area_weighted() {
-        let c = Cuboid { a: [0.0, 0.0, 0.0], b: [10.0, 0.0, 0.0], w: 1.0, h: 1.0 };
+        let c = Cuboid {
+            a: [0.0, 0.0, 0.0],
+            b: [10.0, 0.0, 0.0],
+            w: 1.0,
+            h: 1.0,
+        };
         let m = c.to_mesh().expect("mesh");
         let pts = sample_surface(&m, 200_000, 7).expect("sample");
         // End caps are 2 of 42 m² of area.
-        let caps = pts.iter().filter(|p| p[0] < 1e-9 || p[0] > 10.0 - 1e-9).count() as f64 / pts.len() as f64;
+        let caps = pts
+            .iter()
+            .filter(|p| p[0] < 1e-9 || p[0] > 10.0 - 1e-9)
+            .count() as f64
+            / pts.len() as f64;
         assert!((caps - 2.0 / 42.0).abs() < 0.005, "{caps}");
         for p in &pts {
             let on_side = (p[1].abs() - 0.5).abs() < 1e-9 || (p[2].abs() - 0.5).abs() < 1e-9;
@@ -66,7 +84,10 @@ mod tests {
 
     #[test]
     fn degenerate_mesh_is_an_error() {
-        let m = TriMesh { vertices: vec![[0.0; 3]; 3], faces: vec![[0, 1, 2]] };
+        let m = TriMesh {
+            vertices: vec![[0.0; 3]; 3],
+            faces: vec![[0, 1, 2]],
+        };
         assert!(sample_surface(&m, 10, 1).is_err());
     }
 }

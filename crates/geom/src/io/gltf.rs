@@ -26,12 +26,17 @@ pub fn read_gltf(path: &Path) -> Result<TriMesh> {
         0.0, 1.0, 0.0, 0.0, //
         0.0, 0.0, 0.0, 1.0,
     );
-    let mut stack: Vec<(gltf::Node, Matrix4<f64>)> = roots.into_iter().map(|n| (n, y_up_to_z_up)).collect();
+    let mut stack: Vec<(gltf::Node, Matrix4<f64>)> =
+        roots.into_iter().map(|n| (n, y_up_to_z_up)).collect();
     let mut visited = 0usize;
     while let Some((node, parent)) = stack.pop() {
         visited += 1;
         if visited > 10_000_000 {
-            return Err(GeomError::parse(path, "nodes", "node hierarchy too large or cyclic"));
+            return Err(GeomError::parse(
+                path,
+                "nodes",
+                "node hierarchy too large or cyclic",
+            ));
         }
         let local = Matrix4::from_fn(|r, c| node.transform().matrix()[c][r] as f64);
         let world = parent * local;
@@ -41,7 +46,9 @@ pub fn read_gltf(path: &Path) -> Result<TriMesh> {
                     continue;
                 }
                 let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-                let Some(pos) = reader.read_positions() else { continue };
+                let Some(pos) = reader.read_positions() else {
+                    continue;
+                };
                 let base = mesh.vertices.len() as u32;
                 let mut count = 0u32;
                 for p in pos {
@@ -54,7 +61,11 @@ pub fn read_gltf(path: &Path) -> Result<TriMesh> {
                         let ix: Vec<u32> = ix.into_u32().collect();
                         for t in ix.chunks_exact(3) {
                             if t.iter().any(|&k| k >= count) {
-                                return Err(GeomError::parse(path, format!("mesh {:?}", m.name().unwrap_or("")), "index out of range"));
+                                return Err(GeomError::parse(
+                                    path,
+                                    format!("mesh {:?}", m.name().unwrap_or("")),
+                                    "index out of range",
+                                ));
                             }
                             mesh.faces.push([base + t[0], base + t[1], base + t[2]]);
                         }

@@ -15,8 +15,15 @@ pub fn read_las(path: &Path) -> Result<PointCloud> {
         .zip(data.z())
         .map(|((x, y), z)| [x, y, z])
         .collect();
-    if let Some(i) = positions.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
-        return Err(GeomError::parse(path, format!("point {i}"), "non-finite coordinate"));
+    if let Some(i) = positions
+        .iter()
+        .position(|p| !p.iter().all(|v| v.is_finite()))
+    {
+        return Err(GeomError::parse(
+            path,
+            format!("point {i}"),
+            "non-finite coordinate",
+        ));
     }
     let colors = data.rgb().map(|it| {
         let c: Vec<(u16, u16, u16)> = it.collect();
@@ -26,7 +33,11 @@ pub fn read_las(path: &Path) -> Result<PointCloud> {
             .map(|&(r, g, b)| [r, g, b].map(|v| if eight_bit { v as u8 } else { (v >> 8) as u8 }))
             .collect()
     });
-    Ok(PointCloud { positions, colors, normals: None })
+    Ok(PointCloud {
+        positions,
+        colors,
+        normals: None,
+    })
 }
 
 fn las_err(path: &Path, e: las::Error) -> GeomError {

@@ -47,7 +47,9 @@ pub fn read_mesh(path: &Path) -> Result<TriMesh> {
         "glb" | "gltf" => gltf::read_gltf(path),
         other => Err(GeomError::Unsupported {
             path: path.to_path_buf(),
-            message: format!("unknown mesh extension {other:?}: expected .ply, .obj, .glb or .gltf"),
+            message: format!(
+                "unknown mesh extension {other:?}: expected .ply, .obj, .glb or .gltf"
+            ),
         }),
     }
 }

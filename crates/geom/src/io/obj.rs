@@ -21,11 +21,27 @@ pub fn parse_obj(path: &Path, text: &str) -> Result<TriMesh> {
             Some("v") => {
                 let mut p = [0.0; 3];
                 for (k, slot) in p.iter_mut().enumerate() {
-                    let s = t.next().ok_or_else(|| GeomError::parse(path, format!("line {ln}"), format!("vertex needs 3 coordinates, found {k}")))?;
-                    *slot = s.parse().map_err(|_| GeomError::parse(path, format!("line {ln}"), format!("{s:?} is not a number")))?;
+                    let s = t.next().ok_or_else(|| {
+                        GeomError::parse(
+                            path,
+                            format!("line {ln}"),
+                            format!("vertex needs 3 coordinates, found {k}"),
+                        )
+                    })?;
+                    *slot = s.parse().map_err(|_| {
+                        GeomError::parse(
+                            path,
+                            format!("line {ln}"),
+                            format!("{s:?} is not a number"),
+                        )
+                    })?;
                 }
                 if !p.iter().all(|v: &f64| v.is_finite()) {
-                    return Err(GeomError::parse(path, format!("line {ln}"), "non-finite vertex coordinate"));
+                    return Err(GeomError::parse(
+                        path,
+                        format!("line {ln}"),
+                        "non-finite vertex coordinate",
+                    ));
                 }
                 m.vertices.push(p);
             }
@@ -43,7 +59,11 @@ pub fn parse_obj(path: &Path, text: &str) -> Result<TriMesh> {
                     })
                     .collect::<Result<Vec<u32>>>()?;
                 if idx.len() < 3 {
-                    return Err(GeomError::parse(path, format!("line {ln}"), format!("a face needs at least 3 vertices, found {}", idx.len())));
+                    return Err(GeomError::parse(
+                        path,
+                        format!("line {ln}"),
+                        format!("a face needs at least 3 vertices, found {}", idx.len()),
+                    ));
                 }
                 for k in 1..idx.len() - 1 {
                     m.faces.push([idx[0], idx[k], idx[k + 1]]);
@@ -61,13 +81,19 @@ mod tests {
 
     #[test]
     fn parses_forms_and_negative_indices() {
-        let m = parse_obj(Path::new("a.obj"), "# c\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nf 1/1/1 2//1 3\nf -4 -2 -1\ng x\n").expect("parse");
+        let m = parse_obj(
+            Path::new("a.obj"),
+            "# c\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nf 1/1/1 2//1 3\nf -4 -2 -1\ng x\n",
+        )
+        .expect("parse");
         assert_eq!(m.faces, vec![[0, 1, 2], [0, 2, 3]]);
     }
 
     #[test]
     fn bad_index_names_the_line() {
-        let e = parse_obj(Path::new("a.obj"), "v 0 0 0\nf 1 2 3\n").unwrap_err().to_string();
+        let e = parse_obj(Path::new("a.obj"), "v 0 0 0\nf 1 2 3\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("a.obj: line 2"), "{e}");
     }
 }

@@ -118,8 +118,15 @@ impl Scalar {
 
 #[derive(Debug, Clone)]
 enum Property {
-    Scalar { name: String, ty: Scalar },
-    List { name: String, count: Scalar, item: Scalar },
+    Scalar {
+        name: String,
+        ty: Scalar,
+    },
+    List {
+        name: String,
+        count: Scalar,
+        item: Scalar,
+    },
 }
 
 impl Property {
@@ -146,7 +153,10 @@ struct Header {
 fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
     let perr = |loc: String, m: String| GeomError::parse(path, loc, m);
     if !data.starts_with(b"ply") || !matches!(data.get(3), Some(b'\n') | Some(b'\r')) {
-        return Err(perr("byte 0".into(), "not a PLY file: it must start with the line \"ply\"".into()));
+        return Err(perr(
+            "byte 0".into(),
+            "not a PLY file: it must start with the line \"ply\"".into(),
+        ));
     }
     let limit = data.len().min(MAX_HEADER_BYTES);
     let end_tag = b"end_header";
@@ -170,7 +180,12 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
     if data.get(body_start) == Some(&b'\n') {
         body_start += 1;
     }
-    let text = std::str::from_utf8(&data[..end]).map_err(|e| perr(format!("byte {}", e.valid_up_to()), "header is not ASCII text".into()))?;
+    let text = std::str::from_utf8(&data[..end]).map_err(|e| {
+        perr(
+            format!("byte {}", e.valid_up_to()),
+            "header is not ASCII text".into(),
+        )
+    })?;
     let mut encoding = None;
     let mut elements: Vec<Element> = Vec::new();
     for (i, line) in text.lines().enumerate().skip(1) {
@@ -191,27 +206,51 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
                 if t.len() != 3 {
                     return Err(perr(loc(), "expected `element NAME COUNT`".into()));
                 }
-                let count: usize = t[2].parse().map_err(|_| perr(loc(), format!("element count {:?} is not a non-negative integer", t[2])))?;
-                elements.push(Element { name: t[1].to_string(), count, props: Vec::new() });
+                let count: usize = t[2].parse().map_err(|_| {
+                    perr(
+                        loc(),
+                        format!("element count {:?} is not a non-negative integer", t[2]),
+                    )
+                })?;
+                elements.push(Element {
+                    name: t[1].to_string(),
+                    count,
+                    props: Vec::new(),
+                });
             }
             Some("property") => {
-                let el = elements.last_mut().ok_or_else(|| perr(loc(), "property before any element".into()))?;
+                let el = elements
+                    .last_mut()
+                    .ok_or_else(|| perr(loc(), "property before any element".into()))?;
                 let p = if t.get(1) == Some(&"list") {
                     if t.len() != 5 {
-                        return Err(perr(loc(), "expected `property list COUNT_TYPE ITEM_TYPE NAME`".into()));
+                        return Err(perr(
+                            loc(),
+                            "expected `property list COUNT_TYPE ITEM_TYPE NAME`".into(),
+                        ));
                     }
-                    let count = Scalar::parse(t[2]).ok_or_else(|| perr(loc(), format!("unknown type {:?}", t[2])))?;
-                    let item = Scalar::parse(t[3]).ok_or_else(|| perr(loc(), format!("unknown type {:?}", t[3])))?;
+                    let count = Scalar::parse(t[2])
+                        .ok_or_else(|| perr(loc(), format!("unknown type {:?}", t[2])))?;
+                    let item = Scalar::parse(t[3])
+                        .ok_or_else(|| perr(loc(), format!("unknown type {:?}", t[3])))?;
                     if matches!(count, Scalar::F32 | Scalar::F64) {
                         return Err(perr(loc(), "a list count must be an integer type".into()));
                     }
-                    Property::List { name: t[4].to_string(), count, item }
+                    Property::List {
+                        name: t[4].to_string(),
+                        count,
+                        item,
+                    }
                 } else {
                     if t.len() != 3 {
                         return Err(perr(loc(), "expected `property TYPE NAME`".into()));
                     }
-                    let ty = Scalar::parse(t[1]).ok_or_else(|| perr(loc(), format!("unknown type {:?}", t[1])))?;
-                    Property::Scalar { name: t[2].to_string(), ty }
+                    let ty = Scalar::parse(t[1])
+                        .ok_or_else(|| perr(loc(), format!("unknown type {:?}", t[1])))?;
+                    Property::Scalar {
+                        name: t[2].to_string(),
+                        ty,
+                    }
                 };
                 el.props.push(p);
             }
@@ -219,7 +258,11 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
         }
     }
     let encoding = encoding.ok_or_else(|| perr("header".into(), "no `format` line".into()))?;
-    Ok(Header { encoding, elements, body_start })
+    Ok(Header {
+        encoding,
+        elements,
+        body_start,
+    })
 }
 
 /// Where the vertex element's wanted properties are.
@@ -230,8 +273,20 @@ struct VertexLayout {
 }
 
 fn vertex_layout(path: &Path, el: &Element) -> Result<VertexLayout> {
-    let find = |names: &[&str]| el.props.iter().position(|p| names.contains(&p.name()) && matches!(p, Property::Scalar { .. }));
-    let need = |n: &str| find(&[n]).ok_or_else(|| GeomError::parse(path, "header", format!("element vertex has no scalar property {n:?}")));
+    let find = |names: &[&str]| {
+        el.props
+            .iter()
+            .position(|p| names.contains(&p.name()) && matches!(p, Property::Scalar { .. }))
+    };
+    let need = |n: &str| {
+        find(&[n]).ok_or_else(|| {
+            GeomError::parse(
+                path,
+                "header",
+                format!("element vertex has no scalar property {n:?}"),
+            )
+        })
+    };
     let xyz = [need("x")?, need("y")?, need("z")?];
     let rgb = match (
         find(&["red", "r", "diffuse_red"]),
@@ -240,8 +295,13 @@ fn vertex_layout(path: &Path, el: &Element) -> Result<VertexLayout> {
     ) {
         (Some(r), Some(g), Some(b)) => {
             let scale = match &el.props[r] {
-                Property::Scalar { ty: Scalar::U16, .. } => 1.0 / 257.0,
-                Property::Scalar { ty: Scalar::F32 | Scalar::F64, .. } => 255.0,
+                Property::Scalar {
+                    ty: Scalar::U16, ..
+                } => 1.0 / 257.0,
+                Property::Scalar {
+                    ty: Scalar::F32 | Scalar::F64,
+                    ..
+                } => 255.0,
                 _ => 1.0,
             };
             Some(([r, g, b], scale))
@@ -269,24 +329,57 @@ pub fn parse_ply(path: &Path, data: &[u8]) -> Result<PlyData> {
     match h.encoding {
         PlyEncoding::Ascii => {
             let body = std::str::from_utf8(&data[h.body_start..]).map_err(|e| {
-                GeomError::parse(path, format!("byte {}", h.body_start + e.valid_up_to()), "ascii PLY body is not text")
+                GeomError::parse(
+                    path,
+                    format!("byte {}", h.body_start + e.valid_up_to()),
+                    "ascii PLY body is not text",
+                )
             })?;
             let header_lines = data[..h.body_start].iter().filter(|&&b| b == b'\n').count();
-            let mut lines = body.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+            let mut lines = body
+                .lines()
+                .enumerate()
+                .filter(|(_, l)| !l.trim().is_empty());
             for el in &h.elements {
                 let mut rows: Vec<Vec<f64>> = Vec::new();
-                let lay = if el.name == "vertex" { Some(vertex_layout(path, el)?) } else { None };
+                let lay = if el.name == "vertex" {
+                    Some(vertex_layout(path, el)?)
+                } else {
+                    None
+                };
                 let is_face = el.name == "face";
                 for r in 0..el.count {
                     let (i, line) = lines.next().ok_or_else(|| {
-                        GeomError::parse(path, format!("element {} row {r}", el.name), format!("file ends after {r} of {} rows: truncated or wrong count", el.count))
+                        GeomError::parse(
+                            path,
+                            format!("element {} row {r}", el.name),
+                            format!(
+                                "file ends after {r} of {} rows: truncated or wrong count",
+                                el.count
+                            ),
+                        )
                     })?;
                     let ln = header_lines + i + 1;
                     let mut vals = Vec::with_capacity(el.props.len());
                     let mut tok = line.split_whitespace();
                     let mut next = |what: &str| -> Result<f64> {
-                        let t = tok.next().ok_or_else(|| GeomError::parse(path, format!("line {ln}"), format!("element {} row {r}: missing value for {what}", el.name)))?;
-                        t.parse::<f64>().map_err(|_| GeomError::parse(path, format!("line {ln}"), format!("element {} row {r}: {t:?} is not a number ({what})", el.name)))
+                        let t = tok.next().ok_or_else(|| {
+                            GeomError::parse(
+                                path,
+                                format!("line {ln}"),
+                                format!("element {} row {r}: missing value for {what}", el.name),
+                            )
+                        })?;
+                        t.parse::<f64>().map_err(|_| {
+                            GeomError::parse(
+                                path,
+                                format!("line {ln}"),
+                                format!(
+                                    "element {} row {r}: {t:?} is not a number ({what})",
+                                    el.name
+                                ),
+                            )
+                        })
                     };
                     let mut face: Vec<f64> = Vec::new();
                     for p in &el.props {
@@ -295,9 +388,14 @@ pub fn parse_ply(path: &Path, data: &[u8]) -> Result<PlyData> {
                             Property::List { name, .. } => {
                                 let n = next(name)?;
                                 if n < 0.0 || n.fract() != 0.0 || n > 1e6 {
-                                    return Err(GeomError::parse(path, format!("line {ln}"), format!("list length {n} is not a valid count")));
+                                    return Err(GeomError::parse(
+                                        path,
+                                        format!("line {ln}"),
+                                        format!("list length {n} is not a valid count"),
+                                    ));
                                 }
-                                let items: Vec<f64> = (0..n as usize).map(|_| next(name)).collect::<Result<_>>()?;
+                                let items: Vec<f64> =
+                                    (0..n as usize).map(|_| next(name)).collect::<Result<_>>()?;
                                 if is_face && (name == "vertex_indices" || name == "vertex_index") {
                                     face = items;
                                 }
@@ -334,11 +432,28 @@ pub fn parse_ply(path: &Path, data: &[u8]) -> Result<PlyData> {
                             Property::List { .. } => ok = false,
                         }
                     }
-                    if ok { Some(v) } else { None }
+                    if ok {
+                        Some(v)
+                    } else {
+                        None
+                    }
                 };
                 if let Some(offs) = fixed {
-                    let stride: usize = el.props.iter().map(|p| match p { Property::Scalar { ty, .. } => ty.size(), _ => 0 }).sum();
-                    let need = stride.checked_mul(el.count).ok_or_else(|| GeomError::parse(path, "header", format!("element {} count {} overflows", el.name, el.count)))?;
+                    let stride: usize = el
+                        .props
+                        .iter()
+                        .map(|p| match p {
+                            Property::Scalar { ty, .. } => ty.size(),
+                            _ => 0,
+                        })
+                        .sum();
+                    let need = stride.checked_mul(el.count).ok_or_else(|| {
+                        GeomError::parse(
+                            path,
+                            "header",
+                            format!("element {} count {} overflows", el.name, el.count),
+                        )
+                    })?;
                     if data.len() - pos < need {
                         let rows = (data.len() - pos) / stride.max(1);
                         return Err(GeomError::parse(path, format!("byte {}", pos + rows * stride), format!("element {} has {} rows in the header but the file ends after {rows}: truncated or wrong count", el.name, el.count)));
@@ -352,7 +467,11 @@ pub fn parse_ply(path: &Path, data: &[u8]) -> Result<PlyData> {
                     pos += need;
                 } else {
                     let is_face = el.name == "face";
-                    let lay = if el.name == "vertex" { Some(vertex_layout(path, el)?) } else { None };
+                    let lay = if el.name == "vertex" {
+                        Some(vertex_layout(path, el)?)
+                    } else {
+                        None
+                    };
                     let mut vals = Vec::with_capacity(el.props.len());
                     for r in 0..el.count {
                         vals.clear();
@@ -360,22 +479,40 @@ pub fn parse_ply(path: &Path, data: &[u8]) -> Result<PlyData> {
                         for p in &el.props {
                             match p {
                                 Property::Scalar { ty, .. } => {
-                                    let b = data.get(pos..pos + ty.size()).ok_or_else(|| trunc(path, pos, el, r))?;
+                                    let b = data
+                                        .get(pos..pos + ty.size())
+                                        .ok_or_else(|| trunc(path, pos, el, r))?;
                                     vals.push(ty.read(b, big));
                                     pos += ty.size();
                                 }
                                 Property::List { name, count, item } => {
-                                    let b = data.get(pos..pos + count.size()).ok_or_else(|| trunc(path, pos, el, r))?;
+                                    let b = data
+                                        .get(pos..pos + count.size())
+                                        .ok_or_else(|| trunc(path, pos, el, r))?;
                                     let n = count.read(b, big);
                                     if n < 0.0 {
-                                        return Err(GeomError::parse(path, format!("byte {pos}"), format!("element {} row {r}: negative list length", el.name)));
+                                        return Err(GeomError::parse(
+                                            path,
+                                            format!("byte {pos}"),
+                                            format!(
+                                                "element {} row {r}: negative list length",
+                                                el.name
+                                            ),
+                                        ));
                                     }
                                     pos += count.size();
                                     let n = n as usize;
                                     let len = n * item.size();
-                                    let items = data.get(pos..pos + len).ok_or_else(|| trunc(path, pos, el, r))?;
-                                    if is_face && (name == "vertex_indices" || name == "vertex_index") {
-                                        face = items.chunks_exact(item.size()).map(|c| item.read(c, big)).collect();
+                                    let items = data
+                                        .get(pos..pos + len)
+                                        .ok_or_else(|| trunc(path, pos, el, r))?;
+                                    if is_face
+                                        && (name == "vertex_indices" || name == "vertex_index")
+                                    {
+                                        face = items
+                                            .chunks_exact(item.size())
+                                            .map(|c| item.read(c, big))
+                                            .collect();
                                     }
                                     pos += len;
                                     vals.push(f64::NAN);
@@ -399,14 +536,33 @@ pub fn parse_ply(path: &Path, data: &[u8]) -> Result<PlyData> {
         return Err(GeomError::parse(path, "header", "no `vertex` element"));
     }
     let n = out.cloud.positions.len() as u32;
-    if let Some((i, f)) = out.faces.iter().enumerate().find(|(_, f)| f.iter().any(|&k| k >= n)) {
-        return Err(GeomError::parse(path, format!("element face row {i}"), format!("vertex index {:?} out of range (the file has {n} vertices)", f)));
+    if let Some((i, f)) = out
+        .faces
+        .iter()
+        .enumerate()
+        .find(|(_, f)| f.iter().any(|&k| k >= n))
+    {
+        return Err(GeomError::parse(
+            path,
+            format!("element face row {i}"),
+            format!(
+                "vertex index {:?} out of range (the file has {n} vertices)",
+                f
+            ),
+        ));
     }
     Ok(out)
 }
 
 fn trunc(path: &Path, pos: usize, el: &Element, r: usize) -> GeomError {
-    GeomError::parse(path, format!("byte {pos}"), format!("file ends in element {} row {r} of {}: truncated or wrong count", el.name, el.count))
+    GeomError::parse(
+        path,
+        format!("byte {pos}"),
+        format!(
+            "file ends in element {} row {r} of {}: truncated or wrong count",
+            el.name, el.count
+        ),
+    )
 }
 
 fn push_face(faces: &mut Vec<[u32; 3]>, idx: &[f64]) {
@@ -418,10 +574,20 @@ fn push_face(faces: &mut Vec<[u32; 3]>, idx: &[f64]) {
     }
 }
 
-fn push_vertex(path: &Path, c: &mut PointCloud, l: &VertexLayout, vals: &[f64], row: usize) -> Result<()> {
+fn push_vertex(
+    path: &Path,
+    c: &mut PointCloud,
+    l: &VertexLayout,
+    vals: &[f64],
+    row: usize,
+) -> Result<()> {
     let p = [vals[l.xyz[0]], vals[l.xyz[1]], vals[l.xyz[2]]];
     if !p.iter().all(|v| v.is_finite()) {
-        return Err(GeomError::parse(path, format!("element vertex row {row}"), format!("non-finite coordinate {p:?}")));
+        return Err(GeomError::parse(
+            path,
+            format!("element vertex row {row}"),
+            format!("non-finite coordinate {p:?}"),
+        ));
     }
     c.positions.push(p);
     if let Some((rgb, s)) = l.rgb {
@@ -429,13 +595,24 @@ fn push_vertex(path: &Path, c: &mut PointCloud, l: &VertexLayout, vals: &[f64], 
         col.push([0, 1, 2].map(|k| (vals[rgb[k]] * s).round().clamp(0.0, 255.0) as u8));
     }
     if let Some(n) = l.normal {
-        c.normals.get_or_insert_with(Vec::new).push([0, 1, 2].map(|k| vals[n[k]] as f32));
+        c.normals
+            .get_or_insert_with(Vec::new)
+            .push([0, 1, 2].map(|k| vals[n[k]] as f32));
     }
     Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]
-fn decode_vertices(path: &Path, c: &mut PointCloud, l: &VertexLayout, offs: &[(usize, Scalar)], body: &[u8], stride: usize, big: bool, base: usize) -> Result<()> {
+fn decode_vertices(
+    path: &Path,
+    c: &mut PointCloud,
+    l: &VertexLayout,
+    offs: &[(usize, Scalar)],
+    body: &[u8],
+    stride: usize,
+    big: bool,
+    base: usize,
+) -> Result<()> {
     let get = |row: &[u8], k: usize| {
         let (o, t) = offs[k];
         t.read(&row[o..], big)
@@ -443,20 +620,46 @@ fn decode_vertices(path: &Path, c: &mut PointCloud, l: &VertexLayout, offs: &[(u
     if stride == 0 {
         return Ok(());
     }
-    c.positions = body.par_chunks_exact(stride).map(|r| [get(r, l.xyz[0]), get(r, l.xyz[1]), get(r, l.xyz[2])]).collect();
-    if let Some(i) = c.positions.par_iter().position_first(|p| !p.iter().all(|v| v.is_finite())) {
-        return Err(GeomError::parse(path, format!("byte {} (element vertex row {i})", base + i * stride), format!("non-finite coordinate {:?}", c.positions[i])));
+    c.positions = body
+        .par_chunks_exact(stride)
+        .map(|r| [get(r, l.xyz[0]), get(r, l.xyz[1]), get(r, l.xyz[2])])
+        .collect();
+    if let Some(i) = c
+        .positions
+        .par_iter()
+        .position_first(|p| !p.iter().all(|v| v.is_finite()))
+    {
+        return Err(GeomError::parse(
+            path,
+            format!("byte {} (element vertex row {i})", base + i * stride),
+            format!("non-finite coordinate {:?}", c.positions[i]),
+        ));
     }
     if let Some((rgb, s)) = l.rgb {
-        c.colors = Some(body.par_chunks_exact(stride).map(|r| [0, 1, 2].map(|k| (get(r, rgb[k]) * s).round().clamp(0.0, 255.0) as u8)).collect());
+        c.colors = Some(
+            body.par_chunks_exact(stride)
+                .map(|r| [0, 1, 2].map(|k| (get(r, rgb[k]) * s).round().clamp(0.0, 255.0) as u8))
+                .collect(),
+        );
     }
     if let Some(n) = l.normal {
-        c.normals = Some(body.par_chunks_exact(stride).map(|r| [0, 1, 2].map(|k| get(r, n[k]) as f32)).collect());
+        c.normals = Some(
+            body.par_chunks_exact(stride)
+                .map(|r| [0, 1, 2].map(|k| get(r, n[k]) as f32))
+                .collect(),
+        );
     }
     Ok(())
 }
 
-fn header_text(enc: PlyEncoding, scalar: PlyScalar, n: usize, colors: bool, normals: bool, faces: Option<usize>) -> String {
+fn header_text(
+    enc: PlyEncoding,
+    scalar: PlyScalar,
+    n: usize,
+    colors: bool,
+    normals: bool,
+    faces: Option<usize>,
+) -> String {
     let fmt = match enc {
         PlyEncoding::Ascii => "ascii",
         PlyEncoding::BinaryLittleEndian => "binary_little_endian",
@@ -474,7 +677,9 @@ fn header_text(enc: PlyEncoding, scalar: PlyScalar, n: usize, colors: bool, norm
         s.push_str("property uchar red\nproperty uchar green\nproperty uchar blue\n");
     }
     if let Some(f) = faces {
-        s.push_str(&format!("element face {f}\nproperty list uchar int vertex_indices\n"));
+        s.push_str(&format!(
+            "element face {f}\nproperty list uchar int vertex_indices\n"
+        ));
     }
     s.push_str("end_header\n");
     s
@@ -482,7 +687,15 @@ fn header_text(enc: PlyEncoding, scalar: PlyScalar, n: usize, colors: bool, norm
 
 fn encode(cloud: &PointCloud, faces: Option<&[[u32; 3]]>, o: PlyWriteOptions) -> Vec<u8> {
     let n = cloud.positions.len();
-    let mut out = header_text(o.encoding, o.scalar, n, cloud.colors.is_some(), cloud.normals.is_some(), faces.map(|f| f.len())).into_bytes();
+    let mut out = header_text(
+        o.encoding,
+        o.scalar,
+        n,
+        cloud.colors.is_some(),
+        cloud.normals.is_some(),
+        faces.map(|f| f.len()),
+    )
+    .into_bytes();
     let big = o.encoding == PlyEncoding::BinaryBigEndian;
     macro_rules! put {
         ($buf:expr, $v:expr) => {
@@ -500,8 +713,12 @@ fn encode(cloud: &PointCloud, faces: Option<&[[u32; 3]]>, o: PlyWriteOptions) ->
         match o.encoding {
             PlyEncoding::Ascii => {
                 match o.scalar {
-                    PlyScalar::F32 => { let _ = write!(s, "{} {} {}", p[0] as f32, p[1] as f32, p[2] as f32); }
-                    PlyScalar::F64 => { let _ = write!(s, "{} {} {}", p[0], p[1], p[2]); }
+                    PlyScalar::F32 => {
+                        let _ = write!(s, "{} {} {}", p[0] as f32, p[1] as f32, p[2] as f32);
+                    }
+                    PlyScalar::F64 => {
+                        let _ = write!(s, "{} {} {}", p[0], p[1], p[2]);
+                    }
                 }
                 if let Some(nr) = &cloud.normals {
                     let _ = write!(s, " {} {} {}", nr[i][0], nr[i][1], nr[i][2]);
@@ -532,7 +749,9 @@ fn encode(cloud: &PointCloud, faces: Option<&[[u32; 3]]>, o: PlyWriteOptions) ->
     if let Some(faces) = faces {
         for f in faces {
             match o.encoding {
-                PlyEncoding::Ascii => { let _ = writeln!(s, "3 {} {} {}", f[0], f[1], f[2]); }
+                PlyEncoding::Ascii => {
+                    let _ = writeln!(s, "3 {} {} {}", f[0], f[1], f[2]);
+                }
                 _ => {
                     out.push(3u8);
                     for v in f {
@@ -574,14 +793,37 @@ mod tests {
     #[test]
     fn round_trips_every_encoding() {
         let d = tempfile::tempdir().expect("tmp");
-        for enc in [PlyEncoding::Ascii, PlyEncoding::BinaryLittleEndian, PlyEncoding::BinaryBigEndian] {
+        for enc in [
+            PlyEncoding::Ascii,
+            PlyEncoding::BinaryLittleEndian,
+            PlyEncoding::BinaryBigEndian,
+        ] {
             for scalar in [PlyScalar::F32, PlyScalar::F64] {
                 let p = d.path().join("c.ply");
-                write_ply_cloud(&p, &cloud(), PlyWriteOptions { encoding: enc, scalar }).expect("write");
+                write_ply_cloud(
+                    &p,
+                    &cloud(),
+                    PlyWriteOptions {
+                        encoding: enc,
+                        scalar,
+                    },
+                )
+                .expect("write");
                 let back = read_ply(&p).expect("read");
                 assert_eq!(back.cloud, cloud(), "{enc:?} {scalar:?}");
-                let m = TriMesh { vertices: cloud().positions, faces: vec![[0, 1, 2]] };
-                write_ply_mesh(&p, &m, PlyWriteOptions { encoding: enc, scalar }).expect("write");
+                let m = TriMesh {
+                    vertices: cloud().positions,
+                    faces: vec![[0, 1, 2]],
+                };
+                write_ply_mesh(
+                    &p,
+                    &m,
+                    PlyWriteOptions {
+                        encoding: enc,
+                        scalar,
+                    },
+                )
+                .expect("write");
                 assert_eq!(read_ply(&p).expect("read").faces, vec![[0, 1, 2]]);
             }
         }
@@ -612,7 +854,10 @@ mod tests {
         ];
         for (bytes, want) in cases {
             let e = parse_ply(p, &bytes).unwrap_err().to_string();
-            assert!(e.contains(want) && e.starts_with("bad.ply"), "{e:?} lacks {want:?}");
+            assert!(
+                e.contains(want) && e.starts_with("bad.ply"),
+                "{e:?} lacks {want:?}"
+            );
         }
     }
 }
