@@ -75,11 +75,7 @@ impl ClassicalEstimator {
     /// The whole box of `points` ((N, 3) world metres) directly (no sphere filter).
     pub fn estimate(&self, points: &[[f64; 3]]) -> Result<Obb7> {
         let fp = footprint_classical(points, self.xy_trim)?;
-        let inside: Vec<[f64; 3]> = points
-            .par_iter()
-            .filter(|p| fp.contains_xy(p[0], p[1]))
-            .copied()
-            .collect();
+        let inside = fp.crop_xy(points);
         let [tz, dz] = height_classical(&inside, self.z_quantiles)?;
         Ok(fp.with_z(tz, dz))
     }
@@ -391,11 +387,7 @@ pub fn estimate_roi(
     let r = sphere.radius();
     let zr = [sphere.center[2] - r, sphere.center[2] + r];
     let front = front_view(&kept, &footprint, Some(zr), &cfg.front)?;
-    let in_fp: Vec<[f64; 3]> = kept
-        .par_iter()
-        .filter(|p| footprint.contains_xy(p[0], p[1]))
-        .copied()
-        .collect();
+    let in_fp = footprint.crop_xy(&kept);
     let [tz, dz] = estimator.height(&FrontInput {
         points: &in_fp,
         footprint: &footprint,

@@ -46,3 +46,21 @@ pub use mask::{
 pub use obb::{obb_loss, Obb2, Obb7};
 pub use sphere::{sphere_filter, Sphere};
 pub use view::{bird_view, front_view, RasterOptions, View, ViewMap};
+
+/// The points for which `keep` holds, in input order: fixed chunks filtered in
+/// parallel, then concatenated (faster than a generic parallel filter-collect).
+pub(crate) fn par_filter<F>(points: &[[f64; 3]], keep: F) -> Vec<[f64; 3]>
+where
+    F: Fn(&[f64; 3]) -> bool + Sync,
+{
+    use rayon::prelude::*;
+    let parts: Vec<Vec<[f64; 3]>> = points
+        .par_chunks(1 << 16)
+        .map(|c| c.iter().filter(|p| keep(p)).copied().collect())
+        .collect();
+    let mut out = Vec::with_capacity(parts.iter().map(Vec::len).sum());
+    for p in parts {
+        out.extend_from_slice(&p);
+    }
+    out
+}

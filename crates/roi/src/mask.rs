@@ -147,8 +147,8 @@ impl CameraView {
             return None;
         }
         let (u, v) = (c[0] / c[2], c[1] / c[2]);
-        let r = u.hypot(v);
-        if r.is_nan() || r > self.max_radius {
+        let r2 = u * u + v * v;
+        if r2.is_nan() || r2 > self.max_radius * self.max_radius {
             return None;
         }
         let px = self.camera.normalized_to_pixel([u, v]);
@@ -235,32 +235,58 @@ fn project_scaled(
         .collect()
 }
 
+/// Adds one point at output-pixel position `q` to `acc` (`width × height`).
+#[inline]
+fn splat_one(acc: &mut [f64], width: usize, height: usize, q: [f64; 2]) {
+    let (wi, hi) = (width as i64, height as i64);
+    let (x, y) = (q[0] - 0.5, q[1] - 0.5);
+    let (fi, fj) = (x.floor(), y.floor());
+    let (a, b) = (x - fi, y - fj);
+    let (i, j) = (fi as i64, fj as i64);
+    let w = [
+        (0, 0, (1.0 - a) * (1.0 - b)),
+        (1, 0, a * (1.0 - b)),
+        (0, 1, (1.0 - a) * b),
+        (1, 1, a * b),
+    ];
+    for (di, dj, wt) in w {
+        let (c, r) = (i + di, j + dj);
+        if c >= 0 && r >= 0 && c < wi && r < hi {
+            acc[(r * wi + c) as usize] += wt;
+        }
+    }
+}
+
 /// Bilinear splat of pixel positions (output-pixel coordinates, `NaN` = skip) into a
 /// `height × width` accumulation; returns it and the number of positions splatted.
 pub fn splat_positions(pos: &[[f64; 2]], width: usize, height: usize) -> (Vec<f64>, usize) {
     let mut acc = vec![0.0f64; width * height];
     let mut n = 0usize;
-    let (wi, hi) = (width as i64, height as i64);
     for q in pos {
-        if !(q[0].is_finite() && q[1].is_finite()) {
-            continue;
+        if q[0].is_finite() && q[1].is_finite() {
+            n += 1;
+            splat_one(&mut acc, width, height, *q);
         }
-        n += 1;
-        let (x, y) = (q[0] - 0.5, q[1] - 0.5);
-        let (fi, fj) = (x.floor(), y.floor());
-        let (a, b) = (x - fi, y - fj);
-        let (i, j) = (fi as i64, fj as i64);
-        let w = [
-            (0, 0, (1.0 - a) * (1.0 - b)),
-            (1, 0, a * (1.0 - b)),
-            (0, 1, (1.0 - a) * b),
-            (1, 1, a * b),
-        ];
-        for (di, dj, wt) in w {
-            let (c, r) = (i + di, j + dj);
-            if c >= 0 && r >= 0 && c < wi && r < hi {
-                acc[(r * wi + c) as usize] += wt;
-            }
+    }
+    (acc, n)
+}
+
+/// One view, one thread: project and splat in a single pass (same arithmetic and
+/// order as `project_scaled` + `splat_positions`).
+fn splat_fused(
+    points: &[[f64; 3]],
+    view: &CameraView,
+    width: usize,
+    height: usize,
+) -> (Vec<f64>, usize) {
+    let sx = width as f64 / view.camera.width as f64;
+    let sy = height as f64 / view.camera.height as f64;
+    let mut acc = vec![0.0f64; width * height];
+    let mut n = 0usize;
+    for p in points {
+        if let Some(px) = view.project(p) {
+            n += 1;
+            splat_one(&mut acc, width, height, [px[0] * sx, px[1] * sy]);
         }
     }
     (acc, n)
@@ -332,11 +358,18 @@ pub fn splat_masks(
 ) -> Result<MaskSet> {
     check_size(width, height)?;
     check_points("mask", points)?;
+    // Enough views to keep every thread busy: one view per task, fused; otherwise
+    // project each view's points in parallel. Both give identical masks.
+    let fused = views.len() >= rayon::current_num_threads();
     let masks: Vec<Mask> = views
         .par_iter()
         .map(|v| {
-            let pos = project_scaled(points, v, width, height);
-            let (acc, visible) = splat_positions(&pos, width, height);
+            let (acc, visible) = if fused {
+                splat_fused(points, v, width, height)
+            } else {
+                let pos = project_scaled(points, v, width, height);
+                splat_positions(&pos, width, height)
+            };
             Mask {
                 name: v.name.clone(),
                 width,

@@ -73,6 +73,44 @@ fn check_params(v: &[f64], extents: &[usize]) -> Result<()> {
     Ok(())
 }
 
+/// An [`Obb2`] with its yaw's sine and cosine computed once, for per-point loops.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Frame2 {
+    tx: f64,
+    ty: f64,
+    s: f64,
+    c: f64,
+    hx: f64,
+    hy: f64,
+}
+
+impl Frame2 {
+    pub(crate) fn new(b: &Obb2) -> Frame2 {
+        let (s, c) = b.rz.sin_cos();
+        Frame2 {
+            tx: b.tx,
+            ty: b.ty,
+            s,
+            c,
+            hx: 0.5 * b.dx,
+            hy: 0.5 * b.dy,
+        }
+    }
+    #[inline]
+    pub(crate) fn local_xy(&self, x: f64, y: f64) -> [f64; 2] {
+        let (ax, ay) = (x - self.tx, y - self.ty);
+        [self.c * ax + self.s * ay, -self.s * ax + self.c * ay]
+    }
+    #[inline]
+    pub(crate) fn inside_local(&self, l: [f64; 2]) -> bool {
+        l[0].abs() <= self.hx && l[1].abs() <= self.hy
+    }
+    #[inline]
+    pub(crate) fn contains_xy(&self, x: f64, y: f64) -> bool {
+        self.inside_local(self.local_xy(x, y))
+    }
+}
+
 impl Obb2 {
     /// From `[tx, ty, rz, dx, dy]`; errors on a non-finite value or extent `<= 0`.
     pub fn from_slice(v: &[f64]) -> Result<Obb2> {
@@ -116,15 +154,18 @@ impl Obb2 {
     /// World `(x, y)` to the box's un-scaled local `(x, y)` (metres).
     #[inline]
     pub fn xy_to_local(&self, x: f64, y: f64) -> [f64; 2] {
-        let (s, c) = self.rz.sin_cos();
-        let (ax, ay) = (x - self.tx, y - self.ty);
-        [c * ax + s * ay, -s * ax + c * ay]
+        Frame2::new(self).local_xy(x, y)
     }
     /// True when world `(x, y)` lies in the closed rectangle.
     #[inline]
     pub fn contains_xy(&self, x: f64, y: f64) -> bool {
-        let l = self.xy_to_local(x, y);
-        l[0].abs() <= 0.5 * self.dx && l[1].abs() <= 0.5 * self.dy
+        Frame2::new(self).contains_xy(x, y)
+    }
+    /// The points ((N, 3) world metres) whose `(x, y)` lie in the rectangle, any `z`,
+    /// in input order.
+    pub fn crop_xy(&self, points: &[[f64; 3]]) -> Vec<[f64; 3]> {
+        let f = Frame2::new(self);
+        crate::par_filter(points, |p| f.contains_xy(p[0], p[1]))
     }
     /// The four corners, counter-clockwise, world `(x, y)` metres.
     pub fn corners(&self) -> [[f64; 2]; 4] {
@@ -212,15 +253,21 @@ impl Obb7 {
     }
     /// One flag per point ((N, 3) world metres): inside or not.
     pub fn inside(&self, points: &[[f64; 3]]) -> Vec<bool> {
-        points.par_iter().map(|p| self.contains(p)).collect()
+        let f = Frame2::new(&self.footprint());
+        let (z0, hz) = (self.tz, 0.5 * self.dz);
+        points
+            .par_iter()
+            .with_min_len(1 << 12)
+            .map(|p| (p[2] - z0).abs() <= hz && f.contains_xy(p[0], p[1]))
+            .collect()
     }
     /// The points inside the box, in input order.
     pub fn crop(&self, points: &[[f64; 3]]) -> Vec<[f64; 3]> {
-        points
-            .par_iter()
-            .filter(|p| self.contains(p))
-            .copied()
-            .collect()
+        let f = Frame2::new(&self.footprint());
+        let (z0, hz) = (self.tz, 0.5 * self.dz);
+        crate::par_filter(points, |p| {
+            (p[2] - z0).abs() <= hz && f.contains_xy(p[0], p[1])
+        })
     }
     /// World point (metres) to the bridge-local normalised frame.
     #[inline]

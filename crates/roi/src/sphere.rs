@@ -42,46 +42,47 @@ impl Sphere {
                 "sphere filter: k must be finite and > 0, got {k}"
             )));
         }
-        check_points("sphere filter", points)?;
+        if points.is_empty() {
+            return Err(RoiError::Empty {
+                stage: "sphere filter",
+                detail: "in the input".into(),
+            });
+        }
+        // One pass: Σ(p − o) and Σ‖p − o‖² relative to the first point `o` (inside the
+        // cloud, so the cancellation in σ² = E‖p − o‖² − ‖μ − o‖² is harmless).
         let o = points[0];
         let n = points.len() as f64;
-        let sums: Vec<[f64; 3]> = points
+        let sums: Vec<[f64; 4]> = points
             .par_chunks(CHUNK)
             .map(|c| {
-                let mut s = [0.0; 3];
+                let mut s = [0.0; 4];
                 for p in c {
-                    for j in 0..3 {
-                        s[j] += p[j] - o[j];
-                    }
+                    let d = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+                    s[0] += d[0];
+                    s[1] += d[1];
+                    s[2] += d[2];
+                    s[3] += d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                 }
                 s
             })
             .collect();
-        let mut m = [0.0; 3];
+        let mut m = [0.0; 4];
         for s in &sums {
-            for j in 0..3 {
+            for j in 0..4 {
                 m[j] += s[j];
             }
         }
-        // Mean relative to `o`.
+        if !m.iter().all(|v| v.is_finite()) {
+            // Name the offending point (or fail on an overflowing cloud).
+            check_points("sphere filter", points)?;
+            return Err(RoiError::Invalid(format!(
+                "sphere filter: coordinates too large, the sums overflow ({m:?})"
+            )));
+        }
         let mr = [m[0] / n, m[1] / n, m[2] / n];
         let center = [o[0] + mr[0], o[1] + mr[1], o[2] + mr[2]];
-        let sq: Vec<f64> = points
-            .par_chunks(CHUNK)
-            .map(|c| {
-                c.iter()
-                    .map(|p| {
-                        let d = [
-                            p[0] - o[0] - mr[0],
-                            p[1] - o[1] - mr[1],
-                            p[2] - o[2] - mr[2],
-                        ];
-                        d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-                    })
-                    .sum::<f64>()
-            })
-            .collect();
-        let sigma = (sq.iter().sum::<f64>() / n).sqrt();
+        let var = m[3] / n - (mr[0] * mr[0] + mr[1] * mr[1] + mr[2] * mr[2]);
+        let sigma = var.max(0.0).sqrt();
         Ok(Sphere { center, sigma, k })
     }
 
@@ -104,11 +105,7 @@ impl Sphere {
 
     /// The points inside, in input order.
     pub fn filter(&self, points: &[[f64; 3]]) -> Vec<[f64; 3]> {
-        points
-            .par_iter()
-            .filter(|p| self.contains(p))
-            .copied()
-            .collect()
+        crate::par_filter(points, |p| self.contains(p))
     }
 
     /// One flag per input point: inside or not.

@@ -21,7 +21,7 @@
 //! number of threads.
 
 use crate::error::{check_points, RoiError};
-use crate::obb::Obb2;
+use crate::obb::{Frame2, Obb2};
 use crate::sphere::Sphere;
 use crate::Result;
 use rayon::prelude::*;
@@ -157,39 +157,13 @@ pub struct View {
     pub points_in_image: usize,
 }
 
-/// Per-thread accumulator: counts and maximum depth per pixel.
-struct Acc {
-    count: Vec<u32>,
-    maxd: Vec<f64>,
-    n: usize,
-}
-
-impl Acc {
-    fn new(npix: usize, depth: bool) -> Acc {
-        Acc {
-            count: vec![0; npix],
-            maxd: if depth {
-                vec![f64::NEG_INFINITY; npix]
-            } else {
-                Vec::new()
-            },
-            n: 0,
-        }
-    }
-    fn merge(mut self, o: Acc) -> Acc {
-        for (a, b) in self.count.iter_mut().zip(&o.count) {
-            *a += *b;
-        }
-        for (a, b) in self.maxd.iter_mut().zip(&o.maxd) {
-            *a = a.max(*b);
-        }
-        self.n += o.n;
-        self
-    }
-}
-
 /// Rasterises `points` through `plane`, which maps a world point to `(a, b, depth)`
 /// or `None` to skip it.
+///
+/// The points are cut into one contiguous part per thread; each part bins into its
+/// own count (u32) and maximum-depth (f32, relative to `depth_range[0]`) buffers,
+/// which are then merged pixel-parallel. Integer sums and maxima do not depend on
+/// the split.
 fn rasterise<F>(
     points: &[[f64; 3]],
     map: ViewMap,
@@ -202,69 +176,91 @@ where
 {
     let npix = map.width * map.height;
     let want_d = opts.height_channel;
-    // Few large chunks: each costs one image-sized buffer.
-    let chunk = (points.len() / (4 * rayon::current_num_threads()).max(1)).max(1 << 16);
-    let acc = points
-        .par_chunks(chunk)
-        .fold(
-            || Acc::new(npix, want_d),
-            |mut acc, c| {
-                for p in c {
-                    if let Some([a, b, d]) = plane(p) {
-                        if let Some(i) = map.index_of(a, b) {
-                            acc.count[i] += 1;
-                            acc.n += 1;
-                            if want_d && d > acc.maxd[i] {
-                                acc.maxd[i] = d;
+    let lo = depth_range[0];
+    let parts = rayon::current_num_threads().clamp(1, 64);
+    let per = points.len().div_ceil(parts).max(1);
+    let accs: Vec<(Vec<u32>, Vec<f32>, usize)> = points
+        .par_chunks(per)
+        .map(|c| {
+            let mut count = vec![0u32; npix];
+            let mut maxd = if want_d {
+                vec![f32::NEG_INFINITY; npix]
+            } else {
+                Vec::new()
+            };
+            let mut n = 0usize;
+            for p in c {
+                if let Some([a, b, d]) = plane(p) {
+                    if let Some(i) = map.index_of(a, b) {
+                        count[i] += 1;
+                        n += 1;
+                        if want_d {
+                            let d = (d - lo) as f32;
+                            if d > maxd[i] {
+                                maxd[i] = d;
                             }
                         }
                     }
                 }
-                acc
-            },
-        )
-        .reduce_with(Acc::merge)
-        .unwrap_or_else(|| Acc::new(npix, want_d));
-    let max = acc.count.iter().copied().max().unwrap_or(0);
+            }
+            (count, maxd, n)
+        })
+        .collect();
+    let n: usize = accs.iter().map(|a| a.2).sum();
+    const PIX: usize = 1 << 14;
+    let mut count = vec![0u32; npix];
+    count.par_chunks_mut(PIX).enumerate().for_each(|(k, out)| {
+        let (off, len) = (k * PIX, out.len());
+        for a in &accs {
+            for (o, v) in out.iter_mut().zip(&a.0[off..off + len]) {
+                *o += *v;
+            }
+        }
+    });
+    let max = count.par_iter().copied().max().unwrap_or(0);
     let density: Vec<f32> = if max == 0 {
         vec![0.0; npix]
     } else if opts.log_density {
         let l = (1.0 + max as f64).ln();
-        acc.count
+        count
             .par_iter()
             .map(|&c| ((1.0 + c as f64).ln() / l) as f32)
             .collect()
     } else {
-        acc.count
+        count
             .par_iter()
             .map(|&c| (c as f64 / max as f64) as f32)
             .collect()
     };
     let height = want_d.then(|| {
-        let (lo, hi) = (depth_range[0], depth_range[1]);
-        let span = if hi > lo { hi - lo } else { 1.0 };
-        acc.maxd
-            .par_iter()
-            .zip(acc.count.par_iter())
-            .map(|(&d, &c)| {
-                if c == 0 {
-                    0.0
-                } else {
-                    ((d - lo) / span).clamp(0.0, 1.0) as f32
+        let span = depth_range[1] - lo;
+        let span = if span > 0.0 { span } else { 1.0 };
+        let mut h = vec![0.0f32; npix];
+        h.par_chunks_mut(PIX).enumerate().for_each(|(k, out)| {
+            let off = k * PIX;
+            for (j, o) in out.iter_mut().enumerate() {
+                let i = off + j;
+                if count[i] > 0 {
+                    let d = accs
+                        .iter()
+                        .map(|a| a.1[i])
+                        .fold(f32::NEG_INFINITY, f32::max);
+                    *o = (d as f64 / span).clamp(0.0, 1.0) as f32;
                 }
-            })
-            .collect()
+            }
+        });
+        h
     });
     View {
         map,
         density,
         height,
         depth_range,
-        points_in_image: acc.n,
+        points_in_image: n,
     }
 }
 
-/// Min and max of coordinate `j` over `points`.
+/// Min and max of `f` over `points`.
 fn range_of(points: &[[f64; 3]], f: impl Fn(&[f64; 3]) -> f64 + Sync) -> [f64; 2] {
     points
         .par_iter()
@@ -342,7 +338,8 @@ pub fn front_view(
     check_points("front view", points)?;
     footprint.validate()?;
     let fp = *footprint;
-    let inside = |p: &[f64; 3]| fp.contains_xy(p[0], p[1]);
+    let frame = Frame2::new(&fp);
+    let inside = |p: &[f64; 3]| frame.contains_xy(p[0], p[1]);
     let zr = match z_range {
         Some(z) => z,
         None => points
@@ -372,8 +369,8 @@ pub fn front_view(
         0.02,
     )?;
     let v = rasterise(points, map, opts, [-0.5 * fp.dy, 0.5 * fp.dy], |p| {
-        let l = fp.xy_to_local(p[0], p[1]);
-        (l[0].abs() <= 0.5 * fp.dx && l[1].abs() <= 0.5 * fp.dy).then_some([l[0], p[2], l[1]])
+        let l = frame.local_xy(p[0], p[1]);
+        frame.inside_local(l).then_some([l[0], p[2], l[1]])
     });
     if v.points_in_image == 0 {
         return Err(RoiError::Empty {
