@@ -164,6 +164,15 @@ impl Node {
 }
 
 impl SimilarParams {
+    /// Reads similar parameters from JSON text (`{"type": "reflect", ...}`).
+    pub fn from_json_str(s: &str) -> Result<SimilarParams> {
+        let v: Value = serde_json::from_str(s).map_err(|e| TreeError::Syntax {
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        })?;
+        similar_from_value(&v, "$")
+    }
     /// Reads similar parameters from their JSON object form.
     pub fn from_json_value(v: &Value) -> Result<SimilarParams> {
         similar_from_value(v, "$")
