@@ -9,12 +9,15 @@
 //!   [`GlbOptions::recenter`] is on), so f32 keeps millimetres even for
 //!   UTM-sized coordinates; `origin` is stored exactly (f64) in the root's extras.
 //! * one child node per component, in component order, named
-//!   `"<family> <tree path>[#copies]"` ([`crate::node_name`]), with `extras`:
-//!   `{"id", "name", "kind", "family", "path", "copy", "parameters", "length",
-//!   "volume"}` (`name` repeats the node name: some loaders, three.js among them,
-//!   rewrite node names)
-//!   (parameters in world metres: cuboid `a, b, w, h`; cylinder `a, b, r`; irregular
-//!   `bbox, resolution, placement`).
+//!   `"<family> <tree path>[#copies]"` ([`crate::node_name`]), with `extras`
+//!   `{"id", "kind", "family", "path", "copy"?, "parameters"}`: `id` is the
+//!   component id (the row of components.csv), `copy` the similar-copy indices
+//!   (absent when the leaf has no similar node above it), `parameters` the DESIGN.md
+//!   vector in world metres rounded to micrometres — cuboid
+//!   `[ax, ay, az, bx, by, bz, w, h]`, cylinder `[ax, ay, az, bx, by, bz, r]`,
+//!   irregular `{"bbox": {min, max}, "resolution", "placement"}`. Length and volume
+//!   are in components.csv. [`NodeExtras::Compact`] leaves out `id` and
+//!   `parameters` for very large models.
 //! * cuboids and cylinders reference ONE unit geometry per kind (unit cuboid
 //!   `[-½, ½]² × [0, 1]`, unit cylinder radius 1, `z ∈ [0, 1]`), placed by the node's
 //!   TRS: rotation = the section frame `(u, v, d)` of
@@ -26,7 +29,7 @@
 //! * one material per family (metallic 0, roughness 0.8, colour
 //!   [`crate::family_color`]).
 
-use crate::model::{check_component, irregular_mesh, length, node_name, volume};
+use crate::model::{check_component, irregular_mesh, node_name};
 use crate::{ExportError, Result};
 use bridgerecon_geom::primitives::section_frame;
 use bridgerecon_tree::{Component, ComponentKind, Shape};
@@ -36,9 +39,23 @@ use json::Index;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// How much each component node's `extras` carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NodeExtras {
+    /// `{"id", "kind", "family", "path", "copy"?, "parameters"}` (the default).
+    #[default]
+    Full,
+    /// `{"kind", "family", "path", "copy"?}`: about 30 % smaller files for very
+    /// large models. The parameters follow exactly from the node's TRS (see the
+    /// module docs) and are in components.csv; node `i` is component `i`.
+    Compact,
+}
+
 /// Options for [`glb_bytes`] / [`write_glb`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct GlbOptions {
+    /// What each component node's `extras` carries (default [`NodeExtras::Full`]).
+    pub extras: NodeExtras,
     /// Sides of the unit cylinder (≥ 3; default 24).
     pub cylinder_segments: usize,
     /// Store positions relative to the components' bounding-box centre, with the
@@ -51,6 +68,7 @@ pub struct GlbOptions {
 impl Default for GlbOptions {
     fn default() -> Self {
         GlbOptions {
+            extras: NodeExtras::Full,
             cylinder_segments: 24,
             recenter: true,
             generator: format!("bridgerecon-export {}", env!("CARGO_PKG_VERSION")),
@@ -269,28 +287,48 @@ fn rotation_quaternion(u: [f64; 3], v: [f64; 3], d: [f64; 3]) -> [f32; 4] {
     let q = nalgebra::UnitQuaternion::from_rotation_matrix(&r);
     let c = q.coords; // (i, j, k, w)
     let n = c.norm();
-    [
-        (c[0] / n) as f32,
-        (c[1] / n) as f32,
-        (c[2] / n) as f32,
-        (c[3] / n) as f32,
-    ]
+    // 7 decimals: unit length to ~1e-7, and short JSON.
+    let r = |x: f64| ((x / n) * 1e7).round() as f32 / 1e7;
+    [r(c[0]), r(c[1]), r(c[2]), r(c[3])]
 }
 
 fn arr(v: nalgebra::Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
+/// Rounds to micrometres (extras only: keeps the JSON small, far below any
+/// reconstruction's accuracy).
+fn um(v: f64) -> f64 {
+    (v * 1e6).round() / 1e6
+}
+
 fn parameters(shape: &Shape) -> serde_json::Value {
     match shape {
-        Shape::Cuboid(q) => serde_json::json!({"a": q.a, "b": q.b, "w": q.w, "h": q.h}),
-        Shape::Cylinder(y) => serde_json::json!({"a": y.a, "b": y.b, "r": y.r}),
+        Shape::Cuboid(q) => serde_json::json!(q.to_vec8().map(um)),
+        Shape::Cylinder(y) => serde_json::json!(y.to_vec7().map(um)),
         Shape::Irregular(g) => serde_json::json!({
             "bbox": {"min": g.bbox.min, "max": g.bbox.max},
             "resolution": g.resolution,
             "placement": g.placement.to_matrix4(),
         }),
     }
+}
+
+fn node_extras(c: &Component, level: NodeExtras) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    if level == NodeExtras::Full {
+        m.insert("id".into(), c.id.into());
+    }
+    m.insert("kind".into(), c.kind.name().into());
+    m.insert("family".into(), c.family.clone().into());
+    m.insert("path".into(), c.path.clone().into());
+    if !c.copy.is_empty() {
+        m.insert("copy".into(), serde_json::json!(c.copy));
+    }
+    if level == NodeExtras::Full {
+        m.insert("parameters".into(), parameters(&c.world));
+    }
+    serde_json::Value::Object(m)
 }
 
 fn raw(v: &serde_json::Value) -> json::extras::Extras {
@@ -368,17 +406,7 @@ pub fn glb_bytes(components: &[Component], opts: &GlbOptions) -> Result<Vec<u8>>
         let material = materials[c.family.as_str()];
         let mut node = json::Node {
             name: Some(node_name(c)),
-            extras: raw(&serde_json::json!({
-                "id": c.id,
-                "name": node_name(c),
-                "kind": c.kind.name(),
-                "family": c.family,
-                "path": c.path,
-                "copy": c.copy,
-                "parameters": parameters(&c.world),
-                "length": length(&c.world),
-                "volume": volume(&c.world),
-            })),
+            extras: raw(&node_extras(c, opts.extras)),
             ..Default::default()
         };
         match &c.world {

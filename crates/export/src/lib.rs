@@ -28,7 +28,7 @@ mod table;
 mod viewer;
 
 pub use error::{ExportError, Result};
-pub use glb::{glb_bytes, write_glb, GlbOptions};
+pub use glb::{glb_bytes, write_glb, GlbOptions, NodeExtras};
 pub use mesh_files::{write_obj, write_ply};
 pub use model::{
     check_component, check_name, component_mesh, family_color, name_from_bytes, node_name, volume,

@@ -70,6 +70,14 @@ fn every_glb_passes_the_khronos_validator() {
                 ..GlbOptions::default()
             },
         ),
+        (
+            "sample_compact",
+            sample_components(),
+            GlbOptions {
+                extras: NodeExtras::Compact,
+                ..GlbOptions::default()
+            },
+        ),
         ("empty", vec![], GlbOptions::default()),
         ("many", many_components(500), GlbOptions::default()),
     ];

@@ -125,7 +125,24 @@ fn glb_structure_shared_meshes_names_and_extras() {
         assert_eq!(x["kind"], c.kind.name());
         assert_eq!(x["family"], c.family.as_str());
         assert_eq!(x["path"], c.path.as_str());
-        assert!((f(&x["volume"]) - volume(&c.world)).abs() < 1e-9);
+        let want: Vec<f64> = match &c.world {
+            Shape::Cuboid(q) => q.to_vec8().to_vec(),
+            Shape::Cylinder(y) => y.to_vec7().to_vec(),
+            Shape::Irregular(_) => vec![],
+        };
+        if !want.is_empty() {
+            let got: Vec<f64> = x["parameters"]
+                .as_array()
+                .expect("vec")
+                .iter()
+                .map(f)
+                .collect();
+            assert_eq!(got.len(), want.len());
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() <= 5e-7, "{g} vs {w}");
+            }
+        }
+        assert_eq!(x.get("copy").is_some(), !c.copy.is_empty());
     }
     let names: std::collections::HashSet<&str> = nodes
         .iter()

@@ -118,8 +118,13 @@ function main() {
 
       const meshes = [];
       const families = new Map();
+      // three.js sanitises node names ("/" and "." are dropped); keep the file's.
+      const assoc = gltf.parser.associations;
+      const jsonNodes = gltf.parser.json.nodes || [];
       root.traverse((o) => {
         if (o.isMesh) {
+          const a = assoc.get(o);
+          if (a && a.nodes !== undefined && jsonNodes[a.nodes]) o.userData.name = jsonNodes[a.nodes].name;
           meshes.push(o);
           const fam = (o.userData && o.userData.family) || o.material.name || 'component';
           if (!families.has(fam)) families.set(fam, o.material.color ? o.material.color.getHexString() : '888888');
