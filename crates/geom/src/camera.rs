@@ -261,7 +261,7 @@ impl Camera {
     /// Camera-frame point → pixel. `None` when the point is not in front of the
     /// camera (`z <= 0` or non-finite).
     pub fn cam_to_pixel(&self, p: [f64; 3]) -> Option<[f64; 2]> {
-        if !(p[2] > 0.0) || !p[2].is_finite() {
+        if p[2].is_nan() || p[2] <= 0.0 || !p[2].is_finite() {
             return None;
         }
         Some(self.normalized_to_pixel([p[0] / p[2], p[1] / p[2]]))

@@ -299,7 +299,7 @@ pub fn chamfer(a: &[[f64; 3]], b: &[[f64; 3]], opts: &ChamferOptions) -> Result<
             )));
         }
     }
-    if let Some(t) = opts.thresholds.iter().find(|t| !(**t >= 0.0)) {
+    if let Some(t) = opts.thresholds.iter().find(|t| t.is_nan() || **t < 0.0) {
         return Err(GeomError::Invalid(format!(
             "Chamfer: F-score threshold {t} must be a non-negative number"
         )));

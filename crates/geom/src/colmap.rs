@@ -230,7 +230,7 @@ impl Reconstruction {
             let mut points2d = Vec::new();
             if let Some((ln2, pl)) = it.next() {
                 let p: Vec<&str> = pl.split_whitespace().collect();
-                if p.len() % 3 != 0 {
+                if !p.len().is_multiple_of(3) {
                     return Err(at(
                         ln2,
                         format!(
@@ -270,7 +270,7 @@ impl Reconstruction {
         for (ln, line) in text_lines(&path)? {
             let at = |m: String| GeomError::parse(&path, format!("line {ln}"), m);
             let t: Vec<&str> = line.split_whitespace().collect();
-            if t.len() < 8 || (t.len() - 8) % 2 != 0 {
+            if t.len() < 8 || !(t.len() - 8).is_multiple_of(2) {
                 return Err(at(format!(
                     "expected POINT3D_ID X Y Z R G B ERROR TRACK[] (pairs), found {} fields",
                     t.len()

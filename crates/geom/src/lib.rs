@@ -16,6 +16,8 @@
 //! COLMAP quaternions are world-to-camera, stored `qw qx qy qz`; pixel centres are at
 //! `+0.5` (COLMAP convention: the top-left pixel's centre is `(0.5, 0.5)`).
 
+#![cfg_attr(test, allow(clippy::unwrap_used))]
+
 pub mod camera;
 pub mod chamfer;
 pub mod colmap;

@@ -21,7 +21,7 @@ pub fn sample_surface(mesh: &TriMesh, n: usize, seed: u64) -> Result<Vec<[f64; 3
         acc += mesh.triangle_area(f);
         cdf.push(acc);
     }
-    if !(acc > 0.0) {
+    if acc.is_nan() || acc <= 0.0 {
         return Err(GeomError::Invalid(
             "cannot sample a mesh with zero surface area".into(),
         ));
