@@ -82,23 +82,27 @@ impl PinholeBuffer {
 
 const NEAR: f64 = 0.5;
 
-fn clip_near(v: &[(V3, f32); 3]) -> Vec<(V3, f32)> {
-    let mut out = Vec::with_capacity(4);
+/// Clips a triangle against `z >= NEAR`: up to 4 vertices, returned with their count.
+fn clip_near(v: &[(V3, f32); 3]) -> ([(V3, f32); 4], usize) {
+    let mut out = [([0.0; 3], 0f32); 4];
+    let mut n = 0;
     for k in 0..3 {
         let (p, s) = v[k];
         let (q, t) = v[(k + 1) % 3];
         let pin = p[2] >= NEAR;
         let qin = q[2] >= NEAR;
-        if pin {
-            out.push((p, s));
+        if pin && n < 4 {
+            out[n] = (p, s);
+            n += 1;
         }
-        if pin != qin {
+        if pin != qin && n < 4 {
             let a = (NEAR - p[2]) / (q[2] - p[2]);
             let x = [p[0] + a * (q[0] - p[0]), p[1] + a * (q[1] - p[1]), NEAR];
-            out.push((x, s + a as f32 * (t - s)));
+            out[n] = (x, s + a as f32 * (t - s));
+            n += 1;
         }
     }
-    out
+    (out, n)
 }
 
 /// Rasterises `scene` seen by the world-to-camera pose `image` through a pinhole.
@@ -139,12 +143,12 @@ pub fn render_pinhole(
         if v.iter().all(|(p, _)| p[2] < NEAR) {
             continue;
         }
-        let poly = if v.iter().all(|(p, _)| p[2] >= NEAR) {
-            v.to_vec()
+        let (poly, n) = if v.iter().all(|(p, _)| p[2] >= NEAR) {
+            ([v[0], v[1], v[2], v[2]], 3)
         } else {
             clip_near(&v)
         };
-        for k in 1..poly.len().saturating_sub(1) {
+        for k in 1..n.saturating_sub(1) {
             raster_tri(
                 [poly[0], poly[k], poly[k + 1]],
                 (fx, fy, cx, cy),
@@ -171,10 +175,8 @@ fn raster_tri(
     inv: &mut [f32],
     grey: &mut [f32],
 ) {
-    let s: Vec<[f64; 3]> = v
-        .iter()
-        .map(|(p, _)| [fx * p[0] / p[2] + cx, fy * p[1] / p[2] + cy, 1.0 / p[2]])
-        .collect();
+    let s: [[f64; 3]; 3] =
+        v.map(|(p, _)| [fx * p[0] / p[2] + cx, fy * p[1] / p[2] + cy, 1.0 / p[2]]);
     let area =
         (s[1][0] - s[0][0]) * (s[2][1] - s[0][1]) - (s[2][0] - s[0][0]) * (s[1][1] - s[0][1]);
     if area.abs() <= 1e-12 || !area.is_finite() {
@@ -207,16 +209,32 @@ fn raster_tri(
     if minx >= maxx || miny >= maxy {
         return;
     }
-    let (x0, x1, y0, y1) = (minx as usize, maxx as usize, miny as usize, maxy as usize);
+    let (y0, y1) = (miny as usize, maxy as usize);
     let ia = 1.0 / area;
     for j in y0..y1 {
         let py = j as f64 + 0.5;
-        for i in x0..x1 {
+        // the triangle's span on this scanline (edges crossed by y = py)
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (a, b) in [(s[0], s[1]), (s[1], s[2]), (s[2], s[0])] {
+            let (ya, yb) = (a[1].min(b[1]), a[1].max(b[1]));
+            if py < ya || py > yb || yb <= ya {
+                continue;
+            }
+            let x = a[0] + (py - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+        if lo > hi {
+            continue;
+        }
+        let i0 = (lo - 0.5).ceil().max(minx) as usize;
+        let i1 = ((hi - 0.5).floor() + 1.0).min(maxx).max(0.0) as usize;
+        for i in i0..i1 {
             let px = i as f64 + 0.5;
             let w0 = ((s[1][0] - px) * (s[2][1] - py) - (s[2][0] - px) * (s[1][1] - py)) * ia;
             let w1 = ((s[2][0] - px) * (s[0][1] - py) - (s[0][0] - px) * (s[2][1] - py)) * ia;
             let w2 = 1.0 - w0 - w1;
-            if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+            if w0 < -1e-9 || w1 < -1e-9 || w2 < -1e-9 {
                 continue;
             }
             let iz = (w0 * s[0][2] + w1 * s[1][2] + w2 * s[2][2]) as f32;

@@ -211,27 +211,56 @@ fn sample_triangles(tris: &[[V3; 3]], n: usize, rng: &mut ChaCha8Rng) -> Vec<(V3
         .collect()
 }
 
+/// An image pose with its rotation matrix precomputed (row-major) and its centre.
+pub(crate) struct Pose {
+    r: [[f64; 3]; 3],
+    t: V3,
+    c: V3,
+}
+
+impl Pose {
+    pub(crate) fn new(img: &Image) -> Pose {
+        let m = img.rotation();
+        Pose {
+            r: [
+                [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+                [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+                [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+            ],
+            t: img.tvec,
+            c: img.center(),
+        }
+    }
+    fn to_cam(&self, p: V3) -> V3 {
+        let r = &self.r;
+        [
+            r[0][0] * p[0] + r[0][1] * p[1] + r[0][2] * p[2] + self.t[0],
+            r[1][0] * p[0] + r[1][1] * p[1] + r[1][2] * p[2] + self.t[1],
+            r[2][0] * p[0] + r[2][1] * p[1] + r[2][2] * p[2] + self.t[2],
+        ]
+    }
+}
+
 /// The world cameras that see `p`: visibility by depth map and inside the distorted
 /// image. Returns `(image index, distance)`.
-fn seen_by(p: V3, images: &[Image], cam: &Camera, vis: &[PinholeBuffer]) -> Vec<(usize, f64)> {
+fn seen_by(p: V3, poses: &[Pose], cam: &Camera, vis: &[PinholeBuffer]) -> Vec<(usize, f64)> {
     let mut out = Vec::new();
-    for (k, (img, buf)) in images.iter().zip(vis).enumerate() {
-        let pc = img.world_to_cam(p);
+    for (k, (pose, buf)) in poses.iter().zip(vis).enumerate() {
+        let pc = pose.to_cam(p);
         if pc[2] <= 0.5 {
-            continue;
-        }
-        let Some(px) = cam.cam_to_pixel(pc) else {
-            continue;
-        };
-        if !(px[0] >= 0.0 && px[1] >= 0.0 && px[0] < cam.width as f64 && px[1] < cam.height as f64)
-        {
             continue;
         }
         let Some(q) = buf.project(pc) else { continue };
         let Some(d) = buf.depth_at(q) else { continue };
         // tolerance: 1.5 % of the depth (a pixel's footprint at grazing angles) + 0.5 m
-        if pc[2] <= d as f64 * 1.015 + 0.5 {
-            out.push((k, dist(p, img.center())));
+        if pc[2] > d as f64 * 1.015 + 0.5 {
+            continue;
+        }
+        let Some(px) = cam.cam_to_pixel(pc) else {
+            continue;
+        };
+        if px[0] >= 0.0 && px[1] >= 0.0 && px[0] < cam.width as f64 && px[1] < cam.height as f64 {
+            out.push((k, dist(p, pose.c)));
         }
     }
     out
@@ -360,12 +389,13 @@ pub fn generate_sample(seed: u64, opts: &SynthOptions) -> Result<Sample> {
         .collect();
 
     // dense bridge points
+    let poses: Vec<Pose> = images.iter().map(Pose::new).collect();
     let bridge_tris = &scene.tris[..n_bridge_tris];
     let raw = sample_triangles(bridge_tris, opts.dense_samples, &mut rng);
     let gt_points: Vec<V3> = raw.iter().map(|r| r.0).collect();
     let seen: Vec<Vec<(usize, f64)>> = gt_points
         .par_iter()
-        .map(|&p| seen_by(p, &images, &camera, &vis))
+        .map(|&p| seen_by(p, &poses, &camera, &vis))
         .collect();
     let d_near = seen
         .iter()
@@ -498,7 +528,7 @@ pub fn generate_sample(seed: u64, opts: &SynthOptions) -> Result<Sample> {
     }
     let tracks: Vec<Vec<(usize, f64)>> = candidates
         .par_iter()
-        .map(|(p, _)| seen_by(*p, &images, &camera, &vis))
+        .map(|(p, _)| seen_by(*p, &poses, &camera, &vis))
         .collect();
     let mut pid = 1u64;
     for ((p, rgb), tr) in candidates.iter().zip(&tracks) {

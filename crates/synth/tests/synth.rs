@@ -285,10 +285,7 @@ fn every_cropped_point_lands_in_the_mask() {
             }
         }
         assert!(inside > 0);
-        assert!(
-            v.mask.contains(&0),
-            "a mask must not be all foreground"
-        );
+        assert!(v.mask.contains(&0), "a mask must not be all foreground");
     }
 }
 
