@@ -1,0 +1,490 @@
+//! Bindings for bridgerecon-roi: sphere filter, bird / front views, the 7-DoF box
+//! (crop, inside, bridge-local frame, IoU, loss), the classical box estimate and mask
+//! splatting. Training calls exactly these kernels, so a view or mask rasterised for
+//! training is byte-for-byte the one rasterised at inference.
+//!
+//! Conventions: points are (N, 3) float32/float64 world metres; boxes are
+//! `[tx, ty, rz, dx, dy, tz, dz]` (centre, yaw about z in radians, full extents);
+//! images are float32 in [0, 1], row-major (H, W) or (C, H, W). Every call releases
+//! the GIL for its kernel.
+
+use crate::errors;
+use crate::geom::points_arg;
+use bridgerecon_geom::camera::{Camera, CameraModel};
+use bridgerecon_roi as roi;
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyUserWarning;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use roi::{Obb2, Obb7, RasterOptions, RoiError, Sphere, View};
+
+/// Maps a roi error onto the exception tree.
+fn err(e: RoiError) -> PyErr {
+    match e {
+        RoiError::Geom(g) => errors::geom(g),
+        other => errors::invalid(other.to_string()),
+    }
+}
+
+fn points_out<'py>(py: Python<'py>, pts: &[[f64; 3]]) -> PyResult<Bound<'py, PyAny>> {
+    let flat: Vec<f64> = pts.iter().flatten().copied().collect();
+    Ok(PyArray1::from_vec(py, flat)
+        .reshape([pts.len(), 3])?
+        .into_any())
+}
+
+fn obb7_arg(v: Vec<f64>) -> PyResult<Obb7> {
+    Obb7::from_slice(&v).map_err(err)
+}
+
+fn view_dict<'py>(py: Python<'py>, v: &View) -> PyResult<Bound<'py, PyDict>> {
+    let (h, w) = (v.map.height, v.map.width);
+    let mut flat = v.density.clone();
+    let channels = if let Some(hc) = &v.height {
+        flat.extend_from_slice(hc);
+        2
+    } else {
+        1
+    };
+    let d = PyDict::new(py);
+    d.set_item(
+        "image",
+        PyArray1::from_vec(py, flat).reshape([channels, h, w])?,
+    )?;
+    let m = PyDict::new(py);
+    m.set_item("origin", v.map.origin.to_vec())?;
+    m.set_item("pixel_size", v.map.pixel_size)?;
+    m.set_item("width", w)?;
+    m.set_item("height", h)?;
+    d.set_item("map", m)?;
+    d.set_item("depth_range", v.depth_range.to_vec())?;
+    d.set_item("points_in_image", v.points_in_image)?;
+    Ok(d)
+}
+
+/// sphere_filter(points, k=1.0) -> dict(points=(M,3) f64, keep=(N,) bool, center=(3,), sigma, k, radius)
+///
+/// Keeps the points with ‖p − μ‖ < kσ, σ the RMS distance to the mean μ.
+#[pyfunction]
+#[pyo3(signature = (points, k = 1.0))]
+fn sphere_filter<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    k: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let pts = points_arg(points, "points")?;
+    let (s, kept, keep) = py
+        .detach(|| {
+            roi::sphere_filter(&pts, k).map(|(s, kept)| {
+                let keep = s.mask(&pts);
+                (s, kept, keep)
+            })
+        })
+        .map_err(err)?;
+    let d = PyDict::new(py);
+    d.set_item("points", points_out(py, &kept)?)?;
+    d.set_item("keep", PyArray1::from_vec(py, keep))?;
+    d.set_item("center", PyArray1::from_vec(py, s.center.to_vec()))?;
+    d.set_item("sigma", s.sigma)?;
+    d.set_item("k", s.k)?;
+    d.set_item("radius", s.radius())?;
+    Ok(d)
+}
+
+fn sphere_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Sphere>> {
+    let Some(o) = obj else { return Ok(None) };
+    if o.is_none() {
+        return Ok(None);
+    }
+    let d = o
+        .cast::<PyDict>()
+        .map_err(|_| errors::invalid("sphere: expected the dict returned by sphere_filter"))?;
+    let get = |k: &str| -> PyResult<Bound<'_, PyAny>> {
+        d.get_item(k)?
+            .ok_or_else(|| errors::invalid(format!("sphere: missing key {k:?}")))
+    };
+    let c: Vec<f64> = get("center")?.extract()?;
+    if c.len() != 3 {
+        return Err(errors::invalid("sphere: center must have 3 values"));
+    }
+    Ok(Some(Sphere {
+        center: [c[0], c[1], c[2]],
+        sigma: get("sigma")?.extract()?,
+        k: get("k")?.extract()?,
+    }))
+}
+
+/// bird_view(points, width=1024, height=1024, *, sphere=None, height_channel=False, log_density=False) -> dict
+///
+/// Projects along world z. Returns `image` (C, H, W) float32 in [0, 1] (channel 0:
+/// density = count / max count; channel 1, if asked: highest z per pixel over
+/// `depth_range`), `map` (`origin` = world (x, y) of the top-left image corner,
+/// `pixel_size` metres; x = origin[0] + u·s, y = origin[1] − v·s for continuous pixel
+/// (u, v), pixel centres at +0.5), `depth_range`, `points_in_image`. With `sphere` (the
+/// dict from sphere_filter) the image covers the sphere's square; otherwise the
+/// points' bounds with a 2 % margin.
+#[pyfunction]
+#[pyo3(signature = (points, width = 1024, height = 1024, *, sphere = None, height_channel = false, log_density = false))]
+fn bird_view<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    width: usize,
+    height: usize,
+    sphere: Option<&Bound<'py, PyAny>>,
+    height_channel: bool,
+    log_density: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let pts = points_arg(points, "points")?;
+    let s = sphere_arg(sphere)?;
+    let opts = RasterOptions {
+        width,
+        height,
+        height_channel,
+        log_density,
+    };
+    let v = py
+        .detach(|| roi::bird_view(&pts, s.as_ref(), &opts))
+        .map_err(err)?;
+    view_dict(py, &v)
+}
+
+/// front_view(points, footprint, width=1024, height=1024, *, z_range=None, height_channel=False, log_density=False) -> dict
+///
+/// The points inside the 2D box `footprint` = [tx, ty, rz, dx, dy], projected along
+/// the box's local y onto (x_local, z): `map` relates pixels to (x_local metres
+/// along the box from its centre, z metres). Channel 1: largest local y over
+/// [−dy/2, dy/2]. `z_range` defaults to the z range of the points inside.
+#[pyfunction]
+#[pyo3(signature = (points, footprint, width = 1024, height = 1024, *, z_range = None, height_channel = false, log_density = false))]
+#[allow(clippy::too_many_arguments)]
+fn front_view<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    footprint: Vec<f64>,
+    width: usize,
+    height: usize,
+    z_range: Option<[f64; 2]>,
+    height_channel: bool,
+    log_density: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let pts = points_arg(points, "points")?;
+    let fp = Obb2::from_slice(&footprint).map_err(err)?;
+    let opts = RasterOptions {
+        width,
+        height,
+        height_channel,
+        log_density,
+    };
+    let v = py
+        .detach(|| roi::front_view(&pts, &fp, z_range, &opts))
+        .map_err(err)?;
+    view_dict(py, &v)
+}
+
+/// obb_crop(points, obb) -> (M, 3) f64: the points inside the closed box, input order.
+#[pyfunction]
+fn obb_crop<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts = points_arg(points, "points")?;
+    let b = obb7_arg(obb)?;
+    let out = py.detach(|| b.crop(&pts));
+    points_out(py, &out)
+}
+
+/// obb_inside(points, obb) -> (N,) bool.
+#[pyfunction]
+fn obb_inside<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts = points_arg(points, "points")?;
+    let b = obb7_arg(obb)?;
+    let out = py.detach(|| b.inside(&pts));
+    Ok(PyArray1::from_vec(py, out).into_any())
+}
+
+/// obb_to_local(points, obb) -> (N, 3) f64: world metres to the bridge-local normalised
+/// frame (origin at the box centre, x along the box, z up, scaled by 1/dz).
+#[pyfunction]
+fn obb_to_local<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts = points_arg(points, "points")?;
+    let b = obb7_arg(obb)?;
+    let out = py.detach(|| b.points_to_local(&pts));
+    points_out(py, &out)
+}
+
+/// obb_to_world(points, obb) -> (N, 3) f64: the inverse of obb_to_local.
+#[pyfunction]
+fn obb_to_world<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts = points_arg(points, "points")?;
+    let b = obb7_arg(obb)?;
+    let out = py.detach(|| b.points_to_world(&pts));
+    points_out(py, &out)
+}
+
+/// Rows of a (N, k) float64 array, or one row from a 1-D sequence; `true` when batched.
+fn rows_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<Vec<f64>>, bool)> {
+    if let Ok(a) = obj.extract::<PyReadonlyArray2<'_, f64>>() {
+        let s = a.shape().to_vec();
+        let flat: Vec<f64> = a.as_array().iter().copied().collect();
+        let k = s[1].max(1);
+        return Ok((flat.chunks(k).map(<[f64]>::to_vec).collect(), true));
+    }
+    let v: Vec<f64> = obj.extract().map_err(|_| {
+        errors::invalid(format!(
+            "{what}: expected a sequence of floats or a (N, k) float64 array"
+        ))
+    })?;
+    Ok((vec![v], false))
+}
+
+fn scalar_or_batch<'py>(
+    py: Python<'py>,
+    v: Vec<f64>,
+    batched: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    if batched {
+        Ok(PyArray1::from_vec(py, v).into_any())
+    } else {
+        Ok(v.first()
+            .copied()
+            .unwrap_or(f64::NAN)
+            .into_pyobject(py)?
+            .into_any())
+    }
+}
+
+/// obb_iou(a, b) -> float | (N,) f64: exact 3D IoU of yawed boxes (7,) or batches (N, 7).
+#[pyfunction]
+fn obb_iou<'py>(
+    py: Python<'py>,
+    a: &Bound<'py, PyAny>,
+    b: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (ra, ba) = rows_arg(a, "a")?;
+    let (rb, bb) = rows_arg(b, "b")?;
+    if ra.len() != rb.len() {
+        return Err(errors::invalid(format!(
+            "obb_iou: {} boxes in a, {} in b",
+            ra.len(),
+            rb.len()
+        )));
+    }
+    let out = py
+        .detach(|| -> roi::Result<Vec<f64>> {
+            ra.iter()
+                .zip(&rb)
+                .map(|(x, y)| Obb7::from_slice(x)?.iou(&Obb7::from_slice(y)?))
+                .collect()
+        })
+        .map_err(err)?;
+    scalar_or_batch(py, out, ba || bb)
+}
+
+/// obb_loss(pred, gt) -> float | (N,) f64: the paper's ‖(pred − gt) / gt‖₂ per box, any
+/// parameter count (5: bird step, 2: front step, 7: whole box).
+#[pyfunction]
+fn obb_loss<'py>(
+    py: Python<'py>,
+    pred: &Bound<'py, PyAny>,
+    gt: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (rp, bp) = rows_arg(pred, "pred")?;
+    let (rg, bg) = rows_arg(gt, "gt")?;
+    if rp.len() != rg.len() {
+        return Err(errors::invalid(format!(
+            "obb_loss: {} predictions, {} ground truths",
+            rp.len(),
+            rg.len()
+        )));
+    }
+    let out: Vec<f64> = rp
+        .iter()
+        .zip(&rg)
+        .map(|(p, g)| roi::obb_loss(p, g))
+        .collect::<roi::Result<_>>()
+        .map_err(err)?;
+    scalar_or_batch(py, out, bp || bg)
+}
+
+/// estimate_obb_classical(points, *, k=None, xy_trim=0.0, z_quantiles=(0.001, 0.999)) -> (7,) f64
+///
+/// Minimum-area rectangle of the (x, y) hull (rotating calipers) and z quantiles;
+/// canonical (dx >= dy, rz in (−π/2, π/2]). With `k`, the sphere filter runs first.
+#[pyfunction]
+#[pyo3(signature = (points, *, k = None, xy_trim = 0.0, z_quantiles = (0.001, 0.999)))]
+fn estimate_obb_classical<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    k: Option<f64>,
+    xy_trim: f64,
+    z_quantiles: (f64, f64),
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts = points_arg(points, "points")?;
+    let est = roi::ClassicalEstimator {
+        xy_trim,
+        z_quantiles: [z_quantiles.0, z_quantiles.1],
+    };
+    let b = py
+        .detach(|| match k {
+            Some(k) => roi::sphere_filter(&pts, k).and_then(|(_, kept)| est.estimate(&kept)),
+            None => est.estimate(&pts),
+        })
+        .map_err(err)?;
+    Ok(PyArray1::from_vec(py, b.to_array().to_vec()).into_any())
+}
+
+/// A view from a dict with `model`, `width`, `height`, `params`, `qvec` (qw, qx, qy, qz,
+/// world-to-camera), `tvec` and optionally `name` (the keys of read_colmap's camera
+/// and image dicts merged).
+fn view_arg(obj: &Bound<'_, PyAny>, index: usize) -> PyResult<roi::CameraView> {
+    let d = obj.cast::<PyDict>().map_err(|_| {
+        errors::invalid(format!(
+            "view {index}: expected a dict with model, width, height, params, qvec, tvec"
+        ))
+    })?;
+    let get = |k: &str| -> PyResult<Bound<'_, PyAny>> {
+        d.get_item(k)?
+            .ok_or_else(|| errors::invalid(format!("view {index}: missing key {k:?}")))
+    };
+    let name: String = match d.get_item("name")? {
+        Some(n) => n.extract()?,
+        None => format!("view {index}"),
+    };
+    let model: String = get("model")?.extract()?;
+    let m = CameraModel::from_name(&model).ok_or_else(|| {
+        let names: Vec<&str> = CameraModel::all().iter().map(|m| m.name()).collect();
+        errors::invalid(format!(
+            "view {name:?}: unknown camera model {model:?}; supported: {}",
+            names.join(", ")
+        ))
+    })?;
+    let cam = Camera::new(
+        0,
+        m,
+        get("width")?.extract()?,
+        get("height")?.extract()?,
+        get("params")?.extract()?,
+    )
+    .map_err(errors::geom)?;
+    let q: [f64; 4] = get("qvec")?.extract()?;
+    let t: [f64; 3] = get("tvec")?.extract()?;
+    roi::CameraView::new(name, cam, q, t).map_err(err)
+}
+
+/// project_points(points, view) -> (N, 2) f64: native-resolution pixels (COLMAP
+/// convention, distortion included); NaN where not visible.
+#[pyfunction]
+fn project_points<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    view: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts = points_arg(points, "points")?;
+    let v = view_arg(view, 0)?;
+    let flat: Vec<f64> = py.detach(|| {
+        pts.iter()
+            .flat_map(|p| v.project(p).unwrap_or([f64::NAN; 2]))
+            .collect()
+    });
+    Ok(PyArray1::from_vec(py, flat)
+        .reshape([pts.len(), 2])?
+        .into_any())
+}
+
+/// splat_mask(points, view, width=None, height=None) -> (H, W) float32 in [0, 1]
+///
+/// Projects the points with the full camera model and splats bilinearly, directly at
+/// `width × height` (default: the camera's size; equivalent to scaling fx, cx by
+/// width/W and fy, cy by height/H). Raises InvalidInputError naming the view when it
+/// sees none of the points.
+#[pyfunction]
+#[pyo3(signature = (points, view, width = None, height = None))]
+fn splat_mask<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    view: &Bound<'py, PyAny>,
+    width: Option<usize>,
+    height: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts = points_arg(points, "points")?;
+    let v = view_arg(view, 0)?;
+    let w = width.unwrap_or(v.camera.width as usize);
+    let h = height.unwrap_or(v.camera.height as usize);
+    let m = py.detach(|| roi::splat_mask(&pts, &v, w, h)).map_err(err)?;
+    Ok(PyArray1::from_vec(py, m.data).reshape([h, w])?.into_any())
+}
+
+/// splat_masks(points, views, width, height, *, on_empty="error") -> (V, H, W) float32
+///
+/// Masks for every view (a list of view dicts) in parallel. A view that sees none of
+/// the points raises InvalidInputError naming it, or with `on_empty="warn"` gets an
+/// all-zero mask and a UserWarning naming it.
+#[pyfunction]
+#[pyo3(signature = (points, views, width, height, *, on_empty = "error"))]
+fn splat_masks<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    views: &Bound<'py, PyList>,
+    width: usize,
+    height: usize,
+    on_empty: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    let policy = match on_empty {
+        "error" => roi::EmptyViewPolicy::Error,
+        "warn" => roi::EmptyViewPolicy::Warn,
+        other => {
+            return Err(errors::invalid(format!(
+                "on_empty must be \"error\" or \"warn\", got {other:?}"
+            )))
+        }
+    };
+    let pts = points_arg(points, "points")?;
+    let vs: Vec<roi::CameraView> = views
+        .iter()
+        .enumerate()
+        .map(|(i, v)| view_arg(&v, i))
+        .collect::<PyResult<_>>()?;
+    let set = py
+        .detach(|| roi::splat_masks(&pts, &vs, width, height, policy))
+        .map_err(err)?;
+    for w in &set.warnings {
+        let cat = py.get_type::<PyUserWarning>();
+        let msg = std::ffi::CString::new(w.to_string()).unwrap_or_default();
+        PyErr::warn(py, &cat, &msg, 1)?;
+    }
+    let n = set.masks.len();
+    let flat: Vec<f32> = set.masks.into_iter().flat_map(|m| m.data).collect();
+    Ok(PyArray1::from_vec(py, flat)
+        .reshape([n, height, width])?
+        .into_any())
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(sphere_filter, m)?)?;
+    m.add_function(wrap_pyfunction!(bird_view, m)?)?;
+    m.add_function(wrap_pyfunction!(front_view, m)?)?;
+    m.add_function(wrap_pyfunction!(obb_crop, m)?)?;
+    m.add_function(wrap_pyfunction!(obb_inside, m)?)?;
+    m.add_function(wrap_pyfunction!(obb_to_local, m)?)?;
+    m.add_function(wrap_pyfunction!(obb_to_world, m)?)?;
+    m.add_function(wrap_pyfunction!(obb_iou, m)?)?;
+    m.add_function(wrap_pyfunction!(obb_loss, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate_obb_classical, m)?)?;
+    m.add_function(wrap_pyfunction!(project_points, m)?)?;
+    m.add_function(wrap_pyfunction!(splat_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(splat_masks, m)?)?;
+    Ok(())
+}
