@@ -306,3 +306,25 @@ proptest! {
         prop_assert!((acc_i.iter().sum::<f64>() - interior as f64).abs() < 1e-9);
     }
 }
+
+#[test]
+fn fused_and_parallel_projection_paths_agree() {
+    let pts = box_volume(&bridge(), 30_000, 8);
+    let cam = cameras()[5].clone();
+    let img = look("one", [60.0, -40.0, 30.0], [0.0, 0.0, 10.0]);
+    let views = vec![CameraView::from_colmap(&img, &cam).expect("view")];
+    let pool = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .expect("pool")
+    };
+    // 1 view on 1 thread: fused path; on 4 threads: parallel projection path.
+    let fused = pool(1)
+        .install(|| splat_masks(&pts, &views, 80, 60, EmptyViewPolicy::Error).expect("fused"));
+    let par =
+        pool(4).install(|| splat_masks(&pts, &views, 80, 60, EmptyViewPolicy::Error).expect("par"));
+    assert_eq!(fused, par);
+    let single = splat_mask(&pts, &views[0], 80, 60).expect("single");
+    assert_eq!(single, fused.masks[0]);
+}
