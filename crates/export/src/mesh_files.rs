@@ -6,15 +6,20 @@ use crate::Result;
 use bridgerecon_tree::Component;
 use std::path::Path;
 
-/// OBJ group names cannot hold whitespace: it becomes `_`.
+/// OBJ names cannot hold whitespace (it becomes `_`) or `#` (a comment: `@`).
 fn obj_name(c: &Component) -> String {
     node_name(c)
         .chars()
-        .map(|ch| if ch.is_whitespace() { '_' } else { ch })
+        .map(|ch| match ch {
+            '#' => '@',
+            ch if ch.is_whitespace() => '_',
+            ch => ch,
+        })
         .collect()
 }
 
-/// Writes a Wavefront OBJ: a `g <family>_<path>[#copies]` group per component, its
+/// Writes a Wavefront OBJ: an object and group `o`/`g <family>_<path>[@copies]` per
+/// component (tools split on either), its
 /// closed mesh (cylinders with `cylinder_segments` sides, irregular shapes from their
 /// mesh or marching cubes), faces counter-clockwise seen from outside. Atomic
 /// (temporary file + rename). Errors name the component that cannot be meshed.
@@ -32,7 +37,9 @@ pub fn write_obj(path: &Path, components: &[Component], cylinder_segments: usize
         )?;
         let mut base = 1usize;
         for (c, m) in components.iter().zip(&meshes) {
-            writeln!(w, "g {}", obj_name(c))?;
+            let name = obj_name(c);
+            writeln!(w, "o {name}")?;
+            writeln!(w, "g {name}")?;
             for v in &m.vertices {
                 writeln!(w, "v {} {} {}", v[0], v[1], v[2])?;
             }

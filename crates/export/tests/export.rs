@@ -385,6 +385,14 @@ fn obj_ply_and_csv_round_trip() {
     let obj = std::fs::read_to_string(dir.path().join("m.obj")).expect("read");
     let groups: Vec<&str> = obj.lines().filter(|l| l.starts_with("g ")).collect();
     assert_eq!(groups.len(), comps.len());
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("o ")).count(),
+        comps.len()
+    );
+    assert!(
+        groups.iter().all(|g| !g.contains('#')),
+        "'#' starts an OBJ comment"
+    );
     assert_eq!(obj.lines().filter(|l| l.starts_with("v ")).count(), nv);
     assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), nf);
     assert!(groups.iter().all(|g| g.split_whitespace().count() == 2));
