@@ -54,7 +54,9 @@ def test_workspace_files_are_readable_by_reference_readers(workspace):
     comps = json.loads((out / "labels" / "components.json").read_text())
     assert len(comps) == info["components"]
     fams = {c["family"] for c in comps}
-    assert {"top_chord", "bottom_chord", "cable", "tower", "floor_beam"} <= fams
+    family = json.loads((out / "labels" / "params.json").read_text())["params"]["family"]
+    deck = {"top_chord", "bottom_chord", "floor_beam"} if family == "cable_stayed_truss" else {"box_girder"}
+    assert {"cable", "tower", "pier_cap", "abutment"} | deck <= fams or {"cable", "tower", "abutment"} | deck <= fams
     tree = json.loads((out / "labels" / "tree.json").read_text())
     assert tree["format"] == "bridgerecon-tree" and "root" in tree
     # the gt mesh lies inside the OBB (world -> local)

@@ -18,7 +18,7 @@
 //! mid-length; y across; z up with the ground at 0) and then mapped into the
 //! normalised frame by `metre_to_local` (a translation and a uniform scale `1/dz`).
 
-use crate::params::{BridgeParams, CableArrangement, TowerShape, TrussType};
+use crate::params::{BridgeParams, CableArrangement, Family as DeckFamily, TowerShape, TrussType};
 use crate::vecmath::{add, scale, V3};
 use crate::{Result, SynthError};
 use bridgerecon_geom::{primitives::section_frame, Aabb, Cuboid, Cylinder, TriMesh};
@@ -170,7 +170,7 @@ fn layout(p: &BridgeParams) -> Layout {
     let l_half = 0.5 * p.deck_length();
     let n_panels = (l_half / p.panel_length).round().max(1.0) as u32;
     let zb = p.clearance;
-    let zt = zb + p.truss_depth;
+    let zt = zb + p.deck_depth();
     Layout {
         l_half,
         n_panels,
@@ -227,6 +227,24 @@ fn panel_plane(p: &BridgeParams, l: &Layout, x0: f64) -> Vec<M> {
     v
 }
 
+/// One box-girder segment `[x0, x0 + panel]` (the full deck width, plus 1 m each side).
+fn box_segment(p: &BridgeParams, l: &Layout, x0: f64) -> M {
+    let zc = 0.5 * (l.zb + l.zt);
+    mc(
+        "box_girder",
+        cub(
+            [x0, 0.0, zc],
+            [x0 + l.panel, 0.0, zc],
+            p.deck_width + 2.0,
+            p.girder_depth,
+        ),
+    )
+}
+
+fn is_truss(p: &BridgeParams) -> bool {
+    p.family == DeckFamily::CableStayedTruss
+}
+
 /// The floor beam at the panel's far node `x0 + panel`.
 fn floor_beam(p: &BridgeParams, l: &Layout, x: f64) -> M {
     mc(
@@ -241,7 +259,7 @@ fn floor_beam(p: &BridgeParams, l: &Layout, x: f64) -> M {
 }
 
 fn end_post(p: &BridgeParams, l: &Layout) -> Option<M> {
-    (p.truss_type == TrussType::Warren).then(|| {
+    (p.family == DeckFamily::CableStayedTruss && p.truss_type == TrussType::Warren).then(|| {
         let (x, y) = (l.l_half, l.half_b);
         mc(
             "vertical",
@@ -251,7 +269,7 @@ fn end_post(p: &BridgeParams, l: &Layout) -> Option<M> {
 }
 
 fn centre_vertical(p: &BridgeParams, l: &Layout) -> Option<M> {
-    (p.truss_type != TrussType::Warren).then(|| {
+    (p.family == DeckFamily::CableStayedTruss && p.truss_type != TrussType::Warren).then(|| {
         let y = l.half_b;
         mc(
             "vertical",
@@ -515,8 +533,13 @@ fn towers(p: &BridgeParams, l: &Layout, res: usize) -> Result<Vec<Tower>> {
 fn tree_metres(p: &BridgeParams, l: &Layout, towers: &[Tower]) -> Result<Node> {
     let none = || SynthError::Invalid("empty subtree".into());
     // deck: one panel, repeated along +x, mirrored about x = 0 by the root
-    let plane = split_all(panel_plane(p, l, 0.0).iter().map(leaf).collect()).ok_or_else(none)?;
-    let panel = Node::split(reflect_y(plane), leaf(&floor_beam(p, l, l.panel)));
+    let panel = if is_truss(p) {
+        let plane =
+            split_all(panel_plane(p, l, 0.0).iter().map(leaf).collect()).ok_or_else(none)?;
+        Node::split(reflect_y(plane), leaf(&floor_beam(p, l, l.panel)))
+    } else {
+        leaf(&box_segment(p, l, 0.0))
+    };
     let mut half = vec![Node::similar(
         panel,
         SimilarParams::Translate1D {
@@ -528,7 +551,10 @@ fn tree_metres(p: &BridgeParams, l: &Layout, towers: &[Tower]) -> Result<Node> {
     if let Some(e) = end_post(p, l) {
         half.push(reflect_y(leaf(&e)));
     }
-    let mut middle = vec![leaf(&floor_beam(p, l, 0.0))];
+    let mut middle = Vec::new();
+    if is_truss(p) {
+        middle.push(leaf(&floor_beam(p, l, 0.0)));
+    }
     if let Some(v) = centre_vertical(p, l) {
         middle.push(reflect_y(leaf(&v)));
     }
@@ -564,7 +590,10 @@ fn tree_metres(p: &BridgeParams, l: &Layout, towers: &[Tower]) -> Result<Node> {
     }
     half.push(leaf(&abutment(p, l)));
     let half = reflect_x(split_all(half).ok_or_else(none)?, 0.0);
-    Ok(Node::split(half, split_all(middle).ok_or_else(none)?))
+    Ok(match split_all(middle) {
+        Some(m) => Node::split(half, m),
+        None => half,
+    })
 }
 
 /// The same components by plain loops, metre frame.
@@ -603,6 +632,10 @@ fn members_metres(p: &BridgeParams, l: &Layout, towers: &[Tower]) -> Vec<M> {
     };
     for i in 0..l.n_panels {
         let x0 = i as f64 * l.panel;
+        if !is_truss(p) {
+            push_xy(&mut out, &box_segment(p, l, x0), true, false);
+            continue;
+        }
         for m in panel_plane(p, l, x0) {
             push_xy(&mut out, &m, true, true);
         }
@@ -611,7 +644,9 @@ fn members_metres(p: &BridgeParams, l: &Layout, towers: &[Tower]) -> Vec<M> {
     if let Some(e) = end_post(p, l) {
         push_xy(&mut out, &e, true, true);
     }
-    out.push(floor_beam(p, l, 0.0));
+    if is_truss(p) {
+        out.push(floor_beam(p, l, 0.0));
+    }
     if let Some(v) = centre_vertical(p, l) {
         push_xy(&mut out, &v, false, true);
     }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum SynthError {
     /// A bridge or sensor parameter outside its documented range; `name` is the
-    /// field path (`params.deck.truss_depth`).
+    /// field path (`params.truss_depth`).
     #[error("{name} = {value} is outside its documented range [{min}, {max}]")]
     OutOfRange {
         name: String,

@@ -16,13 +16,17 @@ use crate::{Result, SynthError};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-/// The bridge family. Only the cable-stayed bridge with a steel truss deck is
-/// implemented; box-girder and suspension families are TODO (issue 4).
+/// The bridge family. Cable-stayed bridges with a steel truss deck or a box-girder
+/// deck; suspension bridges are TODO (issue 4: their parabolic main cables and
+/// hangers are not exact translate-2D copies, so they need their own tree layout).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Family {
     /// Cable-stayed bridge, steel truss deck.
     CableStayedTruss,
+    /// Cable-stayed bridge, box-girder deck (segments of `panel_length`, the truss
+    /// fields unused).
+    CableStayedBox,
 }
 
 /// The shape of a tower (pylon). Towers are irregular shapes in the parse tree.
@@ -109,6 +113,8 @@ pub struct BridgeParams {
     pub panel_length: f64,
     /// Truss depth (bottom to top chord axis), m: [6, 14].
     pub truss_depth: f64,
+    /// Box girder depth, m: [2.5, 4.5] (box-girder decks).
+    pub girder_depth: f64,
     /// Deck width (between the two truss planes), m: [15, 40].
     pub deck_width: f64,
     /// Chord section (square), m: [0.8, 1.6].
@@ -190,6 +196,11 @@ pub const RANGES: &[Range] = &[
         max: 14.0,
     },
     Range {
+        name: "girder_depth",
+        min: 2.5,
+        max: 4.5,
+    },
+    Range {
         name: "deck_width",
         min: 15.0,
         max: 40.0,
@@ -255,6 +266,7 @@ impl BridgeParams {
             "anchor_zone" => self.anchor_zone,
             "panel_length" => self.panel_length,
             "truss_depth" => self.truss_depth,
+            "girder_depth" => self.girder_depth,
             "deck_width" => self.deck_width,
             "chord_size" => self.chord_size,
             "web_size" => self.web_size,
@@ -271,6 +283,11 @@ impl BridgeParams {
         let u = |rng: &mut R, name: &str| {
             let r = range(name);
             rng.random_range(r.min..=r.max)
+        };
+        let family = if rng.random_bool(0.5) {
+            Family::CableStayedTruss
+        } else {
+            Family::CableStayedBox
         };
         let towers = rng.random_range(1..=3u8);
         let tower_shape = match rng.random_range(0..5u8) {
@@ -302,7 +319,7 @@ impl BridgeParams {
             main_span = main_span.min(SINGLE_TOWER_MAX_SPAN);
         }
         BridgeParams {
-            family: Family::CableStayedTruss,
+            family,
             towers,
             main_span,
             side_span_ratio: u(rng, "side_span_ratio"),
@@ -320,6 +337,7 @@ impl BridgeParams {
             verticals,
             panel_length: u(rng, "panel_length"),
             truss_depth: u(rng, "truss_depth"),
+            girder_depth: u(rng, "girder_depth"),
             deck_width: u(rng, "deck_width"),
             chord_size: u(rng, "chord_size"),
             web_size: u(rng, "web_size"),
@@ -404,6 +422,14 @@ impl BridgeParams {
             1 => vec![0.0],
             2 => vec![-0.5 * self.main_span, 0.5 * self.main_span],
             _ => vec![-self.main_span, 0.0, self.main_span],
+        }
+    }
+
+    /// Deck depth (truss depth or girder depth), m.
+    pub fn deck_depth(&self) -> f64 {
+        match self.family {
+            Family::CableStayedTruss => self.truss_depth,
+            Family::CableStayedBox => self.girder_depth,
         }
     }
 

@@ -89,7 +89,7 @@ pub fn uav_poses<R: Rng>(
 ) -> Result<Vec<Image>> {
     let p = &bridge.params;
     let len = p.deck_length();
-    let top = p.clearance + p.truss_depth + p.tower_height();
+    let top = p.clearance + p.deck_depth() + p.tower_height();
     let to_world = |q: V3| bridge.frame.to_world(bridge.metre_to_local.apply(q));
     let n_orbit = ((n as f64) * opts.orbit_fraction).round() as usize;
     let jit = Normal::new(0.0, 1.0).map_err(|e| SynthError::Invalid(e.to_string()))?;

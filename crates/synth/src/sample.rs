@@ -98,7 +98,7 @@ impl SynthOptions {
             views: 24,
             dense_samples: 300_000,
             terrain_ratio: 6.0,
-            outlier_fraction: 0.005,
+            outlier_fraction: 0.002,
             sparse_points: 12_000,
             tower_resolution: 32,
             visibility_size: (400, 300),
@@ -272,6 +272,7 @@ fn albedo(family: &str) -> f32 {
         "tower" => 0.78,
         "pier" | "pier_cap" | "abutment" => 0.7,
         "floor_beam" | "lateral_bracing" => 0.55,
+        "box_girder" => 0.72,
         _ => 0.66,
     }
 }
@@ -492,7 +493,7 @@ pub fn generate_sample(seed: u64, opts: &SynthOptions) -> Result<Sample> {
         }
     }
     let n_out = (opts.outlier_fraction * dense.positions.len() as f64) as usize;
-    let top = params.clearance + params.truss_depth + params.tower_height();
+    let top = params.clearance + params.deck_depth() + params.tower_height();
     for _ in 0..n_out {
         let q = [
             rng.random_range(1.5 * terrain.x[0]..1.5 * terrain.x[1]),

@@ -148,13 +148,16 @@ fn check_tree_matches_members(seed: u64) -> Result<(), String> {
 fn tree_assembles_to_exactly_the_members() {
     // every tower shape, tower count and truss appears within these seeds
     let mut shapes = std::collections::BTreeSet::new();
-    for seed in 0..24 {
+    let mut decks = std::collections::BTreeSet::new();
+    for seed in 0..48 {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let p = BridgeParams::sample(&mut rng);
         shapes.insert(format!("{:?}", std::mem::discriminant(&p.tower_shape)));
+        decks.insert(format!("{:?}", p.family));
         check_tree_matches_members(seed).expect("tree == members");
     }
     assert_eq!(shapes.len(), 5, "{shapes:?}");
+    assert_eq!(decks.len(), 2, "{decks:?}");
 }
 
 proptest::proptest! {
