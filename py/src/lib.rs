@@ -7,15 +7,21 @@
 use pyo3::prelude::*;
 
 mod errors;
+mod export;
 mod geom;
+mod roi;
 mod synth;
+mod tree;
 
 #[pymodule]
 #[pyo3(name = "_native")]
 fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
+    export::register(m)?;
     geom::register(m)?;
+    roi::register(m)?;
     synth::register(m)?;
+    tree::register(m)?;
     Ok(())
 }
