@@ -29,8 +29,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let s = generate_sample(row * 7 + 1, &opts)?;
         let p = &s.bridge.params;
         eprintln!(
-            "row {row}: {} towers {:?}, {:?} truss, {} planes {:?}, main span {:.0} m, {} components, {} dense points",
-            p.towers, p.tower_shape, p.truss_type, p.cable_planes, p.arrangement, p.main_span, s.components.len(), s.dense.len()
+            "row {row}: {:?}, {} towers {:?}, {:?} truss, {} planes {:?}, main span {:.0} m, {} components, {} dense points",
+            p.family, p.towers, p.tower_shape, p.truss_type, p.cable_planes, p.arrangement, p.main_span, s.components.len(), s.dense.len()
         );
         let y0 = row as usize * H;
         // two renders: one flight-line view, one orbit view
