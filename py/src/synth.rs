@@ -13,9 +13,14 @@ fn err(e: SynthError) -> PyErr {
     let msg = e.to_string();
     match e {
         SynthError::Io { .. } | SynthError::Image { .. } => errors::file(msg),
-        SynthError::Geom { source: GeomError::Io { .. }, .. } => errors::file(msg),
+        SynthError::Geom {
+            source: GeomError::Io { .. },
+            ..
+        } => errors::file(msg),
         SynthError::Geom { .. } => errors::format(msg),
-        SynthError::OutOfRange { .. } | SynthError::Invalid(_) | SynthError::Tree { .. } => errors::invalid(msg),
+        SynthError::OutOfRange { .. } | SynthError::Invalid(_) | SynthError::Tree { .. } => {
+            errors::invalid(msg)
+        }
     }
 }
 
@@ -23,7 +28,11 @@ fn preset(s: &str) -> PyResult<synth::Preset> {
     synth::Preset::parse(s).map_err(err)
 }
 
-fn array<'py, T: numpy::Element>(py: Python<'py>, flat: Vec<T>, shape: &[usize]) -> PyResult<Bound<'py, PyAny>> {
+fn array<'py, T: numpy::Element>(
+    py: Python<'py>,
+    flat: Vec<T>,
+    shape: &[usize],
+) -> PyResult<Bound<'py, PyAny>> {
     let a = PyArray1::from_vec(py, flat);
     Ok(a.reshape(shape.to_vec())?.into_any())
 }
@@ -65,22 +74,78 @@ fn synth_training_sample<'py>(
         dense_samples,
         tower_resolution,
     };
-    let t = py.detach(|| synth::training_sample(seed, &opts)).map_err(err)?;
+    let t = py
+        .detach(|| synth::training_sample(seed, &opts))
+        .map_err(err)?;
     let d = PyDict::new(py);
     let n = t.points.len();
-    d.set_item("points", array(py, t.points.iter().flatten().copied().collect::<Vec<f32>>(), &[n, 3])?)?;
+    d.set_item(
+        "points",
+        array(
+            py,
+            t.points.iter().flatten().copied().collect::<Vec<f32>>(),
+            &[n, 3],
+        )?,
+    )?;
     let v = t.views.len();
     let s = size as usize;
-    d.set_item("grey", array(py, t.views.iter().flat_map(|x| x.grey.iter().copied()).collect::<Vec<u8>>(), &[v, s, s])?)?;
-    d.set_item("mask", array(py, t.views.iter().flat_map(|x| x.mask.iter().copied()).collect::<Vec<u8>>(), &[v, s, s])?)?;
+    d.set_item(
+        "grey",
+        array(
+            py,
+            t.views
+                .iter()
+                .flat_map(|x| x.grey.iter().copied())
+                .collect::<Vec<u8>>(),
+            &[v, s, s],
+        )?,
+    )?;
+    d.set_item(
+        "mask",
+        array(
+            py,
+            t.views
+                .iter()
+                .flat_map(|x| x.mask.iter().copied())
+                .collect::<Vec<u8>>(),
+            &[v, s, s],
+        )?,
+    )?;
     if let Some(first) = t.views.first() {
         d.set_item("camera_model", first.camera.model.name())?;
-        d.set_item("camera_params", array(py, first.camera.params.clone(), &[first.camera.params.len()])?)?;
+        d.set_item(
+            "camera_params",
+            array(
+                py,
+                first.camera.params.clone(),
+                &[first.camera.params.len()],
+            )?,
+        )?;
         d.set_item("width", first.camera.width)?;
         d.set_item("height", first.camera.height)?;
     }
-    d.set_item("qvec", array(py, t.views.iter().flat_map(|x| x.image.qvec).collect::<Vec<f64>>(), &[v, 4])?)?;
-    d.set_item("tvec", array(py, t.views.iter().flat_map(|x| x.image.tvec).collect::<Vec<f64>>(), &[v, 3])?)?;
+    d.set_item(
+        "qvec",
+        array(
+            py,
+            t.views
+                .iter()
+                .flat_map(|x| x.image.qvec)
+                .collect::<Vec<f64>>(),
+            &[v, 4],
+        )?,
+    )?;
+    d.set_item(
+        "tvec",
+        array(
+            py,
+            t.views
+                .iter()
+                .flat_map(|x| x.image.tvec)
+                .collect::<Vec<f64>>(),
+            &[v, 3],
+        )?,
+    )?;
     d.set_item("obb", array(py, t.obb.to_vec(), &[7])?)?;
     d.set_item("tree_json", t.tree_json)?;
     d.set_item("params_json", t.params_json)?;
@@ -102,7 +167,11 @@ fn options(
     let sparse_format = match sparse_format {
         "text" => synth::SparseFormat::Text,
         "binary" => synth::SparseFormat::Binary,
-        o => return Err(errors::invalid(format!("sparse_format must be \"text\" or \"binary\", got {o:?}"))),
+        o => {
+            return Err(errors::invalid(format!(
+                "sparse_format must be \"text\" or \"binary\", got {o:?}"
+            )))
+        }
     };
     Ok(synth::SynthOptions {
         image_size,
@@ -137,7 +206,15 @@ fn synth_write_sample<'py>(
     tower_resolution: usize,
     sparse_format: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let opts = options(preset, image_size, views, dense_samples, sparse_points, tower_resolution, sparse_format)?;
+    let opts = options(
+        preset,
+        image_size,
+        views,
+        dense_samples,
+        sparse_points,
+        tower_resolution,
+        sparse_format,
+    )?;
     let s = py
         .detach(|| {
             let s = synth::generate_sample(seed, &opts)?;
@@ -175,11 +252,56 @@ fn synth_generate_dataset(
     tower_resolution: usize,
     sparse_format: &str,
 ) -> PyResult<usize> {
-    let opts = options(preset, image_size, views, dense_samples, sparse_points, tower_resolution, sparse_format)?;
-    py.detach(|| synth::generate_dataset(&out_dir, count, seed, &opts, &|_| {})).map_err(err)
+    let opts = options(
+        preset,
+        image_size,
+        views,
+        dense_samples,
+        sparse_points,
+        tower_resolution,
+        sparse_format,
+    )?;
+    py.detach(|| synth::generate_dataset(&out_dir, count, seed, &opts, &|_| {}))
+        .map_err(err)
+}
+
+/// synth_generate_shards(out_dir, count, seed, *, per_shard=64, size=256, views=(4, 8),
+///     points=(4000, 8000), dense_samples=60000, tower_resolution=32, preset="train") -> int
+///
+/// Writes training samples `0..count` (the form of [`synth_training_sample`]) as
+/// `out_dir/shard_XXXXXX.brs` files of `per_shard` samples (format: the synth crate's
+/// `shard` module docs); existing shards are kept (resume). Returns how many shards
+/// were written. Releases the GIL.
+#[pyfunction]
+#[pyo3(signature = (out_dir, count, seed, *, per_shard = 64, size = 256, views = (4, 8), points = (4000, 8000), dense_samples = 60000, tower_resolution = 32, preset = "train"))]
+#[allow(clippy::too_many_arguments)]
+fn synth_generate_shards(
+    py: Python<'_>,
+    out_dir: PathBuf,
+    count: usize,
+    seed: u64,
+    per_shard: usize,
+    size: u32,
+    views: (usize, usize),
+    points: (usize, usize),
+    dense_samples: usize,
+    tower_resolution: usize,
+    preset: &str,
+) -> PyResult<usize> {
+    let opts = synth::TrainingOptions {
+        preset: self::preset(preset)?,
+        size,
+        views: [views.0, views.1],
+        points: [points.0, points.1],
+        dense_samples,
+        tower_resolution,
+    };
+    py.detach(|| synth::generate_shards(&out_dir, count, seed, per_shard, &opts, &|_| {}))
+        .map_err(err)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(synth_generate_shards, m)?)?;
     m.add_function(wrap_pyfunction!(synth_training_sample, m)?)?;
     m.add_function(wrap_pyfunction!(synth_write_sample, m)?)?;
     m.add_function(wrap_pyfunction!(synth_generate_dataset, m)?)?;

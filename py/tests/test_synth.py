@@ -103,3 +103,36 @@ def test_bad_options_raise_the_project_errors(tmp_path):
         br.synth_write_sample(str(tmp_path), 1, preset="nope", **TINY)
     with pytest.raises(br.InvalidInputError):
         br.synth_training_sample(1, views=(1, 1))
+
+
+def _read_shard(path):
+    """A reference reader of the shard format (plain numpy)."""
+    data = path.read_bytes()
+    assert data[:8] == b"BRSHARD1"
+    h = int.from_bytes(data[8:16], "little")
+    header = json.loads(data[16 : 16 + h])
+    payload = memoryview(data)[16 + h :]
+    out = []
+    for s in header["samples"]:
+        arrays = {}
+        for k in ("points", "grey", "mask", "qvec", "tvec"):
+            m = s[k]
+            n = int(np.prod(m["shape"]))
+            arrays[k] = np.frombuffer(payload, dtype=m["dtype"], count=n, offset=m["offset"]).reshape(m["shape"])
+        out.append((s, arrays))
+    return out
+
+
+def test_shards_match_the_in_memory_training_form(tmp_path):
+    opts = dict(size=48, dense_samples=8000, tower_resolution=8)
+    assert br.synth_generate_shards(str(tmp_path), 3, 9, per_shard=2, **opts) == 2
+    shards = sorted(tmp_path.glob("shard_*.brs"))
+    assert [p.name for p in shards] == ["shard_000000.brs", "shard_000001.brs"]
+    samples = _read_shard(shards[0]) + _read_shard(shards[1])
+    assert len(samples) == 3
+    meta, arr = samples[2]
+    ref = br.synth_training_sample(meta["seed"], **opts)
+    for k in ("points", "grey", "mask", "qvec", "tvec"):
+        assert np.array_equal(arr[k], ref[k]), k
+    assert meta["tree"] == json.loads(ref["tree_json"])
+    assert br.synth_generate_shards(str(tmp_path), 3, 9, per_shard=2, **opts) == 0

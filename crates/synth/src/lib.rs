@@ -7,7 +7,8 @@
 //! * [`rig`] — UAV camera rig; [`render`] — z-buffered rasteriser; [`terrain`].
 //! * [`generate_sample`] — one sample in memory; [`write_workspace`] writes it;
 //!   [`generate_dataset`] writes many (resumable); [`training_sample`] is the
-//!   compact training form (sparse cloud + a few views with masks, normalised frame).
+//!   compact training form (sparse cloud + a few views with masks, normalised frame);
+//!   [`generate_shards`] writes it as compact shards.
 //!
 //! Frames (DESIGN.md): world = COLMAP frame (metres); the tree lives in the
 //! bridge-local normalised frame `bridge.frame` (OBB centre, x along the bridge,
@@ -19,6 +20,7 @@ pub mod params;
 pub mod render;
 pub mod rig;
 mod sample;
+mod shard;
 pub mod terrain;
 mod training;
 mod vecmath;
@@ -29,5 +31,6 @@ pub use error::{Result, SynthError};
 pub use params::{BridgeParams, CableArrangement, Family, TowerShape, TrussType, RANGES};
 pub use rig::RigOptions;
 pub use sample::{generate_sample, PointSource, Preset, Sample, SparseFormat, SynthOptions};
+pub use shard::{encode_shard, generate_shards, shard_path, SHARD_MAGIC};
 pub use training::{splat_mask, training_sample, TrainingOptions, TrainingSample, TrainingView};
 pub use write::{generate_dataset, obb_json, png_grey, sample_dir, sample_seed, write_workspace};

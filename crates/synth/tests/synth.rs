@@ -369,3 +369,28 @@ fn dataset_resumes_and_never_leaves_half_samples() {
     assert!(!tmp.path().join(".sample_000001.partial").exists());
     assert_eq!(seen.into_inner().expect("lock").len(), 2);
 }
+
+#[test]
+fn shards_hold_the_training_samples_and_resume() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let opts = tiny_training();
+    let n =
+        bridgerecon_synth::generate_shards(tmp.path(), 3, 5, 2, &opts, &|_| {}).expect("shards");
+    assert_eq!(n, 2);
+    let bytes = std::fs::read(bridgerecon_synth::shard_path(tmp.path(), 1)).expect("shard");
+    assert_eq!(&bytes[..8], bridgerecon_synth::SHARD_MAGIC);
+    let h = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[16..16 + h]).expect("json");
+    let samples = header["samples"].as_array().expect("samples");
+    assert_eq!(samples.len(), 1, "the last shard holds the remainder");
+    let t = training_sample(bridgerecon_synth::sample_seed(5, 2), &opts).expect("sample");
+    let m = &samples[0]["points"];
+    let off = 16 + h + m["offset"].as_u64().expect("offset") as usize;
+    let first = f32::from_le_bytes(bytes[off..off + 4].try_into().expect("4 bytes"));
+    assert_eq!(first, t.points[0][0]);
+    assert_eq!(m["shape"][0].as_u64(), Some(t.points.len() as u64));
+    assert_eq!(
+        bridgerecon_synth::generate_shards(tmp.path(), 3, 5, 2, &opts, &|_| {}).expect("resume"),
+        0
+    );
+}
