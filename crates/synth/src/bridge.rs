@@ -797,3 +797,84 @@ pub fn build_bridge(params: &BridgeParams, place: &Placement) -> Result<Bridge> 
         ground_z: place.ground_z,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn voxelised_cuboid_matches_its_volume_and_brute_force() {
+        // an inclined leg: cell-centre occupancy ≈ exact volume, and each cell agrees
+        // with a direct inside test in the leg's own frame
+        let c = cub([0.0, -10.0, 0.0], [0.0, 0.0, 60.0], 4.0, 3.0);
+        let (bbox, occ, mesh) = voxelise(&[c], 32).expect("voxelise");
+        assert_eq!(mesh.faces.len(), 12);
+        let e = bbox.extent();
+        let cell = e[0] * e[1] * e[2] / (32.0f64).powi(3);
+        let vol: f64 = occ.iter().map(|&o| o as f64).sum::<f64>() * cell;
+        assert!(
+            (vol - c.volume()).abs() / c.volume() < 0.1,
+            "{vol} vs {}",
+            c.volume()
+        );
+        let len = c.length();
+        let d = [0.0, 10.0 / len, 60.0 / len];
+        for k in (0..32).step_by(5) {
+            for j in 0..32 {
+                for i in 0..32 {
+                    let q = [
+                        bbox.min[0] + (i as f64 + 0.5) * e[0] / 32.0,
+                        bbox.min[1] + (j as f64 + 0.5) * e[1] / 32.0,
+                        bbox.min[2] + (k as f64 + 0.5) * e[2] / 32.0,
+                    ];
+                    // brute force: u = x, v = d × u, distances along each
+                    let r = [q[0] - c.a[0], q[1] - c.a[1], q[2] - c.a[2]];
+                    let along = r[1] * d[1] + r[2] * d[2];
+                    let v = [0.0, d[2], -d[1]];
+                    let inside = r[0].abs() <= 2.0
+                        && (r[1] * v[1] + r[2] * v[2]).abs() <= 1.5
+                        && (0.0..=len).contains(&along);
+                    assert_eq!(
+                        occ[i + 32 * (j + 32 * k)] == 1.0,
+                        inside,
+                        "cell {i} {j} {k}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn towers_are_irregular_with_true_meshes() {
+        use rand::SeedableRng;
+        for seed in 0..10 {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let p = BridgeParams::sample(&mut rng);
+            let place = Placement {
+                tx: 0.0,
+                ty: 0.0,
+                rz: 0.0,
+                ground_z: 0.0,
+                tower_resolution: 8,
+            };
+            let b = build_bridge(&p, &place).expect("bridge");
+            let towers: Vec<_> = b.members.iter().filter(|m| m.family == "tower").collect();
+            assert_eq!(towers.len(), p.towers as usize);
+            for t in towers {
+                let Shape::Irregular(g) = &t.shape else {
+                    panic!("tower must be irregular")
+                };
+                assert_eq!(g.resolution, [8, 8, 8]);
+                assert!(g.occupancy.iter().any(|&o| o == 1.0));
+                let m = g.placed_mesh().expect("mesh");
+                // the tower reaches from the ground to the top in the normalised frame
+                let bb = m.aabb().expect("aabb");
+                assert!(
+                    (bb.extent()[2] - 1.0).abs() < 1e-9,
+                    "tower height {}",
+                    bb.extent()[2]
+                );
+            }
+        }
+    }
+}

@@ -394,3 +394,17 @@ fn shards_hold_the_training_samples_and_resume() {
         0
     );
 }
+
+#[test]
+fn samples_do_not_depend_on_the_thread_count() {
+    let opts = SynthOptions::tiny();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
+    let a = one.install(|| generate_sample(8, &opts)).expect("sample");
+    let b = generate_sample(8, &opts).expect("sample");
+    assert_eq!(a.renders, b.renders);
+    assert_eq!(a.dense, b.dense);
+    assert_eq!(a.reconstruction, b.reconstruction);
+}
