@@ -865,7 +865,7 @@ mod tests {
                     panic!("tower must be irregular")
                 };
                 assert_eq!(g.resolution, [8, 8, 8]);
-                assert!(g.occupancy.iter().any(|&o| o == 1.0));
+                assert!(g.occupancy.contains(&1.0));
                 let m = g.placed_mesh().expect("mesh");
                 // the tower reaches from the ground to the top in the normalised frame
                 let bb = m.aabb().expect("aabb");
