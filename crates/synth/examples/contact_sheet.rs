@@ -3,7 +3,9 @@
 //!
 //! `cargo run --release -p bridgerecon-synth --example contact_sheet -- [OUT.png] [N]`
 
-use bridgerecon_synth::{generate_sample, PointSource, Preset, SynthOptions};
+use bridgerecon_synth::{
+    generate_sample, sample_params, Family, PointSource, Preset, SynthOptions,
+};
 
 const W: usize = 320;
 const H: usize = 240;
@@ -18,7 +20,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cols = 4;
     let mut sheet = vec![255u8; (n as usize) * H * cols * W];
     let sw = cols * W;
-    for row in 0..n {
+    // one seed per family first, then the next seeds in order
+    let fams = [
+        Family::CableStayedTruss,
+        Family::CableStayedBox,
+        Family::SuspensionTruss,
+        Family::SuspensionBox,
+    ];
+    let mut seeds: Vec<u64> = fams
+        .iter()
+        .filter_map(|f| (1..200u64).find(|&s| sample_params(s, Preset::Demo).family == *f))
+        .collect();
+    let mut next = 1;
+    while (seeds.len() as u64) < n {
+        if !seeds.contains(&next) {
+            seeds.push(next);
+        }
+        next += 1;
+    }
+    for (row, &seed) in seeds.iter().enumerate().take(n as usize) {
+        let row = row as u64;
         let opts = SynthOptions {
             image_size: (W as u32, H as u32),
             views: 12,
@@ -26,7 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             sparse_points: 0,
             ..SynthOptions::preset(Preset::Demo)
         };
-        let s = generate_sample(row * 7 + 1, &opts)?;
+        let s = generate_sample(seed, &opts)?;
         let p = &s.bridge.params;
         eprintln!(
             "row {row}: {:?}, {} towers {:?}, {:?} truss, {} planes {:?}, main span {:.0} m, {} components, {} dense points",

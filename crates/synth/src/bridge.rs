@@ -18,7 +18,7 @@
 //! mid-length; y across; z up with the ground at 0) and then mapped into the
 //! normalised frame by `metre_to_local` (a translation and a uniform scale `1/dz`).
 
-use crate::params::{BridgeParams, CableArrangement, Family as DeckFamily, TowerShape, TrussType};
+use crate::params::{BridgeParams, CableArrangement, TowerShape, TrussType};
 use crate::vecmath::{add, scale, V3};
 use crate::{Result, SynthError};
 use bridgerecon_geom::{primitives::section_frame, Aabb, Cuboid, Cylinder, TriMesh};
@@ -242,7 +242,54 @@ fn box_segment(p: &BridgeParams, l: &Layout, x0: f64) -> M {
 }
 
 fn is_truss(p: &BridgeParams) -> bool {
-    p.family == DeckFamily::CableStayedTruss
+    p.family.is_truss()
+}
+
+/// Suspension bridges: the main cable (straight segments between hanger nodes, then
+/// the back-stay to the anchorage) and the hangers of the half `x > 0` in the plane
+/// `y = +yc`, the centre hanger at `x = 0`, and the anchorage block.
+fn suspension_parts(p: &BridgeParams, l: &Layout, yc: f64) -> (Vec<M>, M, M) {
+    let xt = 0.5 * p.main_span;
+    let zs = l.z_top - 1.0;
+    let f = p.sag_ratio * p.main_span;
+    let zc = |x: f64| zs - f * (1.0 - (x / xt).powi(2));
+    let (rm, rh) = (p.main_cable_radius, p.cable_radius);
+    let cyl = |family: &'static str, a: V3, b: V3, r: f64| M {
+        family,
+        shape: Shape::Cylinder(Cylinder { a, b, r }),
+    };
+    let mut xs = vec![0.0];
+    while xs.len() as f64 * l.panel < xt - 0.5 * l.panel {
+        xs.push(xs.len() as f64 * l.panel);
+    }
+    let mut half = Vec::new();
+    for w in xs.windows(2) {
+        half.push(cyl(
+            "main_cable",
+            [w[0], yc, zc(w[0])],
+            [w[1], yc, zc(w[1])],
+            rm,
+        ));
+    }
+    let last = xs.last().copied().unwrap_or(0.0);
+    half.push(cyl("main_cable", [last, yc, zc(last)], [xt, yc, zs], rm));
+    for &x in &xs[1..] {
+        half.push(cyl("hanger", [x, yc, zc(x) - rm], [x, l.half_b, l.zt], rh));
+    }
+    let xa = l.l_half + p.abutment_length + 15.0;
+    let za = l.zb + 10.0;
+    half.push(cyl("main_cable", [xt, yc, zs], [xa, yc, za], rm));
+    let centre = cyl("hanger", [0.0, yc, zc(0.0) - rm], [0.0, l.half_b, l.zt], rh);
+    let anchorage = mc(
+        "anchorage",
+        cub(
+            [xa + 5.0, 0.0, l.zb - 3.0],
+            [xa + 5.0, 0.0, za],
+            30.0,
+            2.0 * yc + 12.0,
+        ),
+    );
+    (half, centre, anchorage)
 }
 
 /// The floor beam at the panel's far node `x0 + panel`.
@@ -259,7 +306,7 @@ fn floor_beam(p: &BridgeParams, l: &Layout, x: f64) -> M {
 }
 
 fn end_post(p: &BridgeParams, l: &Layout) -> Option<M> {
-    (p.family == DeckFamily::CableStayedTruss && p.truss_type == TrussType::Warren).then(|| {
+    (is_truss(p) && p.truss_type == TrussType::Warren).then(|| {
         let (x, y) = (l.l_half, l.half_b);
         mc(
             "vertical",
@@ -269,7 +316,7 @@ fn end_post(p: &BridgeParams, l: &Layout) -> Option<M> {
 }
 
 fn centre_vertical(p: &BridgeParams, l: &Layout) -> Option<M> {
-    (p.family == DeckFamily::CableStayedTruss && p.truss_type != TrussType::Warren).then(|| {
+    (is_truss(p) && p.truss_type != TrussType::Warren).then(|| {
         let y = l.half_b;
         mc(
             "vertical",
@@ -567,6 +614,9 @@ fn tree_metres(p: &BridgeParams, l: &Layout, towers: &[Tower]) -> Result<Node> {
         } else {
             continue;
         }
+        if p.family.is_suspension() {
+            continue;
+        }
         for (yb, ya, mirrored) in planes(p, l, t.anchor_y) {
             let fam = if t.x == 0.0 {
                 family(p, l, 0.0, 1.0, ya, yb).node(p.cable_radius)
@@ -575,6 +625,15 @@ fn tree_metres(p: &BridgeParams, l: &Layout, towers: &[Tower]) -> Result<Node> {
             };
             half.push(if mirrored { reflect_y(fam) } else { fam });
         }
+    }
+    if p.family.is_suspension() {
+        let yc = towers.iter().map(|t| t.anchor_y).fold(0.0, f64::max);
+        let (cables, centre, anchorage) = suspension_parts(p, l, yc);
+        half.push(reflect_y(
+            split_all(cables.iter().map(leaf).collect()).ok_or_else(none)?,
+        ));
+        half.push(leaf(&anchorage));
+        middle.push(reflect_y(leaf(&centre)));
     }
     if let Some((x0, dx)) = aux_piers(p, l) {
         let (col, cap) = pier_parts(p, l, x0);
@@ -664,6 +723,9 @@ fn members_metres(p: &BridgeParams, l: &Layout, towers: &[Tower]) -> Vec<M> {
             family: "tower",
             shape,
         });
+        if p.family.is_suspension() {
+            continue;
+        }
         for (yb, ya, mirrored) in planes(p, l, t.anchor_y) {
             for s in [1.0, -1.0] {
                 let ys = if mirrored { vec![1.0, -1.0] } else { vec![1.0] };
@@ -678,6 +740,15 @@ fn members_metres(p: &BridgeParams, l: &Layout, towers: &[Tower]) -> Vec<M> {
                 }
             }
         }
+    }
+    if p.family.is_suspension() {
+        let yc = towers.iter().map(|t| t.anchor_y).fold(0.0, f64::max);
+        let (cables, centre, anchorage) = suspension_parts(p, l, yc);
+        for m in &cables {
+            push_xy(&mut out, m, true, true);
+        }
+        push_xy(&mut out, &centre, false, true);
+        push_xy(&mut out, &anchorage, true, false);
     }
     if let Some((x0, dx)) = aux_piers(p, l) {
         for k in 0..p.aux_piers {

@@ -30,7 +30,9 @@ pub use bridge::{build_bridge, Bridge, Member, Placement};
 pub use error::{Result, SynthError};
 pub use params::{BridgeParams, CableArrangement, Family, TowerShape, TrussType, RANGES};
 pub use rig::RigOptions;
-pub use sample::{generate_sample, PointSource, Preset, Sample, SparseFormat, SynthOptions};
+pub use sample::{
+    generate_sample, sample_params, PointSource, Preset, Sample, SparseFormat, SynthOptions,
+};
 pub use shard::{encode_shard, generate_shards, shard_path, SHARD_MAGIC};
 pub use training::{splat_mask, training_sample, TrainingOptions, TrainingSample, TrainingView};
 pub use write::{generate_dataset, obb_json, png_grey, sample_dir, sample_seed, write_workspace};

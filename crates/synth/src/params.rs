@@ -16,9 +16,13 @@ use crate::{Result, SynthError};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-/// The bridge family. Cable-stayed bridges with a steel truss deck or a box-girder
-/// deck; suspension bridges are TODO (issue 4: their parabolic main cables and
-/// hangers are not exact translate-2D copies, so they need their own tree layout).
+/// The bridge family: the structural system and the deck type.
+///
+/// Suspension bridges have two H towers, two parabolic main cables (straight
+/// segments between hanger points) with straight back-stays to anchorages, and
+/// vertical hangers at every deck panel node of the main span. Their main-cable
+/// segments and hangers are explicit leaves (a parabola is not a translate-2D copy);
+/// the deck, the planes and the halves are still similar nodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Family {
@@ -27,7 +31,25 @@ pub enum Family {
     /// Cable-stayed bridge, box-girder deck (segments of `panel_length`, the truss
     /// fields unused).
     CableStayedBox,
+    /// Suspension bridge, steel truss deck.
+    SuspensionTruss,
+    /// Suspension bridge, box-girder deck.
+    SuspensionBox,
 }
+
+impl Family {
+    /// True for the two suspension families.
+    pub fn is_suspension(self) -> bool {
+        matches!(self, Family::SuspensionTruss | Family::SuspensionBox)
+    }
+    /// True for the two truss-deck families.
+    pub fn is_truss(self) -> bool {
+        matches!(self, Family::CableStayedTruss | Family::SuspensionTruss)
+    }
+}
+
+/// Smallest main span of a suspension bridge, m.
+pub const SUSPENSION_MIN_SPAN: f64 = 300.0;
 
 /// The shape of a tower (pylon). Towers are irregular shapes in the parse tree.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -89,7 +111,7 @@ pub struct BridgeParams {
     /// Ground to bottom chord, m: [15, 60].
     pub clearance: f64,
     pub tower_shape: TowerShape,
-    /// Tower height above the top chord / main span, [0.18, 0.26].
+    /// Tower height above the top chord / main span, [0.18, 0.26] (cable-stayed).
     pub tower_height_ratio: f64,
     /// Tower leg section across the bridge (y), m: [3, 8].
     pub tower_leg_width: f64,
@@ -115,6 +137,10 @@ pub struct BridgeParams {
     pub truss_depth: f64,
     /// Box girder depth, m: [2.5, 4.5] (box-girder decks).
     pub girder_depth: f64,
+    /// Main cable sag / main span, [0.09, 0.12] (suspension bridges).
+    pub sag_ratio: f64,
+    /// Main cable radius, m: [0.25, 0.6] (suspension bridges).
+    pub main_cable_radius: f64,
     /// Deck width (between the two truss planes), m: [15, 40].
     pub deck_width: f64,
     /// Chord section (square), m: [0.8, 1.6].
@@ -201,6 +227,16 @@ pub const RANGES: &[Range] = &[
         max: 4.5,
     },
     Range {
+        name: "sag_ratio",
+        min: 0.09,
+        max: 0.12,
+    },
+    Range {
+        name: "main_cable_radius",
+        min: 0.25,
+        max: 0.6,
+    },
+    Range {
         name: "deck_width",
         min: 15.0,
         max: 40.0,
@@ -267,6 +303,8 @@ impl BridgeParams {
             "panel_length" => self.panel_length,
             "truss_depth" => self.truss_depth,
             "girder_depth" => self.girder_depth,
+            "sag_ratio" => self.sag_ratio,
+            "main_cable_radius" => self.main_cable_radius,
             "deck_width" => self.deck_width,
             "chord_size" => self.chord_size,
             "web_size" => self.web_size,
@@ -284,13 +322,14 @@ impl BridgeParams {
             let r = range(name);
             rng.random_range(r.min..=r.max)
         };
-        let family = if rng.random_bool(0.5) {
-            Family::CableStayedTruss
-        } else {
-            Family::CableStayedBox
+        let family = match rng.random_range(0..6u8) {
+            0 | 1 => Family::CableStayedTruss,
+            2 | 3 => Family::CableStayedBox,
+            4 => Family::SuspensionTruss,
+            _ => Family::SuspensionBox,
         };
-        let towers = rng.random_range(1..=3u8);
-        let tower_shape = match rng.random_range(0..5u8) {
+        let mut towers = rng.random_range(1..=3u8);
+        let mut tower_shape = match rng.random_range(0..5u8) {
             0 => TowerShape::H {
                 cross_beams: rng.random_range(1..=3u8),
             },
@@ -299,6 +338,12 @@ impl BridgeParams {
             3 => TowerShape::Diamond,
             _ => TowerShape::SinglePylon,
         };
+        if family.is_suspension() {
+            towers = 2;
+            tower_shape = TowerShape::H {
+                cross_beams: rng.random_range(1..=3u8),
+            };
+        }
         let cable_planes = match tower_shape {
             TowerShape::H { .. } => 2,
             _ => rng.random_range(1..=3u8),
@@ -317,6 +362,9 @@ impl BridgeParams {
         let mut main_span = u(rng, "main_span");
         if towers == 1 {
             main_span = main_span.min(SINGLE_TOWER_MAX_SPAN);
+        }
+        if family.is_suspension() {
+            main_span = main_span.max(SUSPENSION_MIN_SPAN);
         }
         BridgeParams {
             family,
@@ -338,6 +386,8 @@ impl BridgeParams {
             panel_length: u(rng, "panel_length"),
             truss_depth: u(rng, "truss_depth"),
             girder_depth: u(rng, "girder_depth"),
+            sag_ratio: u(rng, "sag_ratio"),
+            main_cable_radius: u(rng, "main_cable_radius"),
             deck_width: u(rng, "deck_width"),
             chord_size: u(rng, "chord_size"),
             web_size: u(rng, "web_size"),
@@ -360,11 +410,16 @@ impl BridgeParams {
             } else {
                 r.max
             };
-            if !(v >= r.min && v <= max) {
+            let min = if r.name == "main_span" && self.family.is_suspension() {
+                SUSPENSION_MIN_SPAN
+            } else {
+                r.min
+            };
+            if !(v >= min && v <= max) {
                 return Err(SynthError::OutOfRange {
                     name: format!("params.{}", r.name),
                     value: v,
-                    min: r.min,
+                    min,
                     max,
                 });
             }
@@ -388,6 +443,15 @@ impl BridgeParams {
         if let TowerShape::H { cross_beams } = self.tower_shape {
             int("tower_shape.cross_beams", cross_beams, 1, 3)?;
             int("cable_planes", self.cable_planes, 2, 2)?;
+        }
+        if self.family.is_suspension() {
+            int("towers", self.towers, 2, 2)?;
+            if !matches!(self.tower_shape, TowerShape::H { .. }) {
+                return Err(SynthError::Invalid(format!(
+                    "params.tower_shape = {:?}, but a suspension bridge has H towers",
+                    self.tower_shape
+                )));
+            }
         }
         if self.truss_type != TrussType::Warren && !self.verticals {
             return Err(SynthError::Invalid(format!(
@@ -427,15 +491,23 @@ impl BridgeParams {
 
     /// Deck depth (truss depth or girder depth), m.
     pub fn deck_depth(&self) -> f64 {
-        match self.family {
-            Family::CableStayedTruss => self.truss_depth,
-            Family::CableStayedBox => self.girder_depth,
+        if self.family.is_truss() {
+            self.truss_depth
+        } else {
+            self.girder_depth
         }
     }
 
-    /// Tower height above the top chord, m.
+    /// Tower height above the top chord, m: `tower_height_ratio · main_span` for
+    /// cable-stayed bridges, `(sag_ratio + 0.02) · main_span` for suspension bridges
+    /// (the main cable's lowest point then clears the deck by 2 % of the span, less
+    /// the saddle).
     pub fn tower_height(&self) -> f64 {
-        self.tower_height_ratio * self.main_span
+        if self.family.is_suspension() {
+            (self.sag_ratio + 0.02) * self.main_span
+        } else {
+            self.tower_height_ratio * self.main_span
+        }
     }
 }
 

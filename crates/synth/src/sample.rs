@@ -268,7 +268,9 @@ fn seen_by(p: V3, poses: &[Pose], cam: &Camera, vis: &[PinholeBuffer]) -> Vec<(u
 
 fn albedo(family: &str) -> f32 {
     match family {
-        "cable" => 0.92,
+        "cable" | "hanger" => 0.92,
+        "main_cable" => 0.85,
+        "anchorage" => 0.6,
         "tower" => 0.78,
         "pier" | "pier_cap" | "abutment" => 0.7,
         "floor_beam" | "lateral_bracing" => 0.55,
@@ -279,6 +281,13 @@ fn albedo(family: &str) -> f32 {
 
 fn sky(level: f32, grad: f32, height: usize) -> impl Fn(usize, usize) -> f32 {
     move |_i, j| (level + grad * (j as f32 / height.max(1) as f32)).clamp(0.0, 1.0)
+}
+
+/// The bridge parameters sample `seed` of `preset` gets (the first draw of its
+/// generator), without building anything.
+pub fn sample_params(seed: u64, preset: Preset) -> BridgeParams {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ preset.stream());
+    BridgeParams::sample(&mut rng)
 }
 
 /// Generates one sample. Same `seed` and `opts`, same sample (bit for bit).

@@ -136,7 +136,12 @@ fn check_tree_matches_members(seed: u64) -> Result<(), String> {
     same_multiset(&a, &m, 1e-9).map_err(|e| format!("seed {seed} ({params:?}): {e}"))?;
     // the tree uses every kind of similar node where the bridge has the repetition
     let json = bridgerecon_tree::TreeDoc::new(b.tree.clone()).to_json_string();
-    for t in ["translate1d", "translate2d", "reflect"] {
+    let kinds: &[&str] = if params.family.is_suspension() {
+        &["translate1d", "reflect"]
+    } else {
+        &["translate1d", "translate2d", "reflect"]
+    };
+    for t in kinds {
         if !json.contains(t) {
             return Err(format!("seed {seed}: no {t} node"));
         }
@@ -157,7 +162,7 @@ fn tree_assembles_to_exactly_the_members() {
         check_tree_matches_members(seed).expect("tree == members");
     }
     assert_eq!(shapes.len(), 5, "{shapes:?}");
-    assert_eq!(decks.len(), 2, "{decks:?}");
+    assert_eq!(decks.len(), 4, "{decks:?}");
 }
 
 proptest::proptest! {
