@@ -139,10 +139,7 @@ fn read_points<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDic
 /// read_mesh(path) -> (vertices (V,3) f64, faces (F,3) u32). PLY, OBJ, glTF or GLB
 /// (glTF's y-up converted to the z-up world).
 #[pyfunction]
-fn read_mesh<'py>(
-    py: Python<'py>,
-    path: PathBuf,
-) -> PyResult<MeshArrays<'py>> {
+fn read_mesh<'py>(py: Python<'py>, path: PathBuf) -> PyResult<MeshArrays<'py>> {
     let m = py
         .detach(|| geom::io::read_mesh(&path))
         .map_err(errors::geom)?;
