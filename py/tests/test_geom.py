@@ -275,8 +275,10 @@ def test_sampling_is_seeded_and_on_surface():
     v, f = np.asarray(box.vertices, float), np.asarray(box.faces, np.int64)
     s1 = br.sample_surface(v, f, 20_000, 11)
     assert np.array_equal(s1, br.sample_surface(v, f, 20_000, 11))
-    _, dist, _ = trimesh.proximity.closest_point(box, s1[:2000])
-    assert dist.max() < 1e-9
+    # every sample lies on one of the box's faces (|x| = 5, |y| = 1 or |z| = 0.5)
+    on_face = np.isclose(np.abs(s1), [5.0, 1.0, 0.5], atol=1e-9).any(axis=1)
+    inside = (np.abs(s1) <= np.array([5.0, 1.0, 0.5]) + 1e-9).all(axis=1)
+    assert on_face.all() and inside.all()
     # area-weighted: the two 10x2 faces hold 40/64 of the area
     top = (np.abs(np.abs(s1[:, 2]) - 0.5) < 1e-9).mean()
     assert top == pytest.approx(40 / 64, abs=0.01)
