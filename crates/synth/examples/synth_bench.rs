@@ -1,7 +1,10 @@
 //! Benchmark: samples/s in the training form (4–8 views at 256²) and seconds per
 //! full workspace (24 views at 1024 × 768).
 //!
-//! `cargo run --release -p bridgerecon-synth --example synth_bench -- [N_TRAIN] [N_FULL]`
+//! `cargo run --release -p bridgerecon-synth --example synth_bench -- [N_TRAIN] [N_FULL] [N_SHARDED]`
+//!
+//! `N_SHARDED` (default 0) also writes that many training samples as shards of 64
+//! into a temporary folder (2200 = the paper's training set) and times it.
 
 use bridgerecon_synth::{
     generate_sample, training_sample, write_workspace, Preset, SynthOptions, TrainingOptions,
@@ -55,5 +58,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         dt / n_full as f64
     );
     let _ = std::fs::remove_dir_all(&dir);
+
+    let n_sharded = args.get(2).copied().unwrap_or(0);
+    if n_sharded > 0 {
+        let t = Instant::now();
+        let sdir = std::env::temp_dir().join("bridgerecon_synth_bench_shards");
+        let _ = std::fs::remove_dir_all(&sdir);
+        bridgerecon_synth::generate_shards(&sdir, n_sharded, 1, 64, &topts, &|_| {})?;
+        let dt = t.elapsed().as_secs_f64();
+        let bytes: u64 = std::fs::read_dir(&sdir)?
+            .filter_map(|e| e.ok()?.metadata().ok())
+            .map(|m| m.len())
+            .sum();
+        println!(
+            "| training shards (written, {:.0} MB) | {} | {} | {:.2} | {:.2} | {:.3} |",
+            bytes as f64 / 1e6,
+            n_sharded,
+            threads,
+            dt,
+            n_sharded as f64 / dt,
+            dt / n_sharded as f64
+        );
+        let _ = std::fs::remove_dir_all(&sdir);
+    }
     Ok(())
 }
