@@ -12,10 +12,13 @@ import bridgerecon_rs as br
 TINY = dict(image_size=(96, 72), views=6, dense_samples=20000, sparse_points=1500, tower_resolution=12)
 
 
-@pytest.fixture(scope="module", params=["text", "binary"])
+# seed 21 draws an OPENCV camera, seed 20 a SIMPLE_RADIAL one (checked below)
+@pytest.fixture(scope="module", params=[("text", 21, "OPENCV"), ("binary", 20, "SIMPLE_RADIAL"), ("text", 20, "SIMPLE_RADIAL")])
 def workspace(tmp_path_factory, request):
-    out = tmp_path_factory.mktemp(f"ws_{request.param}")
-    info = br.synth_write_sample(str(out), 21, sparse_format=request.param, **TINY)
+    fmt, seed, model = request.param
+    out = tmp_path_factory.mktemp(f"ws_{fmt}_{seed}")
+    info = br.synth_write_sample(str(out), seed, sparse_format=fmt, **TINY)
+    info["model"] = model
     return out, info
 
 
@@ -23,6 +26,7 @@ def test_pycolmap_opens_and_reprojects_within_a_hundredth_of_a_pixel(workspace):
     out, info = workspace
     rec = pycolmap.Reconstruction(str(out / "sparse" / "0"))
     assert rec.num_images() == info["images"] == 6
+    assert [c.model.name for c in rec.cameras.values()] == [info["model"]]
     assert rec.num_points3D() == info["points3d"] > 100
     worst = 0.0
     n_obs = 0
@@ -55,8 +59,10 @@ def test_workspace_files_are_readable_by_reference_readers(workspace):
     assert len(comps) == info["components"]
     fams = {c["family"] for c in comps}
     family = json.loads((out / "labels" / "params.json").read_text())["params"]["family"]
-    deck = {"top_chord", "bottom_chord", "floor_beam"} if family == "cable_stayed_truss" else {"box_girder"}
-    assert {"cable", "tower", "pier_cap", "abutment"} | deck <= fams or {"cable", "tower", "abutment"} | deck <= fams
+    expected = {"tower", "abutment"}
+    expected |= {"top_chord", "bottom_chord", "floor_beam"} if family.endswith("truss") else {"box_girder"}
+    expected |= {"main_cable", "hanger", "anchorage"} if family.startswith("suspension") else {"cable"}
+    assert expected <= fams, (family, fams)
     tree = json.loads((out / "labels" / "tree.json").read_text())
     assert tree["format"] == "bridgerecon-tree" and "root" in tree
     # the gt mesh lies inside the OBB (world -> local)
