@@ -274,6 +274,21 @@ pub fn undistort_map(camera: &Camera, pin: (f64, f64, f64, f64)) -> Vec<[f32; 2]
     out
 }
 
+/// Renders `scene` through a distorted COLMAP `camera` at pose `image`: grey levels in
+/// `[0, 1]`, row-major `height × width`, `background(i, j)` where nothing is hit.
+/// (Batch renders of one camera share [`undistort_map`] instead.)
+pub fn render_view(
+    scene: &Scene,
+    camera: &Camera,
+    image: &Image,
+    background: &dyn Fn(usize, usize) -> f32,
+) -> Vec<f32> {
+    let (pin, pw, ph) = pinhole_for(camera, 0.08);
+    let map = undistort_map(camera, pin);
+    let buf = render_pinhole(scene, image, pin, pw, ph);
+    resample(&buf, &map, camera.width as usize, background)
+}
+
 /// Resamples a pinhole grey buffer through `map` into the distorted image, filling
 /// misses with `background(i, j)`; values in `[0, 1]`.
 pub fn resample(
@@ -417,6 +432,81 @@ mod tests {
             bf.len()
         );
         assert!(buf.depth.iter().any(|d| d.is_finite()));
+    }
+
+    #[test]
+    fn distorted_render_agrees_with_the_camera_projection() {
+        // a strongly distorted camera: surface points projected with the camera model
+        // must land on rendered pixels (the render resamples through the inverse)
+        let cam = Camera::new(
+            1,
+            bridgerecon_geom::camera::CameraModel::OpenCv,
+            120,
+            90,
+            vec![80.0, 81.0, 60.0, 45.0, 0.3, -0.02, 0.002, -0.001],
+        )
+        .expect("camera");
+        let img = Image::look_at(
+            1,
+            1,
+            "a",
+            [0.0, -12.0, 1.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0],
+        )
+        .expect("pose");
+        let c = bridgerecon_geom::Cuboid {
+            a: [-6.0, 0.0, 0.0],
+            b: [6.0, 0.0, 0.0],
+            w: 1.0,
+            h: 4.0,
+        };
+        let m = c.to_mesh().expect("mesh");
+        let mut scene = Scene::default();
+        scene.add_flat(&m.vertices, &m.faces, 1.0, [0.0, -1.0, 0.0], 1.0);
+        let g = render_view(&scene, &cam, &img, &|_, _| 0.0);
+        // points 0.2 m (≈ 1.4 px) inside the front face's edges must be lit, points
+        // 0.2 m outside them dark; ignoring the distortion (k1 = 0.3) moves the
+        // left and right ends by ≈ 3 px and fails this
+        let (mut hit, mut n, mut miss, mut m_out) = (0, 0, 0, 0);
+        let mut probes = Vec::new();
+        for k in 0..=20 {
+            let t = -1.0 + 2.0 * k as f64 / 20.0;
+            probes.extend([
+                ([-5.8, t * 1.8], true),
+                ([5.8, t * 1.8], true),
+                ([t * 5.8, 1.8], true),
+                ([t * 5.8, -1.8], true),
+            ]);
+            probes.extend([
+                ([-6.2, t * 1.8], false),
+                ([6.2, t * 1.8], false),
+                ([t * 5.8, 2.2], false),
+                ([t * 5.8, -2.2], false),
+            ]);
+        }
+        for ([x, z], inside) in probes {
+            let p = [x, -0.5, z];
+            let Some(px) = cam.cam_to_pixel(img.world_to_cam(p)) else {
+                continue;
+            };
+            if px[0] < 1.0 || px[1] < 1.0 || px[0] > 119.0 || px[1] > 89.0 {
+                continue;
+            }
+            let v = g[px[1] as usize * 120 + px[0] as usize];
+            if inside {
+                n += 1;
+                hit += usize::from(v > 0.5);
+            } else {
+                m_out += 1;
+                miss += usize::from(v < 0.5);
+            }
+        }
+        assert!(n > 60 && hit == n, "{hit} of {n} inside points lit");
+        assert!(
+            m_out > 50 && miss == m_out,
+            "{miss} of {m_out} outside points dark"
+        );
     }
 
     #[test]
