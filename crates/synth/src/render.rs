@@ -19,6 +19,10 @@ use bridgerecon_geom::colmap::Image;
 pub struct Scene {
     pub tris: Vec<[V3; 3]>,
     pub shade: Vec<[f32; 3]>,
+    /// Thin members drawn as anti-aliased lines where they project narrower than
+    /// 1.5 px (cables seen from afar): endpoints, radius (m) and grey level. They
+    /// are depth-tested but do not write depth.
+    pub lines: Vec<([V3; 2], f64, f32)>,
 }
 
 impl Scene {
@@ -58,6 +62,9 @@ pub struct PinholeBuffer {
     pub cy: f64,
     pub grey: Vec<f32>,
     pub depth: Vec<f32>,
+    /// Coverage in `[0, 1]` where only thin lines were drawn over the background
+    /// (`grey` is then the line's level); 1 under triangles.
+    pub alpha: Vec<f32>,
 }
 
 impl PinholeBuffer {
@@ -122,6 +129,7 @@ pub fn render_pinhole(
         cy,
         grey: vec![f32::NAN; width * height],
         depth: vec![f32::INFINITY; width * height],
+        alpha: vec![1.0; width * height],
     };
     let r = image.rotation();
     let t = image.tvec;
@@ -158,6 +166,9 @@ pub fn render_pinhole(
                 &mut buf.grey,
             );
         }
+    }
+    for (ends, r, sh) in &scene.lines {
+        raster_line([to_cam(ends[0]), to_cam(ends[1])], *r, *sh, &mut buf, &inv);
     }
     for (d, i) in buf.depth.iter_mut().zip(&inv) {
         if *i > 0.0 {
@@ -247,6 +258,65 @@ fn raster_tri(
     }
 }
 
+/// Draws a thin cylinder (camera-frame endpoints, radius `r`) as a line whose grey
+/// coverage is its projected width, where that width is under 1.5 px.
+fn raster_line(ends: [V3; 2], r: f64, shade: f32, buf: &mut PinholeBuffer, inv: &[f32]) {
+    let [mut p, mut q] = ends;
+    if p[2] < NEAR && q[2] < NEAR {
+        return;
+    }
+    for (a, b) in [(&mut p, q), (&mut q, ends[0])] {
+        if a[2] < NEAR {
+            let t = (NEAR - a[2]) / (b[2] - a[2]);
+            *a = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), NEAR];
+        }
+    }
+    let sp = [
+        buf.fx * p[0] / p[2] + buf.cx,
+        buf.fy * p[1] / p[2] + buf.cy,
+        1.0 / p[2],
+    ];
+    let sq = [
+        buf.fx * q[0] / q[2] + buf.cx,
+        buf.fy * q[1] / q[2] + buf.cy,
+        1.0 / q[2],
+    ];
+    let len = (sq[0] - sp[0]).hypot(sq[1] - sp[1]);
+    if !len.is_finite() {
+        return;
+    }
+    let steps = (len.ceil() as usize).clamp(1, 1 << 16);
+    let mut last = usize::MAX;
+    for k in 0..=steps {
+        let t = k as f64 / steps as f64;
+        let x = sp[0] + t * (sq[0] - sp[0]);
+        let y = sp[1] + t * (sq[1] - sp[1]);
+        let iz = sp[2] + t * (sq[2] - sp[2]);
+        if !(x >= 0.0 && y >= 0.0) || x >= buf.width as f64 || y >= buf.height as f64 || iz <= 0.0 {
+            continue;
+        }
+        let width = buf.fx * 2.0 * r * iz;
+        if width >= 1.5 {
+            continue;
+        }
+        let idx = y as usize * buf.width + x as usize;
+        if idx == last || (iz as f32) < inv[idx] {
+            continue;
+        }
+        last = idx;
+        let a = (0.85 * width as f32).clamp(0.04, 1.0);
+        let g = &mut buf.grey[idx];
+        if g.is_nan() {
+            *g = shade;
+            buf.alpha[idx] = a;
+        } else if buf.alpha[idx] < 1.0 {
+            buf.alpha[idx] = (buf.alpha[idx] + a).min(1.0);
+        } else {
+            *g = *g * (1.0 - a) + shade * a;
+        }
+    }
+}
+
 /// The pinhole buffer a distorted camera's render is resampled from: same focal
 /// lengths, a margin of `margin` × the image size on every side.
 pub fn pinhole_for(camera: &Camera, margin: f64) -> ((f64, f64, f64, f64), usize, usize) {
@@ -315,11 +385,13 @@ pub fn resample(
         ] {
             let (u, v) = (xi as i64 + dx, yi as i64 + dy);
             let g = if u >= 0 && v >= 0 && (u as usize) < buf.width && (v as usize) < buf.height {
-                let g = buf.grey[v as usize * buf.width + u as usize];
+                let k = v as usize * buf.width + u as usize;
+                let g = buf.grey[k];
                 if g.is_nan() {
                     bg
                 } else {
-                    g
+                    let a = buf.alpha[k];
+                    g * a + bg * (1.0 - a)
                 }
             } else {
                 bg

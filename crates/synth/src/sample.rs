@@ -329,6 +329,13 @@ pub fn generate_sample(seed: u64, opts: &SynthOptions) -> Result<Sample> {
         }
         scene.add_flat(&mesh.vertices, &mesh.faces, albedo(&m.family), sun, ambient);
         gt_mesh.append(&mesh);
+        if let bridgerecon_tree::Shape::Cylinder(c) = &m.shape {
+            let k = bridge.frame.dz;
+            let ends = [bridge.frame.to_world(c.a), bridge.frame.to_world(c.b)];
+            scene
+                .lines
+                .push((ends, c.r * k, albedo(&m.family) * (0.5 + 0.5 * ambient)));
+        }
     }
     let n_bridge_tris = scene.tris.len();
 
