@@ -1,6 +1,8 @@
 use crate::progress::bar;
 use anyhow::Context;
-use bridgerecon_synth::{generate_dataset, Preset, SparseFormat, SynthOptions};
+use bridgerecon_synth::{
+    generate_dataset, generate_shards, Preset, SparseFormat, SynthOptions, TrainingOptions,
+};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -32,10 +34,14 @@ pub struct SynthArgs {
     /// sparse/0 encoding.
     #[arg(long, default_value = "binary", value_parser = ["binary", "text"])]
     pub sparse: String,
-    /// Output form. Only `workspace` is implemented; the training form is generated in memory
-    /// through the Python module (`bridgerecon_rs`).
-    #[arg(long, default_value = "workspace", value_parser = ["workspace"])]
+    /// Output form: `workspace` (COLMAP workspaces + labels/) or `shards` (the compact
+    /// training form: sparse cloud, square views with masks at --image-size W, labels;
+    /// DIR/shard_NNNNNN.brs, see docs/synth.md).
+    #[arg(long, default_value = "workspace", value_parser = ["workspace", "shards"])]
     pub format: String,
+    /// Samples per shard (--format shards).
+    #[arg(long, default_value_t = 64)]
+    pub per_shard: usize,
     /// Print a JSON summary.
     #[arg(long)]
     pub json: bool,
@@ -61,24 +67,53 @@ pub fn run(a: SynthArgs) -> anyhow::Result<()> {
     };
     let pb = bar(a.count as u64, "synth", a.json);
     let t = std::time::Instant::now();
-    let written = generate_dataset(&a.out, a.count, a.seed, &opts, &|n| {
-        pb.set_position(n as u64)
-    })
+    let progress = |n: usize| pb.set_position(n as u64);
+    let written = if a.format == "shards" {
+        let mut t = TrainingOptions {
+            preset,
+            ..TrainingOptions::default()
+        };
+        if let Some(s) = &a.image_size {
+            anyhow::ensure!(
+                s[0] == s[1],
+                "--format shards takes square views: --image-size {} {} is not square",
+                s[0],
+                s[1]
+            );
+            t.size = s[0];
+        }
+        if let Some(v) = a.views {
+            t.views = [v, v];
+        }
+        generate_shards(&a.out, a.count, a.seed, a.per_shard, &t, &progress)
+    } else {
+        generate_dataset(&a.out, a.count, a.seed, &opts, &progress)
+    }
     .with_context(|| format!("generating samples into {}", a.out.display()))?;
     pb.finish_and_clear();
     let secs = t.elapsed().as_secs_f64();
+    let unit = if a.format == "shards" {
+        "shards"
+    } else {
+        "samples"
+    };
+    let total = if a.format == "shards" {
+        a.count.div_ceil(a.per_shard.max(1))
+    } else {
+        a.count
+    };
     if a.json {
         println!(
             "{}",
-            serde_json::json!({"out": a.out, "count": a.count, "written": written, "skipped": a.count - written, "seconds": secs})
+            serde_json::json!({"out": a.out, "format": a.format, "samples": a.count, "unit": unit,
+                "written": written, "skipped": total - written, "seconds": secs})
         );
     } else {
         println!(
-            "{} samples in {} ({} written, {} already there) in {secs:.1} s",
+            "{} samples in {} ({written} {unit} written, {} already there) in {secs:.1} s",
             a.count,
             a.out.display(),
-            written,
-            a.count - written
+            total - written
         );
     }
     Ok(())
