@@ -1,0 +1,354 @@
+//! A loaded bundle: one ONNX Runtime session per network, checked against the
+//! network table, and batched run helpers.
+
+use crate::manifest::{network_spec, verify, Dim, Manifest, NetworkSpec};
+use crate::{runtime, NnError, Result};
+use ort::session::Session;
+use ort::value::{TensorElementType, TensorRef, ValueType};
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// A float32 tensor: row-major `data` of shape `shape`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tensor {
+    pub shape: Vec<usize>,
+    pub data: Vec<f32>,
+}
+
+impl Tensor {
+    /// Checks that `data.len()` is the product of `shape`.
+    pub fn new(shape: Vec<usize>, data: Vec<f32>) -> Result<Tensor> {
+        let n: usize = shape.iter().product();
+        if n != data.len() {
+            return Err(NnError::Invalid(format!(
+                "tensor of shape {shape:?} needs {n} values, got {}",
+                data.len()
+            )));
+        }
+        Ok(Tensor { shape, data })
+    }
+}
+
+/// The name and declared shape (`-1` = dynamic) of a model input or output.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct TensorInfo {
+    pub name: String,
+    pub shape: Vec<i64>,
+}
+
+/// One network: its session (behind a lock: `ort` runs take `&mut`), checked inputs
+/// and outputs.
+#[derive(Debug)]
+pub struct Net {
+    pub name: String,
+    pub file: PathBuf,
+    pub spec: NetworkSpec,
+    pub inputs: Vec<TensorInfo>,
+    pub outputs: Vec<TensorInfo>,
+    session: Mutex<Session>,
+}
+
+fn build_session(env: &ort::environment::Environment, path: &Path) -> ort::Result<Session> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut b = Session::builder(env)?.with_intra_threads(threads)?;
+    b.commit_from_file(path)
+}
+
+fn outlet_info(
+    file: &Path,
+    net: &str,
+    kind: &str,
+    name: &str,
+    dtype: &ValueType,
+) -> Result<TensorInfo> {
+    match dtype {
+        ValueType::Tensor { ty, shape, .. } => {
+            if *ty != TensorElementType::Float32 {
+                return Err(NnError::bundle(
+                    file,
+                    format!("{net}.{kind} {name:?}"),
+                    format!("expected float32, the model declares {ty:?}"),
+                ));
+            }
+            Ok(TensorInfo {
+                name: name.to_string(),
+                shape: shape.to_vec(),
+            })
+        }
+        other => Err(NnError::bundle(
+            file,
+            format!("{net}.{kind} {name:?}"),
+            format!("expected a float32 tensor, the model declares {other:?}"),
+        )),
+    }
+}
+
+fn dims_text(d: &[Dim]) -> String {
+    let v: Vec<String> = d
+        .iter()
+        .map(|x| match x {
+            Dim::Batch => "N".to_string(),
+            Dim::Free => "*".to_string(),
+            Dim::Is(n) => n.to_string(),
+        })
+        .collect();
+    format!("[{}]", v.join(", "))
+}
+
+/// Checks declared tensors against the table (names, rank, fixed sizes, a dynamic
+/// batch axis for node heads).
+fn check_tensors(
+    file: &Path,
+    spec: &NetworkSpec,
+    kind: &str,
+    want: &[crate::manifest::TensorSpec],
+    got: &[TensorInfo],
+) -> Result<()> {
+    let names: Vec<&str> = got.iter().map(|t| t.name.as_str()).collect();
+    for w in want {
+        let key = format!("{}.{kind} {:?}", spec.name, w.name);
+        let Some(g) = got.iter().find(|g| g.name == w.name) else {
+            return Err(NnError::bundle(
+                file,
+                key,
+                format!(
+                    "missing: docs/model-bundle.md wants {kind} {:?} {}, the model has {kind}s {names:?}",
+                    w.name,
+                    dims_text(&w.dims)
+                ),
+            ));
+        };
+        if g.shape.len() != w.dims.len() {
+            return Err(NnError::bundle(
+                file,
+                key,
+                format!(
+                    "expected shape {} (rank {}), the model declares {:?}",
+                    dims_text(&w.dims),
+                    w.dims.len(),
+                    g.shape
+                ),
+            ));
+        }
+        for (k, (d, &s)) in w.dims.iter().zip(&g.shape).enumerate() {
+            let ok = match d {
+                Dim::Is(n) => s < 0 || s as usize == *n,
+                Dim::Free => true,
+                Dim::Batch => s < 0 || !spec.node_head || kind == "output",
+            };
+            if !ok {
+                let why = if matches!(d, Dim::Batch) {
+                    "the node-count axis must be dynamic (export with a dynamic axis 0)".to_string()
+                } else {
+                    format!("axis {k} must be {}", dims_text(&w.dims[k..=k]))
+                };
+                return Err(NnError::bundle(
+                    file,
+                    key,
+                    format!(
+                        "expected shape {}, the model declares {:?}: {why}",
+                        dims_text(&w.dims),
+                        g.shape
+                    ),
+                ));
+            }
+        }
+    }
+    if kind == "input" && got.len() != want.len() {
+        let extra: Vec<&str> = names
+            .iter()
+            .copied()
+            .filter(|n| !want.iter().any(|w| w.name == *n))
+            .collect();
+        return Err(NnError::bundle(
+            file,
+            format!("{}.input", spec.name),
+            format!(
+                "unexpected inputs {extra:?} (docs/model-bundle.md lists only {:?})",
+                want.iter().map(|w| w.name).collect::<Vec<_>>()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+impl Net {
+    /// Opens `file` as network `spec.name` and checks its inputs and outputs.
+    pub fn open(file: &Path, spec: NetworkSpec) -> Result<Net> {
+        let (env, _) = runtime::environment()?;
+        let session = build_session(env, file).map_err(|e| {
+            NnError::bundle(file, spec.name, format!("ONNX Runtime cannot load it: {e}"))
+        })?;
+        let inputs = session
+            .inputs()
+            .iter()
+            .map(|o| outlet_info(file, spec.name, "input", o.name(), o.dtype()))
+            .collect::<Result<Vec<_>>>()?;
+        let outputs = session
+            .outputs()
+            .iter()
+            .map(|o| outlet_info(file, spec.name, "output", o.name(), o.dtype()))
+            .collect::<Result<Vec<_>>>()?;
+        check_tensors(file, &spec, "input", &spec.inputs, &inputs)?;
+        check_tensors(file, &spec, "output", &spec.outputs, &outputs)?;
+        Ok(Net {
+            name: spec.name.to_string(),
+            file: file.to_path_buf(),
+            spec,
+            inputs,
+            outputs,
+            session: Mutex::new(session),
+        })
+    }
+
+    /// Runs the network on named inputs `(name, shape, data)` and returns every
+    /// output of the table by name. Checks the input lengths, and that each output
+    /// has the table's shape with the batch of the first input.
+    pub fn run(&self, inputs: &[(&str, &[usize], &[f32])]) -> Result<BTreeMap<String, Tensor>> {
+        let batch = inputs
+            .first()
+            .and_then(|i| i.1.first().copied())
+            .unwrap_or(0);
+        if batch == 0 {
+            return Err(NnError::Invalid(format!(
+                "network {:?}: empty batch",
+                self.name
+            )));
+        }
+        let mut values = Vec::with_capacity(inputs.len());
+        for (name, shape, data) in inputs {
+            let n: usize = shape.iter().product();
+            if n != data.len() {
+                return Err(NnError::Invalid(format!(
+                    "network {:?} input {name:?}: shape {shape:?} needs {n} values, got {}",
+                    self.name,
+                    data.len()
+                )));
+            }
+            let t = TensorRef::from_array_view((shape.to_vec(), *data))
+                .map_err(|e| NnError::run(&self.name, format!("input {name:?}: {e}")))?;
+            values.push((Cow::Borrowed(*name), t));
+        }
+        let mut session = self
+            .session
+            .lock()
+            .map_err(|_| NnError::run(&self.name, "the session lock is poisoned"))?;
+        let outs = session
+            .run(values)
+            .map_err(|e| NnError::run(&self.name, e))?;
+        let mut result = BTreeMap::new();
+        for w in &self.spec.outputs {
+            let v = outs
+                .get(w.name)
+                .ok_or_else(|| NnError::run(&self.name, format!("no output {:?}", w.name)))?;
+            let (shape, data) = v
+                .try_extract_tensor::<f32>()
+                .map_err(|e| NnError::run(&self.name, format!("output {:?}: {e}", w.name)))?;
+            let shape: Vec<usize> = shape.iter().map(|&d| d.max(0) as usize).collect();
+            let ok = shape.len() == w.dims.len()
+                && w.dims.iter().zip(&shape).all(|(d, &s)| match d {
+                    Dim::Batch => s == batch,
+                    Dim::Free => true,
+                    Dim::Is(n) => s == *n,
+                });
+            if !ok {
+                return Err(NnError::run(
+                    &self.name,
+                    format!(
+                        "output {:?} has shape {shape:?}, expected {} with N = {batch}",
+                        w.name,
+                        dims_text(&w.dims)
+                    ),
+                ));
+            }
+            if let Some(i) = data.iter().position(|x| !x.is_finite()) {
+                return Err(NnError::run(
+                    &self.name,
+                    format!(
+                        "output {:?}[{i}] is {} (the model produced a non-finite value)",
+                        w.name, data[i]
+                    ),
+                ));
+            }
+            result.insert(w.name.to_string(), Tensor::new(shape, data.to_vec())?);
+        }
+        Ok(result)
+    }
+
+    /// Runs a node head on `codes` (`n × code_dim`, row-major).
+    pub fn run_codes(&self, codes: &[f32], code_dim: usize) -> Result<BTreeMap<String, Tensor>> {
+        if code_dim == 0 || !codes.len().is_multiple_of(code_dim) {
+            return Err(NnError::Invalid(format!(
+                "network {:?}: {} code values are not a multiple of code_dim {code_dim}",
+                self.name,
+                codes.len()
+            )));
+        }
+        let n = codes.len() / code_dim;
+        self.run(&[("code", &[n, code_dim], codes)])
+    }
+}
+
+/// A checked, loaded bundle (docs/model-bundle.md).
+#[derive(Debug)]
+pub struct Bundle {
+    pub dir: PathBuf,
+    pub manifest: Manifest,
+    nets: BTreeMap<String, Net>,
+}
+
+impl Bundle {
+    /// Verifies the bundle ([`verify`]: manifest, files, SHA-256), loads ONNX Runtime,
+    /// opens every network and checks its inputs and outputs against the table.
+    pub fn open(dir: &Path) -> Result<Bundle> {
+        let manifest = verify(dir)?;
+        let mut nets = BTreeMap::new();
+        for (name, e) in &manifest.networks {
+            let spec = network_spec(name, &manifest.inputs).ok_or_else(|| {
+                NnError::bundle(dir.join("manifest.json"), name, "unknown network")
+            })?;
+            nets.insert(name.clone(), Net::open(&dir.join(&e.file), spec)?);
+        }
+        Ok(Bundle {
+            dir: dir.to_path_buf(),
+            manifest,
+            nets,
+        })
+    }
+
+    /// Network `name`, or an error naming the bundle.
+    pub fn net(&self, name: &str) -> Result<&Net> {
+        self.nets.get(name).ok_or_else(|| {
+            NnError::bundle(
+                self.dir.join("manifest.json"),
+                format!("networks.{name}"),
+                "the bundle has no such network",
+            )
+        })
+    }
+
+    /// Whether the learned box estimator (obb_bird + obb_front) is present.
+    pub fn has_box_networks(&self) -> bool {
+        self.manifest.has_box_networks()
+    }
+
+    /// The sizes the bundle was trained with.
+    pub fn inputs(&self) -> &crate::BundleInputs {
+        &self.manifest.inputs
+    }
+
+    /// The encoder on one sample: `views` (`V × 2 × S × S`: grey, mask) and `points`
+    /// (`P × 3`, bridge-local normalised frame) → the root code (`code_dim`).
+    pub fn encode(&self, views: &[f32], v: usize, points: &[f32], p: usize) -> Result<Vec<f32>> {
+        let s = self.manifest.inputs.view_size;
+        let out = self.net("encoder")?.run(&[
+            ("views", &[1, v, 2, s, s], views),
+            ("points", &[1, p, 3], points),
+        ])?;
+        out.get("code")
+            .map(|t| t.data.clone())
+            .ok_or_else(|| NnError::run("encoder", "no output \"code\""))
+    }
+}

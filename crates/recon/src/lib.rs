@@ -1,0 +1,1 @@
+//! bridgerecon-recon: the reconstruction pipeline.
