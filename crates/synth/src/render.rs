@@ -23,6 +23,44 @@ pub struct Scene {
     /// 1.5 px (cables seen from afar): endpoints, radius (m) and grey level. They
     /// are depth-tested but do not write depth.
     pub lines: Vec<([V3; 2], f64, f32)>,
+    /// Amplitude of a surface texture fixed to the world (weathering, rivets, stains:
+    /// value noise at 0.4, 1.5, 5 and 15 m): each surface pixel's grey is multiplied
+    /// by `1 + texture · (noise − 0.5)`. 0 (the default) renders flat Lambert shading;
+    /// a textured scene gives photographs on which structure from motion finds
+    /// features that agree across views.
+    pub texture: f32,
+}
+
+/// Smooth value noise in `[0, 1]` at world point `p` (metres), three octaves.
+pub fn texture_noise(p: V3) -> f32 {
+    fn hash(x: i64, y: i64, z: i64) -> f32 {
+        let mut h = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+            ^ (z as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
+        h ^= h >> 29;
+        h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        h ^= h >> 32;
+        (h >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn octave(p: V3, cell: f64) -> f32 {
+        let q = [p[0] / cell, p[1] / cell, p[2] / cell];
+        let f = q.map(f64::floor);
+        let t = [0, 1, 2].map(|k| {
+            let u = q[k] - f[k];
+            (u * u * (3.0 - 2.0 * u)) as f32
+        });
+        let (x, y, z) = (f[0] as i64, f[1] as i64, f[2] as i64);
+        let mut acc = 0.0;
+        for (dx, wx) in [(0, 1.0 - t[0]), (1, t[0])] {
+            for (dy, wy) in [(0, 1.0 - t[1]), (1, t[1])] {
+                for (dz, wz) in [(0, 1.0 - t[2]), (1, t[2])] {
+                    acc += wx * wy * wz * hash(x + dx, y + dy, z + dz);
+                }
+            }
+        }
+        acc
+    }
+    0.15 * octave(p, 0.4) + 0.3 * octave(p, 1.5) + 0.35 * octave(p, 5.0) + 0.2 * octave(p, 15.0)
 }
 
 impl Scene {
@@ -142,6 +180,17 @@ pub fn render_pinhole(
     };
     // inverse depth buffer: larger is nearer
     let mut inv = vec![0f32; width * height];
+    // camera → world for the texture lookup
+    let rt = r.transpose();
+    let to_world = move |c: V3| -> V3 {
+        let d = [c[0] - t[0], c[1] - t[1], c[2] - t[2]];
+        [
+            rt[(0, 0)] * d[0] + rt[(0, 1)] * d[1] + rt[(0, 2)] * d[2],
+            rt[(1, 0)] * d[0] + rt[(1, 1)] * d[1] + rt[(1, 2)] * d[2],
+            rt[(2, 0)] * d[0] + rt[(2, 1)] * d[1] + rt[(2, 2)] * d[2],
+        ]
+    };
+    let texture = (scene.texture != 0.0).then_some((scene.texture, &to_world as &dyn Fn(V3) -> V3));
     for (tri, sh) in scene.tris.iter().zip(&scene.shade) {
         let v = [
             (to_cam(tri[0]), sh[0]),
@@ -164,6 +213,7 @@ pub fn render_pinhole(
                 height,
                 &mut inv,
                 &mut buf.grey,
+                texture.as_ref(),
             );
         }
     }
@@ -185,6 +235,7 @@ fn raster_tri(
     height: usize,
     inv: &mut [f32],
     grey: &mut [f32],
+    texture: Option<&(f32, &dyn Fn(V3) -> V3)>,
 ) {
     let s: [[f64; 3]; 3] =
         v.map(|(p, _)| [fx * p[0] / p[2] + cx, fy * p[1] / p[2] + cy, 1.0 / p[2]]);
@@ -252,7 +303,18 @@ fn raster_tri(
             let k = j * width + i;
             if iz > inv[k] {
                 inv[k] = iz;
-                grey[k] = (w0 as f32) * v[0].1 + (w1 as f32) * v[1].1 + (w2 as f32) * v[2].1;
+                let mut g = (w0 as f32) * v[0].1 + (w1 as f32) * v[1].1 + (w2 as f32) * v[2].1;
+                if let Some((amp, to_world)) = texture {
+                    // perspective-correct camera-frame point of the pixel
+                    let z = 1.0 / (w0 * s[0][2] + w1 * s[1][2] + w2 * s[2][2]);
+                    let pc = [0, 1, 2].map(|c| {
+                        z * (w0 * v[0].0[c] * s[0][2]
+                            + w1 * v[1].0[c] * s[1][2]
+                            + w2 * v[2].0[c] * s[2][2])
+                    });
+                    g = (g * (1.0 + amp * (texture_noise(to_world(pc)) - 0.5))).clamp(0.0, 1.0);
+                }
+                grey[k] = g;
             }
         }
     }

@@ -321,7 +321,10 @@ pub fn generate_sample(seed: u64, opts: &SynthOptions) -> Result<Sample> {
 
     // ground-truth mesh and the render scene
     let mut gt_mesh = TriMesh::default();
-    let mut scene = Scene::default();
+    let mut scene = Scene {
+        texture: 0.6,
+        ..Scene::default()
+    };
     for m in &bridge.members {
         let mut mesh = shape_mesh(&m.shape, 8)?;
         for v in &mut mesh.vertices {
