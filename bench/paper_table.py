@@ -1,0 +1,123 @@
+"""The paper's Table (§3.3) on held-out synthetic bridges.
+
+For each bridge of a held-out set (generated with `synth --preset test`, never
+trained on) this compares, against the ground-truth surface samples
+(`labels/gt_points.ply`):
+
+* dense point cloud — `dense/fused.ply` cropped to the ground-truth box (the region
+  of interest; the raw cloud is mostly terrain);
+* Poisson — Open3D screened Poisson on that cropped cloud, the same settings for
+  every bridge (normals from 30 neighbours oriented towards +z, depth 9, the
+  lowest-density 5 % of vertices removed), sampled by area;
+* bridgerecon — `bridgerecon-cli reconstruct` with the given model bundle, its
+  `model.glb` sampled by area (skipped with a note when no model is given);
+* ground truth — the ground-truth mesh sampled by area (the sampling floor).
+
+Columns: Chamfer (metres, Euclidean: mean A→B + mean B→A), Chamfer / bridge height
+(the box's dz), number of components, data size (the paper's count: 3 per point,
+3 per vertex and 3 per face, 8 per cuboid, 7 per cylinder).
+
+    .venv/bin/python bench/paper_table.py --count 20 --seed 0 --out bench/results/table \
+        [--model models/default]
+
+writes TABLE.md and TABLE.json under --out.
+"""
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import bridgerecon_rs as br
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = ROOT / "target" / "release" / "bridgerecon-cli"
+SAMPLES = 300_000
+
+
+def mesh_samples(v, f, seed):
+    return br.sample_surface(np.asarray(v, float), np.asarray(f, np.int64), SAMPLES, seed)
+
+
+def poisson(points):
+    import open3d as o3d
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    pc.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(30))
+    pc.orient_normals_to_align_with_direction([0.0, 0.0, 1.0])
+    mesh, dens = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(pc, depth=9)
+    dens = np.asarray(dens)
+    mesh.remove_vertices_by_mask(dens < np.quantile(dens, 0.05))
+    return np.asarray(mesh.vertices), np.asarray(mesh.triangles)
+
+
+def row(name, pts, gt, height, components, size):
+    r = br.chamfer(pts, gt, thresholds=[0.1], precision="f32")
+    return {"method": name, "chamfer_m": r["chamfer"], "chamfer_over_height": r["chamfer"] / height,
+            "components": components, "data_size": size}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--count", type=int, default=20)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--data", default=None, help="existing synth --preset test folder (default: generate under --out)")
+    ap.add_argument("--model", default=None)
+    ap.add_argument("--out", default="bench/results/table")
+    a = ap.parse_args()
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    data = Path(a.data) if a.data else out / "data"
+    subprocess.run([str(CLI), "synth", "--out", str(data), "--count", str(a.count), "--seed", str(a.seed),
+                    "--preset", "test"], check=True)
+    rows = []
+    for i in range(a.count):
+        ws = data / f"sample_{i:06d}"
+        labels = ws / "labels"
+        obb = json.loads((labels / "obb.json").read_text())
+        box = [obb[k] for k in ["tx", "ty", "rz", "dx", "dy", "tz", "dz"]]
+        gt = br.read_points(labels / "gt_points.ply")["positions"]
+        tree = (labels / "tree.json").read_text()
+        gst = br.tree_stats(tree)
+        dense = br.obb_crop(br.read_points(ws / "dense" / "fused.ply")["positions"], box)
+        v, f = poisson(dense)
+        gv, gf = br.read_mesh(labels / "gt_mesh.ply")
+        bridge = [row("dense point cloud", dense, gt, obb["dz"], None, 3 * len(dense)),
+                  row("Poisson (Open3D)", mesh_samples(v, f, i), gt, obb["dz"], None, 3 * len(v) + 3 * len(f)),
+                  row("ground truth", mesh_samples(gv, gf, i), gt, obb["dz"], gst["components"], gst["data_size"])]
+        if a.model:
+            rec = out / "recon" / f"sample_{i:06d}"
+            p = subprocess.run([str(CLI), "reconstruct", str(ws), "--out", str(rec), "--model", a.model],
+                               capture_output=True, text=True)
+            if p.returncode == 0:
+                mv, mf = br.read_mesh(rec / "model.glb")
+                st = br.tree_stats((rec / "tree.json").read_text())
+                bridge.insert(2, row("bridgerecon", mesh_samples(mv, mf, i), gt, obb["dz"], st["components"],
+                                     st["data_size"]))
+            else:
+                bridge.insert(2, {"method": "bridgerecon", "error": p.stderr.strip().splitlines()[-1:]})
+        for r in bridge:
+            r["bridge"] = i
+        rows.extend(bridge)
+        print(json.dumps(bridge), file=sys.stderr, flush=True)
+    (out / "TABLE.json").write_text(json.dumps(rows, indent=1))
+    lines = ["| bridge | method | Chamfer (m) | Chamfer / height | components | data size |", "|---:|---|---:|---:|---:|---:|"]
+    for r in rows:
+        if "error" in r:
+            lines.append(f"| {r['bridge']} | {r['method']} | error: {r['error']} | | | |")
+            continue
+        c = "–" if r["components"] is None else f"{r['components']:,}"
+        lines.append(f"| {r['bridge']} | {r['method']} | {r['chamfer_m']:.3f} | {r['chamfer_over_height']:.4f} | {c} | {r['data_size']:,} |")
+    methods = sorted({r["method"] for r in rows if "error" not in r})
+    lines += ["", "| method | mean Chamfer (m) | mean Chamfer / height | mean data size |", "|---|---:|---:|---:|"]
+    for m in methods:
+        rs = [r for r in rows if r["method"] == m and "error" not in r]
+        lines.append(f"| {m} | {np.mean([r['chamfer_m'] for r in rs]):.3f} | {np.mean([r['chamfer_over_height'] for r in rs]):.4f} | {np.mean([r['data_size'] for r in rs]):,.0f} |")
+    (out / "TABLE.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
