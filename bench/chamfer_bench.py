@@ -127,7 +127,7 @@ def main():
         for n in [int(s) for s in args.sizes.split(",")]:
             for tool in args.tools.split(","):
                 p = subprocess.run([sys.executable, __file__, "--child", tool, kind, str(n)],
-                                   capture_output=True, text=True)
+                                   capture_output=True, text=True, check=False)
                 if p.returncode != 0:
                     err = (p.stderr.strip().splitlines() or ["failed"])[-1]
                     rows.append({"tool": tool, "kind": kind, "n": n, "error": err})

@@ -29,9 +29,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
-
 import bridgerecon_rs as br
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = ROOT / "target" / "release" / "bridgerecon-cli"
@@ -90,7 +89,7 @@ def main():
         if a.model:
             rec = out / "recon" / f"sample_{i:06d}"
             p = subprocess.run([str(CLI), "reconstruct", str(ws), "--out", str(rec), "--model", a.model],
-                               capture_output=True, text=True)
+                               capture_output=True, text=True, check=False)
             if p.returncode == 0:
                 mv, mf = br.read_mesh(rec / "model.glb")
                 st = br.tree_stats((rec / "tree.json").read_text())
