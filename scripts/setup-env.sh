@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Project-local set-up, idempotent and fast on a second run:
-#   - .venv/ with the Python dependencies (py/requirements-dev.txt),
+#   - .venv/ with the Python dependencies (py/requirements-dev.txt, and
+#     py/requirements-train.txt: torch, onnx, onnxruntime — the ONNX Runtime library
+#     that bridgerecon-cli loads comes from that wheel),
 #   - the bridgerecon_rs extension built by maturin (release) into the venv,
 #   - the release build of bridgerecon-cli (target/release/bridgerecon-cli).
 set -euo pipefail
@@ -12,11 +14,13 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 stamp=.venv/.requirements.sha256
-want=$(sha256sum py/requirements-dev.txt | cut -d' ' -f1)
+reqs=(py/requirements-dev.txt)
+[ -f py/requirements-train.txt ] && reqs+=(py/requirements-train.txt)
+want=$(cat "${reqs[@]}" | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   echo "== installing Python dependencies"
   .venv/bin/python -m pip install -q --upgrade pip
-  .venv/bin/python -m pip install -q -r py/requirements-dev.txt
+  for r in "${reqs[@]}"; do .venv/bin/python -m pip install -q -r "$r"; done
   echo "$want" > "$stamp"
 fi
 echo "== building bridgerecon-cli (release)"
