@@ -19,6 +19,7 @@
 mod assemble;
 mod compare;
 mod component;
+pub mod decode;
 mod error;
 mod frame;
 mod json;
