@@ -1,0 +1,131 @@
+"""``bridgerecon`` command line: ``train``, ``evaluate``, ``export``.
+
+    python -m bridgerecon.cli train --config py/configs/cpu.toml --out runs/cpu \
+        [--max-minutes 35] [--bundle models/default]
+    python -m bridgerecon.cli evaluate --model models/default [--data py/configs/cpu.toml]
+        [--count 100] [--json out.json]
+    python -m bridgerecon.cli export --checkpoint runs/cpu/best.pt --out models/x
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+
+def _train(a: argparse.Namespace) -> int:
+    from .config import load_config
+    from .train import train
+
+    cfg = load_config(a.config)
+    t0 = time.time()
+    res = train(cfg, a.out, max_minutes=a.max_minutes, progress=not a.no_progress)
+    print(
+        f"trained {len(res['history'])} epochs in total; best epoch {res['best_epoch']} "
+        f"({(time.time() - t0) / 60:.1f} min this run)",
+        flush=True,
+    )
+    if a.bundle:
+        from .evaluate import evaluate_torch
+        from .onnx_export import check_parity, export_bundle
+
+        model = res["model"].eval()
+        metrics = evaluate_torch(model, cfg, count=a.test_count, cache_dir=Path(a.out) / "data")
+        (Path(a.out) / "test_metrics.json").write_text(json.dumps(metrics, indent=1))
+        hist = res["history"]
+        td = {
+            "generator": "bridgerecon-synth",
+            "preset": cfg.data.preset,
+            "seed": cfg.data.seed,
+            "count": cfg.data.train_count,
+            "val_count": cfg.data.val_count,
+            "test_count": metrics["bridges"],
+            "epochs": len(hist),
+            "best_epoch": res["best_epoch"],
+            "train_seconds": sum(h["seconds"] for h in hist),
+        }
+        export_bundle(model, cfg, a.bundle, training_data=td, metrics=metrics)
+        print(json.dumps(metrics, indent=1))
+        diffs = check_parity(model, cfg, a.bundle)
+        print(f"onnx parity: max |ort - torch| = {max(diffs.values()):.2e}")
+    return 0
+
+
+def _evaluate(a: argparse.Namespace) -> int:
+    from .config import config_from_dict, load_config
+    from .evaluate import evaluate_bundle
+
+    man = json.loads((Path(a.model) / "manifest.json").read_text())
+    cfg = load_config(a.data) if a.data else config_from_dict(man["config"], "manifest")
+    metrics = evaluate_bundle(a.model, cfg, count=a.count)
+    text = json.dumps(metrics, indent=1)
+    print(text)
+    if a.json:
+        Path(a.json).write_text(text)
+    return 0
+
+
+def _export(a: argparse.Namespace) -> int:
+    import torch
+
+    from .config import config_from_dict
+    from .models import BridgeNet
+    from .onnx_export import check_parity, export_bundle
+
+    ck = torch.load(a.checkpoint, weights_only=False)
+    cfg = config_from_dict(ck["config"], a.checkpoint)
+    model = BridgeNet(cfg.model)
+    model.load_state_dict(ck["model"])
+    export_bundle(model.eval(), cfg, a.out)
+    diffs = check_parity(model, cfg, a.out)
+    print(f"onnx parity: max |ort - torch| = {max(diffs.values()):.2e}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="bridgerecon",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = p.add_subparsers(dest="cmd", required=True)
+    t = sub.add_parser("train", help="train on synthetic bridges (resumes from OUT/last.pt)")
+    t.add_argument("--config", required=True)
+    t.add_argument("--out", required=True)
+    t.add_argument(
+        "--max-minutes",
+        type=float,
+        default=None,
+        help="stop before an epoch once this much time has passed",
+    )
+    t.add_argument(
+        "--bundle",
+        default=None,
+        help="after training: evaluate on the test split and export a bundle here",
+    )
+    t.add_argument("--test-count", type=int, default=None)
+    t.add_argument("--no-progress", action="store_true")
+    t.set_defaults(fn=_train)
+    e = sub.add_parser("evaluate", help="evaluate a model bundle on a config's test split")
+    e.add_argument("--model", required=True, help="bundle folder (models/<name>)")
+    e.add_argument(
+        "--data",
+        default=None,
+        help="config TOML whose test split to use (default: the bundle's training config)",
+    )
+    e.add_argument("--count", type=int, default=None)
+    e.add_argument("--json", default=None)
+    e.set_defaults(fn=_evaluate)
+    x = sub.add_parser("export", help="export a checkpoint to a bundle")
+    x.add_argument("--checkpoint", required=True)
+    x.add_argument("--out", required=True)
+    x.set_defaults(fn=_export)
+    a = p.parse_args(argv)
+    return int(a.fn(a))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

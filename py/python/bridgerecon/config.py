@@ -1,0 +1,145 @@
+"""Training configs: plain TOML files (``py/configs/*.toml``) read into dataclasses.
+
+Every field has a default, so a config names only what it changes; unknown keys are
+an error naming the section and key (a typo must not silently train the wrong net).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+@dataclass
+class ModelConfig:
+    """Network sizes. Images are ``view_size``² pixels, two channels (grey, mask)."""
+
+    view_size: int = 64
+    num_views: int = 6
+    num_points: int = 1024
+    code_dim: int = 128
+    # multi-view CNN: one Conv-PReLU-MaxPool block per entry (paper Table 3: 8..1024)
+    mv_channels: list[int] = field(default_factory=lambda: [8, 16, 32, 64])
+    mv_fc: list[int] = field(default_factory=lambda: [256])
+    # point network: shared FC widths 3 -> ... (paper: 64, 256, 1024, 4096)
+    point_widths: list[int] = field(default_factory=lambda: [64, 128, 256])
+    fusion_hidden: int = 256
+    dropout: float = 0.5
+    node_cls_hidden: int = 20
+    split_hidden: int = 181
+    similar_hidden: int = 136
+    shape_cls_hidden: int = 20
+    shape_hidden: int = 64
+    occupancy_resolution: int = 16
+    occupancy_channels: int = 16
+    # box networks (bird view -> 5, front view -> 2): Conv-BN-PReLU-Conv-BN-PReLU-MP blocks
+    bird_size: int = 64
+    bird_channels: int = 2
+    box_channels: list[int] = field(default_factory=lambda: [8, 16, 32, 64])
+    box_fc: list[int] = field(default_factory=lambda: [256])
+
+
+@dataclass
+class LossConfig:
+    """The paper's weights (λcls, λshape, λsim) = (1, 20, 5)."""
+
+    cls: float = 1.0
+    shape: float = 20.0
+    sim: float = 5.0
+    occupancy: float = 1.0  # weight of the occupancy BCE inside an irregular's shape loss
+
+
+@dataclass
+class DataConfig:
+    """Synthetic samples from ``bridgerecon_rs.synth_training_sample``; split seeds are
+    disjoint ranges (train: seed + i, val: seed + 10^6 + i, test: seed + 2·10^6 + i)."""
+
+    preset: str = "train"
+    seed: int = 0
+    train_count: int = 2000
+    val_count: int = 100
+    test_count: int = 100
+    dense_samples: int = 60000
+
+
+@dataclass
+class TrainConfig:
+    """Adam (β = 0.9, 0.999) with exponential decay from ``lr`` to ``lr_final`` over
+    ``epochs`` (paper §3.1: 1e-3 → 1e-6)."""
+
+    epochs: int = 500
+    batch_size: int = 1
+    lr: float = 1e-3
+    lr_final: float = 1e-6
+    seed: int = 0
+    threads: int = 2
+    checkpoint_every: int = 1
+
+
+@dataclass
+class Config:
+    name: str = "cpu"
+    model: ModelConfig = field(default_factory=ModelConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+_SECTIONS = {"model": ModelConfig, "loss": LossConfig, "data": DataConfig, "train": TrainConfig}
+
+
+def config_from_dict(d: dict[str, Any], source: str = "<dict>") -> Config:
+    """Builds a :class:`Config`; raises ValueError naming ``source``, section and key."""
+    cfg = Config()
+    for key, value in d.items():
+        if key == "name":
+            cfg.name = str(value)
+            continue
+        if key not in _SECTIONS:
+            raise ValueError(
+                f"{source}: unknown section [{key}] (known: name, {', '.join(_SECTIONS)})"
+            )
+        if not isinstance(value, dict):
+            raise TypeError(f"{source}: [{key}] must be a table")
+        cls = _SECTIONS[key]
+        known = {f.name: f for f in dataclasses.fields(cls)}
+        section = getattr(cfg, key)
+        for k, v in value.items():
+            if k not in known:
+                raise ValueError(f"{source}: unknown key {key}.{k}")
+            default = getattr(section, k)
+            if isinstance(default, bool) or not isinstance(default, (int, float, list, str)):
+                raise TypeError(f"{source}: {key}.{k} has an unsupported type")
+            if isinstance(default, list):
+                if not isinstance(v, list):
+                    raise TypeError(f"{source}: {key}.{k} must be a list")
+                v = [type(default[0])(x) for x in v] if default else list(v)
+            elif isinstance(default, float):
+                v = float(v)
+            elif isinstance(default, int):
+                if isinstance(v, (float, bool)):
+                    raise TypeError(f"{source}: {key}.{k} must be an integer, got {v!r}")
+                v = int(v)
+            setattr(section, k, v)
+    m = cfg.model
+    if m.occupancy_resolution % 4 != 0:
+        raise ValueError(f"{source}: model.occupancy_resolution must be a multiple of 4")
+    if m.view_size % (2 ** len(m.mv_channels)) != 0:
+        raise ValueError(f"{source}: model.view_size must be divisible by 2^len(mv_channels)")
+    if m.bird_size % (2 ** len(m.box_channels)) != 0:
+        raise ValueError(f"{source}: model.bird_size must be divisible by 2^len(box_channels)")
+    return cfg
+
+
+def load_config(path: str | Path) -> Config:
+    """Reads a TOML config file."""
+    p = Path(path)
+    with p.open("rb") as f:
+        d = tomllib.load(f)
+    return config_from_dict(d, str(p))

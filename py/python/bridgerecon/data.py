@@ -1,0 +1,173 @@
+"""Training data from ``bridgerecon_rs`` (every geometric step is a Rust call).
+
+A *sample* is a dict:
+
+* ``views`` (V, 2, S, S) uint8 — grey render and re-projected mask (0/255) of each view;
+* ``points`` (P, 3) float32 — bridge-local normalised frame (OBB centre, OBB height 1);
+* ``tree`` — the ground-truth tree in level order (:func:`flatten_targets`);
+* ``obb`` (7,) float64, ``tree_json`` (str), ``components`` (int), ``seed`` (int).
+
+Splits are disjoint seed ranges (:func:`split_seeds`); the test split is never trained on.
+"""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import bridgerecon_rs as rs
+import numpy as np
+import torch
+
+from .config import Config
+
+SPLIT_OFFSET = {"train": 0, "val": 1_000_000, "test": 2_000_000}
+
+
+def split_seeds(cfg: Config, split: str) -> list[int]:
+    """Sample seeds of ``split`` ("train" | "val" | "test"): disjoint ranges."""
+    count = {"train": cfg.data.train_count, "val": cfg.data.val_count, "test": cfg.data.test_count}[
+        split
+    ]
+    base = cfg.data.seed + SPLIT_OFFSET[split]
+    return [base + i for i in range(count)]
+
+
+def _node_at(root: Any, path: str) -> Any:
+    """The JSON node at a tree path ("/", "/0/s/1": split child 0/1, similar child s)."""
+    node = root
+    for part in [p for p in path.split("/") if p]:
+        if part == "s":
+            node = node[1]
+        else:
+            node = node[1 + int(part)]
+    return node
+
+
+def flatten_targets(tree_json: str, resolution: int) -> dict[str, Any]:
+    """The teacher-forcing targets of a tree (``rs.tree_flatten``'s level order):
+    ``type`` (n,) int64, ``children`` list of lists, ``similar`` (n, 16) float32 (zeros
+    where not similar), ``shape_kind`` (n,) int64 (-1 where not a shape), ``shape_vec``
+    (n, 8) float32 (8 / 7 / 6 leading floats used), ``occupancy`` {index: (R, R, R)
+    float32 [z][y][x]} for irregular shapes, ``paths`` list of tree paths."""
+    flat = rs.tree_flatten(tree_json)
+    n = len(flat)
+    types = np.array([f["type"] for f in flat], dtype=np.int64)
+    sim = np.zeros((n, 16), dtype=np.float32)
+    kind = np.full(n, -1, dtype=np.int64)
+    vec = np.zeros((n, 8), dtype=np.float32)
+    occ: dict[int, np.ndarray] = {}
+    root = None
+    for i, f in enumerate(flat):
+        if f["type"] == 1:
+            sim[i] = f["similar"]
+        elif f["type"] == 2:
+            kind[i] = f["shape_kind"]
+            v = np.asarray(f["shape_vec"], dtype=np.float32)
+            vec[i, : len(v)] = v
+            if f["shape_kind"] == 2:
+                if root is None:
+                    root = rs.tree_from_json(tree_json)["root"]
+                shape = _node_at(root, f["path"])[1]
+                nx, ny, nz = shape["resolution"]
+                if (nx, ny, nz) != (resolution,) * 3:
+                    raise ValueError(
+                        f"irregular at {f['path']}: resolution {[nx, ny, nz]}, "
+                        f"the model wants {resolution}³ (data.tower_resolution)"
+                    )
+                occ[i] = np.asarray(shape["occupancy"], dtype=np.float32).reshape(nz, ny, nx)
+    return {
+        "type": types,
+        "children": [list(f["children"]) for f in flat],
+        "similar": sim,
+        "shape_kind": kind,
+        "shape_vec": vec,
+        "occupancy": occ,
+        "paths": [f["path"] for f in flat],
+    }
+
+
+def make_sample(seed: int, cfg: Config) -> dict[str, Any] | None:
+    """One sample, generated in memory by ``rs.synth_training_sample``; None when its
+    tree cannot be read back (``rs.FormatError``: trees nested deeper than the tree
+    reader's JSON recursion limit of 128 occur in the long truss families)."""
+    m = cfg.model
+    d = rs.synth_training_sample(
+        seed,
+        size=m.view_size,
+        views=(m.num_views, m.num_views),
+        points=(m.num_points, m.num_points),
+        dense_samples=cfg.data.dense_samples,
+        tower_resolution=m.occupancy_resolution,
+        preset=cfg.data.preset,
+    )
+    views = np.stack([d["grey"], d["mask"]], axis=1)  # (V, 2, S, S) uint8
+    try:
+        tree = flatten_targets(d["tree_json"], m.occupancy_resolution)
+    except rs.FormatError:
+        return None
+    return {
+        "views": views,
+        "points": np.asarray(d["points"], dtype=np.float32),
+        "tree": tree,
+        "obb": np.asarray(d["obb"]),
+        "tree_json": d["tree_json"],
+        "components": int(d["components"]),
+        "seed": seed,
+    }
+
+
+def make_split(
+    cfg: Config, split: str, cache_dir: str | Path | None = None, progress: bool = False
+) -> list[dict[str, Any]]:
+    """All samples of a split, cached as ``<cache_dir>/<split>.pt`` when a folder is
+    given (the cache key is the data config and the model's input sizes)."""
+    seeds = split_seeds(cfg, split)
+    key = json.dumps(
+        {
+            "data": cfg.to_dict()["data"],
+            "view_size": cfg.model.view_size,
+            "num_views": cfg.model.num_views,
+            "num_points": cfg.model.num_points,
+            "res": cfg.model.occupancy_resolution,
+            "split": split,
+        },
+        sort_keys=True,
+    )
+    path = Path(cache_dir) / f"{split}.pt" if cache_dir else None
+    if path is not None and path.exists():
+        blob = torch.load(path, weights_only=False)
+        if blob.get("key") == key:
+            return blob["samples"]
+    it = seeds
+    with ThreadPoolExecutor(max_workers=2) as ex:  # the Rust call releases the GIL
+        results = ex.map(lambda s: make_sample(s, cfg), it)
+        if progress:
+            from tqdm import tqdm
+
+            results = tqdm(results, total=len(seeds), desc=f"data {split}", leave=False)
+        samples = [r for r in results if r is not None]
+    if len(samples) < len(seeds):
+        import warnings
+
+        warnings.warn(
+            f"{split}: skipped {len(seeds) - len(samples)} of {len(seeds)} samples "
+            "whose tree the tree reader refuses (JSON nesting > 128)",
+            stacklevel=2,
+        )
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        torch.save({"key": key, "samples": samples}, tmp)
+        tmp.replace(path)
+    return samples
+
+
+def collate(samples: list[dict[str, Any]]) -> dict[str, Any]:
+    """Stacks a batch: ``views`` (B, V, 2, S, S) float32 in [0, 1] (grey/255, mask/255),
+    ``points`` (B, P, 3) float32, ``trees`` the list of target trees."""
+    views = torch.from_numpy(np.stack([s["views"] for s in samples])).float() / 255.0
+    points = torch.from_numpy(np.stack([s["points"] for s in samples]))
+    return {"views": views, "points": points, "trees": [s["tree"] for s in samples]}

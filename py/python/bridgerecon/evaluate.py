@@ -1,0 +1,284 @@
+"""Free decoding and evaluation against ground truth.
+
+:func:`decode` runs the tree heads level by level (every node of a level in one batched
+call per head, the way ``crates/tree`` decodes) from root codes, through either the torch
+model (:class:`TorchHeads`) or a bundle's ONNX files in onnxruntime (:class:`OrtHeads`).
+:func:`evaluate_samples` compares the decoded trees with the ground truth through
+``bridgerecon_rs`` (``tree_compare``, ``tree_stats``, ``export_tree`` meshes,
+``sample_surface`` and ``chamfer``), all in the bridge-local frame, whose height is 1,
+so the Chamfer reported is Chamfer / bridge height.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import bridgerecon_rs as rs
+import numpy as np
+import torch
+
+from . import data
+from .config import Config
+from .onnx_export import SIGNATURES
+
+#: The identity OBB: bridge-local coordinates are the "world" (height dz = 1).
+IDENTITY_OBB = [0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 1.0]
+
+
+class TorchHeads:
+    """The torch networks as numpy callables (eval mode, no gradients)."""
+
+    def __init__(self, model):
+        self.model = model.eval()
+
+    def __call__(self, name: str, *inputs: np.ndarray) -> tuple[np.ndarray, ...]:
+        with torch.no_grad():
+            out = getattr(self.model, name)(
+                *[torch.from_numpy(np.ascontiguousarray(x)) for x in inputs]
+            )
+        out = out if isinstance(out, tuple) else (out,)
+        return tuple(o.numpy() for o in out)
+
+
+class OrtHeads:
+    """A bundle's ONNX networks in onnxruntime (checks each file's sha256 first)."""
+
+    def __init__(self, bundle: str | Path):
+        import onnxruntime as ort
+
+        from .onnx_export import sha256
+
+        self.dir = Path(bundle)
+        self.manifest = json.loads((self.dir / "manifest.json").read_text())
+        self.sessions = {}
+        for n, e in self.manifest["networks"].items():
+            f = self.dir / e["file"]
+            if sha256(f) != e["sha256"]:
+                raise ValueError(f"{f}: sha256 differs from {self.dir / 'manifest.json'}")
+            self.sessions[n] = ort.InferenceSession(str(f), providers=["CPUExecutionProvider"])
+
+    def __call__(self, name: str, *inputs: np.ndarray) -> tuple[np.ndarray, ...]:
+        ins, outs = SIGNATURES[name]
+        return tuple(
+            self.sessions[name].run(
+                outs, {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in zip(ins, inputs)}
+            )
+        )
+
+
+def _shape_dict(kind: int, v: np.ndarray, occ: np.ndarray | None) -> dict[str, Any]:
+    v = [float(x) for x in v]
+    if kind == 0:
+        return {
+            "type": "cuboid",
+            "a": v[0:3],
+            "b": v[3:6],
+            "w": max(v[6], 1e-6),
+            "h": max(v[7], 1e-6),
+        }
+    if kind == 1:
+        return {"type": "cylinder", "a": v[0:3], "b": v[3:6], "r": max(v[6], 1e-6)}
+    lo = np.minimum(v[0:3], v[3:6])
+    hi = np.maximum(np.maximum(v[0:3], v[3:6]), lo + 1e-6)
+    r = occ.shape[0]
+    return {
+        "type": "irregular",
+        "min": [float(x) for x in lo],
+        "max": [float(x) for x in hi],
+        "resolution": [r, r, r],
+        "occupancy": [float(x) for x in occ.reshape(-1)],
+    }
+
+
+def _similar_dict(p: np.ndarray) -> dict[str, Any]:
+    p = np.asarray(p, dtype=np.float64).copy()
+    if int(np.argmax(p[:3])) <= 1:
+        p[3] = float(np.clip(np.round(p[3]), 1, 10000))
+    return rs.similar_from_vec16(p)
+
+
+def decode(
+    heads, codes: np.ndarray, *, max_depth: int = 160, max_nodes: int = 4000
+) -> list[dict[str, Any]]:
+    """Decodes root codes (B, 128) into trees. Returns per bridge ``{"root": tree JSON
+    root (Python objects), "truncated": bool, "error": str | None}``; at the depth or
+    node limit the remaining nodes are decoded as shapes and the tree is flagged."""
+    b_count = codes.shape[0]
+    nodes: list[list[dict[str, Any]]] = [[] for _ in range(b_count)]
+    truncated = [False] * b_count
+    frontier = []
+    for b in range(b_count):
+        nodes[b].append({})
+        frontier.append((b, 0))
+    cur = codes.astype(np.float32)
+    depth = 0
+    while frontier:
+        (logits,) = heads("node_cls", cur)
+        types = logits.argmax(1)
+        for k, (b, i) in enumerate(frontier):
+            if types[k] != 2 and (depth + 1 >= max_depth or len(nodes[b]) + 2 > max_nodes):
+                types[k] = 2
+                truncated[b] = True
+        nxt, nxt_codes = [], []
+        sel = np.flatnonzero(types == 0)
+        if len(sel):
+            left, right = heads("split", cur[sel])
+            for side, arr in ((0, left), (1, right)):
+                for k in sel:
+                    b, i = frontier[k]
+                    nodes[b].append({})
+                    nodes[b][i].setdefault("children", [None, None])[side] = len(nodes[b]) - 1
+                    nodes[b][i]["type"] = "split"
+                    nxt.append((b, len(nodes[b]) - 1))
+                nxt_codes.append(arr)
+        sel = np.flatnonzero(types == 1)
+        if len(sel):
+            child, params = heads("similar", cur[sel])
+            for j, k in enumerate(sel):
+                b, i = frontier[k]
+                nodes[b].append({})
+                nodes[b][i].update(type="similar", children=[len(nodes[b]) - 1], params=params[j])
+                nxt.append((b, len(nodes[b]) - 1))
+            nxt_codes.append(child)
+        sel = np.flatnonzero(types == 2)
+        if len(sel):
+            sc = cur[sel]
+            (kl,) = heads("shape_cls", sc)
+            kinds = kl.argmax(1)
+            outs: dict[int, tuple[np.ndarray, ...]] = {}
+            for kind, name in ((0, "cuboid"), (1, "cylinder"), (2, "irregular")):
+                idx = np.flatnonzero(kinds == kind)
+                if len(idx):
+                    outs[kind] = (idx, *heads(name, sc[idx]))
+            for kind, (idx, *res) in outs.items():
+                for j, row in enumerate(idx):
+                    b, i = frontier[sel[row]]
+                    occ = res[1][j] if kind == 2 else None
+                    nodes[b][i].update(type="shape", kind=kind, vec=res[0][j], occ=occ)
+        frontier = nxt
+        cur = np.concatenate(nxt_codes) if nxt_codes else cur[:0]
+        depth += 1
+
+    def build(ns: list[dict[str, Any]], i: int) -> Any:
+        n = ns[i]
+        if n["type"] == "split":
+            return ["split", build(ns, n["children"][0]), build(ns, n["children"][1])]
+        if n["type"] == "similar":
+            return ["similar", build(ns, n["children"][0]), _similar_dict(n["params"])]
+        return ["shape", _shape_dict(n["kind"], n["vec"], n["occ"])]
+
+    out = []
+    for b in range(b_count):
+        try:
+            out.append({"root": build(nodes[b], 0), "truncated": truncated[b], "error": None})
+        except (
+            rs.BridgeReconError,
+            ValueError,
+        ) as e:  # an undecodable similar vector: reported, not fatal
+            out.append({"root": None, "truncated": truncated[b], "error": str(e)})
+    return out
+
+
+def _surface(tree: Any, n: int, seed: int, tmp: Path) -> np.ndarray:
+    ply = tmp / "m.ply"
+    rs.export_tree(tree, IDENTITY_OBB, ply=str(ply))
+    v, f = rs.read_mesh(str(ply))
+    return rs.sample_surface(v, f.astype(np.int64), n, seed)
+
+
+def evaluate_samples(
+    heads,
+    samples: list[dict[str, Any]],
+    *,
+    batch: int = 16,
+    surface_points: int = 20000,
+    max_components: int = 100000,
+) -> dict[str, Any]:
+    """Decodes every sample and aggregates the issue's metrics (see module docs)."""
+    t0 = time.time()
+    per: list[dict[str, Any]] = []
+    for s in range(0, len(samples), batch):
+        chunk = samples[s : s + batch]
+        views = np.stack([c["views"] for c in chunk]).astype(np.float32) / 255.0
+        points = np.stack([c["points"] for c in chunk]).astype(np.float32)
+        (codes,) = heads("encoder", views, points)
+        for c, d in zip(chunk, decode(heads, codes)):
+            rec: dict[str, Any] = {
+                "seed": c["seed"],
+                "truncated": d["truncated"],
+                "error": d["error"],
+                "gt_components": c["components"],
+            }
+            if d["root"] is not None:
+                pred = json.dumps(d["root"])
+                try:
+                    cmp = rs.tree_compare(pred, c["tree_json"])
+                    st = rs.tree_stats(pred)
+                    rec.update(
+                        node_type_accuracy=cmp["node_type_accuracy"],
+                        structure_match=bool(cmp["structure_match"]),
+                        pred_components=cmp["pred_components"],
+                        count_rel_error=cmp["component_count_rel_error"],
+                        data_size=st["data_size"],
+                    )
+                    if st["components"] <= max_components:
+                        with tempfile.TemporaryDirectory() as tmp:
+                            a = _surface(pred, surface_points, 1, Path(tmp))
+                            g = _surface(c["tree_json"], surface_points, 2, Path(tmp))
+                        rec["chamfer_over_height"] = rs.chamfer(a, g)["chamfer"]
+                except (rs.BridgeReconError, ValueError) as e:  # recorded per bridge
+                    rec["error"] = str(e)
+            per.append(rec)
+    ok = [r for r in per if r.get("node_type_accuracy") is not None]
+    ch = [r["chamfer_over_height"] for r in ok if "chamfer_over_height" in r]
+    n = max(len(per), 1)
+    return {
+        "bridges": len(per),
+        "decoded": len(ok),
+        "node_type_accuracy": float(np.mean([r["node_type_accuracy"] for r in ok])) if ok else 0.0,
+        "exact_structure_rate": sum(r["structure_match"] for r in ok) / n,
+        "component_count_within_2pct_rate": sum(abs(r["count_rel_error"]) <= 0.02 for r in ok) / n,
+        "component_count_rel_error_median": float(
+            np.median([abs(r["count_rel_error"]) for r in ok])
+        )
+        if ok
+        else None,
+        "chamfer_over_height_mean": float(np.mean(ch)) if ch else None,
+        "chamfer_over_height_median": float(np.median(ch)) if ch else None,
+        "chamfer_over_height_le_0.01_rate": sum(c <= 0.01 for c in ch) / n,
+        "data_size_mean": float(np.mean([r["data_size"] for r in ok])) if ok else None,
+        "truncated": sum(r["truncated"] for r in per),
+        "errors": sum(r["error"] is not None for r in per),
+        "box": "not measured: the box networks are not trained in this bundle",
+        "seconds": time.time() - t0,
+        "per_bridge": per,
+    }
+
+
+def _test_split(cfg: Config, count: int | None, cache_dir=None) -> list[dict[str, Any]]:
+    if count is not None:
+        cfg.data.test_count = count
+    return data.make_split(cfg, "test", cache_dir)
+
+
+def evaluate_torch(
+    model, cfg: Config, *, count: int | None = None, cache_dir=None
+) -> dict[str, Any]:
+    """Test-split metrics of a torch model: free decoding (:func:`evaluate_samples`) plus
+    the teacher-forced loss and node accuracy along the true trees."""
+    from .train import run_epoch
+
+    samples = _test_split(cfg, count, cache_dir)
+    m = evaluate_samples(TorchHeads(model), samples)
+    tf = run_epoch(model, samples, cfg, None, list(range(len(samples))))
+    m["teacher_forced"] = tf
+    return m
+
+
+def evaluate_bundle(bundle: str | Path, cfg: Config, *, count: int | None = None) -> dict[str, Any]:
+    """Test-split metrics of a bundle, run in onnxruntime."""
+    return evaluate_samples(OrtHeads(bundle), _test_split(cfg, count))

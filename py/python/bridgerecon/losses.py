@@ -1,0 +1,185 @@
+"""Losses (paper §2.2.1, §2.3.5): the OBB relative error and the teacher-forced tree loss
+
+    L = λcls·Lcls + λshape·Lshape + λsim·Lsim          (paper: λ = 1, 20, 5)
+
+computed along the ground-truth tree, level by level, every node of a level in one
+batched call per head (the way ``crates/tree`` decodes):
+
+* ``Lcls`` = mean over nodes of CE(node_cls) + mean over shape nodes of CE(shape_cls).
+* ``Lshape`` = mean over shape nodes of the symmetric Chamfer (Euclidean, mean of both
+  directions) between the 8 corners of the predicted and true cuboid; a cylinder is
+  the cuboid of square section 2r; an irregular's box is its axis-aligned corners, plus
+  ``loss.occupancy`` × the mean BCE of its occupancy grid.
+* ``Lsim`` = mean over similar nodes of CE(one-hot logits, type) + the mean over the 13
+  body entries of (w·(pred − gt))², w = 0.1 for a copy count, 10 for a translation
+  distance, 1 otherwise (counts are ~10², distances ~10⁻², both must come out right).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from .config import LossConfig
+from .models import BridgeNet
+
+
+def obb_relative_loss(pred: torch.Tensor, gt: torch.Tensor) -> torch.Tensor:
+    """Paper eq. (5): ‖(pred − gt) / gt‖₂ per box (roi's ``obb_loss``), mean over the batch.
+    pred, gt: (B, k)."""
+    return torch.linalg.vector_norm((pred - gt) / gt, dim=1).mean()
+
+
+def cuboid_corners(
+    a: torch.Tensor, b: torch.Tensor, w: torch.Tensor, h: torch.Tensor
+) -> torch.Tensor:
+    """(N, 8, 3) corners of cuboids (DESIGN.md): axis a→b, ``w`` along
+    normalize(axis × z) (x when the axis is vertical), ``h`` along axis × u."""
+    axis = b - a
+    d = axis / torch.linalg.vector_norm(axis, dim=1, keepdim=True).clamp_min(1e-12)
+    z = torch.zeros_like(d)
+    z[:, 2] = 1.0
+    c = torch.linalg.cross(d, z, dim=1)
+    cn = torch.linalg.vector_norm(c, dim=1, keepdim=True)
+    x = torch.zeros_like(d)
+    x[:, 0] = 1.0
+    u = torch.where(cn < 1e-9, x, c / cn.clamp_min(1e-12))
+    v = torch.linalg.cross(d, u, dim=1)
+    hu = (0.5 * w)[:, None] * u
+    hv = (0.5 * h)[:, None] * v
+    out = []
+    for end in (a, b):
+        for su in (-1.0, 1.0):
+            for sv in (-1.0, 1.0):
+                out.append(end + su * hu + sv * hv)
+    return torch.stack(out, dim=1)
+
+
+def shape_corners(kind: int, vec: torch.Tensor) -> torch.Tensor:
+    """(N, 8, 3) corners of shape vectors of one kind (0 cuboid (N, 8), 1 cylinder (N, 7),
+    2 irregular box (N, 6))."""
+    if kind == 0:
+        return cuboid_corners(vec[:, 0:3], vec[:, 3:6], vec[:, 6], vec[:, 7])
+    if kind == 1:
+        return cuboid_corners(vec[:, 0:3], vec[:, 3:6], 2 * vec[:, 6], 2 * vec[:, 6])
+    lo, hi = vec[:, 0:3], vec[:, 3:6]
+    out = []
+    for ix in (lo[:, 0], hi[:, 0]):
+        for iy in (lo[:, 1], hi[:, 1]):
+            for iz in (lo[:, 2], hi[:, 2]):
+                out.append(torch.stack([ix, iy, iz], dim=1))
+    return torch.stack(out, dim=1)
+
+
+def corner_chamfer(p: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+    """(N,) symmetric Chamfer of corner sets (N, 8, 3): mean min distance both ways."""
+    dist = torch.sqrt(((p[:, :, None, :] - q[:, None, :, :]) ** 2).sum(-1) + 1e-12)
+    return dist.min(dim=2).values.mean(1) + dist.min(dim=1).values.mean(1)
+
+
+def similar_weights(gt: torch.Tensor) -> torch.Tensor:
+    """(N, 13) weights of the similar body entries given the true 16-vectors."""
+    t = gt[:, :3].argmax(1)
+    w = torch.ones(gt.shape[0], 13, dtype=gt.dtype)
+    tr = t <= 1
+    w[tr, 0] = 0.1  # count
+    w[tr, 1] = 10.0  # distance / d1
+    w[t == 1, 2] = 10.0  # d2
+    return w
+
+
+def tree_loss(
+    model: BridgeNet, codes: torch.Tensor, trees: list[dict[str, Any]], weights: LossConfig
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """Teacher-forced loss of root ``codes`` (B, 128) along ``trees`` (data.flatten_targets).
+    Returns (L, stats) with the three terms and teacher-forced accuracies."""
+    level = [(b, 0) for b in range(len(trees))]
+    cur = codes
+    ce_node, n_node, correct_node = codes.new_zeros(()), 0, 0
+    ce_kind, n_shape, correct_kind = codes.new_zeros(()), 0, 0
+    shape_sum = codes.new_zeros(())
+    sim_sum, n_sim, correct_sim = codes.new_zeros(()), 0, 0
+    while level:
+        types = torch.tensor([int(trees[b]["type"][i]) for b, i in level])
+        logits = model.node_cls(cur)
+        ce_node = ce_node + F.cross_entropy(logits, types, reduction="sum")
+        n_node += len(level)
+        correct_node += int((logits.argmax(1) == types).sum())
+        nxt_codes: list[torch.Tensor] = []
+        nxt: list[tuple[int, int]] = []
+        sel = [k for k, (b, i) in enumerate(level) if types[k] == 0]
+        if sel:
+            left, right = model.split(cur[sel])
+            nxt_codes += [left, right]
+            nxt += [(level[k][0], trees[level[k][0]]["children"][level[k][1]][0]) for k in sel]
+            nxt += [(level[k][0], trees[level[k][0]]["children"][level[k][1]][1]) for k in sel]
+        sel = [k for k, (b, i) in enumerate(level) if types[k] == 1]
+        if sel:
+            child, params = model.similar(cur[sel])
+            nxt_codes.append(child)
+            nxt += [(level[k][0], trees[level[k][0]]["children"][level[k][1]][0]) for k in sel]
+            gt = torch.from_numpy(
+                np.stack([trees[level[k][0]]["similar"][level[k][1]] for k in sel])
+            )
+            gt_t = gt[:, :3].argmax(1)
+            ce = F.cross_entropy(params[:, :3], gt_t, reduction="sum")
+            body = ((similar_weights(gt) * (params[:, 3:] - gt[:, 3:])) ** 2).mean(1).sum()
+            sim_sum = sim_sum + ce + body
+            n_sim += len(sel)
+            correct_sim += int((params[:, :3].argmax(1) == gt_t).sum())
+        sel = [k for k, (b, i) in enumerate(level) if types[k] == 2]
+        if sel:
+            sc = cur[sel]
+            kinds = torch.tensor([int(trees[level[k][0]]["shape_kind"][level[k][1]]) for k in sel])
+            kl = model.shape_cls(sc)
+            ce_kind = ce_kind + F.cross_entropy(kl, kinds, reduction="sum")
+            correct_kind += int((kl.argmax(1) == kinds).sum())
+            n_shape += len(sel)
+            for kind, head, nv in ((0, model.cuboid, 8), (1, model.cylinder, 7)):
+                idx = [j for j in range(len(sel)) if kinds[j] == kind]
+                if not idx:
+                    continue
+                pred = head(sc[idx])
+                gt = torch.from_numpy(
+                    np.stack(
+                        [trees[level[sel[j]][0]]["shape_vec"][level[sel[j]][1]][:nv] for j in idx]
+                    )
+                )
+                shape_sum = (
+                    shape_sum
+                    + corner_chamfer(shape_corners(kind, pred), shape_corners(kind, gt)).sum()
+                )
+            idx = [j for j in range(len(sel)) if kinds[j] == 2]
+            if idx:
+                box, occ_logits = model.irregular.logits(sc[idx])
+                keys = [level[sel[j]] for j in idx]
+                gt_box = torch.from_numpy(np.stack([trees[b]["shape_vec"][i][:6] for b, i in keys]))
+                gt_occ = torch.from_numpy(np.stack([trees[b]["occupancy"][i] for b, i in keys]))
+                shape_sum = (
+                    shape_sum
+                    + corner_chamfer(shape_corners(2, box), shape_corners(2, gt_box)).sum()
+                )
+                bce = F.binary_cross_entropy_with_logits(occ_logits, gt_occ, reduction="none")
+                shape_sum = shape_sum + weights.occupancy * bce.flatten(1).mean(1).sum()
+        level = nxt
+        cur = torch.cat(nxt_codes) if nxt_codes else cur[:0]
+    l_cls = ce_node / max(n_node, 1) + ce_kind / max(n_shape, 1)
+    l_shape = shape_sum / max(n_shape, 1)
+    l_sim = sim_sum / max(n_sim, 1)
+    total = weights.cls * l_cls + weights.shape * l_shape + weights.sim * l_sim
+    stats = {
+        "loss": float(total.detach()),
+        "l_cls": float(l_cls.detach()),
+        "l_shape": float(l_shape.detach()),
+        "l_sim": float(l_sim.detach()),
+        "nodes": n_node,
+        "node_correct": correct_node,
+        "shapes": n_shape,
+        "kind_correct": correct_kind,
+        "similars": n_sim,
+        "sim_type_correct": correct_sim,
+    }
+    return total, stats

@@ -1,0 +1,245 @@
+"""The torch networks (paper §2.2.1 and §2.3), sized by a :class:`~bridgerecon.config.ModelConfig`.
+
+Shapes (all float32):
+
+* :class:`BoxCNN` — ``bird`` / ``front`` (B, C, S, S) → (B, 5) or (B, 2).
+* :class:`Encoder` — ``views`` (B, V, 2, S, S) grey/255 and mask in [0, 1], ``points``
+  (B, P, 3) bridge-local normalised frame → ``code`` (B, 128). V and P are free.
+* Heads on codes (N, 128): :class:`NodeClassifier` → logits (N, 3) (split, similar,
+  shape); :class:`SplitHead` → left, right (N, 128); :class:`SimilarHead` → child (N, 128),
+  params (N, 16); :class:`ShapeClassifier` → logits (N, 3) (cuboid, cylinder,
+  irregular); :class:`CuboidHead` (N, 8); :class:`CylinderHead` (N, 7);
+  :class:`IrregularHead` → box (N, 6), occupancy (N, R, R, R) probabilities, [z][y][x].
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .config import ModelConfig
+
+#: Fixed output scale of the similar head: entry 3 is a copy count (up to ~100) or a
+#: reflection offset; scaling it lets a unit-sized pre-activation reach real counts.
+SIMILAR_SCALE = [1.0, 1.0, 1.0, 10.0] + [1.0] * 12
+
+
+def mlp(widths: list[int], dropout: float = 0.0, last_act: bool = False) -> nn.Sequential:
+    """FC–PReLU stack over ``widths`` (in, hidden..., out); dropout after hidden FCs."""
+    layers: list[nn.Module] = []
+    for i in range(len(widths) - 1):
+        layers.append(nn.Linear(widths[i], widths[i + 1]))
+        last = i == len(widths) - 2
+        if not last or last_act:
+            if dropout > 0 and not last:
+                layers.append(nn.Dropout(dropout))
+            layers.append(nn.PReLU())
+    return nn.Sequential(*layers)
+
+
+class BoxCNN(nn.Module):
+    """VGG-style box network (paper Table 1): blocks Conv–BN–PReLU–Conv–BN–PReLU–MaxPool,
+    then FC–PReLU–Dropout layers and a linear output of ``out_dim``."""
+
+    def __init__(
+        self,
+        in_ch: int,
+        size: int,
+        channels: list[int],
+        fc: list[int],
+        out_dim: int,
+        dropout: float,
+    ):
+        super().__init__()
+        blocks: list[nn.Module] = []
+        c = in_ch
+        for w in channels:
+            blocks += [
+                nn.Conv2d(c, w, 3, padding=1),
+                nn.BatchNorm2d(w),
+                nn.PReLU(),
+                nn.Conv2d(w, w, 3, padding=1),
+                nn.BatchNorm2d(w),
+                nn.PReLU(),
+                nn.MaxPool2d(2),
+            ]
+            c = w
+        self.features = nn.Sequential(*blocks)
+        flat = c * (size // 2 ** len(channels)) ** 2
+        self.head = mlp([flat, *fc, out_dim], dropout)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.head(self.features(x).flatten(1))
+
+
+class MultiViewCNN(nn.Module):
+    """Shared-weight CNN over each 2-channel view, view max-pooling, FC layers (paper
+    Table 3; no batch norm, as in the paper)."""
+
+    def __init__(self, size: int, channels: list[int], fc: list[int], dropout: float):
+        super().__init__()
+        blocks: list[nn.Module] = []
+        c = 2
+        for w in channels:
+            blocks += [nn.Conv2d(c, w, 3, padding=1), nn.PReLU(), nn.MaxPool2d(2)]
+            c = w
+        self.features = nn.Sequential(*blocks)
+        self.flat = c * (size // 2 ** len(channels)) ** 2
+        self.fc = mlp([self.flat, *fc], dropout, last_act=True) if fc else nn.Identity()
+        self.out_dim = fc[-1] if fc else self.flat
+
+    def forward(self, views: torch.Tensor) -> torch.Tensor:
+        b = views.shape[0]
+        f = self.features(views.flatten(0, 1))  # (B·V, C, s, s)
+        f = f.reshape(b, -1, f.shape[1], f.shape[2], f.shape[3]).amax(dim=1)  # view pooling
+        return self.fc(f.flatten(1))
+
+
+class PointNet(nn.Module):
+    """Shared FC layers per point, channel-wise max-pooling (paper Table 4)."""
+
+    def __init__(self, widths: list[int], dropout: float):
+        super().__init__()
+        self.mlp = mlp([3, *widths], dropout=0.0, last_act=True)
+        if dropout > 0:  # the paper's dropout before the last PReLU, placed after it here
+            self.mlp.append(nn.Dropout(dropout))
+        self.out_dim = widths[-1]
+
+    def forward(self, points: torch.Tensor) -> torch.Tensor:
+        return self.mlp(points).amax(dim=1)
+
+
+class Encoder(nn.Module):
+    """Multi-view CNN + point network, fused by two FC layers into the root code."""
+
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        self.mv = MultiViewCNN(cfg.view_size, cfg.mv_channels, cfg.mv_fc, cfg.dropout)
+        self.pn = PointNet(cfg.point_widths, cfg.dropout)
+        self.fusion = nn.Sequential(
+            nn.Linear(self.mv.out_dim + self.pn.out_dim, cfg.fusion_hidden),
+            nn.Dropout(cfg.dropout),
+            nn.PReLU(),
+            nn.Linear(cfg.fusion_hidden, cfg.code_dim),
+            nn.PReLU(),
+        )
+
+    def forward(self, views: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+        return self.fusion(torch.cat([self.mv(views), self.pn(points)], dim=1))
+
+
+class NodeClassifier(nn.Module):
+    def __init__(self, d: int, hidden: int):
+        super().__init__()
+        self.net = mlp([d, hidden, 3])
+
+    def forward(self, code: torch.Tensor) -> torch.Tensor:
+        return self.net(code)
+
+
+ShapeClassifier = NodeClassifier
+
+
+class SplitHead(nn.Module):
+    def __init__(self, d: int, hidden: int):
+        super().__init__()
+        self.net = mlp([d, hidden, 2 * d])
+        self.d = d
+
+    def forward(self, code: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        y = self.net(code)
+        return y[:, : self.d], y[:, self.d :]
+
+
+class SimilarHead(nn.Module):
+    def __init__(self, d: int, hidden: int):
+        super().__init__()
+        self.net = mlp([d, hidden, d + 16])
+        self.d = d
+        self.register_buffer("scale", torch.tensor(SIMILAR_SCALE, dtype=torch.float32))
+
+    def forward(self, code: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        y = self.net(code)
+        return y[:, : self.d], y[:, self.d :] * self.scale
+
+
+class ParamHead(nn.Module):
+    """Two-layer FC to ``out`` shape parameters (cuboid 8, cylinder 7)."""
+
+    def __init__(self, d: int, hidden: int, out: int):
+        super().__init__()
+        self.net = mlp([d, hidden, out])
+
+    def forward(self, code: torch.Tensor) -> torch.Tensor:
+        return self.net(code)
+
+
+class IrregularHead(nn.Module):
+    """Box (6: min, max corner) by FC; occupancy R³ by FC → (C, R/4, R/4, R/4) and two
+    3D transposed convolutions (stride 2) up to R³."""
+
+    def __init__(self, d: int, hidden: int, res: int, ch: int):
+        super().__init__()
+        self.res, self.ch, self.r0 = res, ch, res // 4
+        self.box = mlp([d, hidden, 6])
+        self.fc = nn.Sequential(nn.Linear(d, ch * self.r0**3), nn.PReLU())
+        self.up = nn.Sequential(
+            nn.ConvTranspose3d(ch, ch // 2, 4, stride=2, padding=1),
+            nn.PReLU(),
+            nn.ConvTranspose3d(ch // 2, 1, 4, stride=2, padding=1),
+        )
+
+    def logits(self, code: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        g = self.fc(code).reshape(-1, self.ch, self.r0, self.r0, self.r0)
+        return self.box(code), self.up(g)[:, 0]
+
+    def forward(self, code: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        box, occ = self.logits(code)
+        return box, torch.sigmoid(occ)
+
+
+class BridgeNet(nn.Module):
+    """All networks of a bundle; ``networks()`` names them as docs/model-bundle.md does."""
+
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        d = cfg.code_dim
+        self.cfg = cfg
+        self.obb_bird = BoxCNN(
+            cfg.bird_channels, cfg.bird_size, cfg.box_channels, cfg.box_fc, 5, cfg.dropout
+        )
+        self.obb_front = BoxCNN(
+            cfg.bird_channels, cfg.bird_size, cfg.box_channels, cfg.box_fc, 2, cfg.dropout
+        )
+        self.encoder = Encoder(cfg)
+        self.node_cls = NodeClassifier(d, cfg.node_cls_hidden)
+        self.split = SplitHead(d, cfg.split_hidden)
+        self.similar = SimilarHead(d, cfg.similar_hidden)
+        self.shape_cls = ShapeClassifier(d, cfg.shape_cls_hidden)
+        self.cuboid = ParamHead(d, cfg.shape_hidden, 8)
+        self.cylinder = ParamHead(d, cfg.shape_hidden, 7)
+        self.irregular = IrregularHead(
+            d, cfg.shape_hidden, cfg.occupancy_resolution, cfg.occupancy_channels
+        )
+
+    def networks(self) -> dict[str, nn.Module]:
+        return {n: getattr(self, n) for n in NETWORK_NAMES}
+
+    def tree_parameters(self):
+        """Parameters of the encoder and decoder heads (everything but the box nets)."""
+        for n in NETWORK_NAMES[2:]:
+            yield from getattr(self, n).parameters()
+
+
+NETWORK_NAMES = [
+    "obb_bird",
+    "obb_front",
+    "encoder",
+    "node_cls",
+    "split",
+    "similar",
+    "shape_cls",
+    "cuboid",
+    "cylinder",
+    "irregular",
+]

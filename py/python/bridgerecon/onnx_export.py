@@ -1,0 +1,186 @@
+"""ONNX export of every network separately into a model bundle (docs/model-bundle.md).
+
+Each network is exported with a dynamic first axis (batch B or node count N); the
+encoder also has dynamic view count V and point count P. ``check_parity`` runs every
+exported file in onnxruntime against torch on random inputs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from .config import Config
+from .models import NETWORK_NAMES, BridgeNet
+
+#: (input names, output names) of each network, as in docs/model-bundle.md.
+SIGNATURES: dict[str, tuple[list[str], list[str]]] = {
+    "obb_bird": (["bird"], ["obb_xy"]),
+    "obb_front": (["front"], ["obb_z"]),
+    "encoder": (["views", "points"], ["code"]),
+    "node_cls": (["code"], ["logits"]),
+    "split": (["code"], ["left", "right"]),
+    "similar": (["code"], ["child", "params"]),
+    "shape_cls": (["code"], ["logits"]),
+    "cuboid": (["code"], ["params"]),
+    "cylinder": (["code"], ["params"]),
+    "irregular": (["code"], ["box", "occupancy"]),
+}
+
+
+def example_inputs(
+    name: str,
+    cfg: Config,
+    batch: int = 2,
+    views: int | None = None,
+    points: int | None = None,
+    seed: int = 0,
+) -> tuple[torch.Tensor, ...]:
+    """Random float32 inputs of a network (views/masks in [0, 1], points in [-1, 1])."""
+    g = torch.Generator().manual_seed(seed)
+    m = cfg.model
+    if name in ("obb_bird", "obb_front"):
+        return (torch.rand(batch, m.bird_channels, m.bird_size, m.bird_size, generator=g),)
+    if name == "encoder":
+        v = views or m.num_views
+        p = points or m.num_points
+        return (
+            torch.rand(batch, v, 2, m.view_size, m.view_size, generator=g),
+            torch.rand(batch, p, 3, generator=g) * 2 - 1,
+        )
+    return (torch.randn(batch, m.code_dim, generator=g),)
+
+
+def _dynamic_axes(name: str) -> dict[str, dict[int, str]]:
+    ins, outs = SIGNATURES[name]
+    axes: dict[str, dict[int, str]] = {n: {0: "N"} for n in ins + outs}
+    if name == "encoder":
+        axes = {"views": {0: "B", 1: "V"}, "points": {0: "B", 1: "P"}, "code": {0: "B"}}
+    elif name in ("obb_bird", "obb_front"):
+        axes = {n: {0: "B"} for n in ins + outs}
+    return axes
+
+
+def export_network(net: nn.Module, name: str, cfg: Config, path: str | Path) -> None:
+    """Exports one network (in eval mode) to ``path`` (opset 17)."""
+    net.eval()
+    ins, outs = SIGNATURES[name]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation notice
+        torch.onnx.export(
+            net,
+            example_inputs(name, cfg),
+            str(path),
+            input_names=ins,
+            output_names=outs,
+            dynamic_axes=_dynamic_axes(name),
+            opset_version=17,
+            dynamo=False,
+        )
+
+
+def sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def export_bundle(
+    model: BridgeNet,
+    cfg: Config,
+    out: str | Path,
+    *,
+    name: str | None = None,
+    networks: list[str] | None = None,
+    training_data: dict[str, Any] | None = None,
+    metrics: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Writes ``out/<network>.onnx`` for each of ``networks`` (default: all but the
+    untrained box networks) and ``out/manifest.json``; returns the manifest."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    nets = networks if networks is not None else NETWORK_NAMES[2:]
+    entries: dict[str, Any] = {}
+    for n in nets:
+        f = out / f"{n}.onnx"
+        export_network(getattr(model, n), n, cfg, f)
+        entries[n] = {"file": f.name, "sha256": sha256(f)}
+    m = cfg.model
+    manifest = {
+        "format": "bridgerecon-model",
+        "version": 1,
+        "name": name or out.name,
+        "config": cfg.to_dict(),
+        "inputs": {
+            "view_size": m.view_size,
+            "num_views": m.num_views,
+            "num_points": m.num_points,
+            "bird_size": m.bird_size,
+            "bird_channels": m.bird_channels,
+            "code_dim": m.code_dim,
+            "occupancy_resolution": m.occupancy_resolution,
+        },
+        "normalisation": {
+            "points": "bridge-local normalised frame (DESIGN.md)",
+            "views": "grey/255 and mask in (0,1)",
+        },
+        "networks": entries,
+        "training_data": training_data
+        or {
+            "generator": "bridgerecon-synth",
+            "preset": cfg.data.preset,
+            "seed": cfg.data.seed,
+            "count": cfg.data.train_count,
+        },
+        "metrics": {"test": metrics or {}},
+    }
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    return manifest
+
+
+def check_parity(
+    model: BridgeNet, cfg: Config, bundle: str | Path, seed: int = 1
+) -> dict[str, float]:
+    """Max |onnxruntime − torch| per network and output on fresh random inputs (a batch
+    of 3; for the encoder also a different V and P than exported with)."""
+    import onnxruntime as ort
+
+    bundle = Path(bundle)
+    man = json.loads((bundle / "manifest.json").read_text())
+    diffs: dict[str, float] = {}
+    for n, e in man["networks"].items():
+        sess = ort.InferenceSession(str(bundle / e["file"]), providers=["CPUExecutionProvider"])
+        net = getattr(model, n).eval()
+        cases = [example_inputs(n, cfg, batch=3, seed=seed)]
+        if n == "encoder":
+            cases.append(
+                example_inputs(
+                    n,
+                    cfg,
+                    batch=1,
+                    views=cfg.model.num_views + 2,
+                    points=cfg.model.num_points // 2 + 1,
+                    seed=seed + 1,
+                )
+            )
+        ins, outs = SIGNATURES[n]
+        for inp in cases:
+            with torch.no_grad():
+                ref = net(*inp)
+            ref = ref if isinstance(ref, tuple) else (ref,)
+            got = sess.run(outs, {k: v.numpy() for k, v in zip(ins, inp)})
+            for o, r, g in zip(outs, ref, got):
+                if tuple(r.shape) != tuple(g.shape):
+                    raise AssertionError(f"{n}.{o}: shape {g.shape} != torch {tuple(r.shape)}")
+                d = float(np.max(np.abs(r.numpy() - g))) if g.size else 0.0
+                diffs[f"{n}.{o}"] = max(diffs.get(f"{n}.{o}", 0.0), d)
+    return diffs

@@ -1,0 +1,187 @@
+"""Teacher-forced training of the encoder and tree heads on synthetic bridges.
+
+``train(cfg, out)`` writes into ``out``: ``data/{train,val}.pt`` (sample cache),
+``last.pt`` / ``best.pt`` (checkpoints: model, optimiser, scheduler, epoch, history),
+``metrics.json`` (one record per epoch) and ``curve.png``. Running it again on the same
+folder resumes from ``last.pt``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from . import data
+from .config import Config
+from .losses import tree_loss
+from .models import BridgeNet
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch.manual_seed(seed)
+
+
+def lr_gamma(cfg: Config) -> float:
+    """Per-epoch factor of the exponential decay from ``lr`` to ``lr_final``."""
+    t = cfg.train
+    return (t.lr_final / t.lr) ** (1.0 / max(t.epochs - 1, 1))
+
+
+def run_epoch(
+    model: BridgeNet,
+    samples: list[dict[str, Any]],
+    cfg: Config,
+    opt: torch.optim.Optimizer | None,
+    order: list[int],
+    desc: str = "",
+    progress: bool = False,
+) -> dict[str, float]:
+    """One pass (training when ``opt`` is given, else evaluation without gradients);
+    returns sample-weighted means of the loss terms and teacher-forced accuracies."""
+    train = opt is not None
+    model.train(train)
+    bs = cfg.train.batch_size
+    batches = [order[i : i + bs] for i in range(0, len(order), bs)]
+    it = batches
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(batches, desc=desc, leave=False, mininterval=2.0)
+        it = bar
+    tot: dict[str, float] = {}
+    n = 0
+    for idx in it:
+        b = data.collate([samples[i] for i in idx])
+        with torch.set_grad_enabled(train):
+            codes = model.encoder(b["views"], b["points"])
+            loss, st = tree_loss(model, codes, b["trees"], cfg.loss)
+            if train:
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+                opt.step()
+        for k, v in st.items():
+            w = len(idx) if k.startswith("l") else 1
+            tot[k] = tot.get(k, 0.0) + v * w
+        n += len(idx)
+        if bar is not None:
+            bar.set_postfix(loss=f"{st['loss']:.4f}")
+    out = {k: tot[k] / n for k in ("loss", "l_cls", "l_shape", "l_sim")}
+    out["node_acc"] = tot["node_correct"] / max(tot["nodes"], 1)
+    out["shape_kind_acc"] = tot["kind_correct"] / max(tot["shapes"], 1)
+    out["similar_type_acc"] = tot["sim_type_correct"] / max(tot["similars"], 1)
+    return out
+
+
+def plot_curve(history: list[dict[str, Any]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ep = [h["epoch"] for h in history]
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    ax[0].semilogy(ep, [h["train"]["loss"] for h in history], label="train")
+    ax[0].semilogy(ep, [h["val"]["loss"] for h in history], label="val")
+    ax[0].set_xlabel("epoch")
+    ax[0].set_ylabel("loss L")
+    ax[0].legend()
+    ax[1].plot(ep, [h["val"]["node_acc"] for h in history], label="val node acc")
+    ax[1].plot(ep, [h["val"]["shape_kind_acc"] for h in history], label="val shape-kind acc")
+    ax[1].set_xlabel("epoch")
+    ax[1].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def train(
+    cfg: Config,
+    out: str | Path,
+    *,
+    max_minutes: float | None = None,
+    progress: bool = True,
+    log=print,
+) -> dict[str, Any]:
+    """Trains (or resumes) into ``out``; returns {"model", "history", "best_epoch"}."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(cfg.train.threads)
+    seed_everything(cfg.train.seed)
+    t0 = time.time()
+    tr = data.make_split(cfg, "train", out / "data", progress=progress)
+    va = data.make_split(cfg, "val", out / "data", progress=progress)
+    log(f"data: {len(tr)} train, {len(va)} val samples ({time.time() - t0:.1f} s)")
+    model = BridgeNet(cfg.model)
+    opt = torch.optim.Adam(model.tree_parameters(), lr=cfg.train.lr, betas=(0.9, 0.999))
+    sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma=lr_gamma(cfg))
+    history: list[dict[str, Any]] = []
+    start, best = 0, math.inf
+    best_epoch = -1
+    last = out / "last.pt"
+    if last.exists():
+        ck = torch.load(last, weights_only=False)
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["opt"])
+        sched.load_state_dict(ck["sched"])
+        history, start = ck["history"], ck["epoch"] + 1
+        best, best_epoch = ck["best"], ck["best_epoch"]
+        torch.set_rng_state(ck["rng"])
+        log(f"resumed from {last} at epoch {start}")
+    for epoch in range(start, cfg.train.epochs):
+        last_s = history[-1]["seconds"] if history else 0.0
+        if max_minutes is not None and (time.time() - t0 + last_s) / 60 > max_minutes:
+            log(
+                f"time limit of {max_minutes} min: no time for epoch {epoch} "
+                f"(the last one took {last_s:.0f} s)"
+            )
+            break
+        te = time.time()
+        g = random.Random(cfg.train.seed * 100003 + epoch)
+        order = list(range(len(tr)))
+        g.shuffle(order)
+        lr = opt.param_groups[0]["lr"]
+        trm = run_epoch(model, tr, cfg, opt, order, f"epoch {epoch}", progress)
+        vam = run_epoch(model, va, cfg, None, list(range(len(va))))
+        sched.step()
+        rec = {"epoch": epoch, "lr": lr, "seconds": time.time() - te, "train": trm, "val": vam}
+        history.append(rec)
+        log(
+            f"epoch {epoch}: train {trm['loss']:.4f} val {vam['loss']:.4f} node acc "
+            f"{vam['node_acc']:.4f} kind acc {vam['shape_kind_acc']:.4f} ({rec['seconds']:.0f} s)"
+        )
+        if vam["loss"] < best:
+            best, best_epoch = vam["loss"], epoch
+            torch.save(
+                {"model": model.state_dict(), "config": cfg.to_dict(), "epoch": epoch},
+                out / "best.pt",
+            )
+        if (epoch + 1) % cfg.train.checkpoint_every == 0 or epoch + 1 == cfg.train.epochs:
+            ck = {
+                "model": model.state_dict(),
+                "opt": opt.state_dict(),
+                "sched": sched.state_dict(),
+                "epoch": epoch,
+                "history": history,
+                "best": best,
+                "best_epoch": best_epoch,
+                "rng": torch.get_rng_state(),
+                "config": cfg.to_dict(),
+            }
+            torch.save(ck, out / "last.tmp")
+            (out / "last.tmp").replace(last)
+        (out / "metrics.json").write_text(json.dumps(history, indent=1))
+        plot_curve(history, out / "curve.png")
+    if (out / "best.pt").exists():
+        model.load_state_dict(torch.load(out / "best.pt", weights_only=False)["model"])
+    return {"model": model, "history": history, "best_epoch": best_epoch}

@@ -1,0 +1,94 @@
+"""ONNX bundle: manifest per docs/model-bundle.md, sha256, parity with torch, ORT decoding."""
+
+import hashlib
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("onnxruntime")
+
+from bridgerecon.evaluate import OrtHeads, TorchHeads, decode, evaluate_samples
+from bridgerecon.models import NETWORK_NAMES, BridgeNet
+from bridgerecon.onnx_export import check_parity, export_bundle
+from nn_helpers import tiny_config
+
+from bridgerecon import data
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory):
+    cfg = tiny_config()
+    torch.manual_seed(0)
+    net = BridgeNet(cfg.model).eval()
+    out = tmp_path_factory.mktemp("bundle") / "tiny"
+    export_bundle(net, cfg, out, networks=NETWORK_NAMES, metrics={"x": 1.0})
+    return cfg, net, out
+
+
+def test_manifest_follows_the_contract(bundle):
+    _, _, out = bundle
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["format"] == "bridgerecon-model" and man["version"] == 1 and man["name"] == "tiny"
+    assert set(man["inputs"]) == {
+        "view_size",
+        "num_views",
+        "num_points",
+        "bird_size",
+        "bird_channels",
+        "code_dim",
+        "occupancy_resolution",
+    }
+    assert man["inputs"]["occupancy_resolution"] == 8 and man["inputs"]["code_dim"] == 128
+    assert set(man["networks"]) == set(NETWORK_NAMES)
+    for e in man["networks"].values():
+        assert hashlib.sha256((out / e["file"]).read_bytes()).hexdigest() == e["sha256"]
+    assert man["config"]["model"]["view_size"] == 16
+    assert man["metrics"]["test"] == {"x": 1.0}
+    assert {"generator", "preset", "seed", "count"} <= set(man["training_data"])
+
+
+def test_onnx_parity_every_head(bundle):
+    cfg, net, out = bundle
+    diffs = check_parity(net, cfg, out)
+    assert len(diffs) == 13  # every output of every network
+    assert max(diffs.values()) < 1e-4, diffs
+
+
+def test_ort_decoding_equals_torch_decoding(bundle):
+    _, net, out = bundle
+    codes = np.random.default_rng(0).normal(size=(3, 128)).astype(np.float32)
+    a = decode(TorchHeads(net), codes, max_depth=12)
+    b = decode(OrtHeads(out), codes, max_depth=12)
+    for x, y in zip(a, b):
+        assert x["truncated"] == y["truncated"]
+        assert json.dumps(x["root"])[:40] == json.dumps(y["root"])[:40]
+
+
+def test_evaluate_reports_the_metrics(bundle):
+    cfg, _, out = bundle
+    samples = [s for s in (data.make_sample(k, cfg) for k in (7, 8, 9)) if s is not None][:2]
+    m = evaluate_samples(OrtHeads(out), samples, surface_points=2000)
+    for k in (
+        "node_type_accuracy",
+        "exact_structure_rate",
+        "component_count_within_2pct_rate",
+        "chamfer_over_height_mean",
+        "data_size_mean",
+        "bridges",
+    ):
+        assert k in m
+    assert m["bridges"] == len(samples)
+
+
+def test_sha256_mismatch_is_refused(bundle, tmp_path):
+    import shutil
+
+    _, _, out = bundle
+    dst = tmp_path / "b"
+    shutil.copytree(out, dst)
+    with open(dst / "split.onnx", "ab") as f:
+        f.write(b"\0")
+    with pytest.raises(ValueError, match="sha256"):
+        OrtHeads(dst)

@@ -1,0 +1,151 @@
+"""The teacher-forced loss against a hand computation; training steps; train/resume."""
+
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+import bridgerecon_rs as rs
+from bridgerecon.losses import tree_loss
+from bridgerecon.models import BridgeNet
+from bridgerecon.train import run_epoch, train
+from nn_helpers import tiny_config
+
+from bridgerecon import data
+
+CUBOID = {"type": "cuboid", "a": [0.0, 0.0, 0.0], "b": [0.5, 0.0, 0.0], "w": 0.1, "h": 0.2}
+CYL = {"type": "cylinder", "a": [0.0, 0.2, 0.0], "b": [0.0, 0.2, 0.4], "r": 0.03}
+SIM = {"type": "translate1d", "count": 4, "distance": 0.1, "dir": [1.0, 0.0, 0.0]}
+TREE = ["split", ["shape", CUBOID], ["similar", ["shape", CYL], SIM]]
+
+
+def _ce(logits, k):
+    z = logits - logits.max()
+    return float(np.log(np.exp(z).sum()) - z[k])
+
+
+def _corners(shape):
+    """Corners from export's mesh (the cuboid, or the cylinder's square cuboid)."""
+    import tempfile
+
+    if shape["type"] == "cylinder":
+        shape = {
+            "type": "cuboid",
+            "a": shape["a"],
+            "b": shape["b"],
+            "w": 2 * shape["r"],
+            "h": 2 * shape["r"],
+        }
+    with tempfile.TemporaryDirectory() as d:
+        rs.export_tree(["shape", shape], [0, 0, 0, 1, 1, 0, 1], ply=f"{d}/m.ply")
+        v, _ = rs.read_mesh(f"{d}/m.ply")
+    return np.unique(np.round(v, 12), axis=0)
+
+
+def h(net, name, x):
+    """A head's outputs as float64 numpy arrays."""
+    o = getattr(net, name)(x)
+    return [t.double().numpy() for t in (o if isinstance(o, tuple) else (o,))]
+
+
+def _chamfer(p, q):
+    d = np.linalg.norm(p[:, None] - q[None], axis=2)
+    return d.min(1).mean() + d.min(0).mean()
+
+
+def test_teacher_forced_loss_equals_hand_computation():
+    cfg = tiny_config()
+    torch.manual_seed(3)
+    net = BridgeNet(cfg.model).eval()
+    target = data.flatten_targets(json.dumps(TREE), cfg.model.occupancy_resolution)
+    code = torch.randn(1, 128)
+    with torch.no_grad():
+        loss, st = tree_loss(net, code, [target], cfg.loss)
+        left, right = net.split(code)
+        child, params = net.similar(right)
+        ce_nodes = [
+            _ce(h(net, "node_cls", code)[0][0], 0),
+            _ce(h(net, "node_cls", left)[0][0], 2),
+            _ce(h(net, "node_cls", right)[0][0], 1),
+            _ce(h(net, "node_cls", child)[0][0], 2),
+        ]
+        ce_kinds = [
+            _ce(h(net, "shape_cls", left)[0][0], 0),
+            _ce(h(net, "shape_cls", child)[0][0], 1),
+        ]
+        cub = h(net, "cuboid", left)[0][0]
+        cyl = h(net, "cylinder", child)[0][0]
+        p = params.double().numpy()[0]
+    l_cls = np.mean(ce_nodes) + np.mean(ce_kinds)
+    pred_cub = {
+        "type": "cuboid",
+        "a": cub[0:3].tolist(),
+        "b": cub[3:6].tolist(),
+        "w": abs(cub[6]),
+        "h": abs(cub[7]),
+    }
+    pred_cyl = {
+        "type": "cylinder",
+        "a": cyl[0:3].tolist(),
+        "b": cyl[3:6].tolist(),
+        "r": abs(cyl[6]),
+    }
+    l_shape = np.mean(
+        [
+            _chamfer(_corners(pred_cub), _corners(CUBOID)),
+            _chamfer(_corners(pred_cyl), _corners(CYL)),
+        ]
+    )
+    gt = np.array([1, 0, 0, 4, 0.1, 1, 0, 0] + [0] * 8, dtype=np.float64)
+    w = np.ones(13)
+    w[0], w[1] = 0.1, 10.0
+    l_sim = _ce(p[:3], 0) + np.mean((w * (p[3:] - gt[3:])) ** 2)
+    expect = 1 * l_cls + 20 * l_shape + 5 * l_sim
+    assert st["nodes"] == 4 and st["shapes"] == 2 and st["similars"] == 1
+    assert st["l_cls"] == pytest.approx(l_cls, rel=1e-5)
+    assert st["l_shape"] == pytest.approx(l_shape, rel=1e-4)
+    assert st["l_sim"] == pytest.approx(l_sim, rel=1e-5)
+    assert float(loss) == pytest.approx(expect, rel=1e-4)
+
+
+def _tiny_samples(n, cfg):
+    out = [data.make_sample(s, cfg) for s in range(40, 40 + 6 * n)]
+    return [s for s in out if s is not None and len(s["tree"]["type"]) <= 30][:n]
+
+
+def test_a_few_steps_lower_the_loss():
+    cfg = tiny_config()
+    torch.manual_seed(0)
+    samples = _tiny_samples(3, cfg)
+    net = BridgeNet(cfg.model)
+    opt = torch.optim.Adam(net.tree_parameters(), lr=3e-3)
+    order = list(range(len(samples)))
+    before = run_epoch(net, samples, cfg, None, order)["loss"]
+    cfg.train.batch_size = 3
+    for _ in range(15):
+        run_epoch(net, samples, cfg, opt, order)
+    after = run_epoch(net, samples, cfg, None, order)["loss"]
+    assert after < 0.7 * before
+
+
+def test_train_writes_checkpoints_metrics_and_resumes(tmp_path):
+    cfg = tiny_config()
+    cfg.train.epochs = 1
+    r1 = train(cfg, tmp_path, progress=False, log=lambda *_: None)
+    assert len(r1["history"]) == 1
+    for f in ("last.pt", "best.pt", "metrics.json", "curve.png", "data/train.pt"):
+        assert (tmp_path / f).exists(), f
+    cfg.train.epochs = 2
+    r2 = train(cfg, tmp_path, progress=False, log=lambda *_: None)
+    hist = json.loads((tmp_path / "metrics.json").read_text())
+    assert [h["epoch"] for h in hist] == [0, 1]
+    assert r2["history"][0] == r1["history"][0]
+    assert hist[1]["lr"] < hist[0]["lr"]
+
+
+def test_splits_are_disjoint():
+    cfg = tiny_config()
+    sets = [set(data.split_seeds(cfg, s)) for s in ("train", "val", "test")]
+    assert not (sets[0] & sets[1]) and not (sets[0] & sets[2]) and not (sets[1] & sets[2])
