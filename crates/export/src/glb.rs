@@ -10,13 +10,13 @@
 //!   UTM-sized coordinates; `origin` is stored exactly (f64) in the root's extras.
 //! * one child node per component, in component order, named
 //!   `"<family> <tree path>[#copies]"` ([`crate::node_name`]), with `extras`
-//!   `{"id", "kind", "family", "path", "copy"?, "parameters"}`: `id` is the
-//!   component id (the row of components.csv), `copy` the similar-copy indices
+//!   `{"kind", "family", "path", "copy"?, "parameters"}` (child `i` of the root is
+//!   component `i`, the row of components.csv), `copy` the similar-copy indices
 //!   (absent when the leaf has no similar node above it), `parameters` the DESIGN.md
-//!   vector in world metres rounded to micrometres — cuboid
+//!   vector in world metres rounded to millimetres — cuboid
 //!   `[ax, ay, az, bx, by, bz, w, h]`, cylinder `[ax, ay, az, bx, by, bz, r]`,
 //!   irregular `{"bbox": {min, max}, "resolution", "placement"}`. Length and volume
-//!   are in components.csv. [`NodeExtras::Compact`] leaves out `id` and
+//!   are in components.csv. [`NodeExtras::Compact`] leaves out
 //!   `parameters` for very large models.
 //! * cuboids and cylinders reference ONE unit geometry per kind (unit cuboid
 //!   `[-½, ½]² × [0, 1]`, unit cylinder radius 1, `z ∈ [0, 1]`), placed by the node's
@@ -42,10 +42,11 @@ use std::path::Path;
 /// How much each component node's `extras` carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum NodeExtras {
-    /// `{"id", "kind", "family", "path", "copy"?, "parameters"}` (the default).
+    /// `{"kind", "family", "path", "copy"?, "parameters"}` (the default); node `i`
+    /// under the root is component `i`.
     #[default]
     Full,
-    /// `{"kind", "family", "path", "copy"?}`: about 30 % smaller files for very
+    /// `{"kind", "family", "path", "copy"?}`: about 25 % smaller files for very
     /// large models. The parameters follow exactly from the node's TRS (see the
     /// module docs) and are in components.csv; node `i` is component `i`.
     Compact,
@@ -296,16 +297,17 @@ fn arr(v: nalgebra::Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-/// Rounds to micrometres (extras only: keeps the JSON small, far below any
-/// reconstruction's accuracy).
-fn um(v: f64) -> f64 {
-    (v * 1e6).round() / 1e6
+/// Rounds to millimetres (extras only: keeps the JSON small; photogrammetric
+/// reconstructions are accurate to centimetres at best, and the exact values are in
+/// components.csv).
+fn mm(v: f64) -> f64 {
+    (v * 1e3).round() / 1e3
 }
 
 fn parameters(shape: &Shape) -> serde_json::Value {
     match shape {
-        Shape::Cuboid(q) => serde_json::json!(q.to_vec8().map(um)),
-        Shape::Cylinder(y) => serde_json::json!(y.to_vec7().map(um)),
+        Shape::Cuboid(q) => serde_json::json!(q.to_vec8().map(mm)),
+        Shape::Cylinder(y) => serde_json::json!(y.to_vec7().map(mm)),
         Shape::Irregular(g) => serde_json::json!({
             "bbox": {"min": g.bbox.min, "max": g.bbox.max},
             "resolution": g.resolution,
@@ -315,10 +317,8 @@ fn parameters(shape: &Shape) -> serde_json::Value {
 }
 
 fn node_extras(c: &Component, level: NodeExtras) -> serde_json::Value {
+    // The component id is the node's position among the root's children.
     let mut m = serde_json::Map::new();
-    if level == NodeExtras::Full {
-        m.insert("id".into(), c.id.into());
-    }
     m.insert("kind".into(), c.kind.name().into());
     m.insert("family".into(), c.family.clone().into());
     m.insert("path".into(), c.path.clone().into());

@@ -114,14 +114,16 @@ fn glb_structure_shared_meshes_names_and_extras() {
             assert!(a.get("min").is_some() || a["count"].as_u64() > Some(0));
         }
     }
-    for (c, child) in comps
+    for (i, (c, child)) in comps
         .iter()
         .zip(root["children"].as_array().expect("children"))
+        .enumerate()
     {
         let node = &nodes[child.as_u64().expect("index") as usize];
         assert_eq!(node["name"], node_name(c));
         let x = &node["extras"];
-        assert_eq!(x["id"], c.id);
+        assert_eq!(i, c.id, "node i under the root is component i");
+        assert!(x.get("id").is_none());
         assert_eq!(x["kind"], c.kind.name());
         assert_eq!(x["family"], c.family.as_str());
         assert_eq!(x["path"], c.path.as_str());
@@ -139,7 +141,7 @@ fn glb_structure_shared_meshes_names_and_extras() {
                 .collect();
             assert_eq!(got.len(), want.len());
             for (g, w) in got.iter().zip(&want) {
-                assert!((g - w).abs() <= 5e-7, "{g} vs {w}");
+                assert!((g - w).abs() <= 5e-4, "{g} vs {w}");
             }
         }
         assert_eq!(x.get("copy").is_some(), !c.copy.is_empty());
