@@ -1,1 +1,618 @@
-//! bridgerecon-recon: the reconstruction pipeline.
+//! bridgerecon-recon: the one reconstruction pipeline of DESIGN.md, from a COLMAP
+//! workspace (synthetic or real) to a component model.
+//!
+//! [`reconstruct`] runs, in order (each a timed stage in `report.json`):
+//!
+//! 1. **open** — the model bundle (checked: manifest, SHA-256, network table; a
+//!    bundle is required) and the workspace (geom's [`Workspace`]).
+//! 2. **points** — `dense/fused.ply` when present, else [`ReconOptions::points`]
+//!    (PLY/LAS/LAZ), else the sparse points with a warning.
+//! 3. **roi** — sphere filter, bird and front views, the 7-DoF box (the bundle's box
+//!    networks, or roi's classical estimator when the bundle has none or
+//!    [`ObbMode::Classical`] is asked for), crop; the bridge-local normalised frame.
+//! 4. **views** — the cropped points splatted into every registered photograph at
+//!    the bundle's view size `S` (roi's [`splat_masks`]); the views that see
+//!    nothing are dropped with a warning, `V` of the others (evenly spaced by name)
+//!    are kept; their photographs read with the `image` crate, grey, resized to
+//!    `S × S` (triangle filter), `/255`.
+//! 5. **encode** — `P` points sampled (seeded) from the crop in the local frame, and
+//!    the `V × 2 × S × S` views, through the encoder → the root code.
+//! 6. **decode** — tree's level-batched decoder ([`bridgerecon_tree::decode`]).
+//! 7. **assemble** — similar expansion, distance merging, local → world.
+//! 8. **export** — `model.glb`, `tree.json` (with the box), `components.csv`,
+//!    `viewer.html`, `report.json`.
+//!
+//! Everything is written into a temporary folder beside `out_dir` and moved into
+//! place only when the run completes: on any error nothing appears in `out_dir`.
+
+mod error;
+pub mod heads;
+
+pub use error::{ReconError, Result};
+pub use heads::{BundleHeads, LearnedBox};
+
+use bridgerecon_geom::{io::read_points, Workspace};
+use bridgerecon_nn::Bundle;
+use bridgerecon_roi::{
+    estimate_roi, splat_masks, BoxEstimator, CameraView, ClassicalEstimator, EmptyViewPolicy,
+    RasterOptions, RoiConfig,
+};
+use bridgerecon_tree::decode::{decode, DecodeOptions};
+use bridgerecon_tree::{assemble, AssembleOptions, LocalFrame, TreeDoc};
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// How the 7-DoF box is found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObbMode {
+    /// The bundle's box networks (the classical estimate, with a warning, when the
+    /// bundle has none).
+    #[default]
+    Learned,
+    /// roi's classical estimator (minimum-area rectangle + height quantiles).
+    Classical,
+}
+
+impl std::str::FromStr for ObbMode {
+    type Err = ReconError;
+    fn from_str(s: &str) -> Result<ObbMode> {
+        match s {
+            "learned" => Ok(ObbMode::Learned),
+            "classical" => Ok(ObbMode::Classical),
+            o => Err(ReconError::Invalid(format!(
+                "obb must be \"learned\" or \"classical\", got {o:?}"
+            ))),
+        }
+    }
+}
+
+/// Settings of [`reconstruct`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReconOptions {
+    /// The model bundle folder (required; docs/model-bundle.md).
+    pub model: Option<PathBuf>,
+    /// Views fed to the encoder (default: the bundle's `num_views`).
+    pub views: Option<usize>,
+    /// A point file (PLY/LAS/LAZ) used when the workspace has no `dense/fused.ply`.
+    pub points: Option<PathBuf>,
+    pub obb: ObbMode,
+    /// Points fed to the encoder (default: the bundle's `num_points`).
+    pub num_points: Option<usize>,
+    /// Seed of the point sampling.
+    pub seed: u64,
+    /// At most this many cropped points are splatted into the masks (an even
+    /// subsample of the crop when it is larger).
+    pub mask_points: usize,
+    /// Decoder limits.
+    pub decode: DecodeOptions,
+    /// Refuse trees that expand into more components than this.
+    pub max_components: u64,
+}
+
+impl Default for ReconOptions {
+    fn default() -> Self {
+        ReconOptions {
+            model: None,
+            views: None,
+            points: None,
+            obb: ObbMode::Learned,
+            num_points: None,
+            seed: 0,
+            mask_points: 1_000_000,
+            decode: DecodeOptions::default(),
+            max_components: 200_000,
+        }
+    }
+}
+
+/// One timed stage.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct StageTiming {
+    pub stage: String,
+    pub seconds: f64,
+}
+
+/// Counts of what went through the pipeline.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct Counts {
+    pub input_points: usize,
+    pub sphere_points: usize,
+    pub cropped_points: usize,
+    pub sampled_points: usize,
+    pub registered_images: usize,
+    pub views_seeing_points: usize,
+    pub views: usize,
+    pub tree_nodes: usize,
+    pub tree_depth: usize,
+    pub decoder_calls: usize,
+    pub components: usize,
+}
+
+/// What a run did: written as `report.json` and returned.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ReconReport {
+    pub workspace: PathBuf,
+    pub out_dir: PathBuf,
+    pub model: PathBuf,
+    pub model_name: String,
+    pub onnxruntime: PathBuf,
+    /// `"dense/fused.ply"`, the `--points` file, or `"sparse"`.
+    pub point_source: String,
+    /// `"learned"` or `"classical"`.
+    pub obb_source: String,
+    /// `(tx, ty, rz, dx, dy, tz, dz)`, world metres / radians.
+    pub obb: [f64; 7],
+    /// The photographs used as views, in encoder order.
+    pub view_names: Vec<String>,
+    pub counts: Counts,
+    /// The tree hit a decoder limit.
+    pub truncated: bool,
+    pub stages: Vec<StageTiming>,
+    pub total_seconds: f64,
+    pub warnings: Vec<String>,
+    /// Files written into `out_dir`.
+    pub files: Vec<String>,
+}
+
+/// A progress event: a stage starts (`index` of `total`) or ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Progress<'a> {
+    Start {
+        stage: &'a str,
+        index: usize,
+        total: usize,
+    },
+    Done {
+        stage: &'a str,
+        seconds: f64,
+    },
+}
+
+/// The stage names, in order.
+pub const STAGES: [&str; 8] = [
+    "open", "points", "roi", "views", "encode", "decode", "assemble", "export",
+];
+
+/// The files a complete run writes into `out_dir`.
+pub const OUTPUT_FILES: [&str; 5] = [
+    "model.glb",
+    "tree.json",
+    "components.csv",
+    "viewer.html",
+    "report.json",
+];
+
+struct Stages<'p> {
+    progress: &'p mut dyn FnMut(Progress<'_>),
+    timings: Vec<StageTiming>,
+    started: Option<(&'static str, Instant)>,
+}
+
+impl Stages<'_> {
+    fn start(&mut self, stage: &'static str) {
+        self.finish();
+        let index = STAGES.iter().position(|s| *s == stage).unwrap_or(0);
+        (self.progress)(Progress::Start {
+            stage,
+            index,
+            total: STAGES.len(),
+        });
+        self.started = Some((stage, Instant::now()));
+    }
+    fn finish(&mut self) {
+        if let Some((stage, t)) = self.started.take() {
+            let seconds = t.elapsed().as_secs_f64();
+            (self.progress)(Progress::Done { stage, seconds });
+            self.timings.push(StageTiming {
+                stage: stage.to_string(),
+                seconds,
+            });
+        }
+    }
+}
+
+/// Runs the whole pipeline (see the crate documentation) and writes `out_dir`.
+pub fn reconstruct(workspace: &Path, out_dir: &Path, opts: &ReconOptions) -> Result<ReconReport> {
+    reconstruct_with_progress(workspace, out_dir, opts, &mut |_| {})
+}
+
+/// [`reconstruct`] with a progress callback (one `Start` and one `Done` per stage).
+pub fn reconstruct_with_progress(
+    workspace: &Path,
+    out_dir: &Path,
+    opts: &ReconOptions,
+    progress: &mut dyn FnMut(Progress<'_>),
+) -> Result<ReconReport> {
+    let t0 = Instant::now();
+    let mut st = Stages {
+        progress,
+        timings: Vec::new(),
+        started: None,
+    };
+    let mut warnings: Vec<String> = Vec::new();
+    let mut counts = Counts::default();
+
+    // 1. open
+    st.start("open");
+    let model_dir = opts.model.clone().ok_or(ReconError::NoModel)?;
+    if opts.views == Some(0) || opts.num_points == Some(0) || opts.mask_points == 0 {
+        return Err(ReconError::Invalid(
+            "views, num_points and mask_points must be >= 1".into(),
+        ));
+    }
+    let bundle = Bundle::open(&model_dir)?;
+    let ort_path = bridgerecon_nn::environment()?.1.to_path_buf();
+    let inp = *bundle.inputs();
+    let ws = Workspace::open(workspace)?;
+    warnings.extend(ws.report.warnings.iter().cloned());
+
+    // 2. points
+    st.start("points");
+    let (positions, point_source) = if let Some(p) = &ws.dense_ply {
+        (read_points(p)?.positions, "dense/fused.ply".to_string())
+    } else if let Some(p) = &opts.points {
+        (read_points(p)?.positions, p.display().to_string())
+    } else {
+        let pts: Vec<[f64; 3]> = ws.reconstruction.points3d.values().map(|p| p.xyz).collect();
+        warnings.push(format!(
+            "no dense/fused.ply and no --points file: using the {} sparse points of {}",
+            pts.len(),
+            ws.sparse_dir.display()
+        ));
+        (pts, "sparse".to_string())
+    };
+    if positions.is_empty() {
+        return Err(ReconError::NoPoints {
+            path: ws
+                .dense_ply
+                .clone()
+                .or_else(|| opts.points.clone())
+                .unwrap_or_else(|| ws.sparse_dir.clone()),
+            message:
+                "the point source is empty (need dense/fused.ply, --points FILE or sparse points)"
+                    .into(),
+        });
+    }
+    counts.input_points = positions.len();
+
+    // 3. roi
+    st.start("roi");
+    let learned = opts.obb == ObbMode::Learned && bundle.has_box_networks();
+    if opts.obb == ObbMode::Learned && !learned {
+        warnings.push(
+            "the bundle has no box networks (obb_bird, obb_front): using the classical box estimate"
+                .into(),
+        );
+    }
+    let raster = |size: usize| RasterOptions {
+        width: size,
+        height: size,
+        height_channel: inp.bird_channels >= 2,
+        log_density: false,
+    };
+    let cfg = RoiConfig {
+        k: 1.0,
+        bird: raster(if learned { inp.bird_size } else { 256 }),
+        front: raster(if learned { inp.bird_size } else { 256 }),
+    };
+    let learned_est = LearnedBox { bundle: &bundle };
+    let classical = ClassicalEstimator::default();
+    let est: &dyn BoxEstimator = if learned { &learned_est } else { &classical };
+    let roi = estimate_roi(&positions, est, &cfg)?;
+    drop(positions);
+    counts.sphere_points = roi.bird.points_in_image;
+    counts.cropped_points = roi.cropped.len();
+    let obb7 = roi.obb.to_array();
+    let frame = LocalFrame::from_obb7(obb7)?;
+
+    // 4. views
+    st.start("views");
+    let images_dir = ws.images_dir.clone().ok_or_else(|| ReconError::NoImages {
+        path: workspace.join("images"),
+        message: "the folder is missing (the views need the photographs)".into(),
+    })?;
+    let mut candidates: Vec<(&bridgerecon_geom::Image, PathBuf)> = ws
+        .reconstruction
+        .images
+        .values()
+        .map(|im| (im, images_dir.join(&im.name)))
+        .filter(|(_, p)| p.is_file())
+        .collect();
+    counts.registered_images = ws.reconstruction.images.len();
+    if candidates.is_empty() {
+        return Err(ReconError::NoImages {
+            path: images_dir,
+            message: format!(
+                "none of the {} registered images of {} is in the folder",
+                ws.reconstruction.images.len(),
+                ws.sparse_dir.display()
+            ),
+        });
+    }
+    candidates.sort_by(|a, b| a.0.name.cmp(&b.0.name));
+    let cams = candidates
+        .iter()
+        .map(|(im, _)| {
+            let cam = ws.reconstruction.camera_of(im).ok_or_else(|| {
+                ReconError::Invalid(format!(
+                    "image {:?} refers to camera {}, which {} does not have",
+                    im.name,
+                    im.camera_id,
+                    ws.sparse_dir.display()
+                ))
+            })?;
+            Ok(CameraView::from_colmap(im, cam)?)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let step = roi.cropped.len().div_ceil(opts.mask_points).max(1);
+    let mask_pts: Vec<[f64; 3]> = roi.cropped.iter().step_by(step).copied().collect();
+    let s = inp.view_size;
+    let masks = splat_masks(&mask_pts, &cams, s, s, EmptyViewPolicy::Warn)?;
+    let seeing: Vec<usize> = (0..cams.len())
+        .filter(|&i| masks.masks[i].visible > 0)
+        .collect();
+    counts.views_seeing_points = seeing.len();
+    if seeing.is_empty() {
+        return Err(ReconError::CamerasSeeNothing {
+            path: ws.sparse_dir.clone(),
+            message: format!(
+                "none of the {} cameras sees any of the {} points inside the box {obb7:?} (e.g. {})",
+                cams.len(),
+                mask_pts.len(),
+                candidates[0].1.display()
+            ),
+        });
+    }
+    if seeing.len() < cams.len() {
+        warnings.push(format!(
+            "{} of {} views see none of the bridge's points and are not used (e.g. {:?})",
+            cams.len() - seeing.len(),
+            cams.len(),
+            masks
+                .warnings
+                .first()
+                .map(|w| w.to_string())
+                .unwrap_or_default()
+        ));
+    }
+    let want = opts.views.unwrap_or(inp.num_views);
+    let chosen: Vec<usize> = if seeing.len() <= want {
+        if seeing.len() < want {
+            warnings.push(format!(
+                "{want} views asked for, only {} photographs see the bridge: using those",
+                seeing.len()
+            ));
+        }
+        seeing.clone()
+    } else {
+        (0..want)
+            .map(|k| seeing[((2 * k + 1) * seeing.len()) / (2 * want)])
+            .collect()
+    };
+    let greys = chosen
+        .par_iter()
+        .map(|&i| load_grey(&candidates[i].1, s, &cams[i]))
+        .collect::<Result<Vec<_>>>()?;
+    let v = chosen.len();
+    let mut views = Vec::with_capacity(v * 2 * s * s);
+    for (g, &i) in greys.iter().zip(&chosen) {
+        views.extend_from_slice(&g.0);
+        views.extend_from_slice(&masks.masks[i].data);
+        if let Some(w) = &g.1 {
+            warnings.push(w.clone());
+        }
+    }
+    counts.views = v;
+    let view_names: Vec<String> = chosen
+        .iter()
+        .map(|&i| candidates[i].0.name.clone())
+        .collect();
+
+    // 5. encode
+    st.start("encode");
+    let p = opts.num_points.unwrap_or(inp.num_points);
+    let points = sample_local(&roi.cropped, &frame, p, opts.seed);
+    counts.sampled_points = p;
+    if roi.cropped.len() < p {
+        warnings.push(format!(
+            "only {} points inside the box: the {p} encoder points repeat them",
+            roi.cropped.len()
+        ));
+    }
+    let code = bundle.encode(&views, v, &points, p)?;
+
+    // 6. decode
+    st.start("decode");
+    let mut heads = BundleHeads { bundle: &bundle };
+    let dec = decode(&mut heads, &code, &opts.decode)?;
+    if dec.truncated {
+        warnings.push(format!(
+            "the decoder hit a limit (max depth {}, max nodes {}): the tree is truncated",
+            opts.decode.max_depth, opts.decode.max_nodes
+        ));
+    }
+    let n_rep = dec.warnings.len();
+    warnings.extend(
+        dec.warnings
+            .iter()
+            .take(20)
+            .map(|w| format!("decoder: {w}")),
+    );
+    if n_rep > 20 {
+        warnings.push(format!("decoder: ... {} more repairs", n_rep - 20));
+    }
+    counts.tree_nodes = dec.nodes;
+    counts.tree_depth = dec.depth;
+    counts.decoder_calls = dec.calls;
+
+    // 7. assemble
+    st.start("assemble");
+    let comps = assemble(
+        &dec.root,
+        &frame,
+        &AssembleOptions {
+            max_components: opts.max_components,
+            ..AssembleOptions::default()
+        },
+    )?;
+    counts.components = comps.len();
+    let mut doc = TreeDoc::new(dec.root);
+    doc.obb = Some(frame);
+    let tree_json = doc.to_json_string();
+
+    // 8. export
+    st.start("export");
+    let tmp = temp_dir_beside(out_dir)?;
+    let glb = bridgerecon_export::glb_bytes(&comps, &bridgerecon_export::GlbOptions::default())?;
+    let write = |name: &str, bytes: &[u8]| -> Result<()> {
+        let p = tmp.path().join(name);
+        std::fs::write(&p, bytes).map_err(|e| ReconError::Output {
+            path: p.clone(),
+            message: e.to_string(),
+        })
+    };
+    write("model.glb", &glb)?;
+    write("tree.json", tree_json.as_bytes())?;
+    bridgerecon_export::write_components_csv(&tmp.path().join("components.csv"), &comps)?;
+    bridgerecon_export::write_viewer_html(
+        &tmp.path().join("viewer.html"),
+        &glb,
+        Some(&tree_json),
+        "bridgerecon model",
+    )?;
+    st.finish();
+    let mut report = ReconReport {
+        workspace: workspace.to_path_buf(),
+        out_dir: out_dir.to_path_buf(),
+        model: model_dir,
+        model_name: bundle.manifest.name.clone(),
+        onnxruntime: ort_path,
+        point_source,
+        obb_source: if learned { "learned" } else { "classical" }.into(),
+        obb: obb7,
+        view_names,
+        counts,
+        truncated: dec.truncated,
+        stages: st.timings.clone(),
+        total_seconds: t0.elapsed().as_secs_f64(),
+        warnings,
+        files: OUTPUT_FILES.iter().map(|s| s.to_string()).collect(),
+    };
+    let json = serde_json::to_string_pretty(&report)
+        .map_err(|e| ReconError::Invalid(format!("report: {e}")))?;
+    write("report.json", json.as_bytes())?;
+    commit(tmp, out_dir)?;
+    report.total_seconds = t0.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// Reads a photograph as grey `S × S` in `[0, 1]` (triangle filter), with a warning
+/// when its aspect ratio differs from its camera's.
+fn load_grey(path: &Path, s: usize, cam: &CameraView) -> Result<(Vec<f32>, Option<String>)> {
+    let img = image::ImageReader::open(path)
+        .map_err(|e| ReconError::Image {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?
+        .with_guessed_format()
+        .map_err(|e| ReconError::Image {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?
+        .decode()
+        .map_err(|e| ReconError::Image {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    let grey = img.to_luma8();
+    let (w, h) = grey.dimensions();
+    let (cw, ch) = (cam.camera.width as f64, cam.camera.height as f64);
+    let warn = (((f64::from(w) / f64::from(h.max(1))) / (cw / ch) - 1.0).abs() > 0.01).then(|| {
+        format!(
+            "{}: the image is {w}x{h}, its camera {cw}x{ch}: the aspect ratios differ, the mask may not line up",
+            path.display()
+        )
+    });
+    let small = image::imageops::resize(
+        &grey,
+        s as u32,
+        s as u32,
+        image::imageops::FilterType::Triangle,
+    );
+    Ok((
+        small
+            .as_raw()
+            .iter()
+            .map(|&g| f32::from(g) / 255.0)
+            .collect(),
+        warn,
+    ))
+}
+
+/// `p` points of `cropped` (world) in the local frame, `(p, 3)` flat, sampled
+/// without replacement (seeded partial Fisher–Yates), repeating when short.
+fn sample_local(cropped: &[[f64; 3]], frame: &LocalFrame, p: usize, seed: u64) -> Vec<f32> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let n = cropped.len();
+    let mut out = Vec::with_capacity(p * 3);
+    if n == 0 {
+        return vec![0.0; p * 3];
+    }
+    let mut idx: Vec<usize> = (0..n).collect();
+    for k in 0..p {
+        let m = k % n;
+        let j = rng.random_range(m..n);
+        idx.swap(m, j);
+        let q = frame.to_local(cropped[idx[m]]);
+        out.extend(q.iter().map(|&x| x as f32));
+    }
+    out
+}
+
+fn temp_dir_beside(out_dir: &Path) -> Result<tempfile::TempDir> {
+    let parent = match out_dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(|e| ReconError::Output {
+        path: parent.clone(),
+        message: format!("cannot create the output's parent folder: {e}"),
+    })?;
+    if out_dir.exists() && !out_dir.is_dir() {
+        return Err(ReconError::Output {
+            path: out_dir.to_path_buf(),
+            message: "exists and is not a folder".into(),
+        });
+    }
+    tempfile::Builder::new()
+        .prefix(".bridgerecon-partial-")
+        .tempdir_in(&parent)
+        .map_err(|e| ReconError::Output {
+            path: parent,
+            message: format!("cannot create a temporary folder: {e}"),
+        })
+}
+
+/// Moves the finished files into `out_dir`: the whole folder when `out_dir` does not
+/// exist, else file by file (replacing earlier outputs of the same names).
+fn commit(tmp: tempfile::TempDir, out_dir: &Path) -> Result<()> {
+    let err = |p: &Path, e: std::io::Error| ReconError::Output {
+        path: p.to_path_buf(),
+        message: e.to_string(),
+    };
+    if !out_dir.exists() {
+        let path = tmp.keep();
+        return std::fs::rename(&path, out_dir).map_err(|e| {
+            let _ = std::fs::remove_dir_all(&path);
+            err(out_dir, e)
+        });
+    }
+    for name in OUTPUT_FILES {
+        let to = out_dir.join(name);
+        std::fs::rename(tmp.path().join(name), &to).map_err(|e| err(&to, e))?;
+    }
+    Ok(())
+}
