@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 mod errors;
 mod export;
 mod geom;
+mod recon;
 mod roi;
 mod synth;
 mod tree;
@@ -20,6 +21,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     export::register(m)?;
     geom::register(m)?;
+    recon::register(m)?;
     roi::register(m)?;
     synth::register(m)?;
     tree::register(m)?;

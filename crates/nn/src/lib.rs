@@ -24,4 +24,7 @@ pub use manifest::{
     network_spec, sha256_file, verify, BundleInputs, Dim, Manifest, NetworkEntry, NetworkSpec,
     TensorSpec, FORMAT, OPTIONAL, REQUIRED, VERSION,
 };
-pub use runtime::{environment, find_library, init_runtime, request_library, INSTALL_HINT};
+pub use runtime::{
+    environment, find_library, init_runtime, lib_in_package, lib_in_venv, request_library,
+    INSTALL_HINT,
+};

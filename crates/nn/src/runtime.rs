@@ -26,7 +26,13 @@ project's .venv (python -m venv .venv && .venv/bin/pip install onnxruntime), or 
 ORT_DYLIB_PATH to the full path of libonnxruntime.so.1.<minor>.<patch>";
 
 fn lib_in_site_packages(site: &Path) -> Option<PathBuf> {
-    let capi = site.join("onnxruntime").join("capi");
+    lib_in_package(&site.join("onnxruntime"))
+}
+
+/// The runtime library inside an installed `onnxruntime` Python package folder
+/// (`<pkg>/capi/libonnxruntime.so.1.*`; the newest when there are several).
+pub fn lib_in_package(pkg: &Path) -> Option<PathBuf> {
+    let capi = pkg.join("capi");
     let mut found: Vec<PathBuf> = std::fs::read_dir(&capi)
         .ok()?
         .filter_map(|e| e.ok().map(|e| e.path()))

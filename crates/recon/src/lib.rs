@@ -157,6 +157,13 @@ pub struct ReconReport {
     pub files: Vec<String>,
 }
 
+impl ReconReport {
+    /// The report as pretty JSON (the text of `report.json`).
+    pub fn to_json_string(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+}
+
 /// A progress event: a stage starts (`index` of `total`) or ends.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Progress<'a> {
@@ -501,9 +508,7 @@ pub fn reconstruct_with_progress(
         warnings,
         files: OUTPUT_FILES.iter().map(|s| s.to_string()).collect(),
     };
-    let json = serde_json::to_string_pretty(&report)
-        .map_err(|e| ReconError::Invalid(format!("report: {e}")))?;
-    write("report.json", json.as_bytes())?;
+    write("report.json", report.to_json_string().as_bytes())?;
     commit(tmp, out_dir)?;
     report.total_seconds = t0.elapsed().as_secs_f64();
     Ok(report)

@@ -1,0 +1,156 @@
+//! Bindings for bridgerecon-recon and bridgerecon-nn: the whole reconstruction, model
+//! bundle checks, and single network runs (for parity tests against Python
+//! onnxruntime). Thin: arguments are converted, the GIL is released, the crates do
+//! the work.
+//!
+//! ONNX Runtime: `ORT_DYLIB_PATH` when set, else the `onnxruntime` package this
+//! Python imports (its `capi/libonnxruntime.so.1.*`), else the crate's own search.
+
+use bridgerecon_nn::{Bundle, NnError};
+use bridgerecon_recon::{ObbMode, ReconError, ReconOptions};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+
+use crate::errors;
+
+fn nn_err(e: NnError) -> PyErr {
+    let msg = e.to_string();
+    match e {
+        NnError::Io { .. } => errors::file(msg),
+        NnError::Bundle { .. } => errors::format(msg),
+        _ => errors::invalid(msg),
+    }
+}
+
+fn recon_err(e: ReconError) -> PyErr {
+    let msg = e.to_string();
+    match e {
+        ReconError::Geom(g) => errors::geom(g),
+        ReconError::Nn(n) => nn_err(n),
+        ReconError::Image { .. } => errors::format(msg),
+        ReconError::Output { .. } => errors::file(msg),
+        _ => errors::invalid(msg),
+    }
+}
+
+/// Points the runtime at the `onnxruntime` package Python sees, unless
+/// `ORT_DYLIB_PATH` is set (takes effect before the first load only).
+fn request_python_runtime(py: Python<'_>) -> PyResult<()> {
+    if std::env::var_os("ORT_DYLIB_PATH").is_some() {
+        return Ok(());
+    }
+    let spec = PyModule::import(py, "importlib.util")?.call_method1("find_spec", ("onnxruntime",))?;
+    if spec.is_none() {
+        return Ok(());
+    }
+    let locs = spec.getattr("submodule_search_locations")?;
+    if locs.is_none() {
+        return Ok(());
+    }
+    for loc in locs.try_iter()? {
+        let dir: PathBuf = loc?.extract()?;
+        if let Some(p) = bridgerecon_nn::lib_in_package(&dir) {
+            bridgerecon_nn::request_library(p);
+            break;
+        }
+    }
+    Ok(())
+}
+
+fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    PyModule::import(py, "json")?.call_method1("loads", (text,))
+}
+
+/// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
+/// num_points=None, seed=0) -> dict
+///
+/// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
+/// tree.json, components.csv, viewer.html, report.json); returns the report.
+#[pyfunction]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0))]
+#[allow(clippy::too_many_arguments)]
+fn reconstruct<'py>(
+    py: Python<'py>,
+    workspace: PathBuf,
+    out: PathBuf,
+    model: Option<PathBuf>,
+    views: Option<usize>,
+    points: Option<PathBuf>,
+    obb: &str,
+    num_points: Option<usize>,
+    seed: u64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let obb: ObbMode = obb.parse().map_err(recon_err)?;
+    request_python_runtime(py)?;
+    let opts = ReconOptions {
+        model,
+        views,
+        points,
+        obb,
+        num_points,
+        seed,
+        ..ReconOptions::default()
+    };
+    let report = py
+        .detach(|| bridgerecon_recon::reconstruct(&workspace, &out, &opts))
+        .map_err(recon_err)?;
+    json_to_py(py, &report.to_json_string())
+}
+
+/// model_verify(bundle) -> dict: checks manifest.json (format, version, inputs,
+/// networks) and every file's SHA-256 without loading ONNX Runtime; returns the
+/// manifest.
+#[pyfunction]
+fn model_verify<'py>(py: Python<'py>, bundle: PathBuf) -> PyResult<Bound<'py, PyAny>> {
+    let m = py
+        .detach(|| bridgerecon_nn::verify(&bundle))
+        .map_err(nn_err)?;
+    json_to_py(py, &m.raw.to_string())
+}
+
+/// model_run(bundle, network, inputs) -> dict[str, ndarray]: opens the bundle (all
+/// checks) and runs one network on float32 arrays `{input name: array}`.
+#[pyfunction]
+fn model_run<'py>(
+    py: Python<'py>,
+    bundle: PathBuf,
+    network: String,
+    inputs: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
+    request_python_runtime(py)?;
+    let mut owned: Vec<(String, Vec<usize>, Vec<f32>)> = Vec::new();
+    for (k, v) in inputs.iter() {
+        let name: String = k.extract()?;
+        let a: PyReadonlyArrayDyn<'py, f32> = v.extract().map_err(|_| {
+            errors::invalid(format!("input {name:?}: expected a float32 numpy array"))
+        })?;
+        let shape = a.shape().to_vec();
+        let data = a.as_array().iter().copied().collect();
+        owned.push((name, shape, data));
+    }
+    let outs = py
+        .detach(|| -> bridgerecon_nn::Result<_> {
+            let b = Bundle::open(&bundle)?;
+            let refs: Vec<(&str, &[usize], &[f32])> = owned
+                .iter()
+                .map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice()))
+                .collect();
+            b.net(&network)?.run(&refs)
+        })
+        .map_err(nn_err)?;
+    let d = PyDict::new(py);
+    for (k, t) in outs {
+        let a: Bound<'py, PyArrayDyn<f32>> = PyArray1::from_vec(py, t.data).reshape(t.shape)?;
+        d.set_item(k, a)?;
+    }
+    Ok(d)
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(reconstruct, m)?)?;
+    m.add_function(wrap_pyfunction!(model_verify, m)?)?;
+    m.add_function(wrap_pyfunction!(model_run, m)?)?;
+    Ok(())
+}

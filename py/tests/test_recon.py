@@ -1,0 +1,130 @@
+"""Model bundles and the reconstruction from Python.
+
+* the Rust ONNX runs (bridgerecon_rs.model_run) equal Python onnxruntime's on a
+  random bundle written by tests/make_bundle.py,
+* bundle checks name what does not match,
+* reconstruct() on a tiny synthetic workspace writes every file, and nothing on failure.
+"""
+
+import importlib.util
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import bridgerecon_rs as br
+
+ROOT = Path(__file__).resolve().parents[2]
+ort = pytest.importorskip("onnxruntime")
+pytest.importorskip("onnx")
+
+_spec = importlib.util.spec_from_file_location("make_bundle", ROOT / "tests" / "make_bundle.py")
+make_bundle_mod = importlib.util.module_from_spec(_spec)
+sys.modules["make_bundle"] = make_bundle_mod
+_spec.loader.exec_module(make_bundle_mod)
+
+OUTPUTS = ["model.glb", "tree.json", "components.csv", "viewer.html", "report.json"]
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bundle")
+    make_bundle_mod.make_bundle(d, seed=7, view_size=24, num_views=3, num_points=128,
+                                bird_size=24, code_dim=32, occupancy_resolution=6)
+    return d
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ws") / "sample"
+    br.synth_write_sample(str(d), 5, preset="test", image_size=(96, 72), views=6,
+                          dense_samples=20000, sparse_points=1500, tower_resolution=16)
+    return d
+
+
+def _inputs(name, m, rng):
+    i = m["inputs"]
+    n = 5
+    if name in ("obb_bird", "obb_front"):
+        key = "bird" if name == "obb_bird" else "front"
+        return {key: rng.random((2, i["bird_channels"], i["bird_size"], i["bird_size"]), dtype=np.float32)}
+    if name == "encoder":
+        s = i["view_size"]
+        return {"views": rng.random((2, 4, 2, s, s), dtype=np.float32),
+                "points": rng.standard_normal((2, 100, 3), dtype=np.float32)}
+    return {"code": rng.standard_normal((n, i["code_dim"]), dtype=np.float32)}
+
+
+def test_rust_runs_equal_python_onnxruntime(bundle):
+    m = br.model_verify(str(bundle))
+    rng = np.random.default_rng(0)
+    for name, entry in m["networks"].items():
+        feeds = _inputs(name, m, rng)
+        sess = ort.InferenceSession(str(bundle / entry["file"]), providers=["CPUExecutionProvider"])
+        want = dict(zip([o.name for o in sess.get_outputs()], sess.run(None, feeds)))
+        got = br.model_run(str(bundle), name, feeds)
+        assert set(got) == set(want), name
+        for k in want:
+            assert got[k].dtype == np.float32
+            assert got[k].shape == want[k].shape, (name, k)
+            np.testing.assert_allclose(got[k], want[k], rtol=1e-6, atol=1e-6, err_msg=f"{name}.{k}")
+
+
+def test_bundle_checks_name_the_mismatch(bundle, tmp_path):
+    b = tmp_path / "b"
+    shutil.copytree(bundle, b)
+    man = json.loads((b / "manifest.json").read_text())
+    man["version"] = 9
+    (b / "manifest.json").write_text(json.dumps(man))
+    with pytest.raises(br.FormatError, match=r"manifest\.json: version: .*got 9"):
+        br.model_verify(str(b))
+    shutil.copy(bundle / "manifest.json", b / "manifest.json")
+    (b / "cuboid.onnx").write_bytes(b"changed")
+    with pytest.raises(br.FormatError, match=r"cuboid\.onnx: networks\.cuboid\.sha256"):
+        br.model_verify(str(b))
+    (b / "cuboid.onnx").unlink()
+    with pytest.raises(br.FormatError, match=r"cuboid\.onnx.*does not exist"):
+        br.model_verify(str(b))
+    with pytest.raises(br.FormatError, match="not a folder"):
+        br.model_verify(str(tmp_path / "nowhere"))
+
+
+def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
+    out = tmp_path / "out"
+    rep = br.reconstruct(str(workspace), str(out), model=str(bundle), obb="classical")
+    for f in OUTPUTS:
+        assert (out / f).stat().st_size > 0, f
+    assert rep["counts"]["views"] == 3
+    assert rep["counts"]["sampled_points"] == 128
+    assert rep["obb_source"] == "classical"
+    assert [s["stage"] for s in rep["stages"]] == [
+        "open", "points", "roi", "views", "encode", "decode", "assemble", "export"]
+    on_disk = json.loads((out / "report.json").read_text())
+    assert on_disk["counts"] == rep["counts"]
+    tree = json.loads((out / "tree.json").read_text())
+    assert "obb" in tree
+    rows = (out / "components.csv").read_text().strip().splitlines()
+    assert len(rows) == rep["counts"]["components"] + 1
+    assert (out / "model.glb").read_bytes()[:4] == b"glTF"
+
+
+def test_reconstruct_failures_write_nothing(bundle, workspace, tmp_path):
+    out = tmp_path / "out"
+    with pytest.raises(br.InvalidInputError, match="no model bundle: pass --model DIR"):
+        br.reconstruct(str(workspace), str(out))
+    with pytest.raises(br.InvalidInputError, match="obb must be"):
+        br.reconstruct(str(workspace), str(out), model=str(bundle), obb="magic")
+    ws = tmp_path / "ws"
+    shutil.copytree(workspace, ws)
+    first = sorted((ws / "images").iterdir())[0]
+    first.write_bytes(b"\x89PNG\r\n\x1a\nbroken")
+    with pytest.raises(br.FormatError, match=str(first.name)):
+        br.reconstruct(str(ws), str(out), model=str(bundle), views=6)
+    shutil.rmtree(ws / "images")
+    with pytest.raises(br.InvalidInputError, match="no images"):
+        br.reconstruct(str(ws), str(out), model=str(bundle))
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".bridgerecon-partial-")]
