@@ -54,6 +54,63 @@ def _train(a: argparse.Namespace) -> int:
     return 0
 
 
+def _train_box(a: argparse.Namespace) -> int:
+    import torch
+
+    from .boxes import evaluate_boxes, train_boxes
+    from .config import load_config
+
+    cfg = load_config(a.config)
+    torch.set_num_threads(cfg.train.threads)
+    ck = Path(a.out) / "box.pt"
+    if ck.exists():  # trained already: evaluate only
+        from .models import BridgeNet
+
+        bk = torch.load(ck, weights_only=False)
+        model = BridgeNet(cfg.model)
+        model.obb_bird.load_state_dict(bk["obb_bird"])
+        model.obb_front.load_state_dict(bk["obb_front"])
+        print(f"loaded {ck}; evaluating")
+    else:
+        model = train_boxes(cfg, a.out)
+    m = evaluate_boxes(model, cfg)
+    (Path(a.out) / "box_test_metrics.json").write_text(json.dumps(m, indent=1))
+    print(json.dumps(m, indent=1))
+    return 0
+
+
+def _bundle(a: argparse.Namespace) -> int:
+    """Tree checkpoint (+ box checkpoint) + their test metrics -> one bundle."""
+    import torch
+
+    from .config import config_from_dict
+    from .models import NETWORK_NAMES, BridgeNet
+    from .onnx_export import check_parity, export_bundle
+
+    ck = torch.load(a.checkpoint, weights_only=False)
+    cfg = config_from_dict(ck["config"], a.checkpoint)
+    model = BridgeNet(cfg.model)
+    model.load_state_dict(ck["model"])
+    nets = NETWORK_NAMES[2:]
+    metrics = json.loads(Path(a.metrics).read_text()) if a.metrics else {}
+    metrics.pop("per_bridge", None)
+    td = json.loads(Path(a.training_data).read_text()) if a.training_data else None
+    old = Path(a.out) / "manifest.json"
+    if td is None and old.exists():  # keep what the training run recorded
+        td = json.loads(old.read_text()).get("training_data")
+    if a.box_checkpoint:
+        bk = torch.load(a.box_checkpoint, weights_only=False)
+        model.obb_bird.load_state_dict(bk["obb_bird"])
+        model.obb_front.load_state_dict(bk["obb_front"])
+        nets = NETWORK_NAMES
+        if a.box_metrics:
+            metrics["box"] = json.loads(Path(a.box_metrics).read_text())
+    export_bundle(model.eval(), cfg, a.out, networks=nets, metrics=metrics, training_data=td)
+    diffs = check_parity(model, cfg, a.out)
+    print(f"onnx parity: max |ort - torch| = {max(diffs.values()):.2e}")
+    return 0
+
+
 def _evaluate(a: argparse.Namespace) -> int:
     from .config import config_from_dict, load_config
     from .evaluate import evaluate_bundle
@@ -119,6 +176,18 @@ def main(argv: list[str] | None = None) -> int:
     e.add_argument("--count", type=int, default=None)
     e.add_argument("--json", default=None)
     e.set_defaults(fn=_evaluate)
+    tb = sub.add_parser("train-box", help="train the box networks (obb_bird, obb_front)")
+    tb.add_argument("--config", required=True)
+    tb.add_argument("--out", required=True)
+    tb.set_defaults(fn=_train_box)
+    bu = sub.add_parser("bundle", help="tree (+ box) checkpoints and metrics -> a bundle")
+    bu.add_argument("--checkpoint", required=True, help="tree training best.pt")
+    bu.add_argument("--box-checkpoint", default=None, help="train-box's box.pt")
+    bu.add_argument("--metrics", default=None, help="test_metrics.json of the tree model")
+    bu.add_argument("--box-metrics", default=None, help="box_test_metrics.json")
+    bu.add_argument("--training-data", default=None, help="JSON for manifest training_data")
+    bu.add_argument("--out", required=True)
+    bu.set_defaults(fn=_bundle)
     x = sub.add_parser("export", help="export a checkpoint to a bundle")
     x.add_argument("--checkpoint", required=True)
     x.add_argument("--out", required=True)

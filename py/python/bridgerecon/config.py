@@ -80,18 +80,48 @@ class TrainConfig:
 
 
 @dataclass
+class BoxConfig:
+    """Box networks (paper §2.2.1, §3.1: Adam, 1e-2 → 1e-6, batch 3, 200 epochs).
+
+    Samples are synthetic COLMAP workspaces (``rs.synth_write_sample``) whose dense cloud
+    goes through ``rs.sphere_filter(k=sphere_k)`` → ``rs.bird_view`` (density + height)
+    and ``rs.front_view`` inside the footprint. ``sphere_k`` = 2, not the paper's 1: a
+    k = 1 sphere (radius = RMS distance ≈ 0.29 · length for a long deck) cuts the ends of
+    the bridge off the bird view. The relative-error denominators are clamped to at least
+    ``min_denominator`` (a yaw near 0 would otherwise weigh without bound)."""
+
+    train_count: int = 600
+    val_count: int = 32
+    test_count: int = 50
+    dense_samples: int = 60000
+    sphere_k: float = 2.0
+    epochs: int = 200
+    batch_size: int = 3
+    lr: float = 1e-2
+    lr_final: float = 1e-6
+    min_denominator: float = 0.05
+
+
+@dataclass
 class Config:
     name: str = "cpu"
     model: ModelConfig = field(default_factory=ModelConfig)
     loss: LossConfig = field(default_factory=LossConfig)
     data: DataConfig = field(default_factory=DataConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
+    box: BoxConfig = field(default_factory=BoxConfig)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
 
-_SECTIONS = {"model": ModelConfig, "loss": LossConfig, "data": DataConfig, "train": TrainConfig}
+_SECTIONS = {
+    "model": ModelConfig,
+    "loss": LossConfig,
+    "data": DataConfig,
+    "train": TrainConfig,
+    "box": BoxConfig,
+}
 
 
 def config_from_dict(d: dict[str, Any], source: str = "<dict>") -> Config:
