@@ -6,6 +6,7 @@ mod eval;
 mod export;
 mod info;
 mod progress;
+mod reconstruct;
 mod synth;
 
 use clap::{Parser, Subcommand};
@@ -24,6 +25,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Report what a COLMAP workspace holds and what is missing.
     Info(info::InfoArgs),
+    /// Reconstruct a component model (model.glb, tree.json, components.csv, viewer, report) from a COLMAP workspace.
+    Reconstruct(reconstruct::ReconstructArgs),
     /// Generate synthetic bridges with simulated UAV photogrammetry (COLMAP workspaces + ground truth).
     Synth(synth::SynthArgs),
     /// Convert a parse tree (tree.json + OBB) into .glb / .obj / .ply / components.csv / viewer page.
@@ -35,6 +38,7 @@ fn run() -> anyhow::Result<()> {
     match cli.command {
         Command::Eval(a) => eval::run(a),
         Command::Info(a) => info::run(a),
+        Command::Reconstruct(a) => reconstruct::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Export(a) => export::run(a),
     }

@@ -1,0 +1,113 @@
+use crate::progress::spinner;
+use anyhow::Context;
+use bridgerecon_recon::{reconstruct_with_progress, ObbMode, Progress, ReconOptions};
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+#[command(
+    long_about = "Reconstructs a component-level model from a COLMAP workspace (real or synthetic): \
+sphere filter, oriented box (learned networks or the classical estimate), crop to the bridge-local frame, \
+views + masks, encoder, level-by-level tree decoding, assembly, export.\n\n\
+Writes DIR/model.glb, DIR/tree.json, DIR/components.csv, DIR/viewer.html and DIR/report.json (timings per stage, \
+the box, counts, warnings). Nothing appears in DIR unless the run completes.\n\n\
+Points: WORKSPACE/dense/fused.ply when present, else --points FILE (PLY/LAS/LAZ), else the sparse points (with a warning)."
+)]
+pub struct ReconstructArgs {
+    /// A COLMAP workspace folder (images/, sparse/0/ or sparse/, optional dense/fused.ply).
+    pub workspace: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Model bundle folder (docs/model-bundle.md); default: models/default beside the binary's project.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Number of photographs fed to the encoder (default: the bundle's).
+    #[arg(long)]
+    pub views: Option<usize>,
+    /// A point cloud (PLY/LAS/LAZ) to use when the workspace has no dense/fused.ply.
+    #[arg(long)]
+    pub points: Option<PathBuf>,
+    /// Oriented box: the bundle's networks (learned) or the classical estimate.
+    #[arg(long, default_value = "learned", value_parser = ["learned", "classical"])]
+    pub obb: String,
+    /// Seed of the point sampling.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print report.json to stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `models/default` of the project this binary was built in, when it exists.
+fn default_model() -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    exe.ancestors()
+        .map(|a| a.join("models").join("default"))
+        .find(|p| p.join("manifest.json").is_file())
+}
+
+pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
+    let model = a.model.clone().or_else(default_model);
+    let opts = ReconOptions {
+        model,
+        views: a.views,
+        points: a.points.clone(),
+        obb: a
+            .obb
+            .parse::<ObbMode>()
+            .map_err(|e| anyhow::anyhow!("--obb: {e}"))?,
+        seed: a.seed,
+        ..ReconOptions::default()
+    };
+    let mut bar = None;
+    let quiet = a.json;
+    let report = reconstruct_with_progress(&a.workspace, &a.out, &opts, &mut |p| match p {
+        Progress::Start {
+            stage,
+            index,
+            total,
+        } => {
+            bar = Some(spinner(format!("[{}/{total}] {stage}", index + 1), quiet));
+        }
+        Progress::Done { .. } => {
+            if let Some(b) = bar.take() {
+                b.finish_and_clear();
+            }
+        }
+    })
+    .with_context(|| format!("reconstructing {}", a.workspace.display()))?;
+    if a.json {
+        println!("{}", report.to_json_string());
+        return Ok(());
+    }
+    println!(
+        "reconstructed {} → {}",
+        a.workspace.display(),
+        a.out.display()
+    );
+    println!(
+        "  points: {}   box: {} {:?}",
+        report.point_source,
+        report.obb_source,
+        report.obb.map(|v| (v * 1000.0).round() / 1000.0)
+    );
+    println!(
+        "  model:  {} ({})",
+        report.model_name,
+        report.model.display()
+    );
+    for s in &report.stages {
+        println!("  {:<10} {:>8.3} s", s.stage, s.seconds);
+    }
+    println!("  total      {:>8.3} s", report.total_seconds);
+    if report.truncated {
+        println!("  warning: the decoded tree hit a decoder limit and was truncated");
+    }
+    for w in &report.warnings {
+        println!("  warning: {w}");
+    }
+    for f in &report.files {
+        println!("  wrote {}", a.out.join(f).display());
+    }
+    Ok(())
+}
