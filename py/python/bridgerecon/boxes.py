@@ -84,8 +84,9 @@ def z_decode(v, fmap: dict[str, Any], s: int) -> np.ndarray:
     return np.array([bottom + v[0] * h, abs(v[1]) * h])
 
 
-def make_box_sample(seed: int, cfg: Config) -> dict[str, Any]:
-    """A world dense cloud from a written synthetic workspace → views and targets."""
+def make_box_sample(seed: int, cfg: Config) -> dict[str, Any] | None:
+    """A world dense cloud from a written synthetic workspace → views and targets; None
+    when the simulated dense cloud has fewer than 100 points."""
     with tempfile.TemporaryDirectory() as d:
         rs.synth_write_sample(
             d,
@@ -98,6 +99,8 @@ def make_box_sample(seed: int, cfg: Config) -> dict[str, Any]:
         )
         pts = np.asarray(rs.read_points(str(Path(d) / "dense/fused.ply"))["positions"])
         o = json.loads((Path(d) / "labels/obb.json").read_text())
+    if len(pts) < 100:  # a sample whose simulated dense cloud is (nearly) empty
+        return None
     obb = canonical_obb([o[k] for k in ("tx", "ty", "rz", "dx", "dy", "tz", "dz")])
     s = cfg.model.bird_size
     bird, bmap = bird_input(pts, cfg)
@@ -131,7 +134,9 @@ def make_box_split(cfg: Config, split: str, cache_dir=None, keep_points=False):
         if blob.get("key") == key:
             return blob["samples"]
     with ThreadPoolExecutor(max_workers=2) as ex:
-        samples = list(ex.map(lambda k: make_box_sample(base + k, cfg), range(n)))
+        samples = [
+            r for r in ex.map(lambda k: make_box_sample(base + k, cfg), range(n)) if r is not None
+        ]
     if not keep_points:
         for smp in samples:
             smp.pop("points")

@@ -105,6 +105,16 @@ def _bundle(a: argparse.Namespace) -> int:
         nets = NETWORK_NAMES
         if a.box_metrics:
             metrics["box"] = json.loads(Path(a.box_metrics).read_text())
+        td = dict(td or {})
+        td["box"] = {
+            "generator": "bridgerecon-synth written workspaces (dense cloud)",
+            "preset": cfg.data.preset,
+            "seed": cfg.data.seed,
+            "count": cfg.box.train_count,
+            "val_count": cfg.box.val_count,
+            "test_count": cfg.box.test_count,
+            "epochs": cfg.box.epochs,
+        }
     export_bundle(model.eval(), cfg, a.out, networks=nets, metrics=metrics, training_data=td)
     diffs = check_parity(model, cfg, a.out)
     print(f"onnx parity: max |ort - torch| = {max(diffs.values()):.2e}")

@@ -143,6 +143,17 @@ def export_bundle(
         },
         "metrics": {"test": metrics or {}},
     }
+    if "obb_bird" in entries or "obb_front" in entries:
+        manifest["normalisation"]["box_views"] = {
+            "sphere_k": cfg.box.sphere_k if hasattr(cfg, "box") else 2.0,
+            "bird": "roi bird_view(points, S, S, sphere=sphere_filter(points, k=sphere_k), "
+            "height_channel=True): channels density, height",
+            "front": "roi front_view(points, footprint, S, S, height_channel=True)",
+            "obb_xy": "tx, ty fractions of the bird view's width W = S * pixel_size from "
+            "its top-left corner (ty downwards), rz radians, dx, dy fractions of W",
+            "obb_z": "tz, dz fractions of the front view's height H = S * pixel_size, tz "
+            "from its bottom (origin z - H)",
+        }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return manifest
 
