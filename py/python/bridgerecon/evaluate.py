@@ -195,7 +195,7 @@ def evaluate_samples(
     samples: list[dict[str, Any]],
     *,
     batch: int = 16,
-    surface_points: int = 20000,
+    surface_points: int = 100000,
     max_components: int = 100000,
 ) -> dict[str, Any]:
     """Decodes every sample and aggregates the issue's metrics (see module docs)."""
@@ -229,7 +229,10 @@ def evaluate_samples(
                         with tempfile.TemporaryDirectory() as tmp:
                             a = _surface(pred, surface_points, 1, Path(tmp))
                             g = _surface(c["tree_json"], surface_points, 2, Path(tmp))
+                            g2 = _surface(c["tree_json"], surface_points, 3, Path(tmp))
                         rec["chamfer_over_height"] = rs.chamfer(a, g)["chamfer"]
+                        # the same metric between two samplings of the truth: its floor
+                        rec["chamfer_floor"] = rs.chamfer(g2, g)["chamfer"]
                 except (rs.BridgeReconError, ValueError) as e:  # recorded per bridge
                     rec["error"] = str(e)
             per.append(rec)
@@ -250,10 +253,16 @@ def evaluate_samples(
         "chamfer_over_height_mean": float(np.mean(ch)) if ch else None,
         "chamfer_over_height_median": float(np.median(ch)) if ch else None,
         "chamfer_over_height_le_0.01_rate": sum(c <= 0.01 for c in ch) / n,
+        "chamfer_floor_mean": float(
+            np.mean([r["chamfer_floor"] for r in ok if "chamfer_floor" in r])
+        )
+        if ch
+        else None,
+        "surface_points": surface_points,
         "data_size_mean": float(np.mean([r["data_size"] for r in ok])) if ok else None,
         "truncated": sum(r["truncated"] for r in per),
         "errors": sum(r["error"] is not None for r in per),
-        "box": "not measured: the box networks are not trained in this bundle",
+        "box": "box networks are evaluated by bridgerecon.boxes.evaluate_boxes (metrics.box)",
         "seconds": time.time() - t0,
         "per_bridge": per,
     }
