@@ -62,6 +62,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--count", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--preset", default="test", help="synth preset of the bridges (default: test, never trained on)")
     ap.add_argument("--data", default=None, help="existing synth --preset test folder (default: generate under --out)")
     ap.add_argument("--model", default=None)
     ap.add_argument("--out", default="bench/results/table")
@@ -70,7 +71,7 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     data = Path(a.data) if a.data else out / "data"
     subprocess.run([str(CLI), "synth", "--out", str(data), "--count", str(a.count), "--seed", str(a.seed),
-                    "--preset", "test"], check=True)
+                    "--preset", a.preset], check=True)
     rows = []
     for i in range(a.count):
         ws = data / f"sample_{i:06d}"
@@ -81,11 +82,14 @@ def main():
         tree = (labels / "tree.json").read_text()
         gst = br.tree_stats(tree)
         dense = br.obb_crop(br.read_points(ws / "dense" / "fused.ply")["positions"], box)
-        v, f = poisson(dense)
         gv, gf = br.read_mesh(labels / "gt_mesh.ply")
-        bridge = [row("dense point cloud", dense, gt, obb["dz"], None, 3 * len(dense)),
-                  row("Poisson (Open3D)", mesh_samples(v, f, i), gt, obb["dz"], None, 3 * len(v) + 3 * len(f)),
-                  row("ground truth", mesh_samples(gv, gf, i), gt, obb["dz"], gst["components"], gst["data_size"])]
+        bridge = [row("dense point cloud", dense, gt, obb["dz"], None, 3 * len(dense))]
+        try:
+            v, f = poisson(dense)
+            bridge.append(row("Poisson (Open3D)", mesh_samples(v, f, i), gt, obb["dz"], None, 3 * len(v) + 3 * len(f)))
+        except ImportError:
+            bridge.append({"method": "Poisson (Open3D)", "error": "open3d is not installed (pip install open3d)"})
+        bridge.append(row("ground truth", mesh_samples(gv, gf, i), gt, obb["dz"], gst["components"], gst["data_size"]))
         if a.model:
             rec = out / "recon" / f"sample_{i:06d}"
             p = subprocess.run([str(CLI), "reconstruct", str(ws), "--out", str(rec), "--model", a.model],
@@ -93,10 +97,10 @@ def main():
             if p.returncode == 0:
                 mv, mf = br.read_mesh(rec / "model.glb")
                 st = br.tree_stats((rec / "tree.json").read_text())
-                bridge.insert(2, row("bridgerecon", mesh_samples(mv, mf, i), gt, obb["dz"], st["components"],
+                bridge.insert(-1, row("bridgerecon", mesh_samples(mv, mf, i), gt, obb["dz"], st["components"],
                                      st["data_size"]))
             else:
-                bridge.insert(2, {"method": "bridgerecon", "error": p.stderr.strip().splitlines()[-1:]})
+                bridge.insert(-1, {"method": "bridgerecon", "error": p.stderr.strip().splitlines()[-1:]})
         for r in bridge:
             r["bridge"] = i
         rows.extend(bridge)
