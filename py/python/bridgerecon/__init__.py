@@ -17,4 +17,25 @@ def convert_colmap(src, dst, fmt="binary"):
     _rs.convert_colmap(str(Path(src)), str(Path(dst)), fmt)
 
 
-__all__ = ["BridgeReconError", "__version__", "convert_colmap"]
+DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "default"
+
+
+def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="learned",
+                num_points=None, seed=0):
+    """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
+    as ``bridgerecon-cli reconstruct``.
+
+    Writes ``out/model.glb``, ``tree.json``, ``components.csv``, ``viewer.html`` and
+    ``report.json`` (nothing appears unless the run completes) and returns the report
+    as a dict. ``model`` defaults to the project's ``models/default`` bundle;
+    ``points`` is a PLY/LAS/LAZ file used when the workspace has no
+    ``dense/fused.ply``; ``obb`` is ``"learned"`` or ``"classical"``.
+    """
+    if model is None and (DEFAULT_MODEL / "manifest.json").is_file():
+        model = DEFAULT_MODEL
+    return _rs.reconstruct(str(Path(workspace)), str(Path(out)),
+                           None if model is None else str(Path(model)), views,
+                           None if points is None else str(Path(points)), obb, num_points, seed)
+
+
+__all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]
