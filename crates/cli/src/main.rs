@@ -8,6 +8,7 @@ mod info;
 mod progress;
 mod reconstruct;
 mod synth;
+mod train;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -29,6 +30,8 @@ enum Command {
     Reconstruct(reconstruct::ReconstructArgs),
     /// Generate synthetic bridges with simulated UAV photogrammetry (COLMAP workspaces + ground truth).
     Synth(synth::SynthArgs),
+    /// Train / evaluate / export the networks (runs `python -m bridgerecon.cli` in the project's .venv).
+    Train(train::TrainArgs),
     /// Convert a parse tree (tree.json + OBB) into .glb / .obj / .ply / components.csv / viewer page.
     Export(export::ExportArgs),
 }
@@ -41,6 +44,7 @@ fn run() -> anyhow::Result<()> {
         Command::Reconstruct(a) => reconstruct::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Export(a) => export::run(a),
+        Command::Train(a) => train::run(a),
     }
 }
 
