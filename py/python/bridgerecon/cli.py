@@ -100,6 +100,8 @@ def _bundle(a: argparse.Namespace) -> int:
         td = json.loads(old.read_text()).get("training_data")
     if a.box_checkpoint:
         bk = torch.load(a.box_checkpoint, weights_only=False)
+        if "box" in bk.get("config", {}):  # the box run's own settings
+            cfg.box = config_from_dict({"box": bk["config"]["box"]}, a.box_checkpoint).box
         model.obb_bird.load_state_dict(bk["obb_bird"])
         model.obb_front.load_state_dict(bk["obb_front"])
         nets = NETWORK_NAMES
