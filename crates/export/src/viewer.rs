@@ -52,9 +52,11 @@ pub fn viewer_html(glb: &[u8], tree_json: Option<&str>, title: &str) -> Result<S
     check_name("viewer title", title)?;
     let tree = match tree_json {
         Some(t) => {
-            let v: serde_json::Value =
-                serde_json::from_str(t).map_err(|e| ExportError::TreeJson(e.to_string()))?;
-            v.to_string()
+            // The tree crate's reader: deep trees (a long truss nests ~100 levels) are
+            // fine, hostile nesting is refused.
+            bridgerecon_tree::TreeDoc::from_json_str(t)
+                .map_err(|e| ExportError::TreeJson(e.to_string()))?;
+            t.trim().to_string()
         }
         None => "null".to_string(),
     };
@@ -128,7 +130,7 @@ mod tests {
     fn page_embeds_everything_and_escapes_script_ends() {
         let html = viewer_html(
             b"glTF",
-            Some(r#"["shape", {"family": "</script><b>"}]"#),
+            Some(r#"["shape", {"type": "cylinder", "a": [0, 0, 0], "b": [1, 0, 0], "r": 0.1, "family": "</script><b>"}]"#),
             "A & B",
         )
         .expect("page");
@@ -137,6 +139,10 @@ mod tests {
         assert!(!html.contains("__BR_"));
         assert_eq!(html.matches("</script>").count(), 3);
         assert!(viewer_html(b"", Some("{not json"), "t").is_err());
+        assert!(
+            viewer_html(b"", Some(r#"["shape", {}]"#), "t").is_err(),
+            "not a tree"
+        );
         assert!(viewer_html(b"", None, "").is_err());
     }
 }

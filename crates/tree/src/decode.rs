@@ -85,7 +85,8 @@ pub enum LimitPolicy {
 /// Settings of [`decode`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DecodeOptions {
-    /// The deepest level (the root is depth 0); nodes there are shapes.
+    /// The deepest level (the root is depth 0); nodes there are shapes. Default 200:
+    /// ground-truth trees of long trusses nest about 100 levels deep.
     pub max_depth: usize,
     /// The most nodes the tree may have (the root included), ≥ 1.
     pub max_nodes: usize,
@@ -100,7 +101,7 @@ impl Default for DecodeOptions {
     /// Depth 24, 4096 nodes, 256 copies, sizes ≥ 1e-4, truncate.
     fn default() -> Self {
         DecodeOptions {
-            max_depth: 24,
+            max_depth: 200,
             max_nodes: 4096,
             max_copies: 256,
             min_size: 1e-4,

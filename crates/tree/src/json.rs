@@ -62,15 +62,22 @@ impl TreeDoc {
     }
     /// Parses and validates a document (envelope or bare root array).
     pub fn from_json_str(s: &str) -> Result<TreeDoc> {
-        let v: Value = serde_json::from_str(s).map_err(|e| {
-            let full = e.to_string();
-            let suffix = format!(" at line {} column {}", e.line(), e.column());
-            TreeError::Syntax {
-                line: e.line(),
-                column: e.column(),
-                message: full.strip_suffix(&suffix).unwrap_or(&full).to_string(),
-            }
-        })?;
+        check_nesting(s)?;
+        let mut de = serde_json::Deserializer::from_str(s);
+        // Deep trees are real (a long truss nests ~100 levels); check_nesting bounds
+        // the depth instead of serde_json's fixed limit of 128.
+        de.disable_recursion_limit();
+        let v: Value = <Value as serde::Deserialize>::deserialize(&mut de)
+            .and_then(|v| de.end().map(|()| v))
+            .map_err(|e| {
+                let full = e.to_string();
+                let suffix = format!(" at line {} column {}", e.line(), e.column());
+                TreeError::Syntax {
+                    line: e.line(),
+                    column: e.column(),
+                    message: full.strip_suffix(&suffix).unwrap_or(&full).to_string(),
+                }
+            })?;
         TreeDoc::from_json_value(&v)
     }
     /// Reads and validates a parsed JSON value (envelope or bare root array).
@@ -329,6 +336,49 @@ fn type_of<'a>(o: &'a Map<String, Value>, p: &str) -> Result<&'a str> {
         )),
         None => Err(TreeError::schema(p, "missing field \"type\"")),
     }
+}
+
+/// Deepest JSON nesting a tree document may have: a tree of [`crate::decode::MAX_DEPTH`]
+/// levels plus the envelope and a shape's parameter object.
+pub const MAX_JSON_NESTING: usize = crate::decode::MAX_DEPTH + 8;
+
+/// Rejects documents nested deeper than [`MAX_JSON_NESTING`] before parsing, so no
+/// input can exhaust the stack; the message gives the line.
+fn check_nesting(s: &str) -> Result<()> {
+    let (mut depth, mut in_str, mut esc, mut line, mut col) =
+        (0usize, false, false, 1usize, 0usize);
+    for b in s.bytes() {
+        col += 1;
+        if in_str {
+            match (esc, b) {
+                (true, _) => esc = false,
+                (false, b'\\') => esc = true,
+                (false, b'"') => in_str = false,
+                _ => {}
+            }
+            continue;
+        }
+        match b {
+            b'"' => in_str = true,
+            b'[' | b'{' => {
+                depth += 1;
+                if depth > MAX_JSON_NESTING {
+                    return Err(TreeError::Syntax {
+                        line,
+                        column: col,
+                        message: format!("nesting deeper than {MAX_JSON_NESTING} levels: not a tree bridgerecon can hold"),
+                    });
+                }
+            }
+            b']' | b'}' => depth = depth.saturating_sub(1),
+            b'\n' => {
+                line += 1;
+                col = 0;
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 fn node_from_value(v: &Value, p: &str) -> Result<Node> {
