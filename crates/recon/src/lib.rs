@@ -300,8 +300,21 @@ pub fn reconstruct_with_progress(
         height_channel: inp.bird_channels >= 2,
         log_density: false,
     };
+    // The box networks see views made the way they were trained: the bundle records
+    // the sphere filter's k under normalisation.box_views (docs/model-bundle.md).
+    let sphere_k = if learned {
+        bundle
+            .manifest
+            .raw
+            .pointer("/normalisation/box_views/sphere_k")
+            .and_then(|v| v.as_f64())
+            .filter(|k| k.is_finite() && *k > 0.0)
+            .unwrap_or(1.0)
+    } else {
+        1.0
+    };
     let cfg = RoiConfig {
-        k: 1.0,
+        k: sphere_k,
         bird: raster(if learned { inp.bird_size } else { 256 }),
         front: raster(if learned { inp.bird_size } else { 256 }),
     };
