@@ -41,7 +41,8 @@ fn request_python_runtime(py: Python<'_>) -> PyResult<()> {
     if std::env::var_os("ORT_DYLIB_PATH").is_some() {
         return Ok(());
     }
-    let spec = PyModule::import(py, "importlib.util")?.call_method1("find_spec", ("onnxruntime",))?;
+    let spec =
+        PyModule::import(py, "importlib.util")?.call_method1("find_spec", ("onnxruntime",))?;
     if spec.is_none() {
         return Ok(());
     }
