@@ -3,7 +3,7 @@
 //! Thin: arguments are converted, the GIL is released, the crates do the work.
 
 use bridgerecon_export as export;
-use bridgerecon_tree::{AssembleOptions, LocalFrame, TreeDoc, TreeError};
+use bridgerecon_tree::{AssembleOptions, TreeDoc, TreeError};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -47,34 +47,6 @@ fn json_text(obj: &Bound<'_, PyAny>) -> PyResult<String> {
     }
 }
 
-fn obb_arg(o: Option<&Bound<'_, PyAny>>) -> PyResult<Option<LocalFrame>> {
-    let Some(o) = o else { return Ok(None) };
-    if o.is_none() {
-        return Ok(None);
-    }
-    let b: [f64; 7] = if let Ok(d) = o.cast::<PyDict>() {
-        let mut b = [0.0; 7];
-        for (i, k) in ["tx", "ty", "rz", "dx", "dy", "tz", "dz"]
-            .iter()
-            .enumerate()
-        {
-            b[i] = d
-                .get_item(k)?
-                .ok_or_else(|| errors::invalid(format!("obb: missing key {k:?}")))?
-                .extract()?;
-        }
-        b
-    } else {
-        let v: Vec<f64> = o.extract().map_err(|_| {
-            errors::invalid("obb: expected 7 numbers (tx, ty, rz, dx, dy, tz, dz) or a dict")
-        })?;
-        v.try_into().map_err(|v: Vec<f64>| {
-            errors::invalid(format!("obb: expected 7 numbers, got {}", v.len()))
-        })?
-    };
-    LocalFrame::from_obb7(b).map(Some).map_err(tree_err)
-}
-
 /// export_tree(tree, obb=None, *, glb=None, obj=None, ply=None, csv=None, html=None,
 ///             title="bridgerecon", compact=False, cylinder_segments=24,
 ///             exact=True) -> dict
@@ -106,7 +78,7 @@ fn export_tree<'py>(
     exact: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let text = json_text(tree)?;
-    let frame = obb_arg(obb)?;
+    let frame = crate::tree::obb_arg(obb)?;
     let (n, glb_len, names) = py
         .detach(|| -> export::Result<(usize, Option<u64>, Vec<String>)> {
             let doc = TreeDoc::from_json_str(&text)?;

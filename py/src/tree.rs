@@ -54,11 +54,15 @@ fn loads(py: Python<'_>, json: String) -> PyResult<Bound<'_, PyAny>> {
 }
 
 fn frame_arg(obb: Option<&Bound<'_, PyAny>>, doc: &TreeDoc) -> PyResult<LocalFrame> {
-    let Some(o) = obb else {
-        return Ok(doc.obb.unwrap_or_default());
-    };
+    Ok(obb_arg(obb)?.or(doc.obb).unwrap_or_default())
+}
+
+/// An OBB argument: `None`, 7 numbers `(tx, ty, rz, dx, dy, tz, dz)` or a dict with
+/// those keys (the tree, roi and export bindings all take this form).
+pub(crate) fn obb_arg(o: Option<&Bound<'_, PyAny>>) -> PyResult<Option<LocalFrame>> {
+    let Some(o) = o else { return Ok(None) };
     if o.is_none() {
-        return Ok(doc.obb.unwrap_or_default());
+        return Ok(None);
     }
     let b: [f64; 7] = if let Ok(d) = o.cast::<PyDict>() {
         let mut b = [0.0; 7];
@@ -80,7 +84,7 @@ fn frame_arg(obb: Option<&Bound<'_, PyAny>>, doc: &TreeDoc) -> PyResult<LocalFra
             errors::invalid(format!("obb: expected 7 numbers, got {}", v.len()))
         })?
     };
-    LocalFrame::from_obb7(b).map_err(tree_err)
+    LocalFrame::from_obb7(b).map(Some).map_err(tree_err)
 }
 
 fn shape_vec(s: &Shape) -> Vec<f64> {
