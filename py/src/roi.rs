@@ -27,10 +27,7 @@ fn err(e: RoiError) -> PyErr {
 }
 
 fn points_out<'py>(py: Python<'py>, pts: &[[f64; 3]]) -> PyResult<Bound<'py, PyAny>> {
-    let flat: Vec<f64> = pts.iter().flatten().copied().collect();
-    Ok(PyArray1::from_vec(py, flat)
-        .reshape([pts.len(), 3])?
-        .into_any())
+    Ok(crate::geom::points_out(py, pts).into_any())
 }
 
 fn obb7_arg(v: Vec<f64>) -> PyResult<Obb7> {

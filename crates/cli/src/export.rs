@@ -67,12 +67,13 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
     )?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut written = Vec::new();
+    // Built once: written as model.glb and embedded in the viewer page.
     let glb = export::glb_bytes(&comps, &export::GlbOptions::default())?;
     for f in &a.formats {
         let path = match f.as_str() {
             "glb" => {
                 let p = a.out.join("model.glb");
-                export::write_glb(&p, &comps, &export::GlbOptions::default())?;
+                bridgerecon_geom::colmap::write_atomic(&p, &glb)?;
                 p
             }
             "obj" => {
