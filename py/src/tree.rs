@@ -263,7 +263,7 @@ fn tree_compare<'py>(
 ///
 /// The paper's similar vector `[one-hot(3) | body(13)]` of a similar-parameter dict
 /// (`{"type": "translate1d", "count", "distance", "dir"}`, `{"type": "translate2d",
-/// "count", "d1", "d2", "dir1", "dir2"}` or `{"type": "reflect", "offset",
+/// "count", "d1", "d2", "dir1", "dir2", optional "sag"}` or `{"type": "reflect", "offset",
 /// "normal"}`), unused entries 0.
 #[pyfunction]
 fn similar_to_vec16<'py>(params: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {

@@ -100,7 +100,7 @@ def test_teacher_forced_loss_equals_hand_computation():
     )
     gt = np.array([1, 0, 0, 4, 0.1, 1, 0, 0] + [0] * 8, dtype=np.float64)
     w = np.ones(13)
-    w[0], w[1] = 0.1, 10.0
+    w[0], w[1] = 1.0, 10.0  # translate-1D: count, distance
     l_sim = _ce(p[:3], 0) + np.mean((w * (p[3:] - gt[3:])) ** 2)
     expect = 1 * l_cls + 20 * l_shape + 5 * l_sim
     assert st["nodes"] == 4 and st["shapes"] == 2 and st["similars"] == 1

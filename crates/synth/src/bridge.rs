@@ -248,7 +248,16 @@ fn is_truss(p: &BridgeParams) -> bool {
 /// Suspension bridges: the main cable (straight segments between hanger nodes, then
 /// the back-stay to the anchorage) and the hangers of the half `x > 0` in the plane
 /// `y = +yc`, the centre hanger at `x = 0`, and the anchorage block.
-fn suspension_parts(p: &BridgeParams, l: &Layout, yc: f64) -> (Vec<M>, M, M) {
+///
+/// Returns the half's cable members (the direct enumeration), the subtree of the
+/// same members, the centre hanger and the anchorage. The hanger nodes lie on the
+/// parabola `zc(x) = zs − f + f·(x/xt)²` over stations `x_i = i·p`, so the node
+/// height of station `i` is `zc(0) + κ·i²` with `κ = f·p²/xt²`: the hangers (copy
+/// `j` is station `j + 1`) are one translate-2D whose top endpoint moves by
+/// `j·(p, 0, 2κ) + j²·κ·ẑ` and whose deck endpoint moves by `j·p·x̂`; the segments
+/// (copy `j` joins stations `j` and `j + 1`) one whose endpoints move by
+/// `j·p·x̂ + j²·κ·ẑ` and `j·(p, 0, 2κ) + j²·κ·ẑ` (DESIGN.md, translate-2D `sag`).
+fn suspension_parts(p: &BridgeParams, l: &Layout, yc: f64) -> (Vec<M>, Node, M, M) {
     let xt = 0.5 * p.main_span;
     let zs = l.z_top - 1.0;
     let f = p.sag_ratio * p.main_span;
@@ -272,13 +281,43 @@ fn suspension_parts(p: &BridgeParams, l: &Layout, yc: f64) -> (Vec<M>, M, M) {
         ));
     }
     let last = xs.last().copied().unwrap_or(0.0);
-    half.push(cyl("main_cable", [last, yc, zc(last)], [xt, yc, zs], rm));
+    let to_tower = cyl("main_cable", [last, yc, zc(last)], [xt, yc, zs], rm);
+    half.push(to_tower.clone());
     for &x in &xs[1..] {
         half.push(cyl("hanger", [x, yc, zc(x) - rm], [x, l.half_b, l.zt], rh));
     }
     let xa = l.l_half + p.abutment_length + 15.0;
     let za = l.zb + 10.0;
-    half.push(cyl("main_cable", [xt, yc, zs], [xa, yc, za], rm));
+    let back_stay = cyl("main_cable", [xt, yc, zs], [xa, yc, za], rm);
+    half.push(back_stay.clone());
+    // the same members as a subtree: segment and hanger families, then the two
+    // single segments
+    let n = (xs.len() - 1) as u32; // segments between stations = hangers off centre
+    let pn = l.panel;
+    let kappa = f * pn * pn / (xt * xt);
+    let rise = [pn, 0.0, 2.0 * kappa];
+    let rise_len = (pn * pn + 4.0 * kappa * kappa).sqrt();
+    let fam = |m: &M, d1: f64, dir1: V3, d2: f64, dir2: V3, sag: [f64; 2]| {
+        Node::similar(
+            leaf(m),
+            SimilarParams::Translate2D {
+                count: n,
+                d1,
+                d2,
+                dir1,
+                dir2,
+                sag,
+            },
+        )
+    };
+    let mut nodes = Vec::new();
+    if n > 0 {
+        nodes.push(fam(&half[0], pn, X, rise_len, rise, [kappa, kappa]));
+        nodes.push(fam(&half[xs.len()], rise_len, rise, pn, X, [kappa, 0.0]));
+    }
+    nodes.push(leaf(&to_tower));
+    nodes.push(leaf(&back_stay));
+    let tree = split_all(nodes).unwrap_or_else(|| leaf(&to_tower));
     let centre = cyl("hanger", [0.0, yc, zc(0.0) - rm], [0.0, l.half_b, l.zt], rh);
     let anchorage = mc(
         "anchorage",
@@ -289,7 +328,7 @@ fn suspension_parts(p: &BridgeParams, l: &Layout, yc: f64) -> (Vec<M>, M, M) {
             2.0 * yc + 12.0,
         ),
     );
-    (half, centre, anchorage)
+    (half, tree, centre, anchorage)
 }
 
 /// The floor beam at the panel's far node `x0 + panel`.
@@ -460,6 +499,7 @@ impl Family {
                 d2: self.d2,
                 dir1: Z,
                 dir2: self.dir2,
+                sag: [0.0, 0.0],
             },
         )
     }
@@ -628,10 +668,8 @@ fn tree_metres(p: &BridgeParams, l: &Layout, towers: &[Tower]) -> Result<Node> {
     }
     if p.family.is_suspension() {
         let yc = towers.iter().map(|t| t.anchor_y).fold(0.0, f64::max);
-        let (cables, centre, anchorage) = suspension_parts(p, l, yc);
-        half.push(reflect_y(
-            split_all(cables.iter().map(leaf).collect()).ok_or_else(none)?,
-        ));
+        let (_, cables, centre, anchorage) = suspension_parts(p, l, yc);
+        half.push(reflect_y(cables));
         half.push(leaf(&anchorage));
         middle.push(reflect_y(leaf(&centre)));
     }
@@ -743,7 +781,7 @@ fn members_metres(p: &BridgeParams, l: &Layout, towers: &[Tower]) -> Vec<M> {
     }
     if p.family.is_suspension() {
         let yc = towers.iter().map(|t| t.anchor_y).fold(0.0, f64::max);
-        let (cables, centre, anchorage) = suspension_parts(p, l, yc);
+        let (cables, _, centre, anchorage) = suspension_parts(p, l, yc);
         for m in &cables {
             push_xy(&mut out, m, true, true);
         }
@@ -782,12 +820,14 @@ fn map_tree(n: &Node, a: &Affine, c: V3, k: f64) -> Node {
                     d2,
                     dir1,
                     dir2,
+                    sag,
                 } => SimilarParams::Translate2D {
                     count,
                     d1: d1 * k,
                     d2: d2 * k,
                     dir1,
                     dir2,
+                    sag: [sag[0] * k, sag[1] * k],
                 },
                 SimilarParams::Reflect { offset, normal } => {
                     let nn = crate::vecmath::normalize(normal);

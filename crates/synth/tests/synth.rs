@@ -75,8 +75,11 @@ fn tiny_training() -> TrainingOptions {
 
 /// A shape as an order-insensitive key: family, kind, endpoints (unordered), sizes.
 fn key(family: &str, s: &Shape) -> (String, Vec<f64>) {
+    // endpoints in a fixed order, compared after rounding so that coordinates
+    // equal up to the last bit (a copy's x computed as i·d·x̂ vs a loop's x) agree
+    let r = |p: [f64; 3]| p.map(|x| (x * 1e6).round());
     let ends = |a: [f64; 3], b: [f64; 3]| {
-        if a <= b {
+        if r(a) <= r(b) {
             [a, b].concat()
         } else {
             [b, a].concat()
@@ -136,11 +139,7 @@ fn check_tree_matches_members(seed: u64) -> Result<(), String> {
     same_multiset(&a, &m, 1e-9).map_err(|e| format!("seed {seed} ({params:?}): {e}"))?;
     // the tree uses every kind of similar node where the bridge has the repetition
     let json = bridgerecon_tree::TreeDoc::new(b.tree.clone()).to_json_string();
-    let kinds: &[&str] = if params.family.is_suspension() {
-        &["translate1d", "reflect"]
-    } else {
-        &["translate1d", "translate2d", "reflect"]
-    };
+    let kinds: &[&str] = &["translate1d", "translate2d", "reflect"];
     for t in kinds {
         if !json.contains(t) {
             return Err(format!("seed {seed}: no {t} node"));

@@ -70,6 +70,7 @@ fn tree() -> Node {
                 d2: 0.002,
                 dir1: [0.0, 0.0, 1.0],
                 dir2: [-1.0, 0.0, 0.0],
+                sag: [0.0, 0.0],
             },
         ),
         SimilarParams::Reflect {

@@ -213,12 +213,20 @@ pub fn similar_copy(shape: &Shape, p: &SimilarParams, i: u32) -> Shape {
             map_shape(shape, &Affine::translation(d), 1.0)
         }
         SimilarParams::Translate2D {
-            d1, d2, dir1, dir2, ..
-        } => move_endpoints(
-            shape,
-            scale(unit(dir1), fi * d1),
-            scale(unit(dir2), fi * d2),
-        ),
+            d1,
+            d2,
+            dir1,
+            dir2,
+            sag,
+            ..
+        } => {
+            let q = fi * fi;
+            move_endpoints(
+                shape,
+                add(scale(unit(dir1), fi * d1), [0.0, 0.0, q * sag[0]]),
+                add(scale(unit(dir2), fi * d2), [0.0, 0.0, q * sag[1]]),
+            )
+        }
         SimilarParams::Reflect { offset, normal } => {
             map_shape(shape, &reflection(offset, normal), 1.0)
         }

@@ -265,6 +265,22 @@ fn get_vec3(o: &Map<String, Value>, p: &str, k: &str) -> Result<[f64; 3]> {
     vec3(field(o, p, k)?, &format!("{p}.{k}"))
 }
 
+/// The optional `"sag": [s1, s2]` of a translate-2D (absent: `[0, 0]`).
+fn get_sag(o: &Map<String, Value>, p: &str) -> Result<[f64; 2]> {
+    let pk = format!("{p}.sag");
+    match o.get("sag") {
+        None => Ok([0.0, 0.0]),
+        Some(Value::Array(a)) if a.len() == 2 => Ok([
+            num(&a[0], &format!("{pk}[0]"))?,
+            num(&a[1], &format!("{pk}[1]"))?,
+        ]),
+        Some(other) => Err(TreeError::schema(
+            &pk,
+            format!("expected an array of 2 numbers, got {}", short(other)),
+        )),
+    }
+}
+
 fn get_dir(o: &Map<String, Value>, p: &str, k: &str) -> Result<[f64; 3]> {
     let d = get_vec3(o, p, k)?;
     if crate::node::norm(d) <= crate::MIN_DIR_NORM {
@@ -462,13 +478,14 @@ fn similar_from_value(v: &Value, p: &str) -> Result<SimilarParams> {
             }
         }
         "translate2d" => {
-            allow_keys(o, p, &["type", "count", "d1", "d2", "dir1", "dir2"])?;
+            allow_keys(o, p, &["type", "count", "d1", "d2", "dir1", "dir2", "sag"])?;
             SimilarParams::Translate2D {
                 count: get_count(o, p)?,
                 d1: get_num(o, p, "d1")?,
                 d2: get_num(o, p, "d2")?,
                 dir1: get_dir(o, p, "dir1")?,
                 dir2: get_dir(o, p, "dir2")?,
+                sag: get_sag(o, p)?,
             }
         }
         "reflect" => {
@@ -769,12 +786,19 @@ fn similar_to_value(s: &SimilarParams) -> Value {
             d2,
             dir1,
             dir2,
+            sag,
         } => {
             o.insert("count".into(), count.into());
             o.insert("d1".into(), d1.into());
             o.insert("d2".into(), d2.into());
             o.insert("dir1".into(), v3(dir1));
             o.insert("dir2".into(), v3(dir2));
+            if sag != [0.0, 0.0] {
+                o.insert(
+                    "sag".into(),
+                    Value::Array(sag.iter().map(|&x| Value::from(x)).collect()),
+                );
+            }
         }
         SimilarParams::Reflect { offset, normal } => {
             o.insert("offset".into(), offset.into());

@@ -117,12 +117,18 @@ pub enum SimilarParams {
     /// in the subtree by `i · d1 · dir1̂` and the second (`b`) by `i · d2 · dir2̂`
     /// (a cable fan: same family, different lengths). For an irregular shape the
     /// endpoints are its box's min and max corners (see [`Irregular`]).
+    ///
+    /// `sag` adds a quadratic rise along the frame's up axis `ẑ`: copy `i` moves `a`
+    /// further by `i² · sag[0] · ẑ` and `b` by `i² · sag[1] · ẑ` — the hangers and the
+    /// segments of a suspension bridge's main cable, whose nodes lie on a parabola
+    /// over equally spaced stations. `[0, 0]` is the plain translate-2D.
     Translate2D {
         count: u32,
         d1: f64,
         d2: f64,
         dir1: [f64; 3],
         dir2: [f64; 3],
+        sag: [f64; 2],
     },
     /// The original plus one copy mirrored across the plane `n̂ · x = offset`,
     /// `n̂ = normal / |normal|`.
@@ -174,7 +180,7 @@ impl SimilarParams {
     /// | type | one-hot | body (indices 3..) |
     /// |---|---|---|
     /// | translate-1D | `1 0 0` | `count, distance, dir(3)` |
-    /// | translate-2D | `0 1 0` | `count, d1, d2, dir1(3), dir2(3)` |
+    /// | translate-2D | `0 1 0` | `count, d1, d2, dir1(3), dir2(3), sag(2)` |
     /// | reflect | `0 0 1` | `offset, normal(3)` |
     pub fn to_vec16(&self) -> [f64; 16] {
         let mut v = [0.0; 16];
@@ -195,12 +201,14 @@ impl SimilarParams {
                 d2,
                 dir1,
                 dir2,
+                sag,
             } => {
                 v[3] = f64::from(count);
                 v[4] = d1;
                 v[5] = d2;
                 v[6..9].copy_from_slice(&dir1);
                 v[9..12].copy_from_slice(&dir2);
+                v[12..14].copy_from_slice(&sag);
             }
             SimilarParams::Reflect { offset, normal } => {
                 v[3] = offset;
@@ -260,6 +268,7 @@ impl SimilarParams {
                 d2: v[5],
                 dir1: [v[6], v[7], v[8]],
                 dir2: [v[9], v[10], v[11]],
+                sag: [v[12], v[13]],
             },
             _ => SimilarParams::Reflect {
                 offset: v[3],
@@ -321,10 +330,13 @@ impl SimilarParams {
                 d2,
                 dir1,
                 dir2,
+                sag,
             } => {
                 cnt(count)?;
                 fin("d1", d1)?;
                 fin("d2", d2)?;
+                fin("sag[0]", sag[0])?;
+                fin("sag[1]", sag[1])?;
                 dirv("dir1", dir1)?;
                 dirv("dir2", dir2)
             }

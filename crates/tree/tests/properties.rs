@@ -58,15 +58,25 @@ fn similar() -> impl Strategy<Value = SimilarParams> {
             distance,
             dir
         }),
-        (1u32..4, -0.3..0.3f64, -0.3..0.3f64, dir(), dir()).prop_map(
-            |(count, d1, d2, dir1, dir2)| SimilarParams::Translate2D {
-                count,
-                d1,
-                d2,
-                dir1,
-                dir2
-            }
-        ),
+        (
+            1u32..4,
+            -0.3..0.3f64,
+            -0.3..0.3f64,
+            dir(),
+            dir(),
+            -0.05..0.05f64,
+            -0.05..0.05f64
+        )
+            .prop_map(
+                |(count, d1, d2, dir1, dir2, s1, s2)| SimilarParams::Translate2D {
+                    count,
+                    d1,
+                    d2,
+                    dir1,
+                    dir2,
+                    sag: [s1, s2],
+                }
+            ),
         (coord(), dir()).prop_map(|(offset, normal)| SimilarParams::Reflect { offset, normal }),
     ]
 }
@@ -216,7 +226,7 @@ proptest! {
     #[test]
     fn translate2d_with_equal_moves_is_translate1d(s in shape(), d in coord(), dv in dir(), count in 1u32..5) {
         let t1 = SimilarParams::Translate1D { count, distance: d, dir: dv };
-        let t2 = SimilarParams::Translate2D { count, d1: d, d2: d, dir1: dv, dir2: dv };
+        let t2 = SimilarParams::Translate2D { count, d1: d, d2: d, dir1: dv, dir2: dv, sag: [0.0, 0.0] };
         for i in 0..count {
             prop_assert!(shape_close(&similar_copy(&s, &t1, i), &similar_copy(&s, &t2, i), 1e-9));
         }
@@ -240,6 +250,7 @@ fn vec16_layout_matches_design() {
         d2: 0.2,
         dir1: [0.0, 0.0, 1.0],
         dir2: [1.0, 0.0, 0.0],
+        sag: [0.0, 0.0],
     };
     let v = t2.to_vec16();
     assert_eq!(&v[..3], &[0.0, 1.0, 0.0]);
@@ -347,6 +358,7 @@ fn degenerate_translate2d_copy_is_reported() {
             d2: 1.0,
             dir1: [1.0, 0.0, 0.0],
             dir2: [-1.0, 0.0, 0.0],
+            sag: [0.0, 0.0],
         },
     );
     let e = assemble(&t, &LocalFrame::IDENTITY, &AssembleOptions::exact()).expect_err("degenerate");
@@ -373,6 +385,7 @@ fn irregular_translate2d_moves_the_two_corners() {
         d2: 1.0,
         dir1: [0.0, 0.0, 1.0],
         dir2: [1.0, 0.0, 0.0],
+        sag: [0.0, 0.0],
     };
     let s = similar_copy(&Shape::Irregular(g), &p, 2);
     let (a, b) = s.endpoints();
@@ -384,4 +397,69 @@ fn irregular_translate2d_moves_the_two_corners() {
         (0..3).all(|k| (b[k] - [3.0, 2.0, 3.0][k]).abs() < 1e-12),
         "{b:?}"
     );
+}
+
+#[test]
+fn translate2d_sag_rises_quadratically_and_round_trips() {
+    // hangers on a parabola z = c·x² over stations x = i·p: the top endpoint of copy
+    // i sits at c·(i·p)², i.e. a linear move (p, 0, 0)·i plus i²·(c·p²) along z
+    let (p, c) = (0.1, 0.5);
+    let hanger = Shape::Cylinder(Cylinder {
+        a: [0.0, 0.2, 0.0],
+        b: [0.0, 0.2, -0.3],
+        r: 0.002,
+    });
+    let sim = SimilarParams::Translate2D {
+        count: 6,
+        d1: p,
+        d2: p,
+        dir1: [1.0, 0.0, 0.0],
+        dir2: [1.0, 0.0, 0.0],
+        sag: [c * p * p, 0.0],
+    };
+    for i in 0..6u32 {
+        let x = f64::from(i) * p;
+        let (a, b) = similar_copy(&hanger, &sim, i).endpoints();
+        let want_a = [x, 0.2, c * x * x];
+        let want_b = [x, 0.2, -0.3];
+        assert!(
+            (0..3).all(|k| (a[k] - want_a[k]).abs() < 1e-12),
+            "{i}: {a:?}"
+        );
+        assert!(
+            (0..3).all(|k| (b[k] - want_b[k]).abs() < 1e-12),
+            "{i}: {b:?}"
+        );
+    }
+    let v = sim.to_vec16();
+    assert_eq!(&v[12..14], &[c * p * p, 0.0]);
+    assert_eq!(v[14], 0.0);
+    assert_eq!(SimilarParams::from_vec16(&v).expect("valid"), sim);
+    let doc = TreeDoc::new(Node::similar(Node::shape(hanger.clone()), sim));
+    let s = doc.to_json_string();
+    assert!(s.contains("\"sag\""), "{s}");
+    assert_eq!(TreeDoc::from_json_str(&s).expect("parses"), doc);
+    // a translate-2D without sag is written without the key and reads back as [0, 0]
+    let plain = SimilarParams::Translate2D {
+        count: 6,
+        d1: p,
+        d2: p,
+        dir1: [1.0, 0.0, 0.0],
+        dir2: [1.0, 0.0, 0.0],
+        sag: [0.0, 0.0],
+    };
+    let s = TreeDoc::new(Node::similar(
+        Node::shape(Shape::Cylinder(Cylinder {
+            a: [0.0; 3],
+            b: [1.0, 0.0, 0.0],
+            r: 0.1,
+        })),
+        plain,
+    ))
+    .to_json_string();
+    assert!(!s.contains("sag"), "{s}");
+    let bad = s.replace("\"d1\"", "\"sag\":[1],\"d1\"");
+    assert_ne!(bad, s);
+    let e = TreeDoc::from_json_str(&bad).expect_err("short sag");
+    assert!(e.to_string().contains("sag"), "{e}");
 }

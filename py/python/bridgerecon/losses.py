@@ -11,8 +11,9 @@ batched call per head (the way ``crates/tree`` decodes):
   the cuboid of square section 2r; an irregular's box is its axis-aligned corners, plus
   ``loss.occupancy`` × the mean BCE of its occupancy grid.
 * ``Lsim`` = mean over similar nodes of CE(one-hot logits, type) + the mean over the 13
-  body entries of (w·(pred − gt))², w = 0.1 for a copy count, 10 for a translation
-  distance, 1 otherwise (counts are ~10², distances ~10⁻², both must come out right).
+  body entries of (w·(pred − gt))², w = 1 for a copy count (an error of one copy must
+  cost about as much as a wrong node type), 10 for a translation distance, 1000 for a
+  translate-2D sag (~10⁻⁴, and copy i moves by i² · sag), 1 otherwise.
 """
 
 from __future__ import annotations
@@ -85,9 +86,11 @@ def similar_weights(gt: torch.Tensor) -> torch.Tensor:
     t = gt[:, :3].argmax(1)
     w = torch.ones(gt.shape[0], 13, dtype=gt.dtype)
     tr = t <= 1
-    w[tr, 0] = 0.1  # count
+    w[tr, 0] = 1.0  # count
     w[tr, 1] = 10.0  # distance / d1
     w[t == 1, 2] = 10.0  # d2
+    w[t == 1, 9] = 1000.0  # sag[0] (vec16 index 12)
+    w[t == 1, 10] = 1000.0  # sag[1]
     return w
 
 

@@ -62,6 +62,7 @@ pub fn truss_bridge() -> Node {
             d2: 0.3,
             dir1: [0.0, 0.0, 1.0],
             dir2: [1.0, 0.0, 0.0],
+            sag: [0.0, 0.0],
         },
     );
     let tower = Node::labeled(
