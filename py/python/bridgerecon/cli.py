@@ -22,7 +22,9 @@ def _train(a: argparse.Namespace) -> int:
 
     cfg = load_config(a.config)
     t0 = time.time()
-    res = train(cfg, a.out, max_minutes=a.max_minutes, progress=not a.no_progress)
+    res = train(
+        cfg, a.out, max_minutes=a.max_minutes, progress=not a.no_progress, init=a.init
+    )
     print(
         f"trained {len(res['history'])} epochs in total; best epoch {res['best_epoch']} "
         f"({(time.time() - t0) / 60:.1f} min this run)",
@@ -176,6 +178,11 @@ def main(argv: list[str] | None = None) -> int:
         help="after training: evaluate on the test split and export a bundle here",
     )
     t.add_argument("--test-count", type=int, default=None)
+    t.add_argument(
+        "--init",
+        default=None,
+        help="start a new run from these weights (a best.pt / last.pt of the same config)",
+    )
     t.add_argument("--no-progress", action="store_true")
     t.set_defaults(fn=_train)
     e = sub.add_parser("evaluate", help="evaluate a model bundle on a config's test split")

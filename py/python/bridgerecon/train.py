@@ -111,9 +111,12 @@ def train(
     *,
     max_minutes: float | None = None,
     progress: bool = True,
+    init: str | Path | None = None,
     log=print,
 ) -> dict[str, Any]:
-    """Trains (or resumes) into ``out``; returns {"model", "history", "best_epoch"}."""
+    """Trains (or resumes) into ``out``; returns {"model", "history", "best_epoch"}.
+    ``init`` (a ``best.pt``/``last.pt`` of the same model config) starts a fresh run
+    from those weights (fine-tuning); a run that resumes from ``out/last.pt`` ignores it."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.train.threads)
@@ -138,6 +141,15 @@ def train(
         best, best_epoch = ck["best"], ck["best_epoch"]
         torch.set_rng_state(ck["rng"])
         log(f"resumed from {last} at epoch {start}")
+    elif init is not None:
+        ik = torch.load(init, weights_only=False)
+        if ik.get("config", {}).get("model") != cfg.to_dict()["model"]:
+            raise ValueError(
+                f"{init}: its model config differs from {cfg.name!r}'s; "
+                "fine-tuning needs the same network sizes"
+            )
+        model.load_state_dict(ik["model"])
+        log(f"initialised from {init} (epoch {ik.get('epoch')})")
     for epoch in range(start, cfg.train.epochs):
         last_s = history[-1]["seconds"] if history else 0.0
         if max_minutes is not None and (time.time() - t0 + last_s) / 60 > max_minutes:
