@@ -439,6 +439,78 @@ fn splat_masks<'py>(
     height: usize,
     on_empty: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
+    masks_call(py, points, views, width, height, on_empty, roi::splat_masks)
+}
+
+/// occupancy_mask(points, view, width=None, height=None) -> (H, W) float32, 0 or 1
+///
+/// The binary foreground mask the networks see (training and inference): each
+/// visible point marks the pixel it falls in, `(floor(u), floor(v))` at
+/// `width × height`, and its 4 neighbours. Training samples store it as uint8
+/// 0/255. Raises InvalidInputError naming the view when it sees none of the points.
+#[pyfunction]
+#[pyo3(signature = (points, view, width = None, height = None))]
+fn occupancy_mask<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    view: &Bound<'py, PyAny>,
+    width: Option<usize>,
+    height: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts = points_arg(points, "points")?;
+    let v = view_arg(view, 0)?;
+    let w = width.unwrap_or(v.camera.width as usize);
+    let h = height.unwrap_or(v.camera.height as usize);
+    let m = py
+        .detach(|| roi::occupancy_mask(&pts, &v, w, h))
+        .map_err(err)?;
+    Ok(PyArray1::from_vec(py, m.data).reshape([h, w])?.into_any())
+}
+
+/// occupancy_masks(points, views, width, height, *, on_empty="error") -> (V, H, W)
+/// float32, 0 or 1
+///
+/// Occupancy masks (see occupancy_mask) for every view in parallel; `on_empty` as
+/// in splat_masks.
+#[pyfunction]
+#[pyo3(signature = (points, views, width, height, *, on_empty = "error"))]
+fn occupancy_masks<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    views: &Bound<'py, PyList>,
+    width: usize,
+    height: usize,
+    on_empty: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    masks_call(
+        py,
+        points,
+        views,
+        width,
+        height,
+        on_empty,
+        roi::occupancy_masks,
+    )
+}
+
+type MasksFn = fn(
+    &[[f64; 3]],
+    &[roi::CameraView],
+    usize,
+    usize,
+    roi::EmptyViewPolicy,
+) -> roi::Result<roi::MaskSet>;
+
+/// The many-view mask bindings: arguments, the call without the GIL, warnings.
+fn masks_call<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    views: &Bound<'py, PyList>,
+    width: usize,
+    height: usize,
+    on_empty: &str,
+    f: MasksFn,
+) -> PyResult<Bound<'py, PyAny>> {
     let policy = match on_empty {
         "error" => roi::EmptyViewPolicy::Error,
         "warn" => roi::EmptyViewPolicy::Warn,
@@ -455,7 +527,7 @@ fn splat_masks<'py>(
         .map(|(i, v)| view_arg(&v, i))
         .collect::<PyResult<_>>()?;
     let set = py
-        .detach(|| roi::splat_masks(&pts, &vs, width, height, policy))
+        .detach(|| f(&pts, &vs, width, height, policy))
         .map_err(err)?;
     for w in &set.warnings {
         let cat = py.get_type::<PyUserWarning>();
@@ -483,5 +555,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(project_points, m)?)?;
     m.add_function(wrap_pyfunction!(splat_mask, m)?)?;
     m.add_function(wrap_pyfunction!(splat_masks, m)?)?;
+    m.add_function(wrap_pyfunction!(occupancy_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(occupancy_masks, m)?)?;
     Ok(())
 }

@@ -227,6 +227,40 @@ def test_splat_mask_matches_twin_and_conserves_mass():
     np.testing.assert_allclose(mask, ref / ref.max(), atol=1e-6)
 
 
+def occupancy_reference(px, w, h):
+    """Brute force: pixel (floor(u), floor(v)) and its 4 neighbours, per point."""
+    occ = np.zeros((h, w), np.float32)
+    for u, v in px:
+        i, j = int(np.floor(u)), int(np.floor(v))
+        for di, dj in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)):
+            if 0 <= i + di < w and 0 <= j + dj < h:
+                occ[j + dj, i + di] = 1.0
+    return occ
+
+
+def test_occupancy_mask_matches_twin_and_many_views():
+    obb = [0.0, 0.0, 0.2, 60.0, 8.0, 10.0, 6.0]
+    pts = box_surface(obb, 1500, 6)
+    q, t, _ = look_at([0.0, 0.0, 400.0], [0.0, 0.0, 0.0], up=(0.0, 1.0, 0.0))
+    model, params = CAMERAS[4]
+    view = dict(name="nadir", model=model, width=640, height=480, params=params, qvec=q, tvec=t)
+    q2, t2, _ = look_at([0.0, -80.0, 20.0], [0.0, -200.0, 20.0])
+    away = dict(view, name="DJI_0042.JPG", qvec=q2, tvec=t2)
+    w, h = 80, 60
+    mask = br.occupancy_mask(pts, view, w, h)
+    assert mask.shape == (h, w) and mask.dtype == np.float32
+    assert set(np.unique(mask)) == {0.0, 1.0}
+    px = br.project_points(pts, view) * [w / 640, h / 480]
+    np.testing.assert_array_equal(mask, occupancy_reference(px, w, h))
+    with pytest.raises(br.InvalidInputError, match="DJI_0042.JPG"):
+        br.occupancy_mask(pts, away, w, h)
+    with pytest.warns(UserWarning, match="DJI_0042.JPG"):
+        ms = br.occupancy_masks(pts, [view, away], w, h, on_empty="warn")
+    assert ms.shape == (2, h, w)
+    np.testing.assert_array_equal(ms[0], mask)
+    assert ms[1].max() == 0.0
+
+
 def test_splat_masks_empty_view_is_named():
     pts = box_surface([0.0, 0.0, 0.2, 60.0, 8.0, 10.0, 6.0], 1000, 7)
     model, params = CAMERAS[1]

@@ -10,8 +10,10 @@
 //! 3. **roi** — sphere filter, bird and front views, the 7-DoF box (the bundle's box
 //!    networks, or roi's classical estimator when the bundle has none or
 //!    [`ObbMode::Classical`] is asked for), crop; the bridge-local normalised frame.
-//! 4. **views** — the cropped points splatted into every registered photograph at
-//!    the bundle's view size `S` (roi's [`splat_masks`]); the views that see
+//! 4. **views** — the cropped points rasterised into every registered photograph at
+//!    the bundle's view size `S` as binary foreground masks, 0 or 1 (roi's
+//!    [`occupancy_masks`], the function synth's training samples are made with, so
+//!    the masks are those the network was trained on); the views that see
 //!    nothing are dropped with a warning, `V` of the others (evenly spaced by name)
 //!    are kept; their photographs read with the `image` crate, grey, resized to
 //!    `S × S` (triangle filter), `/255`.
@@ -34,7 +36,7 @@ pub use heads::{BundleHeads, LearnedBox};
 use bridgerecon_geom::{io::read_points, Workspace};
 use bridgerecon_nn::Bundle;
 use bridgerecon_roi::{
-    estimate_roi, splat_masks, BoxEstimator, CameraView, ClassicalEstimator, EmptyViewPolicy,
+    estimate_roi, occupancy_masks, BoxEstimator, CameraView, ClassicalEstimator, EmptyViewPolicy,
     RasterOptions, RoiConfig,
 };
 use bridgerecon_tree::decode::{decode, DecodeOptions};
@@ -83,7 +85,7 @@ pub struct ReconOptions {
     pub num_points: Option<usize>,
     /// Seed of the point sampling.
     pub seed: u64,
-    /// At most this many cropped points are splatted into the masks (an even
+    /// At most this many cropped points are rasterised into the masks (an even
     /// subsample of the crop when it is larger).
     pub mask_points: usize,
     /// Decoder limits.
@@ -370,7 +372,8 @@ pub fn reconstruct_with_progress(
     let step = roi.cropped.len().div_ceil(opts.mask_points).max(1);
     let mask_pts: Vec<[f64; 3]> = roi.cropped.iter().step_by(step).copied().collect();
     let s = inp.view_size;
-    let masks = splat_masks(&mask_pts, &cams, s, s, EmptyViewPolicy::Warn)?;
+    // binary 0/1 occupancy: training's masks are bytes 0/255 scaled by 1/255
+    let masks = occupancy_masks(&mask_pts, &cams, s, s, EmptyViewPolicy::Warn)?;
     let seeing: Vec<usize> = (0..cams.len())
         .filter(|&i| masks.masks[i].visible > 0)
         .collect();

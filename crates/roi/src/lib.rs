@@ -11,8 +11,10 @@
 //! * [`estimate`] — the [`BoxEstimator`] trait (learned and classical estimators plug
 //!   in the same way), the classical estimator (minimum-area rectangle by rotating
 //!   calipers + height quantiles), and the [`estimate_roi`] driver.
-//! * [`mask`] — projection with the full COLMAP camera model and bilinear splatting
-//!   into masks at any size ([`splat_mask`], [`splat_masks`]).
+//! * [`mask`] — projection with the full COLMAP camera model into masks at any size:
+//!   the binary occupancy mask the networks see ([`occupancy_mask`],
+//!   [`occupancy_masks`]) and the bilinear density splat ([`splat_mask`],
+//!   [`splat_masks`]).
 //!
 //! Frames: world = COLMAP frame (metres if scaled); the bridge-local normalised frame
 //! is described in [`obb`]. Every kernel checks its input and returns [`RoiError`]
@@ -40,8 +42,8 @@ pub use estimate::{
     ClassicalEstimator, FrontInput, Roi, RoiConfig,
 };
 pub use mask::{
-    splat_accumulate, splat_mask, splat_masks, CameraView, EmptyViewPolicy, Mask, MaskSet,
-    RoiWarning,
+    occupancy_mask, occupancy_masks, occupancy_to_bytes, splat_accumulate, splat_mask, splat_masks,
+    CameraView, EmptyViewPolicy, Mask, MaskSet, RoiWarning,
 };
 pub use obb::{obb_loss, Obb2, Obb7};
 pub use sphere::{sphere_filter, Sphere};

@@ -1,5 +1,6 @@
 //! 2D regions of interest (paper §2.2.2): the cropped cloud projected into each
-//! photograph with the full camera model and splatted into a foreground mask.
+//! photograph with the full camera model and rasterised into a foreground mask
+//! (binary occupancy, the network input) or a density splat.
 //!
 //! **Projection.** `p_cam = R p_world + t` (COLMAP world-to-camera pose), then
 //! [`Camera::cam_to_pixel`] (distortion included, COLMAP pixel convention: the
@@ -17,7 +18,7 @@
 //! focal; this module stays exact). So a mask can be splatted directly at the
 //! network's input size, never resampled.
 //!
-//! **Splat.** Each visible point carries weight 1, spread bilinearly over the four
+//! **Density splat.** Each visible point carries weight 1, spread bilinearly over the four
 //! pixel centres around it: with `x = u − 0.5, y = v − 0.5`, `i = ⌊x⌋, j = ⌊y⌋`,
 //! `a = x − i, b = y − j`, pixel `(i, j)` gets `(1−a)(1−b)`, `(i+1, j)` gets `a(1−b)`,
 //! `(i, j+1)` gets `(1−a)b`, `(i+1, j+1)` gets `ab` — each neighbour weighted by its
@@ -27,8 +28,21 @@
 //! is dropped. The mask is the accumulation divided by its maximum: values in
 //! `[0, 1]`, the brightest pixel 1.
 //!
+//! This *density splat* ([`splat_mask`], [`splat_masks`]) is a diagnostic of how
+//! many points fall where; it is **not** what the networks see.
+//!
+//! **Occupancy mask** (the network input, [`occupancy_mask`], [`occupancy_masks`]).
+//! The foreground mask of a view as the networks are trained on it and fed at
+//! inference: with `(u, v)` the visible point's output-pixel position (above),
+//! pixel `(⌊u⌋, ⌊v⌋)` and its four neighbours `(⌊u⌋±1, ⌊v⌋)`, `(⌊u⌋, ⌊v⌋±1)` are
+//! set to 1 (those inside the image), every other pixel is 0 — values exactly `0.0`
+//! or `1.0`. synth's training samples store it as bytes `0`/`255`
+//! ([`occupancy_to_bytes`]) and training scales them by `1/255`, so a view
+//! rasterised for training is byte-for-byte the view rasterised at inference.
+//!
 //! Accumulation runs in point order (projection is parallel), so masks are identical
-//! for any number of threads; views are processed in parallel.
+//! for any number of threads; views are processed in parallel. Occupancy is an
+//! order-free union, identical for any number of threads as well.
 
 use crate::error::{check_points, RoiError};
 use crate::Result;
@@ -160,7 +174,8 @@ impl CameraView {
     }
 }
 
-/// A splatted mask: `height × width` row-major `f32` in `[0, 1]`.
+/// A mask: `height × width` row-major `f32` in `[0, 1]` (occupancy masks: exactly
+/// `0.0` or `1.0`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mask {
     pub name: String,
@@ -330,12 +345,7 @@ pub fn splat_mask(
 ) -> Result<Mask> {
     let (acc, visible) = splat_accumulate(points, view, width, height)?;
     if visible == 0 {
-        return Err(RoiError::EmptyView {
-            view: view.name.clone(),
-            points: points.len(),
-            width: view.camera.width as u32,
-            height: view.camera.height as u32,
-        });
+        return Err(empty_view(points, view));
     }
     Ok(Mask {
         name: view.name.clone(),
@@ -379,18 +389,21 @@ pub fn splat_masks(
             }
         })
         .collect();
+    apply_policy(masks, points, views, policy)
+}
+
+/// Applies `policy` to the views that see none of the points.
+fn apply_policy(
+    masks: Vec<Mask>,
+    points: &[[f64; 3]],
+    views: &[CameraView],
+    policy: EmptyViewPolicy,
+) -> Result<MaskSet> {
     let mut warnings = Vec::new();
     for (m, v) in masks.iter().zip(views) {
         if m.visible == 0 {
             match policy {
-                EmptyViewPolicy::Error => {
-                    return Err(RoiError::EmptyView {
-                        view: v.name.clone(),
-                        points: points.len(),
-                        width: v.camera.width as u32,
-                        height: v.camera.height as u32,
-                    })
-                }
+                EmptyViewPolicy::Error => return Err(empty_view(points, v)),
                 EmptyViewPolicy::Warn => warnings.push(RoiWarning::EmptyView {
                     view: v.name.clone(),
                     points: points.len(),
@@ -399,4 +412,134 @@ pub fn splat_masks(
         }
     }
     Ok(MaskSet { masks, warnings })
+}
+
+fn empty_view(points: &[[f64; 3]], view: &CameraView) -> RoiError {
+    RoiError::EmptyView {
+        view: view.name.clone(),
+        points: points.len(),
+        width: view.camera.width as u32,
+        height: view.camera.height as u32,
+    }
+}
+
+/// Marks the pixel under output-pixel position `q` and its 4-neighbourhood (those
+/// inside `width × height`) in `occ`.
+#[inline]
+fn occupy_one(occ: &mut [f32], width: usize, height: usize, q: [f64; 2]) {
+    let (wi, hi) = (width as i64, height as i64);
+    let (i, j) = (q[0].floor() as i64, q[1].floor() as i64);
+    for (di, dj) in [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)] {
+        let (c, r) = (i + di, j + dj);
+        if c >= 0 && r >= 0 && c < wi && r < hi {
+            occ[(r * wi + c) as usize] = 1.0;
+        }
+    }
+}
+
+/// Occupancy of pixel positions (output-pixel coordinates, `NaN` = skip) in a
+/// `height × width` mask (see the module documentation); returns it and the number
+/// of positions marked.
+pub fn occupancy_positions(pos: &[[f64; 2]], width: usize, height: usize) -> (Vec<f32>, usize) {
+    let mut occ = vec![0.0f32; width * height];
+    let mut n = 0usize;
+    for q in pos {
+        if q[0].is_finite() && q[1].is_finite() {
+            n += 1;
+            occupy_one(&mut occ, width, height, *q);
+        }
+    }
+    (occ, n)
+}
+
+/// One view, one thread: project and mark in a single pass (same arithmetic as
+/// `project_scaled` + `occupancy_positions`).
+fn occupancy_fused(
+    points: &[[f64; 3]],
+    view: &CameraView,
+    width: usize,
+    height: usize,
+) -> (Vec<f32>, usize) {
+    let sx = width as f64 / view.camera.width as f64;
+    let sy = height as f64 / view.camera.height as f64;
+    let mut occ = vec![0.0f32; width * height];
+    let mut n = 0usize;
+    for p in points {
+        if let Some(px) = view.project(p) {
+            n += 1;
+            occupy_one(&mut occ, width, height, [px[0] * sx, px[1] * sy]);
+        }
+    }
+    (occ, n)
+}
+
+/// The binary occupancy mask of `points` ((N, 3) world metres, usually the cropped
+/// cloud) in one view at `width × height` pixels: 1 at the pixel each visible point
+/// falls in and its 4 neighbours, 0 elsewhere (see the module documentation). This
+/// is the foreground mask the networks are trained on and fed.
+///
+/// Errors: empty or non-finite points, a zero size, and [`RoiError::EmptyView`] when
+/// the view sees none of the points.
+pub fn occupancy_mask(
+    points: &[[f64; 3]],
+    view: &CameraView,
+    width: usize,
+    height: usize,
+) -> Result<Mask> {
+    check_size(width, height)?;
+    check_points("mask", points)?;
+    let pos = project_scaled(points, view, width, height);
+    let (data, visible) = occupancy_positions(&pos, width, height);
+    if visible == 0 {
+        return Err(empty_view(points, view));
+    }
+    Ok(Mask {
+        name: view.name.clone(),
+        width,
+        height,
+        data,
+        visible,
+    })
+}
+
+/// Occupancy masks ([`occupancy_mask`]) of `points` in every view (in parallel), all
+/// at `width × height`. A view that sees none of the points fails the call or, with
+/// [`EmptyViewPolicy::Warn`], gets an all-zero mask and a warning naming it.
+pub fn occupancy_masks(
+    points: &[[f64; 3]],
+    views: &[CameraView],
+    width: usize,
+    height: usize,
+    policy: EmptyViewPolicy,
+) -> Result<MaskSet> {
+    check_size(width, height)?;
+    check_points("mask", points)?;
+    let fused = views.len() >= rayon::current_num_threads();
+    let masks: Vec<Mask> = views
+        .par_iter()
+        .map(|v| {
+            let (data, visible) = if fused {
+                occupancy_fused(points, v, width, height)
+            } else {
+                let pos = project_scaled(points, v, width, height);
+                occupancy_positions(&pos, width, height)
+            };
+            Mask {
+                name: v.name.clone(),
+                width,
+                height,
+                data,
+                visible,
+            }
+        })
+        .collect();
+    apply_policy(masks, points, views, policy)
+}
+
+/// An occupancy mask as bytes: `255` where it is set, `0` elsewhere (the form synth's
+/// training samples store; `byte / 255` gives the mask back exactly).
+pub fn occupancy_to_bytes(data: &[f32]) -> Vec<u8> {
+    data.iter()
+        .map(|&v| if v > 0.0 { 255 } else { 0 })
+        .collect()
 }

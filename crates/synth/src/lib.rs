@@ -34,5 +34,5 @@ pub use sample::{
     generate_sample, sample_params, PointSource, Preset, Sample, SparseFormat, SynthOptions,
 };
 pub use shard::{encode_shard, generate_shards, shard_path, SHARD_MAGIC};
-pub use training::{splat_mask, training_sample, TrainingOptions, TrainingSample, TrainingView};
+pub use training::{training_sample, TrainingOptions, TrainingSample, TrainingView};
 pub use write::{generate_dataset, obb_json, png_grey, sample_dir, sample_seed, write_workspace};

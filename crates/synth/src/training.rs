@@ -4,16 +4,17 @@
 //!
 //! The cloud is the dense cloud cropped by the ground-truth OBB (terrain inside the
 //! box stays, as it would at inference), subsampled, in the bridge-local normalised
-//! frame. The mask of a view marks every pixel that a cropped dense point projects
-//! into (distortion included), dilated by one pixel (4-neighbourhood).
-//!
-//! TODO(roi): the roi crate owns the inference-time splat (`splat_mask`); once the
-//! Python side can call it, training should use that one so both are byte-identical.
+//! frame. The mask of a view is roi's occupancy mask ([`bridgerecon_roi::occupancy_masks`])
+//! of the cropped dense points — every pixel a point projects into (distortion and
+//! roi's visibility rule included), dilated by one pixel (4-neighbourhood) — at the
+//! network size, stored as bytes 0/255. Inference (recon's views stage) calls the
+//! same function, so the masks are byte-for-byte those the network was trained on.
 
 use crate::sample::{generate_sample, Preset, Sample, SynthOptions};
 use crate::{Result, SynthError};
 use bridgerecon_geom::camera::Camera;
 use bridgerecon_geom::colmap::Image;
+use bridgerecon_roi::{occupancy_masks, occupancy_to_bytes, CameraView, EmptyViewPolicy};
 use bridgerecon_tree::TreeDoc;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -77,27 +78,31 @@ pub struct TrainingSample {
     pub components: usize,
 }
 
-/// The foreground mask of `points` (world) seen by `camera` at `image`: 255 where a
-/// point projects (its pixel and the 4 neighbours), 0 elsewhere; `height × width`.
-pub fn splat_mask(points: &[[f64; 3]], camera: &Camera, image: &Image) -> Vec<u8> {
-    let (w, h) = (camera.width as i64, camera.height as i64);
-    let mut m = vec![0u8; (w * h) as usize];
-    for p in points {
-        let Some(px) = camera.cam_to_pixel(image.world_to_cam(*p)) else {
-            continue;
-        };
-        if !(px[0] >= 0.0 && px[1] >= 0.0 && px[0] < w as f64 && px[1] < h as f64) {
-            continue;
-        }
-        let (i, j) = (px[0] as i64, px[1] as i64);
-        for (di, dj) in [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)] {
-            let (u, v) = (i + di, j + dj);
-            if u >= 0 && v >= 0 && u < w && v < h {
-                m[(v * w + u) as usize] = 255;
-            }
-        }
+/// The training masks (bytes 0/255, `height × width` of `camera`) of `points`
+/// (world) in every view: roi's occupancy masks at the camera's own size, a view
+/// that sees nothing (or an empty crop) all zero.
+pub(crate) fn occupancy_bytes(
+    points: &[[f64; 3]],
+    camera: &Camera,
+    images: &[Image],
+) -> Result<Vec<Vec<u8>>> {
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    if points.is_empty() {
+        return Ok(vec![vec![0u8; w * h]; images.len()]);
     }
-    m
+    let roi_err =
+        |e: bridgerecon_roi::RoiError| SynthError::Invalid(format!("training masks: {e}"));
+    let views = images
+        .iter()
+        .map(|im| CameraView::from_colmap(im, camera))
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(roi_err)?;
+    let set = occupancy_masks(points, &views, w, h, EmptyViewPolicy::Warn).map_err(roi_err)?;
+    Ok(set
+        .masks
+        .iter()
+        .map(|m| occupancy_to_bytes(&m.data))
+        .collect())
 }
 
 /// The dense points inside the sample's OBB (enlarged by 2 %), world frame.
@@ -118,6 +123,14 @@ pub(crate) fn crop_obb(sample: &Sample) -> Vec<[f64; 3]> {
 
 /// Generates the training form of sample `seed`.
 pub fn training_sample(seed: u64, opts: &TrainingOptions) -> Result<TrainingSample> {
+    training_sample_and_crop(seed, opts).map(|(t, _)| t)
+}
+
+/// [`training_sample`] and the cropped dense points (world) its masks come from.
+pub(crate) fn training_sample_and_crop(
+    seed: u64,
+    opts: &TrainingOptions,
+) -> Result<(TrainingSample, Vec<[f64; 3]>)> {
     if opts.size == 0
         || opts.views[0] < 2
         || opts.views[0] > opts.views[1]
@@ -165,25 +178,31 @@ pub fn training_sample(seed: u64, opts: &TrainingOptions) -> Result<TrainingSamp
         .next()
         .cloned()
         .ok_or_else(|| SynthError::Invalid("sample without a camera".into()))?;
-    let views = s
+    let images: Vec<Image> = s
         .reconstruction
         .images
         .values()
-        .zip(&s.renders)
-        .map(|(img, grey)| {
+        .map(|img| {
             let mut image = img.clone();
             image.points2d.clear();
-            TrainingView {
-                grey: grey.clone(),
-                mask: splat_mask(&crop, &camera, &image),
-                camera: camera.clone(),
-                image,
-            }
+            image
+        })
+        .collect();
+    let masks = occupancy_bytes(&crop, &camera, &images)?;
+    let views = images
+        .into_iter()
+        .zip(&s.renders)
+        .zip(masks)
+        .map(|((image, grey), mask)| TrainingView {
+            grey: grey.clone(),
+            mask,
+            camera: camera.clone(),
+            image,
         })
         .collect();
     let mut doc = TreeDoc::new(s.bridge.tree.clone());
     doc.obb = Some(f);
-    Ok(TrainingSample {
+    let t = TrainingSample {
         seed,
         points,
         views,
@@ -191,5 +210,55 @@ pub fn training_sample(seed: u64, opts: &TrainingOptions) -> Result<TrainingSamp
         obb: f.to_obb7(),
         params_json: serde_json::to_string(&s.bridge.params).unwrap_or_default(),
         components: s.components.len(),
-    })
+    };
+    Ok((t, crop))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bridgerecon_roi::occupancy_mask;
+
+    /// DESIGN.md: a view rasterised for training is byte-for-byte the view rasterised
+    /// at inference. Recompute every mask as recon's views stage does (roi's
+    /// `CameraView::from_colmap` of the stored camera and pose, `occupancy_masks` at
+    /// the view size, then the /255 scaling of training) and compare bytes.
+    #[test]
+    fn training_masks_are_the_inference_masks() {
+        let opts = TrainingOptions {
+            size: 64,
+            views: [3, 4],
+            points: [500, 800],
+            dense_samples: 6000,
+            tower_resolution: 8,
+            ..TrainingOptions::default()
+        };
+        let (t, crop) = training_sample_and_crop(7, &opts).expect("sample");
+        assert!(!crop.is_empty());
+        let cams: Vec<CameraView> = t
+            .views
+            .iter()
+            .map(|v| CameraView::from_colmap(&v.image, &v.camera).expect("view"))
+            .collect();
+        let set = occupancy_masks(&crop, &cams, 64, 64, EmptyViewPolicy::Warn).expect("masks");
+        assert_eq!(set.masks.len(), t.views.len());
+        let mut seen = 0;
+        for ((v, m), cam) in t.views.iter().zip(&set.masks).zip(&cams) {
+            assert_eq!(v.mask.len(), 64 * 64);
+            assert_eq!(occupancy_to_bytes(&m.data), v.mask, "view {}", v.image.name);
+            // the network input, as training's collate (mask / 255) and inference see it
+            let train: Vec<f32> = v.mask.iter().map(|&b| f32::from(b) / 255.0).collect();
+            assert_eq!(train, m.data);
+            if m.visible > 0 {
+                seen += 1;
+                assert_eq!(
+                    m.data,
+                    occupancy_mask(&crop, cam, 64, 64).expect("single").data
+                );
+                assert!(v.mask.contains(&255));
+            }
+            assert!(v.mask.iter().all(|&b| b == 0 || b == 255));
+        }
+        assert!(seen >= 2, "{seen} views see the bridge");
+    }
 }
