@@ -80,6 +80,7 @@ def test_training_sample_shapes_and_masks():
     assert 4000 <= n <= 8000 and t["points"].dtype == np.float32 and t["points"].shape == (n, 3)
     assert 4 <= v <= 8 and t["grey"].shape == t["mask"].shape == (v, 48, 48)
     assert t["grey"].dtype == np.uint8 and set(np.unique(t["mask"])) <= {0, 255}
+    assert int(t["height"]) == 72 and int(t["width"]) > 72
     # normalised frame: the OBB height is 1, points inside the (slightly enlarged) box
     assert np.abs(t["points"][:, 2]).max() <= 0.52
     # every point that projects into a view lands in its mask (pycolmap's projection)
@@ -96,8 +97,10 @@ def test_training_sample_shapes_and_masks():
         pc = (pose.matrix()[:, :3] @ world.T).T + pose.matrix()[:, 3]
         front = pc[:, 2] > 0
         px = np.asarray(cam.img_from_cam(pc[front]))[:, :2]
-        ok = (px[:, 0] >= 0) & (px[:, 1] >= 0) & (px[:, 0] < 48) & (px[:, 1] < 48)
-        ij = np.floor(px[ok]).astype(int)
+        w, h = int(t["width"]), int(t["height"])
+        ok = (px[:, 0] >= 0) & (px[:, 1] >= 0) & (px[:, 0] < w) & (px[:, 1] < h)
+        # the photograph (4:3, 3:2 or 16:9, height 72) is squeezed to 48 x 48
+        ij = np.floor(px[ok] * [48 / w, 48 / h]).astype(int)
         assert ok.sum() > 0
         assert np.all(t["mask"][k][ij[:, 1], ij[:, 0]] == 255)
     again = br.synth_training_sample(3, size=48, dense_samples=8000, tower_resolution=8)

@@ -557,20 +557,8 @@ fn load_grey(path: &Path, s: usize, cam: &CameraView) -> Result<(Vec<f32>, Optio
             path.display()
         )
     });
-    let small = image::imageops::resize(
-        &grey,
-        s as u32,
-        s as u32,
-        image::imageops::FilterType::Triangle,
-    );
-    Ok((
-        small
-            .as_raw()
-            .iter()
-            .map(|&g| f32::from(g) / 255.0)
-            .collect(),
-        warn,
-    ))
+    let small = bridgerecon_roi::grey_view(grey.as_raw(), w, h, s as u32)?;
+    Ok((small.iter().map(|&g| f32::from(g) / 255.0).collect(), warn))
 }
 
 /// `p` points of `cropped` (world) in the local frame, `(p, 3)` flat, sampled

@@ -15,6 +15,8 @@
 //!   the binary occupancy mask the networks see ([`occupancy_mask`],
 //!   [`occupancy_masks`]) and the bilinear density splat ([`splat_mask`],
 //!   [`splat_masks`]).
+//! * [`photo`] — the grey channel: a photograph resampled to the network size
+//!   ([`grey_view`]), the same call for training renders and real photographs.
 //!
 //! Frames: world = COLMAP frame (metres if scaled); the bridge-local normalised frame
 //! is described in [`obb`]. Every kernel checks its input and returns [`RoiError`]
@@ -33,6 +35,7 @@ pub mod error;
 pub mod estimate;
 pub mod mask;
 pub mod obb;
+pub mod photo;
 pub mod sphere;
 pub mod view;
 
@@ -46,6 +49,7 @@ pub use mask::{
     CameraView, EmptyViewPolicy, Mask, MaskSet, RoiWarning,
 };
 pub use obb::{obb_loss, Obb2, Obb7};
+pub use photo::grey_view;
 pub use sphere::{sphere_filter, Sphere};
 pub use view::{bird_view, front_view, RasterOptions, View, ViewMap};
 

@@ -44,10 +44,11 @@ pub fn encode_shard(samples: &[TrainingSample]) -> Vec<u8> {
     let mut metas = Vec::with_capacity(samples.len());
     for s in samples {
         let v = s.views.len();
+        // views are square (the network size); the camera is the photograph's
         let size = s
             .views
             .first()
-            .map(|x| x.camera.width as usize)
+            .map(|x| (x.grey.len() as f64).sqrt().round() as usize)
             .unwrap_or(0);
         let pts: Vec<u8> = s
             .points

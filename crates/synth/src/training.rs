@@ -14,7 +14,9 @@ use crate::sample::{generate_sample, Preset, Sample, SynthOptions};
 use crate::{Result, SynthError};
 use bridgerecon_geom::camera::Camera;
 use bridgerecon_geom::colmap::Image;
-use bridgerecon_roi::{occupancy_masks, occupancy_to_bytes, CameraView, EmptyViewPolicy};
+use bridgerecon_roi::{
+    grey_view, occupancy_masks, occupancy_to_bytes, CameraView, EmptyViewPolicy,
+};
 use bridgerecon_tree::TreeDoc;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -78,15 +80,17 @@ pub struct TrainingSample {
     pub components: usize,
 }
 
-/// The training masks (bytes 0/255, `height × width` of `camera`) of `points`
-/// (world) in every view: roi's occupancy masks at the camera's own size, a view
-/// that sees nothing (or an empty crop) all zero.
+/// The training masks (bytes 0/255, `size × size`) of `points` (world) in every
+/// view of `camera` (any size: the mask uses the scale `size/W, size/H`, as recon
+/// does for a photograph): roi's occupancy masks, a view that sees nothing (or an
+/// empty crop) all zero.
 pub(crate) fn occupancy_bytes(
     points: &[[f64; 3]],
     camera: &Camera,
     images: &[Image],
+    size: u32,
 ) -> Result<Vec<Vec<u8>>> {
-    let (w, h) = (camera.width as usize, camera.height as usize);
+    let (w, h) = (size as usize, size as usize);
     if points.is_empty() {
         return Ok(vec![vec![0u8; w * h]; images.len()]);
     }
@@ -103,6 +107,27 @@ pub(crate) fn occupancy_bytes(
         .iter()
         .map(|m| occupancy_to_bytes(&m.data))
         .collect())
+}
+
+/// Aspect ratios of the simulated photographs (width / height): 4:3 (most UAV
+/// cameras, and synth's workspaces), 3:2 and 16:9.
+const ASPECTS: [(u32, u32); 3] = [(4, 3), (3, 2), (16, 9)];
+
+/// The size a training view is rendered at before it is squeezed to `size × size`:
+/// a photograph's aspect ratio (4:3 with probability 0.6, else 3:2 or 16:9), the
+/// height 1.5 × `size`. Inference squeezes a real photograph the same way, with the
+/// same call ([`grey_view`]) and masks at the same anisotropic scale.
+fn render_size(size: u32, rng: &mut ChaCha8Rng) -> (u32, u32) {
+    let u = rng.random_range(0.0..1.0f64);
+    let (a, b) = ASPECTS[if u < 0.6 {
+        0
+    } else if u < 0.8 {
+        1
+    } else {
+        2
+    }];
+    let h = (3 * size).div_ceil(2);
+    ((h * a).div_ceil(b), h)
 }
 
 /// The dense points inside the sample's OBB (enlarged by 2 %), world frame.
@@ -143,8 +168,9 @@ pub(crate) fn training_sample_and_crop(
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5452_4149_4e49_4e47);
     let views = rng.random_range(opts.views[0]..=opts.views[1]);
     let n_points = rng.random_range(opts.points[0]..=opts.points[1]);
+    let render = render_size(opts.size, &mut rng);
     let so = SynthOptions {
-        image_size: (opts.size, opts.size),
+        image_size: render,
         views,
         dense_samples: opts.dense_samples,
         sparse_points: 0,
@@ -188,13 +214,19 @@ pub(crate) fn training_sample_and_crop(
             image
         })
         .collect();
-    let masks = occupancy_bytes(&crop, &camera, &images)?;
+    let masks = occupancy_bytes(&crop, &camera, &images, opts.size)?;
+    let greys = s
+        .renders
+        .iter()
+        .map(|g| grey_view(g, render.0, render.1, opts.size))
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(|e| SynthError::Invalid(format!("training views: {e}")))?;
     let views = images
         .into_iter()
-        .zip(&s.renders)
+        .zip(greys)
         .zip(masks)
         .map(|((image, grey), mask)| TrainingView {
-            grey: grey.clone(),
+            grey,
             mask,
             camera: camera.clone(),
             image,
@@ -245,6 +277,10 @@ mod tests {
         let mut seen = 0;
         for ((v, m), cam) in t.views.iter().zip(&set.masks).zip(&cams) {
             assert_eq!(v.mask.len(), 64 * 64);
+            assert_eq!(v.grey.len(), 64 * 64);
+            // rendered as a photograph (4:3, 3:2 or 16:9) and squeezed like one
+            assert_eq!(v.camera.height, 96);
+            assert!(v.camera.width > v.camera.height, "{}", v.camera.width);
             assert_eq!(occupancy_to_bytes(&m.data), v.mask, "view {}", v.image.name);
             // the network input, as training's collate (mask / 255) and inference see it
             let train: Vec<f32> = v.mask.iter().map(|&b| f32::from(b) / 255.0).collect();

@@ -272,7 +272,9 @@ fn dense_points_lie_on_the_surfaces_within_the_noise() {
 
 #[test]
 fn every_cropped_point_lands_in_the_mask() {
-    let t = training_sample(9, &tiny_training()).expect("training");
+    let opts = tiny_training();
+    let t = training_sample(9, &opts).expect("training");
+    let s = opts.size as usize;
     assert!((4..=8).contains(&t.views.len()));
     assert!((4000..=8000).contains(&t.points.len()));
     let f = bridgerecon_tree::LocalFrame::from_obb7(t.obb).expect("obb");
@@ -286,7 +288,10 @@ fn every_cropped_point_lands_in_the_mask() {
             };
             if px[0] >= 0.0 && px[1] >= 0.0 && px[0] < cam.width as f64 && px[1] < cam.height as f64
             {
-                let k = px[1] as usize * cam.width as usize + px[0] as usize;
+                // the mask is S x S: the photograph's pixel scaled by S/W, S/H
+                let u = (px[0] * s as f64 / cam.width as f64) as usize;
+                let w = (px[1] * s as f64 / cam.height as f64) as usize;
+                let k = w * s + u;
                 assert_eq!(v.mask[k], 255, "point {q:?} at {px:?} is outside the mask");
                 inside += 1;
             }
