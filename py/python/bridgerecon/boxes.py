@@ -29,7 +29,7 @@ import torch
 from .config import Config
 from .data import SPLIT_OFFSET
 from .losses import obb_relative_loss
-from .models import BridgeNet
+from .models import DIHEDRAL, BridgeNet, bird_transform
 
 BOX_SEED_OFFSET = 500_000  # box samples use seeds apart from the tree samples'
 
@@ -116,19 +116,27 @@ def make_box_sample(seed: int, cfg: Config) -> dict[str, Any] | None:
     }
 
 
-def make_box_split(cfg: Config, split: str, cache_dir=None, keep_points=False):
-    n = {"train": cfg.box.train_count, "val": cfg.box.val_count, "test": cfg.box.test_count}[split]
-    base = cfg.data.seed + SPLIT_OFFSET[split] + BOX_SEED_OFFSET
-    path = Path(cache_dir) / f"box_{split}.pt" if cache_dir else None
-    key = json.dumps(
+def box_cache_key(cfg: Config, count: int) -> str:
+    """What a cached split depends on: the sample generation and rasterisation settings
+    (not the training settings, so changing epochs or the loss reuses the cache)."""
+    return json.dumps(
         {
-            "box": cfg.to_dict()["box"],
+            "count": count,
+            "dense_samples": cfg.box.dense_samples,
+            "sphere_k": cfg.box.sphere_k,
             "s": cfg.model.bird_size,
             "preset": cfg.data.preset,
             "seed": cfg.data.seed,
         },
         sort_keys=True,
     )
+
+
+def make_box_split(cfg: Config, split: str, cache_dir=None, keep_points=False):
+    n = {"train": cfg.box.train_count, "val": cfg.box.val_count, "test": cfg.box.test_count}[split]
+    base = cfg.data.seed + SPLIT_OFFSET[split] + BOX_SEED_OFFSET
+    path = Path(cache_dir) / f"box_{split}.pt" if cache_dir else None
+    key = box_cache_key(cfg, n)
     if path is not None and path.exists() and not keep_points:
         blob = torch.load(path, weights_only=False)
         if blob.get("key") == key:
@@ -147,17 +155,93 @@ def make_box_split(cfg: Config, split: str, cache_dir=None, keep_points=False):
 
 
 def box_loss(pred: torch.Tensor, gt: torch.Tensor, eps: float) -> torch.Tensor:
-    """The paper's ‖(pred − gt) / gt‖₂ with |gt| clamped to ≥ eps in the denominator."""
+    """The paper's ‖(pred − gt) / gt‖₂ with |gt| clamped to ≥ eps in the denominator
+    (reported, not trained on: see :func:`bird_fit_loss`)."""
     if eps <= 0:
         return obb_relative_loss(pred, gt)
     den = torch.where(gt < 0, -1.0, 1.0) * gt.abs().clamp_min(eps)
     return torch.linalg.vector_norm((pred - gt) / den, dim=1).mean()
 
 
+def bird_raw_target(xy: torch.Tensor) -> torch.Tensor:
+    """``obb_xy`` targets (B, 5) → (B, 6) (tx, ty, cos 2rz, sin 2rz, dx, dy)."""
+    rz = xy[:, 2:3]
+    return torch.cat([xy[:, 0:2], torch.cos(2 * rz), torch.sin(2 * rz), xy[:, 3:5]], 1)
+
+
+def bird_target_transform(t: torch.Tensor, flip_x: bool, flip_y: bool, transpose: bool):
+    """The (B, 6) raw target of a bird view transformed by ``models.bird_transform``."""
+    tx, ty, c, s, rest = t[:, 0:1], t[:, 1:2], t[:, 2:3], t[:, 3:4], t[:, 4:]
+    if flip_x:
+        tx, s = 1.0 - tx, -s
+    if flip_y:
+        ty, s = 1.0 - ty, -s
+    if transpose:
+        tx, ty, c = ty, tx, -c
+    return torch.cat([tx, ty, c, s, rest], 1)
+
+
+def bird_fit_loss(raw: torch.Tensor, t: torch.Tensor, angle_weight: float = 1.0) -> torch.Tensor:
+    """Training loss of obb_bird, well-posed for every output and shaped like the IoU of
+    a long thin box: ‖e‖₂ per sample (mean over the batch) with e = the centre error
+    along / across the box over dx / dy, the log-ratios of the extents, and the
+    doubled-angle vector error times ``angle_weight`` · dx / (2 dy) (a yaw error θ
+    moves the box ends sideways by θ · dx / 2, a fraction θ · dx / (2 dy) of the width).
+
+    ``raw`` (B, 6) = (tx, ty, c, s, log dx, log dy); ``t`` (B, 6) from
+    :func:`bird_raw_target` (fractions of the view; ty downwards)."""
+    rz = 0.5 * torch.atan2(t[:, 3], t[:, 2])
+    ex = raw[:, 0] - t[:, 0]
+    ey = -(raw[:, 1] - t[:, 1])  # the view's ty runs down, world y up
+    cr, sr = torch.cos(rz), torch.sin(rz)
+    dx, dy = t[:, 4], t[:, 5]
+    w = angle_weight * dx / (2 * dy)
+    e = torch.stack(
+        [
+            (cr * ex + sr * ey) / dx,
+            (-sr * ex + cr * ey) / dy,
+            raw[:, 4] - torch.log(dx),
+            raw[:, 5] - torch.log(dy),
+            w * (raw[:, 2] - t[:, 2]),
+            w * (raw[:, 3] - t[:, 3]),
+        ],
+        1,
+    )
+    return torch.linalg.vector_norm(e, dim=1).mean()
+
+
+def front_fit_loss(raw: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+    """Training loss of obb_front: ‖((tz' − tz) / dz, log dz' − log dz)‖₂, mean over the
+    batch; ``raw`` = (tz, log dz), ``z`` = ``obb_z`` targets (fractions of the view)."""
+    e = torch.stack([(raw[:, 0] - z[:, 0]) / z[:, 1], raw[:, 1] - torch.log(z[:, 1])], 1)
+    return torch.linalg.vector_norm(e, dim=1).mean()
+
+
+def _augment(name: str, x: torch.Tensor, t: torch.Tensor, g: torch.Generator):
+    """Each sample under a random symmetry: one of the square's 8 for the bird view (with
+    the matching target), a left-right mirror for the front view (targets unchanged)."""
+    if name == "obb_front":
+        m = torch.rand(len(x), generator=g) < 0.5
+        x = x.clone()
+        x[m] = x[m].flip(-1)
+        return x, t
+    k = torch.randint(0, len(DIHEDRAL), (len(x),), generator=g)
+    xo, to = x.clone(), t.clone()
+    for i, tr in enumerate(DIHEDRAL):
+        m = k == i
+        if m.any():
+            xo[m] = bird_transform(x[m], *tr)
+            to[m] = bird_target_transform(t[m], *tr)
+    return xo, to
+
+
 def train_boxes(
     cfg: Config, out: str | Path, model: BridgeNet | None = None, log=print
 ) -> BridgeNet:
-    """Trains obb_bird and obb_front (each with its own Adam) into ``out/box.pt``."""
+    """Trains obb_bird and obb_front (each with its own Adam) into ``out/box.pt``, on
+    :func:`bird_fit_loss` / :func:`front_fit_loss` with random view symmetries
+    (``box.augment``); keeps each network's state of the best validation fit loss. The
+    paper's relative error (``box_loss``) is logged beside it."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(cfg.train.seed)
@@ -177,7 +261,29 @@ def train_boxes(
         y = torch.from_numpy(np.stack([s[key] for s in tr])).float()
         xv = torch.from_numpy(np.stack([s[inp] for s in va]))
         yv = torch.from_numpy(np.stack([s[key] for s in va])).float()
+        if name == "obb_bird":
+            y, yv = bird_raw_target(y), bird_raw_target(yv)
+
+            def fit(r, t):
+                return bird_fit_loss(r, t, b.angle_weight)
+
+            def report(v, t):  # the paper's relative error on the decoded outputs
+                rz = 0.5 * torch.atan2(t[:, 3:4], t[:, 2:3])
+                return box_loss(v, torch.cat([t[:, :2], rz, t[:, 4:]], 1), b.min_denominator)
+
+            def raw_of(v):  # decoded outputs → raw (for the validation fit loss)
+                return torch.cat([v[:, :2], bird_raw_target(v)[:, 2:4], v[:, 3:5].log()], 1)
+        else:
+            fit = front_fit_loss
+
+            def report(v, t):
+                return box_loss(v, t, b.min_denominator)
+
+            def raw_of(v):
+                return torch.cat([v[:, :1], v[:, 1:2].log()], 1)
+
         g = torch.Generator().manual_seed(cfg.train.seed)
+        best, best_state = math.inf, None
         for ep in range(b.epochs):
             net.train()
             perm = torch.randperm(len(x), generator=g)
@@ -186,7 +292,10 @@ def train_boxes(
                 idx = perm[i : i + b.batch_size]
                 if len(idx) < 2:  # batch norm needs two samples
                     continue
-                loss = box_loss(net(x[idx]), y[idx], b.min_denominator)
+                xb, yb = x[idx], y[idx]
+                if b.augment:
+                    xb, yb = _augment(name, xb, yb, g)
+                loss = fit(net.raw(xb), yb)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
@@ -194,10 +303,18 @@ def train_boxes(
             sched.step()
             net.eval()
             with torch.no_grad():
-                vl = float(box_loss(net(xv), yv, b.min_denominator))
-            hist.append({"net": name, "epoch": ep, "train": tot / len(x), "val": vl})
+                pv = net(xv)
+                vf = float(fit(raw_of(pv), yv))
+                vl = float(report(pv, yv))
+            hist.append({"net": name, "epoch": ep, "train": tot / len(x), "val": vf, "val_rel": vl})
+            if vf < best:
+                best = vf
+                best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
             if ep % 10 == 0 or ep == b.epochs - 1:
-                log(f"{name} epoch {ep}: train {tot / len(x):.4f} val {vl:.4f}")
+                log(f"{name} epoch {ep}: train {tot / len(x):.4f} val {vf:.4f} (relative {vl:.4f})")
+        if best_state is not None:
+            net.load_state_dict(best_state)
+            log(f"{name}: kept the best validation fit {best:.4f}")
     torch.save(
         {
             "obb_bird": model.obb_bird.state_dict(),

@@ -40,6 +40,10 @@ class ModelConfig:
     bird_channels: int = 2
     box_channels: list[int] = field(default_factory=lambda: [8, 16, 32, 64])
     box_fc: list[int] = field(default_factory=lambda: [256])
+    # 1: the box nets' first convolution also sees the pixel coordinates (CoordConv)
+    box_coords: int = 1
+    # 1: in eval mode (and in ONNX) the box nets average over the view's symmetries
+    box_tta: int = 1
 
 
 @dataclass
@@ -100,6 +104,12 @@ class BoxConfig:
     lr: float = 1e-2
     lr_final: float = 1e-6
     min_denominator: float = 0.05
+    # weight of the yaw term of the training loss (boxes.bird_fit_loss), already scaled
+    # by the box's aspect dx / (2 dy)
+    angle_weight: float = 1.0
+    # 1: random symmetries of the views in training (8 of the square bird view with the
+    # matching targets, a left-right mirror of the front view)
+    augment: int = 1
 
 
 @dataclass

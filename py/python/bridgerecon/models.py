@@ -2,7 +2,8 @@
 
 Shapes (all float32):
 
-* :class:`BoxCNN` — ``bird`` / ``front`` (B, C, S, S) → (B, 5) or (B, 2).
+* :class:`BirdBoxNet`, :class:`FrontBoxNet` (on :class:`BoxCNN`) — ``bird`` / ``front``
+  (B, C, S, S) → (B, 5) or (B, 2).
 * :class:`Encoder` — ``views`` (B, V, 2, S, S) grey/255 and mask in [0, 1], ``points``
   (B, P, 3) bridge-local normalised frame → ``code`` (B, 128). V and P are free.
 * Heads on codes (N, 128): :class:`NodeClassifier` → logits (N, 3) (split, similar,
@@ -39,7 +40,9 @@ def mlp(widths: list[int], dropout: float = 0.0, last_act: bool = False) -> nn.S
 
 class BoxCNN(nn.Module):
     """VGG-style box network (paper Table 1): blocks Conv–BN–PReLU–Conv–BN–PReLU–MaxPool,
-    then FC–PReLU–Dropout layers and a linear output of ``out_dim``."""
+    then FC–PReLU–Dropout layers and a linear output of ``out_dim``. With ``coords`` the
+    first convolution also sees two fixed channels, the pixel centres' x and y in (0, 1)
+    (CoordConv): the outputs are absolute positions in the view."""
 
     def __init__(
         self,
@@ -49,10 +52,16 @@ class BoxCNN(nn.Module):
         fc: list[int],
         out_dim: int,
         dropout: float,
+        coords: bool = False,
     ):
         super().__init__()
         blocks: list[nn.Module] = []
-        c = in_ch
+        self.coords = coords
+        if coords:
+            c = (torch.arange(size, dtype=torch.float32) + 0.5) / size
+            grid = torch.stack([c[None, :].expand(size, size), c[:, None].expand(size, size)])
+            self.register_buffer("grid", grid[None], persistent=False)
+        c = in_ch + (2 if coords else 0)
         for w in channels:
             blocks += [
                 nn.Conv2d(c, w, 3, padding=1),
@@ -68,8 +77,91 @@ class BoxCNN(nn.Module):
         flat = c * (size // 2 ** len(channels)) ** 2
         self.head = mlp([flat, *fc, out_dim], dropout)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def raw(self, x: torch.Tensor) -> torch.Tensor:
+        if self.coords:
+            x = torch.cat([x, self.grid.expand(x.shape[0], -1, -1, -1)], 1)
         return self.head(self.features(x).flatten(1))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.raw(x)
+
+
+def _bird_inverse(r: torch.Tensor, flip_x: bool, flip_y: bool, transpose: bool) -> torch.Tensor:
+    """Maps raw bird outputs ``(tx, ty, c, s, ..)`` made on a view transformed by
+    (flip columns, then flip rows, then transpose) back to the untransformed view; the
+    doubled angle (c, s) = (cos 2rz, sin 2rz) goes to (c, −s) under a flip and (−c, s)
+    under the transpose (rz → π/2 − rz, ty down the view)."""
+    tx, ty, c, s, rest = r[:, 0:1], r[:, 1:2], r[:, 2:3], r[:, 3:4], r[:, 4:]
+    if transpose:
+        tx, ty, c = ty, tx, -c
+    if flip_y:
+        ty, s = 1.0 - ty, -s
+    if flip_x:
+        tx, s = 1.0 - tx, -s
+    return torch.cat([tx, ty, c, s, rest], 1)
+
+
+def bird_transform(x: torch.Tensor, flip_x: bool, flip_y: bool, transpose: bool) -> torch.Tensor:
+    """The view transform that :func:`_bird_inverse` undoes; x is (B, C, S, S)."""
+    if flip_x:
+        x = x.flip(-1)
+    if flip_y:
+        x = x.flip(-2)
+    if transpose:
+        x = x.transpose(-1, -2)
+    return x
+
+
+#: The 8 symmetries of the square as (flip_x, flip_y, transpose).
+DIHEDRAL = [(a, b, c) for c in (False, True) for b in (False, True) for a in (False, True)]
+
+
+class BirdBoxNet(BoxCNN):
+    """obb_bird: bird view (B, C, S, S) → ``obb_xy`` (B, 5) = (tx, ty, rz, dx, dy) as
+    docs/model-bundle.md says. Internally :meth:`raw` is (B, 6) = (tx, ty, cos 2rz,
+    sin 2rz, log dx, log dy): the doubled angle has no wrap-around at ±π/2 (a box and
+    its half-turn are the same box) and log extents make the relative error additive.
+    ``forward`` decodes rz = ½·atan2 ∈ (−π/2, π/2] and exp of the extents; in eval mode
+    with ``tta`` it averages the raw outputs over the 8 symmetries of the square view
+    (mapped back), one batched pass."""
+
+    def __init__(self, in_ch, size, channels, fc, dropout, coords=True, tta=True):
+        super().__init__(in_ch, size, channels, fc, 6, dropout, coords)
+        self.tta = tta
+
+    @staticmethod
+    def decode(r: torch.Tensor) -> torch.Tensor:
+        rz = 0.5 * torch.atan2(r[:, 3:4], r[:, 2:3])
+        return torch.cat([r[:, 0:2], rz, torch.exp(r[:, 4:6])], 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.training or not self.tta:
+            return self.decode(self.raw(x))
+        b = x.shape[0]
+        r = self.raw(torch.cat([bird_transform(x, *g) for g in DIHEDRAL], 0))
+        back = [_bird_inverse(r[i * b : (i + 1) * b], *g) for i, g in enumerate(DIHEDRAL)]
+        return self.decode(torch.stack(back, 0).mean(0))
+
+
+class FrontBoxNet(BoxCNN):
+    """obb_front: front view (B, C, S, S) → ``obb_z`` (B, 2) = (tz, dz); :meth:`raw` is
+    (tz, log dz). In eval mode with ``tta`` it averages over the view and its mirror
+    image left-right (the heights do not change)."""
+
+    def __init__(self, in_ch, size, channels, fc, dropout, coords=True, tta=True):
+        super().__init__(in_ch, size, channels, fc, 2, dropout, coords)
+        self.tta = tta
+
+    @staticmethod
+    def decode(r: torch.Tensor) -> torch.Tensor:
+        return torch.cat([r[:, 0:1], torch.exp(r[:, 1:2])], 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.training or not self.tta:
+            return self.decode(self.raw(x))
+        b = x.shape[0]
+        r = self.raw(torch.cat([x, x.flip(-1)], 0))
+        return self.decode(0.5 * (r[:b] + r[b:]))
 
 
 class MultiViewCNN(nn.Module):
@@ -205,12 +297,10 @@ class BridgeNet(nn.Module):
         super().__init__()
         d = cfg.code_dim
         self.cfg = cfg
-        self.obb_bird = BoxCNN(
-            cfg.bird_channels, cfg.bird_size, cfg.box_channels, cfg.box_fc, 5, cfg.dropout
-        )
-        self.obb_front = BoxCNN(
-            cfg.bird_channels, cfg.bird_size, cfg.box_channels, cfg.box_fc, 2, cfg.dropout
-        )
+        box = (cfg.bird_channels, cfg.bird_size, cfg.box_channels, cfg.box_fc, cfg.dropout)
+        flags = {"coords": bool(cfg.box_coords), "tta": bool(cfg.box_tta)}
+        self.obb_bird = BirdBoxNet(*box, **flags)
+        self.obb_front = FrontBoxNet(*box, **flags)
         self.encoder = Encoder(cfg)
         self.node_cls = NodeClassifier(d, cfg.node_cls_hidden)
         self.split = SplitHead(d, cfg.split_hidden)
