@@ -235,12 +235,27 @@ fn split_codes(
     Ok(rows)
 }
 
+/// A node path for a warning: paths of deep nodes (hundreds of `/1`) are shortened
+/// to their first and last steps and their depth.
+pub fn short_path(path: &str) -> String {
+    const KEEP: usize = 24;
+    if path.len() <= 3 * KEEP {
+        return path.to_string();
+    }
+    let depth = path.matches('/').count();
+    format!(
+        "{}…{} (depth {depth})",
+        &path[..KEEP],
+        &path[path.len() - KEEP..]
+    )
+}
+
 fn sized(x: f64, min: f64, what: &str, path: &str, warnings: &mut Vec<String>) -> f64 {
     if x >= min {
         x
     } else {
         let y = x.abs().max(min);
-        warnings.push(format!("{path}: {what} {x} repaired to {y}"));
+        warnings.push(format!("{}: {what} {x} repaired to {y}", short_path(path)));
         y
     }
 }
@@ -375,7 +390,7 @@ pub fn decode(
                 "depth limit {} reached: {} nodes at that depth decoded as shapes (e.g. {})",
                 opts.max_depth,
                 frontier.len(),
-                frontier[0].path
+                short_path(&frontier[0].path)
             ));
         }
         // 2. node budget: children of split (2) and similar (1) nodes
@@ -602,6 +617,18 @@ fn build(slots: &mut [Slot], id: usize) -> Result<Node, DecodeError> {
 mod tests {
     use super::*;
     use crate::node::SimilarParams;
+
+    #[test]
+    fn deep_paths_are_shortened_in_warnings() {
+        assert_eq!(short_path("/0/s/1"), "/0/s/1");
+        let deep = format!("/0/s{}", "/1".repeat(200));
+        let s = short_path(&deep);
+        assert!(s.len() < 80, "{s}");
+        assert!(
+            s.starts_with("/0/s/1/1") && s.ends_with("/1/1 (depth 202)"),
+            "{s}"
+        );
+    }
 
     /// A scripted model: code[0] is a node id; `script[id]` says what the heads
     /// answer for that node. Records the batch size of every call.
