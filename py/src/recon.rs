@@ -69,6 +69,8 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
+/// `obb` is "learned", "classical" or the path of a box JSON file (tx ty rz dx dy
+/// tz dz) to use as given.
 #[pyfunction]
 #[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0))]
 #[allow(clippy::too_many_arguments)]

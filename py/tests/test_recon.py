@@ -111,6 +111,24 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
     assert (out / "model.glb").read_bytes()[:4] == b"glTF"
 
 
+def test_reconstruct_with_a_given_box(bundle, workspace, tmp_path):
+    # synth's labels/obb.json as the box: the report and tree.json carry it exactly
+    gt = json.loads((workspace / "labels" / "obb.json").read_text())
+    want = [gt[k] for k in ("tx", "ty", "rz", "dx", "dy", "tz", "dz")]
+    rep = br.reconstruct(str(workspace), str(tmp_path / "a"), model=str(bundle),
+                         obb=str(workspace / "labels" / "obb.json"))
+    assert rep["obb_source"] == "given"
+    assert np.allclose(rep["obb"], want, rtol=0, atol=1e-9)
+    arr = tmp_path / "box.json"
+    arr.write_text(json.dumps(want))
+    rep2 = br.reconstruct(str(workspace), str(tmp_path / "b"), model=str(bundle), obb=str(arr))
+    assert rep2["obb"] == rep["obb"] and rep2["counts"] == rep["counts"]
+    arr.write_text(json.dumps(want[:6]))
+    with pytest.raises(br.InvalidInputError, match=r"box\.json: expected an object"):
+        br.reconstruct(str(workspace), str(tmp_path / "c"), model=str(bundle), obb=str(arr))
+    assert not (tmp_path / "c").exists()
+
+
 def test_reconstruct_failures_write_nothing(bundle, workspace, tmp_path):
     out = tmp_path / "out"
     with pytest.raises(br.InvalidInputError, match="no model bundle: pass --model DIR"):

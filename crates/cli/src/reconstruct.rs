@@ -27,8 +27,10 @@ pub struct ReconstructArgs {
     /// A point cloud (PLY/LAS/LAZ) to use when the workspace has no dense/fused.ply.
     #[arg(long)]
     pub points: Option<PathBuf>,
-    /// Oriented box: the bundle's networks (learned) or the classical estimate.
-    #[arg(long, default_value = "learned", value_parser = ["learned", "classical"])]
+    /// Oriented box: `learned` (the bundle's networks), `classical` (roi's estimate), or
+    /// a box JSON file to use as given (tx ty rz dx dy tz dz, e.g. a surveyed box or a
+    /// synthetic sample's labels/obb.json).
+    #[arg(long, default_value = "learned", value_name = "learned|classical|FILE")]
     pub obb: String,
     /// Seed of the point sampling.
     #[arg(long, default_value_t = 0)]

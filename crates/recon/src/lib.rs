@@ -37,7 +37,7 @@ use bridgerecon_geom::{io::read_points, Workspace};
 use bridgerecon_nn::Bundle;
 use bridgerecon_roi::{
     estimate_roi, occupancy_masks, BoxEstimator, CameraView, ClassicalEstimator, EmptyViewPolicy,
-    RasterOptions, RoiConfig,
+    Obb2, RasterOptions, RoiConfig,
 };
 use bridgerecon_tree::decode::{decode, DecodeOptions};
 use bridgerecon_tree::{assemble, AssembleOptions, LocalFrame, TreeDoc};
@@ -47,7 +47,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// How the 7-DoF box is found.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ObbMode {
     /// The bundle's box networks (the classical estimate, with a warning, when the
@@ -56,18 +56,74 @@ pub enum ObbMode {
     Learned,
     /// roi's classical estimator (minimum-area rectangle + height quantiles).
     Classical,
+    /// A box the user gives `(tx, ty, rz, dx, dy, tz, dz)`, world metres / radians
+    /// (surveyed, drawn, or a synthetic sample's `labels/obb.json`).
+    Given([f64; 7]),
+}
+
+impl ObbMode {
+    /// `"learned"`, `"classical"` or `"given"` (the report's `obb_source`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            ObbMode::Learned => "learned",
+            ObbMode::Classical => "classical",
+            ObbMode::Given(_) => "given",
+        }
+    }
+
+    /// A given box from a JSON file: an object with `tx ty rz dx dy tz dz` (the
+    /// `labels/obb.json` that synth writes) or an array of those 7 numbers.
+    pub fn from_file(path: &Path) -> Result<ObbMode> {
+        let bad = |message: String| ReconError::Invalid(format!("{}: {message}", path.display()));
+        let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
+        const KEYS: [&str; 7] = ["tx", "ty", "rz", "dx", "dy", "tz", "dz"];
+        let mut b = [0.0; 7];
+        for (k, x) in b.iter_mut().enumerate() {
+            let item = match &v {
+                serde_json::Value::Array(a) if a.len() == 7 => a.get(k),
+                serde_json::Value::Object(o) => o.get(KEYS[k]),
+                _ => None,
+            };
+            *x = item.and_then(|x| x.as_f64()).ok_or_else(|| {
+                bad(format!(
+                    "expected an object with numbers {KEYS:?} or an array of 7 numbers (missing {:?})",
+                    KEYS[k]
+                ))
+            })?;
+        }
+        bridgerecon_roi::Obb7::from_slice(&b).map_err(|e| bad(e.to_string()))?;
+        Ok(ObbMode::Given(b))
+    }
 }
 
 impl std::str::FromStr for ObbMode {
     type Err = ReconError;
+    /// `"learned"`, `"classical"`, or the path of a box JSON file
+    /// ([`ObbMode::from_file`]).
     fn from_str(s: &str) -> Result<ObbMode> {
         match s {
             "learned" => Ok(ObbMode::Learned),
             "classical" => Ok(ObbMode::Classical),
+            o if Path::new(o).is_file() => ObbMode::from_file(Path::new(o)),
             o => Err(ReconError::Invalid(format!(
-                "obb must be \"learned\" or \"classical\", got {o:?}"
+                "obb must be \"learned\", \"classical\" or a box JSON file (tx ty rz dx dy tz dz), got {o:?}"
             ))),
         }
+    }
+}
+
+/// A box estimator that returns a given box (the views are still made, for the
+/// report and the crop).
+struct GivenBox(bridgerecon_roi::Obb7);
+
+impl BoxEstimator for GivenBox {
+    fn footprint(&self, _: &bridgerecon_roi::BirdInput<'_>) -> bridgerecon_roi::Result<Obb2> {
+        Ok(self.0.footprint())
+    }
+    fn height(&self, _: &bridgerecon_roi::FrontInput<'_>) -> bridgerecon_roi::Result<[f64; 2]> {
+        Ok([self.0.tz, self.0.dz])
     }
 }
 
@@ -322,7 +378,15 @@ pub fn reconstruct_with_progress(
     };
     let learned_est = LearnedBox { bundle: &bundle };
     let classical = ClassicalEstimator::default();
-    let est: &dyn BoxEstimator = if learned { &learned_est } else { &classical };
+    let given = match opts.obb {
+        ObbMode::Given(b) => Some(GivenBox(bridgerecon_roi::Obb7::from_slice(&b)?)),
+        _ => None,
+    };
+    let est: &dyn BoxEstimator = match &given {
+        Some(g) => g,
+        None if learned => &learned_est,
+        None => &classical,
+    };
     let roi = estimate_roi(&positions, est, &cfg)?;
     drop(positions);
     counts.sphere_points = roi.bird.points_in_image;
@@ -514,7 +578,14 @@ pub fn reconstruct_with_progress(
         model_name: bundle.manifest.name.clone(),
         onnxruntime: ort_path,
         point_source,
-        obb_source: if learned { "learned" } else { "classical" }.into(),
+        obb_source: if learned {
+            "learned"
+        } else if given.is_some() {
+            "given"
+        } else {
+            "classical"
+        }
+        .into(),
         obb: obb7,
         view_names,
         counts,

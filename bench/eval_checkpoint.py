@@ -1,0 +1,47 @@
+"""Test-split metrics of a tree-training checkpoint (torch, free decoding + teacher forcing).
+
+    .venv/bin/python bench/eval_checkpoint.py runs/cpu/best.pt --count 100 \
+        --cache runs/cpu/data --json runs/cpu/test_metrics.json
+
+The same numbers `bridgerecon train --bundle` records; for checking a run while it trains.
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
+
+from bridgerecon.config import config_from_dict  # noqa: E402
+from bridgerecon.evaluate import evaluate_torch  # noqa: E402
+from bridgerecon.models import BridgeNet  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("checkpoint")
+    ap.add_argument("--count", type=int, default=None, help="test bridges (default: the config's)")
+    ap.add_argument("--cache", default=None, help="the run's data folder (test.pt cache)")
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--threads", type=int, default=1)
+    a = ap.parse_args()
+    torch.set_num_threads(a.threads)
+    ck = torch.load(a.checkpoint, weights_only=False)
+    cfg = config_from_dict(ck["config"], a.checkpoint)
+    model = BridgeNet(cfg.model)
+    model.load_state_dict(ck["model"])
+    m = evaluate_torch(model.eval(), cfg, count=a.count, cache_dir=a.cache)
+    m.pop("per_bridge", None)
+    m["checkpoint_epoch"] = ck.get("epoch")
+    text = json.dumps(m, indent=1)
+    print(text)
+    if a.json:
+        Path(a.json).write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
