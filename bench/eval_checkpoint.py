@@ -15,9 +15,9 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
 
-from bridgerecon.config import config_from_dict  # noqa: E402
-from bridgerecon.evaluate import evaluate_torch  # noqa: E402
-from bridgerecon.models import BridgeNet  # noqa: E402
+from bridgerecon.config import config_from_dict
+from bridgerecon.evaluate import evaluate_torch
+from bridgerecon.models import BridgeNet
 
 
 def main() -> int:

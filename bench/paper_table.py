@@ -11,6 +11,8 @@ trained on) this compares, against the ground-truth surface samples
   lowest-density 5 % of vertices removed), sampled by area;
 * bridgerecon — `bridgerecon-cli reconstruct` with the given model bundle, its
   `model.glb` sampled by area (skipped with a note when no model is given);
+* bridgerecon (true box) — the same with `--obb labels/obb.json`: the ground-truth
+  box instead of the box networks' (separates the box's error from the tree's);
 * ground truth — the ground-truth mesh sampled by area (the sampling floor).
 
 Columns: Chamfer (metres, Euclidean: mean A→B + mean B→A), Chamfer / bridge height
@@ -91,16 +93,18 @@ def main():
             bridge.append({"method": "Poisson (Open3D)", "error": "open3d is not installed (pip install open3d)"})
         bridge.append(row("ground truth", mesh_samples(gv, gf, i), gt, obb["dz"], gst["components"], gst["data_size"]))
         if a.model:
-            rec = out / "recon" / f"sample_{i:06d}"
-            p = subprocess.run([str(CLI), "reconstruct", str(ws), "--out", str(rec), "--model", a.model],
-                               capture_output=True, text=True, check=False)
-            if p.returncode == 0:
-                mv, mf = br.read_mesh(rec / "model.glb")
-                st = br.tree_stats((rec / "tree.json").read_text())
-                bridge.insert(-1, row("bridgerecon", mesh_samples(mv, mf, i), gt, obb["dz"], st["components"],
-                                     st["data_size"]))
-            else:
-                bridge.insert(-1, {"method": "bridgerecon", "error": p.stderr.strip().splitlines()[-1:]})
+            for name, extra in (("bridgerecon", []), ("bridgerecon (true box)", ["--obb", str(labels / "obb.json")])):
+                rec = out / "recon" / f"sample_{i:06d}{'_truebox' if extra else ''}"
+                p = subprocess.run([str(CLI), "reconstruct", str(ws), "--out", str(rec), "--model", a.model, *extra],
+                                   capture_output=True, text=True, check=False)
+                if p.returncode == 0:
+                    mv, mf = br.read_mesh(rec / "model.glb")
+                    st = br.tree_stats((rec / "tree.json").read_text())
+                    r = row(name, mesh_samples(mv, mf, i), gt, obb["dz"], st["components"], st["data_size"])
+                    r["box_iou"] = float(br.obb_iou(json.loads((rec / "report.json").read_text())["obb"], box))
+                    bridge.insert(-1, r)
+                else:
+                    bridge.insert(-1, {"method": name, "error": p.stderr.strip().splitlines()[-1:]})
         for r in bridge:
             r["bridge"] = i
         rows.extend(bridge)
@@ -118,6 +122,23 @@ def main():
     for m in methods:
         rs = [r for r in rows if r["method"] == m and "error" not in r]
         lines.append(f"| {m} | {np.mean([r['chamfer_m'] for r in rs]):.3f} | {np.mean([r['chamfer_over_height'] for r in rs]):.4f} | {np.mean([r['data_size'] for r in rs]):,.0f} |")
+    # the issue's goals, bridge by bridge
+    by = {}
+    for r in rows:
+        by.setdefault(r["bridge"], {})[r["method"]] = r
+    for m in ("bridgerecon", "bridgerecon (true box)"):
+        ok = [b for b in by.values() if m in b and "error" not in b[m]]
+        if not ok:
+            continue
+        pois = [b for b in ok if "error" not in b.get("Poisson (Open3D)", {"error": 1})]
+        beats = sum(b[m]["chamfer_m"] < b["Poisson (Open3D)"]["chamfer_m"] for b in pois)
+        count = sum(abs(b[m]["components"] - b["ground truth"]["components"]) <= 0.02 * b["ground truth"]["components"]
+                    for b in ok)
+        small = sum(b[m]["data_size"] < 0.1 * b["dense point cloud"]["data_size"] for b in ok)
+        iou = np.mean([b[m]["box_iou"] for b in ok])
+        lines += ["", (f"{m}: ran on {len(ok)} of {len(by)} bridges; beats Poisson's Chamfer on {beats} of {len(pois)}; "
+                  f"component count within 2% on {count} of {len(ok)}; data size < 10% of the dense cloud's on "
+                  f"{small} of {len(ok)}; mean box IoU {iou:.3f}")]
     (out / "TABLE.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
