@@ -11,9 +11,10 @@ batched call per head (the way ``crates/tree`` decodes):
   the cuboid of square section 2r; an irregular's box is its axis-aligned corners, plus
   ``loss.occupancy`` × the mean BCE of its occupancy grid.
 * ``Lsim`` = mean over similar nodes of CE(one-hot logits, type) + the mean over the 13
-  body entries of (w·(pred − gt))², w = 1 for a copy count (an error of one copy must
-  cost about as much as a wrong node type), 10 for a translation distance, 1000 for a
-  translate-2D sag (~10⁻⁴, and copy i moves by i² · sag), 1 otherwise.
+  body entries of (w·(pred − gt))², w = ``loss.count`` for a copy count (counts reach
+  ~140: at w = 1 their squared errors outweigh every other term, the cpu config uses
+  0.3), 10 for a translation distance, 1000 for a translate-2D sag (~10⁻⁴, and copy i
+  moves by i² · sag), 1 otherwise.
 """
 
 from __future__ import annotations
@@ -81,12 +82,12 @@ def corner_chamfer(p: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
     return dist.min(dim=2).values.mean(1) + dist.min(dim=1).values.mean(1)
 
 
-def similar_weights(gt: torch.Tensor) -> torch.Tensor:
+def similar_weights(gt: torch.Tensor, count: float = 1.0) -> torch.Tensor:
     """(N, 13) weights of the similar body entries given the true 16-vectors."""
     t = gt[:, :3].argmax(1)
     w = torch.ones(gt.shape[0], 13, dtype=gt.dtype)
     tr = t <= 1
-    w[tr, 0] = 1.0  # count
+    w[tr, 0] = count  # count
     w[tr, 1] = 10.0  # distance / d1
     w[t == 1, 2] = 10.0  # d2
     w[t == 1, 9] = 1000.0  # sag[0] (vec16 index 12)
@@ -129,7 +130,8 @@ def tree_loss(
             )
             gt_t = gt[:, :3].argmax(1)
             ce = F.cross_entropy(params[:, :3], gt_t, reduction="sum")
-            body = ((similar_weights(gt) * (params[:, 3:] - gt[:, 3:])) ** 2).mean(1).sum()
+            w = similar_weights(gt, weights.count)
+            body = ((w * (params[:, 3:] - gt[:, 3:])) ** 2).mean(1).sum()
             sim_sum = sim_sum + ce + body
             n_sim += len(sel)
             correct_sim += int((params[:, :3].argmax(1) == gt_t).sum())
