@@ -54,6 +54,9 @@ class LossConfig:
     shape: float = 20.0
     sim: float = 5.0
     occupancy: float = 1.0  # weight of the occupancy BCE inside an irregular's shape loss
+    # w of a translation's copy count inside Lsim's (w·(pred − gt))²: counts reach ~140,
+    # so at w = 1 their squared errors outweigh every other term (docs in losses.py)
+    count: float = 1.0
 
 
 @dataclass
@@ -91,8 +94,12 @@ class BoxConfig:
     goes through ``rs.sphere_filter(k=sphere_k)`` → ``rs.bird_view`` (density + height)
     and ``rs.front_view`` inside the footprint. ``sphere_k`` = 2, not the paper's 1: a
     k = 1 sphere (radius = RMS distance ≈ 0.29 · length for a long deck) cuts the ends of
-    the bridge off the bird view. The relative-error denominators are clamped to at least
-    ``min_denominator`` (a yaw near 0 would otherwise weigh without bound)."""
+    the bridge off the bird view; the cpu config uses 1.5 (the ends of every training
+    bridge lie within 1.3 σ, and a smaller sphere puts more pixels across the deck). The
+    networks train on ``boxes.bird_fit_loss`` / ``front_fit_loss`` (yaw term weighted by
+    ``angle_weight``), with the views' symmetries as augmentation when ``augment`` = 1;
+    the paper's relative error, with denominators clamped to at least
+    ``min_denominator`` (a yaw near 0 would otherwise weigh without bound), is logged."""
 
     train_count: int = 600
     val_count: int = 32

@@ -112,6 +112,10 @@ def bird_transform(x: torch.Tensor, flip_x: bool, flip_y: bool, transpose: bool)
     return x
 
 
+#: Extents are at most e ≈ 2.7 view widths: a bound that no box inside a view reaches,
+#: so that a view unlike any in training cannot make exp overflow.
+LOG_EXTENT_MAX = 1.0
+
 #: The 8 symmetries of the square as (flip_x, flip_y, transpose).
 DIHEDRAL = [(a, b, c) for c in (False, True) for b in (False, True) for a in (False, True)]
 
@@ -132,7 +136,7 @@ class BirdBoxNet(BoxCNN):
     @staticmethod
     def decode(r: torch.Tensor) -> torch.Tensor:
         rz = 0.5 * torch.atan2(r[:, 3:4], r[:, 2:3])
-        return torch.cat([r[:, 0:2], rz, torch.exp(r[:, 4:6])], 1)
+        return torch.cat([r[:, 0:2], rz, torch.exp(r[:, 4:6].clamp(max=LOG_EXTENT_MAX))], 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if self.training or not self.tta:
@@ -154,7 +158,7 @@ class FrontBoxNet(BoxCNN):
 
     @staticmethod
     def decode(r: torch.Tensor) -> torch.Tensor:
-        return torch.cat([r[:, 0:1], torch.exp(r[:, 1:2])], 1)
+        return torch.cat([r[:, 0:1], torch.exp(r[:, 1:2].clamp(max=LOG_EXTENT_MAX))], 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if self.training or not self.tta:
