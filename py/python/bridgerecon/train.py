@@ -141,6 +141,11 @@ def train(
         best, best_epoch = ck["best"], ck["best_epoch"]
         torch.set_rng_state(ck["rng"])
         log(f"resumed from {last} at epoch {start}")
+        if ck.get("config", {}).get("loss") != cfg.to_dict()["loss"]:
+            # validation losses under other weights are not comparable: best.pt is
+            # chosen again from the epochs run with the current loss
+            best, best_epoch = math.inf, -1
+            log("the loss weights differ from the checkpoint's: best.pt is chosen afresh")
     elif init is not None:
         ik = torch.load(init, weights_only=False)
         if ik.get("config", {}).get("model") != cfg.to_dict()["model"]:
