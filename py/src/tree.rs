@@ -272,6 +272,37 @@ fn similar_to_vec16<'py>(params: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAr
     Ok(PyArray1::from_vec(params.py(), p.to_vec16().to_vec()))
 }
 
+/// tree_clamp_to_box(doc, obb) -> (str, list[dict])
+///
+/// Cuts translations whose copies would leave the box `obb` (tx ty rz dx dy tz dz;
+/// only dx, dy, dz matter: the tree is in the box's local frame) with recon's margin
+/// (`tree::frame_bounds`); returns the clamped tree's JSON and
+/// `[{"path", "from", "to"}]`.
+#[pyfunction]
+fn tree_clamp_to_box<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+) -> PyResult<(String, Bound<'py, PyAny>)> {
+    let mut d = doc_arg(doc, "doc")?;
+    let o: [f64; 7] = obb
+        .as_slice()
+        .try_into()
+        .map_err(|_| errors::invalid(format!("obb: expected 7 numbers, got {}", obb.len())))?;
+    let frame = LocalFrame::from_obb7(o).map_err(tree_err)?;
+    let (lo, hi) = tree::frame_bounds(&frame);
+    let c = tree::clamp_to_box(&mut d.root, lo, hi);
+    let list = PyList::empty(py);
+    for x in &c {
+        let e = PyDict::new(py);
+        e.set_item("path", &x.path)?;
+        e.set_item("from", x.from)?;
+        e.set_item("to", x.to)?;
+        list.append(e)?;
+    }
+    Ok((d.to_json_string(), list.into_any()))
+}
+
 /// similar_from_vec16(v) -> dict
 ///
 /// The inverse of `similar_to_vec16`; accepts decoder output too (type = arg-max of
@@ -363,6 +394,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tree_stats, m)?)?;
     m.add_function(wrap_pyfunction!(tree_compare, m)?)?;
     m.add_function(wrap_pyfunction!(tree_merge_distances, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_clamp_to_box, m)?)?;
     m.add_function(wrap_pyfunction!(tree_flatten, m)?)?;
     m.add_function(wrap_pyfunction!(similar_to_vec16, m)?)?;
     m.add_function(wrap_pyfunction!(similar_from_vec16, m)?)?;

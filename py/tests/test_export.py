@@ -1,14 +1,12 @@
 """export bindings: files checked by independent readers (trimesh, plyfile, csv)."""
 
 import csv
-import json
 import math
 import os
 
+import bridgerecon_rs as br
 import numpy as np
 import pytest
-
-import bridgerecon_rs as br
 
 trimesh = pytest.importorskip("trimesh")
 
@@ -53,7 +51,7 @@ def test_glb_loads_in_trimesh_with_node_names(tmp_path):
     with open(tmp_path / "c.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 13
-    deck_row = [r for r in rows if r["family"] == "deck"][0]
+    deck_row = next(r for r in rows if r["family"] == "deck")
     assert float(deck_row["volume"]) == pytest.approx(1200.0)
     assert float(deck_row["length"]) == pytest.approx(120.0)
 

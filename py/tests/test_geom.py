@@ -1,10 +1,9 @@
 """geom cross-checks against references nobody here wrote: scipy, pycolmap, plyfile, laspy."""
 
+import bridgerecon_rs as br
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
-
-import bridgerecon_rs as br
 
 
 def _ref_chamfer(a, b, taus):
@@ -207,7 +206,7 @@ def test_ply_reads_plyfile_output(tmp_path, text, byte_order):
     assert np.array_equal(got["positions"], np.column_stack([v["x"], v["y"], v["z"]]))
     assert np.array_equal(got["colors"], np.column_stack([v["red"], v["green"], v["blue"]]))
     assert np.array_equal(got["normals"], np.column_stack([v["nx"], v["ny"], v["nz"]]))
-    verts, f = br.read_mesh(p)
+    _verts, f = br.read_mesh(p)
     assert np.array_equal(f, faces["vertex_indices"])
 
 

@@ -22,7 +22,9 @@ def test_every_shipped_config_loads():
         cfg = load_config(p)
         assert cfg.name == p.stem
         assert cfg.model.code_dim == 128
-        assert (cfg.loss.cls, cfg.loss.shape, cfg.loss.sim) == (1.0, 20.0, 5.0)
+        # the paper's (λcls, λshape, λsim); the cpu config raises λcls (see its comment)
+        want_cls = 10.0 if p.stem == "cpu" else 1.0
+        assert (cfg.loss.cls, cfg.loss.shape, cfg.loss.sim) == (want_cls, 20.0, 5.0)
 
 
 def test_paper_config_has_the_paper_sizes():

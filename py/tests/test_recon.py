@@ -12,10 +12,9 @@ import shutil
 import sys
 from pathlib import Path
 
+import bridgerecon_rs as br
 import numpy as np
 import pytest
-
-import bridgerecon_rs as br
 
 ROOT = Path(__file__).resolve().parents[2]
 ort = pytest.importorskip("onnxruntime")
@@ -67,10 +66,10 @@ def test_rust_runs_equal_python_onnxruntime(bundle):
         want = dict(zip([o.name for o in sess.get_outputs()], sess.run(None, feeds)))
         got = br.model_run(str(bundle), name, feeds)
         assert set(got) == set(want), name
-        for k in want:
+        for k, w in want.items():
             assert got[k].dtype == np.float32
-            assert got[k].shape == want[k].shape, (name, k)
-            np.testing.assert_allclose(got[k], want[k], rtol=1e-6, atol=1e-6, err_msg=f"{name}.{k}")
+            assert got[k].shape == w.shape, (name, k)
+            np.testing.assert_allclose(got[k], w, rtol=1e-6, atol=1e-6, err_msg=f"{name}.{k}")
 
 
 def test_bundle_checks_name_the_mismatch(bundle, tmp_path):
@@ -137,7 +136,7 @@ def test_reconstruct_failures_write_nothing(bundle, workspace, tmp_path):
         br.reconstruct(str(workspace), str(out), model=str(bundle), obb="magic")
     ws = tmp_path / "ws"
     shutil.copytree(workspace, ws)
-    first = sorted((ws / "images").iterdir())[0]
+    first = min((ws / "images").iterdir())
     first.write_bytes(b"\x89PNG\r\n\x1a\nbroken")
     with pytest.raises(br.FormatError, match=str(first.name)):
         br.reconstruct(str(ws), str(out), model=str(bundle), views=6)

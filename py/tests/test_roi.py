@@ -3,10 +3,9 @@
 import math
 import warnings
 
+import bridgerecon_rs as br
 import numpy as np
 import pytest
-
-import bridgerecon_rs as br
 
 pycolmap = pytest.importorskip("pycolmap")
 
@@ -135,7 +134,7 @@ def test_obb_iou_and_loss():
 def test_classical_estimate_recovers_boxes(obb):
     pts = box_surface(obb, 60_000, 4, noise=0.0005 * min(obb[4], obb[6]))
     e = br.estimate_obb_classical(pts)
-    tx, ty, rz, dx, dy, tz, dz = obb
+    tx, ty, rz, dx, dy, _tz, dz = obb
     if dy > dx:
         rz, dx, dy = rz + math.pi / 2, dy, dx
     assert math.degrees(yaw_diff(e[2], rz)) < 1.0
@@ -184,7 +183,7 @@ CAMERAS = [
 def test_projection_agrees_with_pycolmap(model, params):
     pts = box_surface([0.0, 0.0, 0.2, 60.0, 8.0, 10.0, 6.0], 4000, 5)
     q, t, rot = look_at([10.0, -80.0, 25.0], [0.0, 0.0, 10.0])
-    view = dict(name="v", model=model, width=640, height=480, params=params, qvec=q, tvec=t)
+    view = {"name": "v", "model": model, "width": 640, "height": 480, "params": params, "qvec": q, "tvec": t}
     ours = br.project_points(pts, view)
     cam = pycolmap.Camera(model=model, width=640, height=480, params=params)
     pose = pycolmap.Rigid3d(rot, np.asarray(t))
@@ -216,7 +215,7 @@ def test_splat_mask_matches_twin_and_conserves_mass():
     pts = box_surface(obb, 1500, 6)
     q, t, _ = look_at([0.0, 0.0, 400.0], [0.0, 0.0, 0.0], up=(0.0, 1.0, 0.0))
     model, params = CAMERAS[4]
-    view = dict(name="nadir", model=model, width=640, height=480, params=params, qvec=q, tvec=t)
+    view = {"name": "nadir", "model": model, "width": 640, "height": 480, "params": params, "qvec": q, "tvec": t}
     w, h = 80, 60
     mask = br.splat_mask(pts, view, w, h)
     assert mask.shape == (h, w) and mask.dtype == np.float32 and mask.max() == 1.0
@@ -243,7 +242,7 @@ def test_occupancy_mask_matches_twin_and_many_views():
     pts = box_surface(obb, 1500, 6)
     q, t, _ = look_at([0.0, 0.0, 400.0], [0.0, 0.0, 0.0], up=(0.0, 1.0, 0.0))
     model, params = CAMERAS[4]
-    view = dict(name="nadir", model=model, width=640, height=480, params=params, qvec=q, tvec=t)
+    view = {"name": "nadir", "model": model, "width": 640, "height": 480, "params": params, "qvec": q, "tvec": t}
     q2, t2, _ = look_at([0.0, -80.0, 20.0], [0.0, -200.0, 20.0])
     away = dict(view, name="DJI_0042.JPG", qvec=q2, tvec=t2)
     w, h = 80, 60
@@ -266,8 +265,8 @@ def test_splat_masks_empty_view_is_named():
     model, params = CAMERAS[1]
     q1, t1, _ = look_at([0.0, -80.0, 20.0], [0.0, 0.0, 10.0])
     q2, t2, _ = look_at([0.0, -80.0, 20.0], [0.0, -200.0, 20.0])
-    good = dict(name="good", model=model, width=640, height=480, params=params, qvec=q1, tvec=t1)
-    away = dict(name="DJI_0042.JPG", model=model, width=640, height=480, params=params, qvec=q2, tvec=t2)
+    good = {"name": "good", "model": model, "width": 640, "height": 480, "params": params, "qvec": q1, "tvec": t1}
+    away = {"name": "DJI_0042.JPG", "model": model, "width": 640, "height": 480, "params": params, "qvec": q2, "tvec": t2}
     with pytest.raises(br.InvalidInputError, match="DJI_0042.JPG"):
         br.splat_mask(pts, away, 32, 24)
     with pytest.raises(br.InvalidInputError, match="DJI_0042.JPG"):

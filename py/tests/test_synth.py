@@ -2,14 +2,13 @@
 
 import json
 
+import bridgerecon_rs as br
 import numpy as np
 import pycolmap
 import pytest
 from plyfile import PlyData
 
-import bridgerecon_rs as br
-
-TINY = dict(image_size=(96, 72), views=6, dense_samples=20000, sparse_points=1500, tower_resolution=12)
+TINY = {"image_size": (96, 72), "views": 6, "dense_samples": 20000, "sparse_points": 1500, "tower_resolution": 12}
 
 
 # seed 21 draws an OPENCV camera, seed 20 a SIMPLE_RADIAL one (checked below)
@@ -133,7 +132,7 @@ def _read_shard(path):
 
 
 def test_shards_match_the_in_memory_training_form(tmp_path):
-    opts = dict(size=48, dense_samples=8000, tower_resolution=8)
+    opts = {"size": 48, "dense_samples": 8000, "tower_resolution": 8}
     assert br.synth_generate_shards(str(tmp_path), 3, 9, per_shard=2, **opts) == 2
     shards = sorted(tmp_path.glob("shard_*.brs"))
     assert [p.name for p in shards] == ["shard_000000.brs", "shard_000001.brs"]

@@ -3,10 +3,9 @@
 import json
 import math
 
+import bridgerecon_rs as br
 import numpy as np
 import pytest
-
-import bridgerecon_rs as br
 
 
 def cub(a, b, w=0.02, h=0.03, family=None):
@@ -70,7 +69,9 @@ def ref_expand(node):
                 b2 = b + i * prm["d2"] * _unit(prm["dir2"])
             else:
                 nn = _unit(prm["normal"])
-                mirror = lambda x: x - 2 * (x @ nn - prm["offset"]) * nn  # noqa: E731
+                def mirror(x, nn=nn, off=prm["offset"]):
+                    return x - 2 * (x @ nn - off) * nn
+
                 a2, b2 = (mirror(a), mirror(b)) if i == 1 else (a, b)
             out.append((p, [i] + c, k, a2, b2, z))
     return out
@@ -196,7 +197,7 @@ def test_reflect_twice_is_identity_against_numpy():
 
 
 def test_merge_distances_paper_example():
-    t = lambda d: {"type": "translate1d", "count": 2, "distance": d, "dir": [1, 0, 0]}  # noqa: E731
+    t = lambda d: {"type": "translate1d", "count": 2, "distance": d, "dir": [1, 0, 0]}
     leaf = cub([0, 0, 0], [0.1, 0, 0])
     doc = ["split", ["similar", leaf, t(0.121)], ["similar", leaf, t(0.117)]]
     text, n = br.tree_merge_distances(doc, 0.005)
@@ -235,3 +236,19 @@ def test_flatten_level_order():
     assert {n["family"] for n in shapes} == {"chord", "diagonal", "cable"}
     for n in flat[1:]:
         assert n["index"] in flat[n["parent"]]["children"]
+
+
+def test_clamp_to_box_cuts_runaway_translations():
+    beam = {"type": "cuboid", "a": [-1.0, 0.0, 0.0], "b": [-0.9, 0.0, 0.0], "w": 0.02, "h": 0.02}
+    doc = ["similar", ["shape", beam],
+           {"type": "translate1d", "count": 140, "distance": 0.1, "dir": [1.0, 0.0, 0.0]}]
+    # box 2.0 long, 1.0 wide and high in the local frame (dx/dz = 2): bounds ±(1.05·1 + 0.02)
+    obb = [0.0, 0.0, 0.0, 200.0, 100.0, 0.0, 100.0]
+    out, clamps = br.tree_clamp_to_box(doc, obb)
+    assert clamps == [{"path": "/", "from": 140, "to": 20}]
+    comps = br.tree_assemble(out)
+    assert len(comps) == 20
+    again, none = br.tree_clamp_to_box(out, obb)
+    assert none == [] and json.loads(again) == json.loads(out)
+    with pytest.raises(br.InvalidInputError, match="7 numbers"):
+        br.tree_clamp_to_box(doc, obb[:6])

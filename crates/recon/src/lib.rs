@@ -186,6 +186,8 @@ pub struct Counts {
     pub tree_nodes: usize,
     pub tree_depth: usize,
     pub decoder_calls: usize,
+    /// Translations whose copy count was cut to keep the copies inside the box.
+    pub clamped_translations: usize,
     pub components: usize,
 }
 
@@ -534,11 +536,25 @@ pub fn reconstruct_with_progress(
     counts.tree_nodes = dec.nodes;
     counts.tree_depth = dec.depth;
     counts.decoder_calls = dec.calls;
+    // the bridge lies inside its box: translations decoded with too many copies are
+    // cut back to the copies inside it (tree::frame_bounds: a small margin)
+    let mut root = dec.root;
+    let (lo, hi) = bridgerecon_tree::frame_bounds(&frame);
+    let clamps = bridgerecon_tree::clamp_to_box(&mut root, lo, hi);
+    counts.clamped_translations = clamps.len();
+    for c in clamps.iter().take(10) {
+        warnings.push(format!(
+            "{}: copy count {} cut to {}: the later copies would leave the box",
+            bridgerecon_tree::decode::short_path(&c.path),
+            c.from,
+            c.to
+        ));
+    }
 
     // 7. assemble
     st.start("assemble");
     let comps = assemble(
-        &dec.root,
+        &root,
         &frame,
         &AssembleOptions {
             max_components: opts.max_components,
@@ -546,7 +562,7 @@ pub fn reconstruct_with_progress(
         },
     )?;
     counts.components = comps.len();
-    let mut doc = TreeDoc::new(dec.root);
+    let mut doc = TreeDoc::new(root);
     doc.obb = Some(frame);
     let tree_json = doc.to_json_string();
 

@@ -17,6 +17,7 @@
 //! the root's left child.
 
 mod assemble;
+mod clamp;
 mod compare;
 mod component;
 pub mod decode;
@@ -38,6 +39,7 @@ pub use compare::{
 pub use json::{TreeDoc, FORMAT, VERSION};
 pub use stats::{shape_data_size, TreeStats};
 
+pub use clamp::{clamp_to_box, frame_bounds, Clamp};
 pub use component::Component;
 pub use error::{Result, TreeError};
 pub use frame::LocalFrame;

@@ -6,7 +6,9 @@ model (:class:`TorchHeads`) or a bundle's ONNX files in onnxruntime (:class:`Ort
 :func:`evaluate_samples` compares the decoded trees with the ground truth through
 ``bridgerecon_rs`` (``tree_compare``, ``tree_stats``, ``export_tree`` meshes,
 ``sample_surface`` and ``chamfer``), all in the bridge-local frame, whose height is 1,
-so the Chamfer reported is Chamfer / bridge height.
+so the Chamfer reported is Chamfer / bridge height. Like recon, a decoded tree first
+has the translations whose copies would leave the box cut back
+(``rs.tree_clamp_to_box``).
 """
 
 from __future__ import annotations
@@ -216,6 +218,9 @@ def evaluate_samples(
             if d["root"] is not None:
                 pred = json.dumps(d["root"])
                 try:
+                    # as recon does: translations whose copies leave the box are cut
+                    pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
+                    rec["clamped"] = len(clamps)
                     cmp = rs.tree_compare(pred, c["tree_json"])
                     st = rs.tree_stats(pred)
                     rec.update(
@@ -253,6 +258,9 @@ def evaluate_samples(
         "chamfer_over_height_mean": float(np.mean(ch)) if ch else None,
         "chamfer_over_height_median": float(np.median(ch)) if ch else None,
         "chamfer_over_height_le_0.01_rate": sum(c <= 0.01 for c in ch) / n,
+        "clamped_translations_mean": float(np.mean([r.get("clamped", 0) for r in ok]))
+        if ok
+        else 0.0,
         "chamfer_floor_mean": float(
             np.mean([r["chamfer_floor"] for r in ok if "chamfer_floor" in r])
         )

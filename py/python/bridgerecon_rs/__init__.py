@@ -4,5 +4,5 @@ Every geometric kernel used in training and inference lives here, so a view
 rasterised for training is byte-for-byte the view rasterised at inference.
 """
 
-from ._native import *  # noqa: F401,F403
+from ._native import *
 from ._native import __version__  # noqa: F401

@@ -1,0 +1,307 @@
+//! Keeping a decoded tree inside its box: the bridge lies inside its OBB by the OBB's
+//! definition, so a translation whose later copies would leave the box (a copy count
+//! decoded too large) is cut back to the copies that stay inside.
+
+use crate::node::{norm, Node, Shape, SimilarParams};
+use crate::path;
+
+/// A translation whose count [`clamp_to_box`] lowered.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Clamp {
+    /// The similar node's path.
+    pub path: String,
+    pub from: u32,
+    pub to: u32,
+}
+
+/// An axis-aligned box; `None`-free by construction (built from at least a point).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Bx {
+    lo: [f64; 3],
+    hi: [f64; 3],
+}
+
+impl Bx {
+    fn point(p: [f64; 3]) -> Bx {
+        Bx { lo: p, hi: p }
+    }
+    fn union(self, o: Bx) -> Bx {
+        let mut r = self;
+        for k in 0..3 {
+            r.lo[k] = r.lo[k].min(o.lo[k]);
+            r.hi[k] = r.hi[k].max(o.hi[k]);
+        }
+        r
+    }
+    fn shift(self, v: [f64; 3]) -> Bx {
+        let mut r = self;
+        for ((lo, hi), d) in r.lo.iter_mut().zip(r.hi.iter_mut()).zip(v) {
+            *lo += d;
+            *hi += d;
+        }
+        r
+    }
+    fn inside(&self, lo: &[f64; 3], hi: &[f64; 3]) -> bool {
+        (0..3).all(|k| self.lo[k] >= lo[k] && self.hi[k] <= hi[k])
+    }
+    fn corners(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
+        (0..8).map(move |n| {
+            let mut p = [0.0; 3];
+            for (k, x) in p.iter_mut().enumerate() {
+                *x = if n >> k & 1 == 1 {
+                    self.hi[k]
+                } else {
+                    self.lo[k]
+                };
+            }
+            p
+        })
+    }
+}
+
+/// The boxes of a subtree's first (`a`) and second (`b`) endpoints — what similar
+/// nodes move ([`Shape::endpoints`]).
+#[derive(Debug, Clone, Copy)]
+struct Ends {
+    a: Bx,
+    b: Bx,
+}
+
+impl Ends {
+    fn union(self, o: Ends) -> Ends {
+        Ends {
+            a: self.a.union(o.a),
+            b: self.b.union(o.b),
+        }
+    }
+    fn inside(&self, lo: &[f64; 3], hi: &[f64; 3]) -> bool {
+        self.a.inside(lo, hi) && self.b.inside(lo, hi)
+    }
+}
+
+fn unit(v: [f64; 3]) -> [f64; 3] {
+    let n = norm(v);
+    [v[0] / n, v[1] / n, v[2] / n]
+}
+
+fn scaled(v: [f64; 3], s: f64) -> [f64; 3] {
+    [v[0] * s, v[1] * s, v[2] * s]
+}
+
+/// The bounds the copies of a tree placed by `frame` must stay in (bridge-local
+/// frame): the box's half extents `dx/2dz, dy/2dz, 1/2`, each widened by 5 % plus 2 %
+/// of the height (0.02), so that components touching the box and small decoding
+/// errors pass.
+pub fn frame_bounds(frame: &crate::LocalFrame) -> ([f64; 3], [f64; 3]) {
+    let half = [0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz, 0.5];
+    let hi = half.map(|h| 1.05 * h + 0.02);
+    (hi.map(|h| -h), hi)
+}
+
+/// Lowers the copy count of every translation (translate-1D and -2D, innermost
+/// first) whose copies would leave `[lo, hi]` (bridge-local frame) to the number of
+/// leading copies that stay inside; a translation whose original is already outside
+/// is left alone. Reflections are not changed. Returns what was lowered, in the order
+/// the nodes were visited (children before parents).
+pub fn clamp_to_box(root: &mut Node, lo: [f64; 3], hi: [f64; 3]) -> Vec<Clamp> {
+    let mut out = Vec::new();
+    visit(root, path::ROOT, &lo, &hi, &mut out);
+    out
+}
+
+fn visit(n: &mut Node, at: &str, lo: &[f64; 3], hi: &[f64; 3], out: &mut Vec<Clamp>) -> Ends {
+    match n {
+        Node::Split(l, r) => {
+            let a = visit(l, &path::child(at, "0"), lo, hi, out);
+            let b = visit(r, &path::child(at, "1"), lo, hi, out);
+            a.union(b)
+        }
+        // an irregular shape's endpoints are two of its placed box corners: keep the
+        // whole placed box in both, so every corner is checked
+        Node::Shape(leaf) => match &leaf.shape {
+            Shape::Irregular(g) => {
+                let c = g.corners();
+                let bx = c[1..]
+                    .iter()
+                    .fold(Bx::point(c[0]), |s, p| s.union(Bx::point(*p)));
+                Ends { a: bx, b: bx }
+            }
+            s => {
+                let (a, b) = s.endpoints();
+                Ends {
+                    a: Bx::point(a),
+                    b: Bx::point(b),
+                }
+            }
+        },
+        Node::Similar(c, p) => {
+            let child = visit(c, &path::child(at, "s"), lo, hi, out);
+            let moved = |i: u32, p: &SimilarParams| -> Option<Ends> {
+                let fi = f64::from(i);
+                match *p {
+                    SimilarParams::Translate1D { distance, dir, .. } => {
+                        let v = scaled(unit(dir), fi * distance);
+                        Some(Ends {
+                            a: child.a.shift(v),
+                            b: child.b.shift(v),
+                        })
+                    }
+                    SimilarParams::Translate2D {
+                        d1,
+                        d2,
+                        dir1,
+                        dir2,
+                        sag,
+                        ..
+                    } => {
+                        let q = fi * fi;
+                        let mut va = scaled(unit(dir1), fi * d1);
+                        let mut vb = scaled(unit(dir2), fi * d2);
+                        va[2] += q * sag[0];
+                        vb[2] += q * sag[1];
+                        Some(Ends {
+                            a: child.a.shift(va),
+                            b: child.b.shift(vb),
+                        })
+                    }
+                    SimilarParams::Reflect { .. } => None,
+                }
+            };
+            match *p {
+                SimilarParams::Reflect { offset, normal } => {
+                    let m = crate::assemble::reflection(offset, normal);
+                    let mirror = |b: Bx| {
+                        let mut c = b.corners();
+                        let first = Bx::point(m.apply(c.next().unwrap_or(b.lo)));
+                        c.fold(first, |s, q| s.union(Bx::point(m.apply(q))))
+                    };
+                    child.union(Ends {
+                        a: mirror(child.a),
+                        b: mirror(child.b),
+                    })
+                }
+                SimilarParams::Translate1D { count, .. }
+                | SimilarParams::Translate2D { count, .. } => {
+                    let mut all = child;
+                    let mut keep = count;
+                    if child.inside(lo, hi) {
+                        for i in 1..count {
+                            let e = moved(i, p).unwrap_or(child);
+                            if !e.inside(lo, hi) {
+                                keep = i;
+                                break;
+                            }
+                            all = all.union(e);
+                        }
+                    } else {
+                        for i in 1..count {
+                            all = all.union(moved(i, p).unwrap_or(child));
+                        }
+                    }
+                    if keep < count {
+                        out.push(Clamp {
+                            path: at.to_string(),
+                            from: count,
+                            to: keep,
+                        });
+                        match p {
+                            SimilarParams::Translate1D { count, .. }
+                            | SimilarParams::Translate2D { count, .. } => *count = keep,
+                            SimilarParams::Reflect { .. } => {}
+                        }
+                    }
+                    all
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assemble::{assemble, AssembleOptions};
+    use crate::LocalFrame;
+    use bridgerecon_geom::{Cuboid, Cylinder};
+
+    fn beam(x: f64) -> Node {
+        Node::shape(Cuboid {
+            a: [x, -0.1, 0.0],
+            b: [x + 0.1, -0.1, 0.0],
+            w: 0.02,
+            h: 0.02,
+        })
+    }
+
+    #[test]
+    fn a_runaway_count_is_cut_to_the_copies_inside() {
+        // copies at x = -1.0 + 0.1 i: inside [-1.05, 1.05] while x + 0.1 <= 1.05
+        let mut t = Node::split(
+            Node::similar(
+                beam(-1.0),
+                SimilarParams::Translate1D {
+                    count: 140,
+                    distance: 0.1,
+                    dir: [1.0, 0.0, 0.0],
+                },
+            ),
+            beam(0.0),
+        );
+        let (lo, hi) = ([-1.05, -0.5, -0.5], [1.05, 0.5, 0.5]);
+        let c = clamp_to_box(&mut t, lo, hi);
+        assert_eq!(
+            c,
+            vec![Clamp {
+                path: "/0".into(),
+                from: 140,
+                to: 20
+            }]
+        );
+        let comps = assemble(&t, &LocalFrame::IDENTITY, &AssembleOptions::exact()).expect("ok");
+        assert_eq!(comps.len(), 21);
+        for cm in &comps {
+            let (a, b) = cm.local.endpoints();
+            assert!(
+                a[0] >= lo[0] - 1e-12 && b[0] <= hi[0] + 1e-12,
+                "{a:?} {b:?}"
+            );
+        }
+        // a second pass changes nothing
+        assert!(clamp_to_box(&mut t, lo, hi).is_empty());
+    }
+
+    #[test]
+    fn inner_counts_first_sag_and_reflections() {
+        // a sagging fan under a reflection: the sag lifts copy i by i²·0.01, above
+        // z = 0.5 from i = 8 on (0.01·64 = 0.64 > 0.5); the mirror is inside too
+        let fan = Node::similar(
+            Node::shape(Cylinder {
+                a: [0.1, 0.0, 0.0],
+                b: [0.1, 0.0, -0.2],
+                r: 0.01,
+            }),
+            SimilarParams::Translate2D {
+                count: 30,
+                d1: 0.05,
+                d2: 0.05,
+                dir1: [1.0, 0.0, 0.0],
+                dir2: [1.0, 0.0, 0.0],
+                sag: [0.01, 0.0],
+            },
+        );
+        let mut t = Node::similar(
+            fan,
+            SimilarParams::Reflect {
+                offset: 0.0,
+                normal: [1.0, 0.0, 0.0],
+            },
+        );
+        let c = clamp_to_box(&mut t, [-2.0, -1.0, -0.5], [2.0, 1.0, 0.5]);
+        assert_eq!(c.len(), 1);
+        assert_eq!((c[0].path.as_str(), c[0].from, c[0].to), ("/s", 30, 8));
+        // a tree already inside is untouched
+        let before = t.clone();
+        assert!(clamp_to_box(&mut t, [-2.0, -1.0, -0.5], [2.0, 1.0, 0.5]).is_empty());
+        assert_eq!(t, before);
+    }
+}
