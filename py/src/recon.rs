@@ -65,14 +65,14 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 }
 
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
-/// num_points=None, seed=0) -> dict
+/// num_points=None, seed=0, mask_points=None) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
 /// `obb` is "learned", "classical" or the path of a box JSON file (tx ty rz dx dy
 /// tz dz) to use as given.
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -84,9 +84,11 @@ fn reconstruct<'py>(
     obb: &str,
     num_points: Option<usize>,
     seed: u64,
+    mask_points: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
+    let d = ReconOptions::default();
     let opts = ReconOptions {
         model,
         views,
@@ -94,7 +96,8 @@ fn reconstruct<'py>(
         obb,
         num_points,
         seed,
-        ..ReconOptions::default()
+        mask_points: mask_points.unwrap_or(d.mask_points),
+        ..d
     };
     let report = py
         .detach(|| bridgerecon_recon::reconstruct(&workspace, &out, &opts))

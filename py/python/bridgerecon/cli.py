@@ -92,7 +92,14 @@ def _bundle(a: argparse.Namespace) -> int:
     ck = torch.load(a.checkpoint, weights_only=False)
     cfg = config_from_dict(ck["config"], a.checkpoint)
     model = BridgeNet(cfg.model)
-    model.load_state_dict(ck["model"])
+    state = ck["model"]
+    if a.box_checkpoint:  # the box networks come from there (possibly a newer design)
+        state = {k: v for k, v in state.items() if not k.startswith(("obb_bird.", "obb_front."))}
+        missing, unexpected = model.load_state_dict(state, strict=False)
+        if unexpected or any(not k.startswith(("obb_bird.", "obb_front.")) for k in missing):
+            raise SystemExit(f"{a.checkpoint}: does not fit the model config: {missing} {unexpected}")
+    else:
+        model.load_state_dict(state)
     nets = NETWORK_NAMES[2:]
     metrics = json.loads(Path(a.metrics).read_text()) if a.metrics else {}
     metrics.pop("per_bridge", None)
