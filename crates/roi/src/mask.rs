@@ -272,39 +272,56 @@ fn splat_one(acc: &mut [f64], width: usize, height: usize, q: [f64; 2]) {
     }
 }
 
-/// Bilinear splat of pixel positions (output-pixel coordinates, `NaN` = skip) into a
-/// `height × width` accumulation; returns it and the number of positions splatted.
-pub fn splat_positions(pos: &[[f64; 2]], width: usize, height: usize) -> (Vec<f64>, usize) {
-    let mut acc = vec![0.0f64; width * height];
+/// A per-point rule: adds a position (output-pixel coordinates) into a
+/// `height × width` raster — the bilinear splat ([`splat_one`], weights) or the
+/// occupancy mark ([`occupy_one`]).
+type Put<T> = fn(&mut [T], usize, usize, [f64; 2]);
+
+/// `put` of every finite position (`NaN` = skip) into a zero raster, in input order;
+/// returns it and the number of positions put.
+fn rasterise<T: Copy + Default>(
+    pos: &[[f64; 2]],
+    width: usize,
+    height: usize,
+    put: Put<T>,
+) -> (Vec<T>, usize) {
+    let mut acc = vec![T::default(); width * height];
     let mut n = 0usize;
     for q in pos {
         if q[0].is_finite() && q[1].is_finite() {
             n += 1;
-            splat_one(&mut acc, width, height, *q);
+            put(&mut acc, width, height, *q);
         }
     }
     (acc, n)
 }
 
-/// One view, one thread: project and splat in a single pass (same arithmetic and
-/// order as `project_scaled` + `splat_positions`).
-fn splat_fused(
+/// One view, one thread: project and `put` in a single pass (same arithmetic and
+/// order as `project_scaled` + [`rasterise`]).
+fn rasterise_fused<T: Copy + Default>(
     points: &[[f64; 3]],
     view: &CameraView,
     width: usize,
     height: usize,
-) -> (Vec<f64>, usize) {
+    put: Put<T>,
+) -> (Vec<T>, usize) {
     let sx = width as f64 / view.camera.width as f64;
     let sy = height as f64 / view.camera.height as f64;
-    let mut acc = vec![0.0f64; width * height];
+    let mut acc = vec![T::default(); width * height];
     let mut n = 0usize;
     for p in points {
         if let Some(px) = view.project(p) {
             n += 1;
-            splat_one(&mut acc, width, height, [px[0] * sx, px[1] * sy]);
+            put(&mut acc, width, height, [px[0] * sx, px[1] * sy]);
         }
     }
     (acc, n)
+}
+
+/// Bilinear splat of pixel positions (output-pixel coordinates, `NaN` = skip) into a
+/// `height × width` accumulation; returns it and the number of positions splatted.
+pub fn splat_positions(pos: &[[f64; 2]], width: usize, height: usize) -> (Vec<f64>, usize) {
+    rasterise(pos, width, height, splat_one)
 }
 
 /// The un-normalised splat of `points` ((N, 3) world metres) into `view` at
@@ -323,13 +340,80 @@ pub fn splat_accumulate(
     Ok(splat_positions(&pos, width, height))
 }
 
-fn normalise(acc: &[f64]) -> Vec<f32> {
+fn normalise(acc: Vec<f64>) -> Vec<f32> {
     let max = acc.iter().copied().fold(0.0f64, f64::max);
     if max > 0.0 {
         acc.iter().map(|&a| (a / max) as f32).collect()
     } else {
         vec![0.0; acc.len()]
     }
+}
+
+/// The mask of `points` in one view: `put` of every visible point, then `finish`
+/// (normalisation, or none).
+fn mask_with<T: Copy + Default>(
+    points: &[[f64; 3]],
+    view: &CameraView,
+    width: usize,
+    height: usize,
+    put: Put<T>,
+    finish: fn(Vec<T>) -> Vec<f32>,
+) -> Result<Mask> {
+    check_size(width, height)?;
+    check_points("mask", points)?;
+    let pos = project_scaled(points, view, width, height);
+    let (acc, visible) = rasterise(&pos, width, height, put);
+    if visible == 0 {
+        return Err(empty_view(points, view));
+    }
+    Ok(Mask {
+        name: view.name.clone(),
+        width,
+        height,
+        data: finish(acc),
+        visible,
+    })
+}
+
+/// [`mask_with`] for every view, in parallel, then `policy` for the views that see
+/// nothing.
+fn masks_with<T: Copy + Default + Send>(
+    points: &[[f64; 3]],
+    views: &[CameraView],
+    width: usize,
+    height: usize,
+    policy: EmptyViewPolicy,
+    put: Put<T>,
+    finish: fn(Vec<T>) -> Vec<f32>,
+) -> Result<MaskSet> {
+    check_size(width, height)?;
+    check_points("mask", points)?;
+    // Enough views to keep every thread busy: one view per task, fused; otherwise
+    // project each view's points in parallel. Both give identical masks.
+    let fused = views.len() >= rayon::current_num_threads();
+    let masks: Vec<Mask> = views
+        .par_iter()
+        .map(|v| {
+            let (acc, visible) = if fused {
+                rasterise_fused(points, v, width, height, put)
+            } else {
+                let pos = project_scaled(points, v, width, height);
+                rasterise(&pos, width, height, put)
+            };
+            Mask {
+                name: v.name.clone(),
+                width,
+                height,
+                data: finish(acc),
+                visible,
+            }
+        })
+        .collect();
+    apply_policy(masks, points, views, policy)
+}
+
+fn as_is(occ: Vec<f32>) -> Vec<f32> {
+    occ
 }
 
 /// The normalised mask of `points` ((N, 3) world metres, usually the cropped cloud)
@@ -343,17 +427,7 @@ pub fn splat_mask(
     width: usize,
     height: usize,
 ) -> Result<Mask> {
-    let (acc, visible) = splat_accumulate(points, view, width, height)?;
-    if visible == 0 {
-        return Err(empty_view(points, view));
-    }
-    Ok(Mask {
-        name: view.name.clone(),
-        width,
-        height,
-        data: normalise(&acc),
-        visible,
-    })
+    mask_with(points, view, width, height, splat_one, normalise)
 }
 
 /// Masks of `points` in every view (in parallel), all at `width × height`.
@@ -366,30 +440,7 @@ pub fn splat_masks(
     height: usize,
     policy: EmptyViewPolicy,
 ) -> Result<MaskSet> {
-    check_size(width, height)?;
-    check_points("mask", points)?;
-    // Enough views to keep every thread busy: one view per task, fused; otherwise
-    // project each view's points in parallel. Both give identical masks.
-    let fused = views.len() >= rayon::current_num_threads();
-    let masks: Vec<Mask> = views
-        .par_iter()
-        .map(|v| {
-            let (acc, visible) = if fused {
-                splat_fused(points, v, width, height)
-            } else {
-                let pos = project_scaled(points, v, width, height);
-                splat_positions(&pos, width, height)
-            };
-            Mask {
-                name: v.name.clone(),
-                width,
-                height,
-                data: normalise(&acc),
-                visible,
-            }
-        })
-        .collect();
-    apply_policy(masks, points, views, policy)
+    masks_with(points, views, width, height, policy, splat_one, normalise)
 }
 
 /// Applies `policy` to the views that see none of the points.
@@ -441,36 +492,7 @@ fn occupy_one(occ: &mut [f32], width: usize, height: usize, q: [f64; 2]) {
 /// `height × width` mask (see the module documentation); returns it and the number
 /// of positions marked.
 pub fn occupancy_positions(pos: &[[f64; 2]], width: usize, height: usize) -> (Vec<f32>, usize) {
-    let mut occ = vec![0.0f32; width * height];
-    let mut n = 0usize;
-    for q in pos {
-        if q[0].is_finite() && q[1].is_finite() {
-            n += 1;
-            occupy_one(&mut occ, width, height, *q);
-        }
-    }
-    (occ, n)
-}
-
-/// One view, one thread: project and mark in a single pass (same arithmetic as
-/// `project_scaled` + `occupancy_positions`).
-fn occupancy_fused(
-    points: &[[f64; 3]],
-    view: &CameraView,
-    width: usize,
-    height: usize,
-) -> (Vec<f32>, usize) {
-    let sx = width as f64 / view.camera.width as f64;
-    let sy = height as f64 / view.camera.height as f64;
-    let mut occ = vec![0.0f32; width * height];
-    let mut n = 0usize;
-    for p in points {
-        if let Some(px) = view.project(p) {
-            n += 1;
-            occupy_one(&mut occ, width, height, [px[0] * sx, px[1] * sy]);
-        }
-    }
-    (occ, n)
+    rasterise(pos, width, height, occupy_one)
 }
 
 /// The binary occupancy mask of `points` ((N, 3) world metres, usually the cropped
@@ -486,20 +508,7 @@ pub fn occupancy_mask(
     width: usize,
     height: usize,
 ) -> Result<Mask> {
-    check_size(width, height)?;
-    check_points("mask", points)?;
-    let pos = project_scaled(points, view, width, height);
-    let (data, visible) = occupancy_positions(&pos, width, height);
-    if visible == 0 {
-        return Err(empty_view(points, view));
-    }
-    Ok(Mask {
-        name: view.name.clone(),
-        width,
-        height,
-        data,
-        visible,
-    })
+    mask_with(points, view, width, height, occupy_one, as_is)
 }
 
 /// Occupancy masks ([`occupancy_mask`]) of `points` in every view (in parallel), all
@@ -512,28 +521,7 @@ pub fn occupancy_masks(
     height: usize,
     policy: EmptyViewPolicy,
 ) -> Result<MaskSet> {
-    check_size(width, height)?;
-    check_points("mask", points)?;
-    let fused = views.len() >= rayon::current_num_threads();
-    let masks: Vec<Mask> = views
-        .par_iter()
-        .map(|v| {
-            let (data, visible) = if fused {
-                occupancy_fused(points, v, width, height)
-            } else {
-                let pos = project_scaled(points, v, width, height);
-                occupancy_positions(&pos, width, height)
-            };
-            Mask {
-                name: v.name.clone(),
-                width,
-                height,
-                data,
-                visible,
-            }
-        })
-        .collect();
-    apply_policy(masks, points, views, policy)
+    masks_with(points, views, width, height, policy, occupy_one, as_is)
 }
 
 /// An occupancy mask as bytes: `255` where it is set, `0` elsewhere (the form synth's
