@@ -201,16 +201,14 @@ pub fn move_endpoints(shape: &Shape, da: [f64; 3], db: [f64; 3]) -> Shape {
     }
 }
 
-/// Copy `i` of `shape` under similar node `p` (copy 0 is the shape itself).
-pub fn similar_copy(shape: &Shape, p: &SimilarParams, i: u32) -> Shape {
-    if i == 0 {
-        return shape.clone();
-    }
+/// How copy `i` of a translation moves the first and second endpoints of every shape
+/// (DESIGN.md; translate-2D's `sag` included); `None` for a reflection.
+pub fn translation_moves(p: &SimilarParams, i: u32) -> Option<([f64; 3], [f64; 3])> {
     let fi = f64::from(i);
     match *p {
         SimilarParams::Translate1D { distance, dir, .. } => {
             let d = scale(unit(dir), fi * distance);
-            map_shape(shape, &Affine::translation(d), 1.0)
+            Some((d, d))
         }
         SimilarParams::Translate2D {
             d1,
@@ -221,11 +219,28 @@ pub fn similar_copy(shape: &Shape, p: &SimilarParams, i: u32) -> Shape {
             ..
         } => {
             let q = fi * fi;
-            move_endpoints(
-                shape,
+            Some((
                 add(scale(unit(dir1), fi * d1), [0.0, 0.0, q * sag[0]]),
                 add(scale(unit(dir2), fi * d2), [0.0, 0.0, q * sag[1]]),
-            )
+            ))
+        }
+        SimilarParams::Reflect { .. } => None,
+    }
+}
+
+/// Copy `i` of `shape` under similar node `p` (copy 0 is the shape itself).
+pub fn similar_copy(shape: &Shape, p: &SimilarParams, i: u32) -> Shape {
+    if i == 0 {
+        return shape.clone();
+    }
+    match *p {
+        SimilarParams::Translate1D { .. } => {
+            let (d, _) = translation_moves(p, i).unwrap_or_default();
+            map_shape(shape, &Affine::translation(d), 1.0)
+        }
+        SimilarParams::Translate2D { .. } => {
+            let (da, db) = translation_moves(p, i).unwrap_or_default();
+            move_endpoints(shape, da, db)
         }
         SimilarParams::Reflect { offset, normal } => {
             map_shape(shape, &reflection(offset, normal), 1.0)

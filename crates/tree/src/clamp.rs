@@ -2,7 +2,7 @@
 //! definition, so a translation whose later copies would leave the box (a copy count
 //! decoded too large) is cut back to the copies that stay inside.
 
-use crate::node::{norm, Node, Shape, SimilarParams};
+use crate::node::{Node, Shape, SimilarParams};
 use crate::path;
 
 /// A translation whose count [`clamp_to_box`] lowered.
@@ -79,15 +79,6 @@ impl Ends {
     }
 }
 
-fn unit(v: [f64; 3]) -> [f64; 3] {
-    let n = norm(v);
-    [v[0] / n, v[1] / n, v[2] / n]
-}
-
-fn scaled(v: [f64; 3], s: f64) -> [f64; 3] {
-    [v[0] * s, v[1] * s, v[2] * s]
-}
-
 /// The bounds the copies of a tree placed by `frame` must stay in (bridge-local
 /// frame): the box's half extents `dx/2dz, dy/2dz, 1/2`, each widened by 5 % plus 2 %
 /// of the height (0.02), so that components touching the box and small decoding
@@ -136,40 +127,16 @@ fn visit(n: &mut Node, at: &str, lo: &[f64; 3], hi: &[f64; 3], out: &mut Vec<Cla
         },
         Node::Similar(c, p) => {
             let child = visit(c, &path::child(at, "s"), lo, hi, out);
-            let moved = |i: u32, p: &SimilarParams| -> Option<Ends> {
-                let fi = f64::from(i);
-                match *p {
-                    SimilarParams::Translate1D { distance, dir, .. } => {
-                        let v = scaled(unit(dir), fi * distance);
-                        Some(Ends {
-                            a: child.a.shift(v),
-                            b: child.b.shift(v),
-                        })
-                    }
-                    SimilarParams::Translate2D {
-                        d1,
-                        d2,
-                        dir1,
-                        dir2,
-                        sag,
-                        ..
-                    } => {
-                        let q = fi * fi;
-                        let mut va = scaled(unit(dir1), fi * d1);
-                        let mut vb = scaled(unit(dir2), fi * d2);
-                        va[2] += q * sag[0];
-                        vb[2] += q * sag[1];
-                        Some(Ends {
-                            a: child.a.shift(va),
-                            b: child.b.shift(vb),
-                        })
-                    }
-                    SimilarParams::Reflect { .. } => None,
-                }
+            let params = *p;
+            let moved = |i: u32| {
+                crate::assemble::translation_moves(&params, i).map_or(child, |(va, vb)| Ends {
+                    a: child.a.shift(va),
+                    b: child.b.shift(vb),
+                })
             };
-            match *p {
+            match p {
                 SimilarParams::Reflect { offset, normal } => {
-                    let m = crate::assemble::reflection(offset, normal);
+                    let m = crate::assemble::reflection(*offset, *normal);
                     let mirror = |b: Bx| {
                         let mut c = b.corners();
                         let first = Bx::point(m.apply(c.next().unwrap_or(b.lo)));
@@ -182,33 +149,21 @@ fn visit(n: &mut Node, at: &str, lo: &[f64; 3], hi: &[f64; 3], out: &mut Vec<Cla
                 }
                 SimilarParams::Translate1D { count, .. }
                 | SimilarParams::Translate2D { count, .. } => {
-                    let mut all = child;
-                    let mut keep = count;
-                    if child.inside(lo, hi) {
-                        for i in 1..count {
-                            let e = moved(i, p).unwrap_or(child);
-                            if !e.inside(lo, hi) {
-                                keep = i;
-                                break;
-                            }
-                            all = all.union(e);
+                    // an original already outside is left alone
+                    let check = child.inside(lo, hi);
+                    let (n, mut all) = (*count, child);
+                    for i in 1..n {
+                        let e = moved(i);
+                        if check && !e.inside(lo, hi) {
+                            out.push(Clamp {
+                                path: at.to_string(),
+                                from: n,
+                                to: i,
+                            });
+                            *count = i;
+                            break;
                         }
-                    } else {
-                        for i in 1..count {
-                            all = all.union(moved(i, p).unwrap_or(child));
-                        }
-                    }
-                    if keep < count {
-                        out.push(Clamp {
-                            path: at.to_string(),
-                            from: count,
-                            to: keep,
-                        });
-                        match p {
-                            SimilarParams::Translate1D { count, .. }
-                            | SimilarParams::Translate2D { count, .. } => *count = keep,
-                            SimilarParams::Reflect { .. } => {}
-                        }
+                        all = all.union(e);
                     }
                     all
                 }
