@@ -416,12 +416,7 @@ fn splat_mask<'py>(
     width: Option<usize>,
     height: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let pts = points_arg(points, "points")?;
-    let v = view_arg(view, 0)?;
-    let w = width.unwrap_or(v.camera.width as usize);
-    let h = height.unwrap_or(v.camera.height as usize);
-    let m = py.detach(|| roi::splat_mask(&pts, &v, w, h)).map_err(err)?;
-    Ok(PyArray1::from_vec(py, m.data).reshape([h, w])?.into_any())
+    mask_call(py, points, view, width, height, roi::splat_mask)
 }
 
 /// splat_masks(points, views, width, height, *, on_empty="error") -> (V, H, W) float32
@@ -457,13 +452,25 @@ fn occupancy_mask<'py>(
     width: Option<usize>,
     height: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    mask_call(py, points, view, width, height, roi::occupancy_mask)
+}
+
+type MaskFn = fn(&[[f64; 3]], &roi::CameraView, usize, usize) -> roi::Result<roi::Mask>;
+
+/// One view's mask by `f` at `width × height` (default: the camera's size), (H, W).
+fn mask_call<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    view: &Bound<'py, PyAny>,
+    width: Option<usize>,
+    height: Option<usize>,
+    f: MaskFn,
+) -> PyResult<Bound<'py, PyAny>> {
     let pts = points_arg(points, "points")?;
     let v = view_arg(view, 0)?;
     let w = width.unwrap_or(v.camera.width as usize);
     let h = height.unwrap_or(v.camera.height as usize);
-    let m = py
-        .detach(|| roi::occupancy_mask(&pts, &v, w, h))
-        .map_err(err)?;
+    let m = py.detach(|| f(&pts, &v, w, h)).map_err(err)?;
     Ok(PyArray1::from_vec(py, m.data).reshape([h, w])?.into_any())
 }
 

@@ -31,32 +31,12 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
         .with_context(|| format!("reading {}", a.tree.display()))?;
     let doc = TreeDoc::from_json_str(&text).with_context(|| format!("{}", a.tree.display()))?;
     let frame = match &a.obb {
-        Some(p) => {
-            let v: serde_json::Value = serde_json::from_str(
+        Some(p) => Some(
+            LocalFrame::from_json_str(
                 &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
             )
-            .with_context(|| format!("{}: not JSON", p.display()))?;
-            let get = |k: &str| {
-                v.get(k).and_then(|x| x.as_f64()).with_context(|| {
-                    format!(
-                        "{}: missing number {k:?} (expected tx ty rz dx dy tz dz)",
-                        p.display()
-                    )
-                })
-            };
-            Some(
-                LocalFrame::from_obb7([
-                    get("tx")?,
-                    get("ty")?,
-                    get("rz")?,
-                    get("dx")?,
-                    get("dy")?,
-                    get("tz")?,
-                    get("dz")?,
-                ])
-                .with_context(|| p.display().to_string())?,
-            )
-        }
+            .with_context(|| format!("{}: expected tx ty rz dx dy tz dz", p.display()))?,
+        ),
         None => None,
     };
     let comps = export::world_components(

@@ -72,29 +72,17 @@ impl ObbMode {
     }
 
     /// A given box from a JSON file: an object with `tx ty rz dx dy tz dz` (the
-    /// `labels/obb.json` that synth writes) or an array of those 7 numbers.
+    /// `labels/obb.json` that synth writes) or an array of those 7 numbers
+    /// ([`LocalFrame::from_json_str`]).
     pub fn from_file(path: &Path) -> Result<ObbMode> {
         let bad = |message: String| ReconError::Invalid(format!("{}: {message}", path.display()));
         let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
-        let v: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
-        const KEYS: [&str; 7] = ["tx", "ty", "rz", "dx", "dy", "tz", "dz"];
-        let mut b = [0.0; 7];
-        for (k, x) in b.iter_mut().enumerate() {
-            let item = match &v {
-                serde_json::Value::Array(a) if a.len() == 7 => a.get(k),
-                serde_json::Value::Object(o) => o.get(KEYS[k]),
-                _ => None,
-            };
-            *x = item.and_then(|x| x.as_f64()).ok_or_else(|| {
-                bad(format!(
-                    "expected an object with numbers {KEYS:?} or an array of 7 numbers (missing {:?})",
-                    KEYS[k]
-                ))
-            })?;
-        }
-        bridgerecon_roi::Obb7::from_slice(&b).map_err(|e| bad(e.to_string()))?;
-        Ok(ObbMode::Given(b))
+        let f = LocalFrame::from_json_str(&text).map_err(|e| {
+            bad(format!(
+                "expected an object with numbers tx ty rz dx dy tz dz or an array of 7 numbers: {e}"
+            ))
+        })?;
+        Ok(ObbMode::Given(f.to_obb7()))
     }
 }
 
@@ -201,7 +189,7 @@ pub struct ReconReport {
     pub onnxruntime: PathBuf,
     /// `"dense/fused.ply"`, the `--points` file, or `"sparse"`.
     pub point_source: String,
-    /// `"learned"` or `"classical"`.
+    /// `"learned"`, `"classical"` or `"given"`: the box that was used.
     pub obb_source: String,
     /// `(tx, ty, rz, dx, dy, tz, dz)`, world metres / radians.
     pub obb: [f64; 7],
@@ -347,13 +335,18 @@ pub fn reconstruct_with_progress(
 
     // 3. roi
     st.start("roi");
-    let learned = opts.obb == ObbMode::Learned && bundle.has_box_networks();
-    if opts.obb == ObbMode::Learned && !learned {
-        warnings.push(
-            "the bundle has no box networks (obb_bird, obb_front): using the classical box estimate"
-                .into(),
-        );
-    }
+    // the mode that runs: learned falls back to classical without box networks
+    let mode = match opts.obb {
+        ObbMode::Learned if !bundle.has_box_networks() => {
+            warnings.push(
+                "the bundle has no box networks (obb_bird, obb_front): using the classical box estimate"
+                    .into(),
+            );
+            ObbMode::Classical
+        }
+        m => m,
+    };
+    let learned = mode == ObbMode::Learned;
     let raster = |size: usize| RasterOptions {
         width: size,
         height: size,
@@ -380,14 +373,14 @@ pub fn reconstruct_with_progress(
     };
     let learned_est = LearnedBox { bundle: &bundle };
     let classical = ClassicalEstimator::default();
-    let given = match opts.obb {
-        ObbMode::Given(b) => Some(GivenBox(bridgerecon_roi::Obb7::from_slice(&b)?)),
-        _ => None,
-    };
-    let est: &dyn BoxEstimator = match &given {
-        Some(g) => g,
-        None if learned => &learned_est,
-        None => &classical,
+    let given;
+    let est: &dyn BoxEstimator = match mode {
+        ObbMode::Given(b) => {
+            given = GivenBox(bridgerecon_roi::Obb7::from_slice(&b)?);
+            &given
+        }
+        ObbMode::Learned => &learned_est,
+        ObbMode::Classical => &classical,
     };
     let roi = estimate_roi(&positions, est, &cfg)?;
     drop(positions);
@@ -594,14 +587,7 @@ pub fn reconstruct_with_progress(
         model_name: bundle.manifest.name.clone(),
         onnxruntime: ort_path,
         point_source,
-        obb_source: if learned {
-            "learned"
-        } else if given.is_some() {
-            "given"
-        } else {
-            "classical"
-        }
-        .into(),
+        obb_source: mode.name().into(),
         obb: obb7,
         view_names,
         counts,

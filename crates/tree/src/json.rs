@@ -170,6 +170,29 @@ impl Node {
     }
 }
 
+impl LocalFrame {
+    /// Reads a box from JSON text: the object `{"tx", "ty", "rz", "dx", "dy", "tz",
+    /// "dz"}` (synth's `labels/obb.json`, a tree document's `"obb"`) or an array of
+    /// those 7 numbers.
+    pub fn from_json_str(s: &str) -> Result<LocalFrame> {
+        let v: Value = serde_json::from_str(s).map_err(|e| TreeError::Syntax {
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        })?;
+        match &v {
+            Value::Array(a) if a.len() == 7 => {
+                let mut b = [0.0; 7];
+                for (k, (x, item)) in b.iter_mut().zip(a).enumerate() {
+                    *x = num(item, &format!("$[{k}]"))?;
+                }
+                LocalFrame::from_obb7(b)
+            }
+            _ => obb_from_value(&v, "$"),
+        }
+    }
+}
+
 impl SimilarParams {
     /// Reads similar parameters from JSON text (`{"type": "reflect", ...}`).
     pub fn from_json_str(s: &str) -> Result<SimilarParams> {

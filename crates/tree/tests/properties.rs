@@ -463,3 +463,17 @@ fn translate2d_sag_rises_quadratically_and_round_trips() {
     let e = TreeDoc::from_json_str(&bad).expect_err("short sag");
     assert!(e.to_string().contains("sag"), "{e}");
 }
+
+#[test]
+fn a_box_reads_from_an_object_or_an_array() {
+    let o = r#"{"tx": 1, "ty": 2, "rz": 0.5, "dx": 40, "dy": 8, "tz": 3, "dz": 4}"#;
+    let a = "[1, 2, 0.5, 40, 8, 3, 4]";
+    let fo = LocalFrame::from_json_str(o).expect("object");
+    assert_eq!(fo.to_obb7(), [1.0, 2.0, 0.5, 40.0, 8.0, 3.0, 4.0]);
+    assert_eq!(LocalFrame::from_json_str(a).expect("array"), fo);
+    let e = LocalFrame::from_json_str("[1, 2, 0.5, 40, 8, 3]").expect_err("6 numbers");
+    assert!(e.to_string().contains("expected"), "{e}");
+    let e = LocalFrame::from_json_str(r#"{"tx": 1}"#).expect_err("missing keys");
+    assert!(e.to_string().contains("ty"), "{e}");
+    assert!(LocalFrame::from_json_str("[1, 2, 0.5, 40, 8, 3, 0]").is_err()); // dz = 0
+}
