@@ -19,8 +19,10 @@ reqs=(py/requirements-dev.txt)
 want=$(cat "${reqs[@]}" | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   echo "== installing Python dependencies"
-  .venv/bin/python -m pip install -q --upgrade pip
-  for r in "${reqs[@]}"; do .venv/bin/python -m pip install -q -r "$r"; done
+  .venv/bin/python -m pip install -q --no-cache-dir --upgrade pip
+  # --no-cache-dir: torch and its CUDA wheels are ~3 GB; a second copy in
+  # ~/.cache/pip is disk a fresh machine may not have.
+  for r in "${reqs[@]}"; do .venv/bin/python -m pip install -q --no-cache-dir -r "$r"; done
   echo "$want" > "$stamp"
 fi
 echo "== building bridgerecon-cli (release)"

@@ -9,6 +9,8 @@ slow=()
 for deps in scripts/test-deps-*.sh; do
   [ -e "$deps" ] && bash "$deps"
 done
+# No incremental state for a one-shot build (it is ~1 GB of target/debug).
+export CARGO_INCREMENTAL=${CARGO_INCREMENTAL:-0}
 echo "== cargo test --workspace"
 cargo test --workspace -q
 echo "== pytest"
