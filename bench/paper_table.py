@@ -68,11 +68,14 @@ def main():
     ap.add_argument("--data", default=None, help="existing synth --preset test folder (default: generate under --out)")
     ap.add_argument("--model", default=None)
     ap.add_argument("--out", default="bench/results/table")
+    ap.add_argument("--cli", default=str(CLI), help="the bridgerecon-cli binary (default: target/release)")
+    ap.add_argument("--reconstruct-args", default="", help="extra reconstruct arguments, e.g. \"--no-fit\"")
     a = ap.parse_args()
+    cli = a.cli
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     data = Path(a.data) if a.data else out / "data"
-    subprocess.run([str(CLI), "synth", "--out", str(data), "--count", str(a.count), "--seed", str(a.seed),
+    subprocess.run([cli, "synth", "--out", str(data), "--count", str(a.count), "--seed", str(a.seed),
                     "--preset", a.preset], check=True)
     rows = []
     for i in range(a.count):
@@ -95,7 +98,8 @@ def main():
         if a.model:
             for name, extra in (("bridgerecon", []), ("bridgerecon (true box)", ["--obb", str(labels / "obb.json")])):
                 rec = out / "recon" / f"sample_{i:06d}{'_truebox' if extra else ''}"
-                p = subprocess.run([str(CLI), "reconstruct", str(ws), "--out", str(rec), "--model", a.model, *extra],
+                p = subprocess.run([cli, "reconstruct", str(ws), "--out", str(rec), "--model", a.model, *extra,
+                                    *a.reconstruct_args.split()],
                                    capture_output=True, text=True, check=False)
                 if p.returncode == 0:
                     mv, mf = br.read_mesh(rec / "model.glb")

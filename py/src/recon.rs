@@ -65,14 +65,15 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 }
 
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
-/// num_points=None, seed=0, mask_points=None) -> dict
+/// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
 /// `obb` is "learned", "classical" or the path of a box JSON file (tx ty rz dx dy
-/// tz dz) to use as given.
+/// tz dz) to use as given. `fit=False` keeps the decoder's numbers (no fit of the tree
+/// to the cropped cloud); `fit_evaluations` bounds the fit's cost evaluations.
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -85,6 +86,8 @@ fn reconstruct<'py>(
     num_points: Option<usize>,
     seed: u64,
     mask_points: Option<usize>,
+    fit: bool,
+    fit_evaluations: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -97,6 +100,15 @@ fn reconstruct<'py>(
         num_points,
         seed,
         mask_points: mask_points.unwrap_or(d.mask_points),
+        fit: if fit {
+            let f = bridgerecon_tree::FitOptions::default();
+            Some(bridgerecon_tree::FitOptions {
+                max_evaluations: fit_evaluations.unwrap_or(f.max_evaluations),
+                ..f
+            })
+        } else {
+            None
+        },
         ..d
     };
     let report = py

@@ -35,6 +35,14 @@ pub struct ReconstructArgs {
     /// Seed of the point sampling.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Keep the decoder's numbers: skip the fit of the tree to the cropped cloud (the
+    /// fit keeps the decoded structure and changes positions, sizes, copy counts and
+    /// steps only where that brings the model closer to the points).
+    #[arg(long)]
+    pub no_fit: bool,
+    /// Cost evaluations the fit may make (more: slower, closer).
+    #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().max_evaluations)]
+    pub fit_evaluations: usize,
     /// Print report.json to stdout.
     #[arg(long)]
     pub json: bool,
@@ -59,6 +67,10 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             .parse::<ObbMode>()
             .map_err(|e| anyhow::anyhow!("--obb: {e}"))?,
         seed: a.seed,
+        fit: (!a.no_fit).then(|| bridgerecon_tree::FitOptions {
+            max_evaluations: a.fit_evaluations,
+            ..bridgerecon_tree::FitOptions::default()
+        }),
         ..ReconOptions::default()
     };
     let mut bar = None;
@@ -102,6 +114,12 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         println!("  {:<10} {:>8.3} s", s.stage, s.seconds);
     }
     println!("  total      {:>8.3} s", report.total_seconds);
+    if let Some(f) = &report.fit {
+        println!(
+            "  fit:    cost {:.4} → {:.4} ({} of {} moves kept), components {} → {}",
+            f.cost_before, f.cost_after, f.accepted, f.evaluations, f.components_before, f.components_after
+        );
+    }
     if report.truncated {
         println!("  warning: the decoded tree hit a decoder limit and was truncated");
     }

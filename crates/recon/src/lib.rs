@@ -20,8 +20,11 @@
 //! 5. **encode** — `P` points sampled (seeded) from the crop in the local frame, and
 //!    the `V × 2 × S × S` views, through the encoder → the root code.
 //! 6. **decode** — tree's level-batched decoder ([`bridgerecon_tree::decode`]).
-//! 7. **assemble** — similar expansion, distance merging, local → world.
-//! 8. **export** — `model.glb`, `tree.json` (with the box), `components.csv`,
+//! 7. **fit** — the decoded tree's numbers fitted to the cropped cloud by
+//!    [`bridgerecon_tree::fit_to_points`] (its structure kept, its cost never raised;
+//!    [`ReconOptions::fit`] `None` turns it off).
+//! 8. **assemble** — similar expansion, distance merging, local → world.
+//! 9. **export** — `model.glb`, `tree.json` (with the box), `components.csv`,
 //!    `viewer.html`, `report.json`.
 //!
 //! Everything is written into a temporary folder beside `out_dir` and moved into
@@ -40,7 +43,7 @@ use bridgerecon_roi::{
     Obb2, RasterOptions, RoiConfig,
 };
 use bridgerecon_tree::decode::{decode, DecodeOptions};
-use bridgerecon_tree::{assemble, AssembleOptions, LocalFrame, TreeDoc};
+use bridgerecon_tree::{assemble, AssembleOptions, FitOptions, FitReport, LocalFrame, TreeDoc};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -136,6 +139,9 @@ pub struct ReconOptions {
     pub decode: DecodeOptions,
     /// Refuse trees that expand into more components than this.
     pub max_components: u64,
+    /// Fit the decoded tree's numbers to the cropped cloud ([`bridgerecon_tree::fit_to_points`]);
+    /// `None` keeps the decoder's numbers.
+    pub fit: Option<FitOptions>,
 }
 
 impl Default for ReconOptions {
@@ -150,6 +156,7 @@ impl Default for ReconOptions {
             mask_points: 1_000_000,
             decode: DecodeOptions::default(),
             max_components: 200_000,
+            fit: Some(FitOptions::default()),
         }
     }
 }
@@ -198,6 +205,8 @@ pub struct ReconReport {
     pub counts: Counts,
     /// The tree hit a decoder limit.
     pub truncated: bool,
+    /// What the fit to the cloud did (`null` when it was off).
+    pub fit: Option<FitReport>,
     pub stages: Vec<StageTiming>,
     pub total_seconds: f64,
     pub warnings: Vec<String>,
@@ -227,8 +236,8 @@ pub enum Progress<'a> {
 }
 
 /// The stage names, in order.
-pub const STAGES: [&str; 8] = [
-    "open", "points", "roi", "views", "encode", "decode", "assemble", "export",
+pub const STAGES: [&str; 9] = [
+    "open", "points", "roi", "views", "encode", "decode", "fit", "assemble", "export",
 ];
 
 /// The files a complete run writes into `out_dir`.
@@ -544,7 +553,30 @@ pub fn reconstruct_with_progress(
         ));
     }
 
-    // 7. assemble
+    // 7. fit: the decoder's structure, the cloud's numbers
+    st.start("fit");
+    let fit = match &opts.fit {
+        Some(fo) => {
+            let step = roi.cropped.len().div_ceil(fo.cloud_points.max(1)).max(1);
+            let local: Vec<[f64; 3]> = roi
+                .cropped
+                .iter()
+                .step_by(step)
+                .map(|&p| frame.to_local(p))
+                .collect();
+            let fo = FitOptions {
+                assemble: AssembleOptions {
+                    max_components: opts.max_components,
+                    ..fo.assemble
+                },
+                ..*fo
+            };
+            Some(bridgerecon_tree::fit_to_points(&mut root, &local, &fo)?)
+        }
+        None => None,
+    };
+
+    // 8. assemble
     st.start("assemble");
     let comps = assemble(
         &root,
@@ -559,7 +591,7 @@ pub fn reconstruct_with_progress(
     doc.obb = Some(frame);
     let tree_json = doc.to_json_string();
 
-    // 8. export
+    // 9. export
     st.start("export");
     let tmp = temp_dir_beside(out_dir)?;
     let glb = bridgerecon_export::glb_bytes(&comps, &bridgerecon_export::GlbOptions::default())?;
@@ -592,6 +624,7 @@ pub fn reconstruct_with_progress(
         view_names,
         counts,
         truncated: dec.truncated,
+        fit,
         stages: st.timings.clone(),
         total_seconds: t0.elapsed().as_secs_f64(),
         warnings,

@@ -378,6 +378,36 @@ pub fn assemble(root: &Node, frame: &LocalFrame, opts: &AssembleOptions) -> Resu
         .collect())
 }
 
+/// The expanded shapes of `root` in its own (local) frame, each with its leaf's path,
+/// in [`assemble`]'s order; merging as `opts` says, the same checks. For callers
+/// that assemble many candidate trees (the fit) and need neither the world frame
+/// nor the component records.
+pub(crate) fn expand_local(root: &Node, opts: &AssembleOptions) -> Result<Vec<(std::rc::Rc<str>, Shape)>> {
+    root.validate()?;
+    let n = component_count(root);
+    if n > opts.max_components {
+        return Err(TreeError::invalid(
+            path::ROOT,
+            format!(
+                "the tree expands into {n} components, more than the limit of {}",
+                opts.max_components
+            ),
+        ));
+    }
+    let merged;
+    let tree = if opts.merge_tolerance > 0.0 {
+        let mut t = root.clone();
+        merge_distances(&mut t, opts.merge_tolerance);
+        merged = t;
+        &merged
+    } else {
+        root
+    };
+    let mut protos = Vec::with_capacity(usize::try_from(n).unwrap_or(0));
+    expand(tree, path::ROOT, &mut protos)?;
+    Ok(protos.into_iter().map(|q| (q.path, q.shape)).collect())
+}
+
 /// [`assemble`] for a document: uses its OBB, or the identity frame when it has none.
 pub fn assemble_doc(doc: &crate::TreeDoc, opts: &AssembleOptions) -> Result<Vec<Component>> {
     assemble(&doc.root, &doc.obb.unwrap_or_default(), opts)

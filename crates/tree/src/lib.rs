@@ -22,6 +22,7 @@ mod compare;
 mod component;
 pub mod decode;
 mod error;
+mod fit;
 mod frame;
 mod json;
 mod node;
@@ -42,6 +43,7 @@ pub use stats::{shape_data_size, TreeStats};
 pub use clamp::{clamp_to_box, frame_bounds, Clamp};
 pub use component::Component;
 pub use error::{Result, TreeError};
+pub use fit::{fit_to_points, FitOptions, FitReport};
 pub use frame::LocalFrame;
 pub use node::{
     Affine, ComponentKind, Irregular, Leaf, Node, NodeType, Shape, SimilarParams, SimilarType,

@@ -1,0 +1,887 @@
+//! Fitting a decoded tree to the point cloud it was decoded from.
+//!
+//! The networks give the structure (which nodes, which shapes, how the copies are
+//! made) and a first guess of every number; the cropped cloud tells where the
+//! surfaces are. [`fit_to_points`] keeps the structure — node types, shape kinds,
+//! similar types and directions — and changes the numbers by coordinate descent on
+//! a truncated two-sided Chamfer cost between the assembled model and the cloud:
+//!
+//! `J = mean_m min(d(m, C), τ) + mean_c min(d(c, M), τ)`
+//!
+//! where `M` are points on the lateral surfaces of the assembled components (a
+//! fixed spacing chosen once from the first model, so `J` is a deterministic
+//! function of the tree), `C` the cloud and `τ` the truncation (outliers and
+//! terrain cost at most `τ`). A move is kept only when it lowers `J`, so the fitted
+//! tree never costs more than the decoded one. Every copy of a similar node moves
+//! with its original, so a fit keeps the repetition the tree describes.
+//!
+//! Moves, with steps halved each round: both endpoints of a cuboid or cylinder
+//! together and each endpoint coordinate alone (±step), section sizes (×/÷ factor),
+//! a translation's copy count (±1 keeping the step, ±1 keeping the span), its step
+//! and sag (×/÷ factor), a reflection's plane offset, an irregular shape's position.
+
+use crate::node::{Node, Shape, SimilarParams, MAX_COPIES};
+use crate::assemble::expand_local;
+use crate::{assemble, component_count, AssembleOptions, LocalFrame, Result, TreeError};
+use std::sync::Arc;
+use bridgerecon_geom::{section_frame, PointIndex};
+use rayon::prelude::*;
+
+/// Options of [`fit_to_points`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitOptions {
+    /// The cloud is thinned (evenly, by index) to at most this many points.
+    pub cloud_points: usize,
+    /// Model surface points aimed at for the first model (sets the spacing).
+    pub surface_points: usize,
+    /// Truncation τ of the cost in the first round, local units (1 = the box
+    /// height); it halves each round down to [`FitOptions::truncate`].
+    pub truncate_start: f64,
+    /// The final truncation τ (the cost reported), local units.
+    pub truncate: f64,
+    /// Coordinate-descent rounds (steps halve each round).
+    pub rounds: usize,
+    /// First positional step, local units.
+    pub step: f64,
+    /// Stop after this many cost evaluations.
+    pub max_evaluations: usize,
+    /// Parsimony: every component costs as much as this many cloud points at the
+    /// full truncation (`κ·τ·n / |C|` is added to `J`), so copies are added only
+    /// where they explain points, not to thicken a surface the cloud blurs.
+    pub component_cost: f64,
+    /// Assembly options (merging as at inference); the component limit also bounds
+    /// what a count move may create.
+    pub assemble: AssembleOptions,
+}
+
+impl Default for FitOptions {
+    /// 12k cloud points, 8k surface points, 5 rounds with τ from 0.25 down to 0.03
+    /// and steps from 0.08,
+    /// at most 2500 evaluations, inference assembly with at most 200k components.
+    fn default() -> Self {
+        FitOptions {
+            cloud_points: 12_000,
+            surface_points: 8_000,
+            truncate_start: 0.25,
+            truncate: 0.03,
+            rounds: 5,
+            step: 0.08,
+            max_evaluations: 2500,
+            component_cost: 1.0,
+            assemble: AssembleOptions {
+                max_components: 200_000,
+                ..AssembleOptions::default()
+            },
+        }
+    }
+}
+
+/// What [`fit_to_points`] did.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FitReport {
+    /// `J` of the tree as given and as fitted (local units).
+    pub cost_before: f64,
+    pub cost_after: f64,
+    /// Cost evaluations made, moves kept.
+    pub evaluations: usize,
+    pub accepted: usize,
+    /// Cloud points used, the surface spacing (local units).
+    pub cloud_points: usize,
+    pub spacing: f64,
+    /// Components before and after (count moves change it).
+    pub components_before: usize,
+    pub components_after: usize,
+}
+
+/// One adjustable number of one node (pre-order index).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Param {
+    /// Both endpoints along an axis (a cuboid or cylinder), or an irregular
+    /// shape's position.
+    Shift(usize),
+    /// One endpoint coordinate: `0..3` = a, `3..6` = b.
+    Coord(usize),
+    /// Cuboid width, height; cylinder radius.
+    Width,
+    Height,
+    Radius,
+    /// A translation's copy count keeping the step / keeping the span.
+    Count,
+    CountSpan,
+    /// Translate-1D `distance` (0), translate-2D `d1` (0), `d2` (1).
+    Step(usize),
+    /// Translate-2D sag `[0]`, `[1]`.
+    Sag(usize),
+    /// A reflection's plane offset.
+    Offset,
+}
+
+fn params_of(node: &Node) -> Vec<Param> {
+    match node {
+        Node::Split(..) => Vec::new(),
+        Node::Similar(_, p) => match p {
+            SimilarParams::Translate1D { .. } => vec![Param::Count, Param::CountSpan, Param::Step(0)],
+            SimilarParams::Translate2D { .. } => vec![
+                Param::Count,
+                Param::CountSpan,
+                Param::Step(0),
+                Param::Step(1),
+                Param::Sag(0),
+                Param::Sag(1),
+            ],
+            SimilarParams::Reflect { .. } => vec![Param::Offset],
+        },
+        Node::Shape(l) => {
+            let mut v: Vec<Param> = (0..3).map(Param::Shift).collect();
+            match l.shape {
+                Shape::Cuboid(_) => {
+                    v.extend((0..6).map(Param::Coord));
+                    v.extend([Param::Width, Param::Height]);
+                }
+                Shape::Cylinder(_) => {
+                    v.extend((0..6).map(Param::Coord));
+                    v.push(Param::Radius);
+                }
+                Shape::Irregular(_) => {}
+            }
+            v
+        }
+    }
+}
+
+/// The nodes in pre-order with their paths.
+fn preorder_paths<'a>(n: &'a Node, path: &str, out: &mut Vec<(String, &'a Node)>) {
+    out.push((path.to_string(), n));
+    match n {
+        Node::Split(l, r) => {
+            preorder_paths(l, &crate::path::child(path, "0"), out);
+            preorder_paths(r, &crate::path::child(path, "1"), out);
+        }
+        Node::Similar(c, _) => preorder_paths(c, &crate::path::child(path, "s"), out),
+        Node::Shape(_) => {}
+    }
+}
+
+/// The node with pre-order index `target` (`*seen` counts the nodes passed).
+fn node_mut<'a>(n: &'a mut Node, target: usize, seen: &mut usize) -> Option<&'a mut Node> {
+    if *seen == target {
+        return Some(n);
+    }
+    *seen += 1;
+    match n {
+        Node::Split(l, r) => {
+            if let Some(x) = node_mut(l, target, seen) {
+                return Some(x);
+            }
+            node_mut(r, target, seen)
+        }
+        Node::Similar(c, _) => node_mut(c, target, seen),
+        Node::Shape(_) => None,
+    }
+}
+
+/// Applies move `k` (`0` = up, `1` = down) of `param` at step scale `s` (1, ½, ¼,
+/// ...); `false` when the move does not apply (a count at its limit, a size at its
+/// floor).
+fn apply(node: &mut Node, param: Param, up: bool, s: f64, step: f64) -> bool {
+    let sign = if up { 1.0 } else { -1.0 };
+    let d = sign * step * s;
+    let factor = if up { 1.0 + 0.5 * s } else { 1.0 / (1.0 + 0.5 * s) };
+    let fine = if up { 1.0 + 0.1 * s } else { 1.0 / (1.0 + 0.1 * s) };
+    const MIN_SIZE: f64 = 1e-4;
+    match node {
+        Node::Split(..) => false,
+        Node::Shape(l) => match (&mut l.shape, param) {
+            (Shape::Cuboid(c), Param::Shift(k)) => {
+                c.a[k] += d;
+                c.b[k] += d;
+                true
+            }
+            (Shape::Cylinder(c), Param::Shift(k)) => {
+                c.a[k] += d;
+                c.b[k] += d;
+                true
+            }
+            (Shape::Irregular(g), Param::Shift(k)) => {
+                g.placement.translation[k] += d;
+                true
+            }
+            (Shape::Cuboid(c), Param::Coord(k)) => {
+                if k < 3 {
+                    c.a[k] += d
+                } else {
+                    c.b[k - 3] += d
+                }
+                true
+            }
+            (Shape::Cylinder(c), Param::Coord(k)) => {
+                if k < 3 {
+                    c.a[k] += d
+                } else {
+                    c.b[k - 3] += d
+                }
+                true
+            }
+            (Shape::Cuboid(c), Param::Width) => {
+                c.w = (c.w * factor).max(MIN_SIZE);
+                true
+            }
+            (Shape::Cuboid(c), Param::Height) => {
+                c.h = (c.h * factor).max(MIN_SIZE);
+                true
+            }
+            (Shape::Cylinder(c), Param::Radius) => {
+                c.r = (c.r * factor).max(MIN_SIZE);
+                true
+            }
+            _ => false,
+        },
+        Node::Similar(_, p) => {
+            let count = p.copies();
+            match (p, param) {
+                (SimilarParams::Translate1D { distance, .. }, Param::Step(0)) => {
+                    *distance *= fine;
+                    count > 1
+                }
+                (SimilarParams::Translate2D { d1, .. }, Param::Step(0)) => {
+                    *d1 *= fine;
+                    count > 1
+                }
+                (SimilarParams::Translate2D { d2, .. }, Param::Step(1)) => {
+                    *d2 *= fine;
+                    count > 1
+                }
+                (SimilarParams::Translate2D { sag, .. }, Param::Sag(k)) if k < 2 => {
+                    if sag[k] == 0.0 {
+                        return false;
+                    }
+                    sag[k] *= fine;
+                    count > 2
+                }
+                (SimilarParams::Reflect { offset, .. }, Param::Offset) => {
+                    *offset += 0.5 * d;
+                    true
+                }
+                _ => false,
+            }
+        }
+    }
+}
+
+/// The copy counts tried for a translation of `c` copies: `c ± 1..3` and `c` scaled
+/// by 0.5 ... 2 (in steps of 0.1), within `1..=MAX_COPIES`, without `c`, ascending.
+fn count_candidates(c: u32) -> Vec<u32> {
+    let mut v: Vec<u32> = (1..=3u32)
+        .flat_map(|d| [c.saturating_sub(d), c.saturating_add(d)])
+        .collect();
+    v.extend((5..=20).map(|k| (f64::from(c) * f64::from(k) / 10.0).round() as u32));
+    v.retain(|&n| n >= 1 && n <= MAX_COPIES && n != c);
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+/// Sets a translation's copy count to `n`; with `keep_span` its steps are rescaled
+/// so the last copy stays where it was. `false` for a reflection, or when keeping
+/// the span needs two copies on both sides.
+fn set_count(p: &mut SimilarParams, n: u32, keep_span: bool) -> bool {
+    let (count, steps): (&mut u32, Vec<&mut f64>) = match p {
+        SimilarParams::Translate1D {
+            count, distance, ..
+        } => (count, vec![distance]),
+        SimilarParams::Translate2D { count, d1, d2, .. } => (count, vec![d1, d2]),
+        SimilarParams::Reflect { .. } => return false,
+    };
+    let c = *count;
+    if keep_span {
+        if c < 2 || n < 2 {
+            return false;
+        }
+        let k = f64::from(c - 1) / f64::from(n - 1);
+        for s in steps {
+            *s *= k;
+        }
+    }
+    *count = n;
+    true
+}
+
+/// Points on the lateral surface of a shape at `spacing` (at most `cap`), appended.
+fn surface_points(shape: &Shape, spacing: f64, cap: usize, out: &mut Vec<[f64; 3]>) {
+    let along = |a: [f64; 3], b: [f64; 3]| -> f64 {
+        ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
+    };
+    match shape {
+        Shape::Cuboid(c) => {
+            let Some([u, v, _]) = section_frame(c.a, c.b) else {
+                out.push(c.a);
+                return;
+            };
+            let len = along(c.a, c.b);
+            let per = 2.0 * (c.w + c.h);
+            let (nl, np) = grid_counts(len, per, spacing, 4, cap);
+            for i in 0..nl {
+                let t = (i as f64 + 0.5) / nl as f64;
+                let o = [0, 1, 2].map(|k| c.a[k] + t * (c.b[k] - c.a[k]));
+                for j in 0..np {
+                    // walk the rectangle's perimeter
+                    let s = (j as f64 + 0.5) / np as f64 * per;
+                    let (x, y) = rect_point(s, c.w, c.h);
+                    out.push([0, 1, 2].map(|k| o[k] + x * u[k] + y * v[k]));
+                }
+            }
+        }
+        Shape::Cylinder(c) => {
+            let Some([u, v, _]) = section_frame(c.a, c.b) else {
+                out.push(c.a);
+                return;
+            };
+            let len = along(c.a, c.b);
+            let per = std::f64::consts::TAU * c.r;
+            let (nl, np) = grid_counts(len, per, spacing, 6, cap);
+            for i in 0..nl {
+                let t = (i as f64 + 0.5) / nl as f64;
+                let o = [0, 1, 2].map(|k| c.a[k] + t * (c.b[k] - c.a[k]));
+                for j in 0..np {
+                    let th = std::f64::consts::TAU * j as f64 / np as f64;
+                    let (x, y) = (c.r * th.cos(), c.r * th.sin());
+                    out.push([0, 1, 2].map(|k| o[k] + x * u[k] + y * v[k]));
+                }
+            }
+        }
+        Shape::Irregular(g) => {
+            // centres of occupied cells with an empty (or outside) 6-neighbour
+            let [nx, ny, nz] = g.resolution;
+            let occ = |i: isize, j: isize, k: isize| -> bool {
+                if i < 0 || j < 0 || k < 0 || i >= nx as isize || j >= ny as isize || k >= nz as isize {
+                    return false;
+                }
+                g.occupancy[i as usize + nx * (j as usize + ny * k as usize)] >= 0.5
+            };
+            let e = g.bbox.extent();
+            let mut cells = Vec::new();
+            for k in 0..nz as isize {
+                for j in 0..ny as isize {
+                    for i in 0..nx as isize {
+                        if occ(i, j, k)
+                            && !(occ(i - 1, j, k)
+                                && occ(i + 1, j, k)
+                                && occ(i, j - 1, k)
+                                && occ(i, j + 1, k)
+                                && occ(i, j, k - 1)
+                                && occ(i, j, k + 1))
+                        {
+                            cells.push([i, j, k]);
+                        }
+                    }
+                }
+            }
+            let stride = cells.len().div_ceil(cap.max(1)).max(1);
+            for c in cells.iter().step_by(stride) {
+                let p = [0, 1, 2].map(|a| {
+                    g.bbox.min[a] + (c[a] as f64 + 0.5) * e[a] / g.resolution[a] as f64
+                });
+                out.push(g.placement.apply(p));
+            }
+        }
+    }
+}
+
+/// Samples along an axis of length `len` and around a perimeter `per` at
+/// `spacing`, at least 1 × `min_around`, at most about `cap` in all.
+fn grid_counts(len: f64, per: f64, spacing: f64, min_around: usize, cap: usize) -> (usize, usize) {
+    let nl = ((len / spacing).ceil() as usize).clamp(1, cap.max(1));
+    let np = ((per / spacing).ceil() as usize).clamp(min_around, cap.max(min_around));
+    if nl * np <= cap {
+        return (nl, np);
+    }
+    let k = ((nl * np) as f64 / cap as f64).sqrt();
+    (
+        ((nl as f64 / k) as usize).max(1),
+        ((np as f64 / k) as usize).max(min_around),
+    )
+}
+
+/// The point at arc length `s` on the perimeter of a `w × h` rectangle centred at
+/// the origin, in its `(u, v)` coordinates.
+fn rect_point(s: f64, w: f64, h: f64) -> (f64, f64) {
+    let (hw, hh) = (0.5 * w, 0.5 * h);
+    if s < w {
+        (-hw + s, -hh)
+    } else if s < w + h {
+        (hw, -hh + (s - w))
+    } else if s < 2.0 * w + h {
+        (hw - (s - w - h), hh)
+    } else {
+        (-hw, hh - (s - 2.0 * w - h))
+    }
+}
+
+/// Lateral surface area of a shape (irregular: its box's surface), for the spacing.
+fn area(shape: &Shape) -> f64 {
+    match shape {
+        Shape::Cuboid(c) => c.length() * 2.0 * (c.w + c.h),
+        Shape::Cylinder(c) => c.length() * std::f64::consts::TAU * c.r,
+        Shape::Irregular(g) => {
+            let e = g.bbox.extent();
+            let det = g.placement.determinant().abs().cbrt();
+            2.0 * (e[0] * e[1] + e[1] * e[2] + e[0] * e[2]) * det * det
+        }
+    }
+}
+
+/// Per-component cap on surface points.
+const CAP_PER_COMPONENT: usize = 4000;
+
+/// Whether a leaf path lies in the subtree at `prefix` (tree-path syntax).
+fn under(path: &str, prefix: &str) -> bool {
+    prefix == crate::path::ROOT
+        || path == prefix
+        || (path.len() > prefix.len()
+            && path.starts_with(prefix)
+            && path.as_bytes()[prefix.len()] == b'/')
+}
+
+/// One assembled component of the current model: its leaf path, surface points and
+/// their truncated distances to the cloud, summed.
+struct Part {
+    path: Arc<str>,
+    points: Vec<[f64; 3]>,
+    sum: f64,
+}
+
+/// The cost terms of the model without one subtree's components.
+struct Base {
+    /// Per cloud point: `min(distance to the remaining model, τ)`.
+    d: Vec<f64>,
+    sum_model: f64,
+    n_model: usize,
+}
+
+struct Fitter<'a> {
+    cloud: &'a PointIndex,
+    component_cost: f64,
+    spacing: f64,
+    assemble: AssembleOptions,
+}
+
+fn sum_chunks(v: Vec<f64>) -> f64 {
+    v.iter().sum()
+}
+
+impl Fitter<'_> {
+    /// The parts of `root` under `prefix` (all of them for the root path), or
+    /// `None` when the tree does not assemble or a point is not finite.
+    fn parts(&self, root: &Node, prefix: &str, tau: f64) -> Option<(Vec<Part>, usize)> {
+        let shapes = expand_local(root, &self.assemble).ok()?;
+        let n = shapes.len();
+        let mine: Vec<(Arc<str>, Shape)> = shapes
+            .into_iter()
+            .filter(|(p, _)| under(p, prefix))
+            .map(|(p, s)| (Arc::from(&*p), s))
+            .collect();
+        let parts: Vec<Part> = mine
+            .into_par_iter()
+            .map(|(path, shape)| {
+                let mut points = Vec::new();
+                surface_points(&shape, self.spacing, CAP_PER_COMPONENT, &mut points);
+                let sum = if points.iter().all(|p| p.iter().all(|x| x.is_finite())) {
+                    points.iter().map(|p| self.cloud.nearest(p).1.min(tau)).sum()
+                } else {
+                    f64::NAN
+                };
+                Part { path, points, sum }
+            })
+            .collect();
+        if parts.iter().any(|p| !p.sum.is_finite()) {
+            return None;
+        }
+        Some((parts, n))
+    }
+
+    /// The cost terms of `model` without the parts under `prefix` (`None`: all).
+    fn base(&self, model: &[Part], prefix: Option<&str>, tau: f64) -> Base {
+        let keep = |p: &Part| prefix.is_none_or(|x| !under(&p.path, x));
+        let pts: Vec<[f64; 3]> = model
+            .iter()
+            .filter(|p| keep(p))
+            .flat_map(|p| p.points.iter().copied())
+            .collect();
+        let sum_model = model.iter().filter(|p| keep(p)).map(|p| p.sum).sum();
+        let d = match PointIndex::new(&pts) {
+            Ok(idx) => self
+                .cloud
+                .points()
+                .par_iter()
+                .map(|c| idx.nearest(c).1.min(tau))
+                .collect(),
+            Err(_) => vec![tau; self.cloud.len()],
+        };
+        Base {
+            d,
+            sum_model,
+            n_model: pts.len(),
+        }
+    }
+
+    /// `J` of `base` plus `parts` (the subtree's components of a candidate), with
+    /// the parsimony term of `components` in all.
+    fn cost(&self, base: &Base, parts: &[Part], components: usize, tau: f64) -> f64 {
+        let pts: Vec<[f64; 3]> = parts.iter().flat_map(|p| p.points.iter().copied()).collect();
+        let nm = base.n_model + pts.len();
+        let model_term = if nm == 0 {
+            tau
+        } else {
+            (base.sum_model + parts.iter().map(|p| p.sum).sum::<f64>()) / nm as f64
+        };
+        let cloud_sum = match PointIndex::new(&pts) {
+            Ok(idx) => {
+                // only cloud points within τ of the parts' box can come closer
+                let mut lo = [f64::INFINITY; 3];
+                let mut hi = [f64::NEG_INFINITY; 3];
+                for p in &pts {
+                    for k in 0..3 {
+                        lo[k] = lo[k].min(p[k] - tau);
+                        hi[k] = hi[k].max(p[k] + tau);
+                    }
+                }
+                let cloud = self.cloud.points();
+                sum_chunks(
+                    (0..cloud.len())
+                        .collect::<Vec<_>>()
+                        .par_chunks(512)
+                        .map(|ch| {
+                            ch.iter()
+                                .map(|&i| {
+                                    let (c, d0) = (&cloud[i], base.d[i]);
+                                    if d0 > 0.0 && (0..3).all(|k| c[k] >= lo[k] && c[k] <= hi[k]) {
+                                        d0.min(idx.nearest(c).1)
+                                    } else {
+                                        d0
+                                    }
+                                })
+                                .sum()
+                        })
+                        .collect(),
+                )
+            }
+            Err(_) => base.d.iter().sum(),
+        };
+        let n = self.cloud.len() as f64;
+        model_term + cloud_sum / n + self.component_cost * tau * components as f64 / n
+    }
+}
+
+/// Fits the numbers of `root` (bridge-local frame) to `points` (the same frame) and
+/// returns what changed; see the module docs. Deterministic (the cloud is thinned
+/// by index, sums are taken in a fixed order). The structure is never changed and
+/// the cost never rises: a tree that cannot be improved comes back as it was.
+///
+/// Errors: no points, a non-finite point, or a tree that does not assemble.
+pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) -> Result<FitReport> {
+    if points.is_empty() {
+        return Err(TreeError::invalid(
+            crate::path::ROOT,
+            "fitting needs at least one cloud point",
+        ));
+    }
+    let stride = points.len().div_ceil(opts.cloud_points.max(1)).max(1);
+    let cloud: Vec<[f64; 3]> = points.iter().step_by(stride).copied().collect();
+    let index = PointIndex::new(&cloud)
+        .map_err(|e| TreeError::invalid(crate::path::ROOT, format!("cloud: {e}")))?;
+    let first = assemble(root, &LocalFrame::default(), &opts.assemble)?;
+    let given = root.clone();
+    let total_area: f64 = first
+        .iter()
+        .map(|c| area(&c.local))
+        .filter(|a| a.is_finite())
+        .sum();
+    let spacing = (total_area / opts.surface_points.max(1) as f64)
+        .sqrt()
+        .max(1e-3);
+    // a fit may at most quadruple the model (plus 1000): count moves stay affordable
+    let cap = (4 * first.len() as u64 + 1000).min(opts.assemble.max_components);
+    let fitter = Fitter {
+        cloud: &index,
+        component_cost: opts.component_cost,
+        spacing,
+        assemble: AssembleOptions {
+            max_components: cap,
+            ..opts.assemble
+        },
+    };
+    let no_assembly =
+        || TreeError::invalid(crate::path::ROOT, "the tree does not assemble for fitting");
+    let full = |root: &Node, tau: f64| -> Option<(Vec<Part>, f64)> {
+        let (parts, n) = fitter.parts(root, crate::path::ROOT, tau)?;
+        let c = fitter.cost(&fitter.base(&[], None, tau), &parts, n, tau);
+        Some((parts, c))
+    };
+    let (_, cost0) = full(root, opts.truncate).ok_or_else(no_assembly)?;
+    let n0 = first.len();
+    let mut report = FitReport {
+        cost_before: cost0,
+        cost_after: cost0,
+        evaluations: 1,
+        accepted: 0,
+        cloud_points: cloud.len(),
+        spacing,
+        components_before: n0,
+        components_after: n0,
+    };
+    let handles: Vec<(usize, String, Param)> = {
+        let mut nodes = Vec::new();
+        preorder_paths(root, crate::path::ROOT, &mut nodes);
+        nodes
+            .into_iter()
+            .enumerate()
+            .flat_map(|(i, (path, n))| {
+                params_of(n)
+                    .into_iter()
+                    .map(move |p| (i, path.clone(), p))
+            })
+            .collect()
+    };
+    let tau_of =
+        |round: usize| (opts.truncate_start * 0.5f64.powi(round as i32)).max(opts.truncate);
+    'rounds: for round in 0..opts.rounds {
+        let s = 0.5f64.powi(round as i32);
+        let tau = tau_of(round);
+        let (mut model, _) = full(root, tau).ok_or_else(no_assembly)?;
+        report.evaluations += 1;
+        let mut current: Option<(usize, Base, f64)> = None;
+        for (node, prefix, param) in &handles {
+            let (node, param) = (*node, *param);
+            if current.as_ref().is_none_or(|c| c.0 != node) {
+                let base = fitter.base(&model, Some(prefix), tau);
+                let own: Vec<&Part> = model.iter().filter(|p| under(&p.path, prefix)).collect();
+                let own: Vec<Part> = own
+                    .into_iter()
+                    .map(|p| Part {
+                        path: p.path.clone(),
+                        points: p.points.clone(),
+                        sum: p.sum,
+                    })
+                    .collect();
+                let best = fitter.cost(&base, &own, model.len(), tau);
+                current = Some((node, base, best));
+            }
+            let Some((_, base, best)) = current.as_mut() else {
+                continue;
+            };
+            // one candidate: evaluated incrementally against `base`
+            let try_cand = |cand: Node,
+                            report: &mut FitReport,
+                            best: f64|
+             -> Option<(Node, Vec<Part>, usize, f64)> {
+                report.evaluations += 1;
+                let (parts, n) = fitter.parts(&cand, prefix, tau)?;
+                let c = fitter.cost(base, &parts, n, tau);
+                (c < best - 1e-12).then_some((cand, parts, n, c))
+            };
+            let accept = |(cand, parts, n, c): (Node, Vec<Part>, usize, f64),
+                              root: &mut Node,
+                              model: &mut Vec<Part>,
+                              report: &mut FitReport,
+                              best: &mut f64| {
+                *root = cand;
+                model.retain(|p| !under(&p.path, prefix));
+                model.extend(parts);
+                report.accepted += 1;
+                report.components_after = n;
+                *best = c;
+            };
+            if matches!(param, Param::Count | Param::CountSpan) {
+                // a copy count is searched over a range at once: one more or one
+                // fewer copy rarely helps when every copy sits between two posts
+                let mut seen = 0;
+                let Some(Node::Similar(_, p)) = node_mut(root, node, &mut seen) else {
+                    continue;
+                };
+                for n in count_candidates(p.copies()) {
+                    if report.evaluations >= opts.max_evaluations {
+                        break 'rounds;
+                    }
+                    let mut cand = root.clone();
+                    let mut seen = 0;
+                    let Some(Node::Similar(_, p)) = node_mut(&mut cand, node, &mut seen) else {
+                        break;
+                    };
+                    if !set_count(p, n, param == Param::CountSpan) {
+                        continue;
+                    }
+                    if let Some(hit) = try_cand(cand, &mut report, *best) {
+                        accept(hit, root, &mut model, &mut report, best);
+                    }
+                }
+                continue;
+            }
+            // try both directions; keep going in the better one while it helps
+            for up in [true, false] {
+                let mut steps = 0;
+                loop {
+                    if report.evaluations >= opts.max_evaluations {
+                        break 'rounds;
+                    }
+                    let mut cand = root.clone();
+                    let mut seen = 0;
+                    let Some(n) = node_mut(&mut cand, node, &mut seen) else {
+                        break;
+                    };
+                    if !apply(n, param, up, s, opts.step) {
+                        break;
+                    }
+                    match try_cand(cand, &mut report, *best) {
+                        Some(hit) => {
+                            accept(hit, root, &mut model, &mut report, best);
+                            steps += 1;
+                            if steps >= 8 {
+                                break;
+                            }
+                        }
+                        None => break,
+                    }
+                }
+                if steps > 0 {
+                    break;
+                }
+            }
+        }
+    }
+    let (_, after) = full(root, opts.truncate).ok_or_else(no_assembly)?;
+    report.evaluations += 1;
+    report.cost_after = after;
+    if report.cost_after > report.cost_before {
+        // a coarse round's gain that the final τ does not see: keep the given tree
+        *root = given;
+        report.cost_after = report.cost_before;
+        report.components_after = report.components_before;
+    } else {
+        report.components_after = component_count(root) as usize;
+    }
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::node::Leaf;
+    use bridgerecon_geom::{Cuboid, Cylinder};
+
+    fn cuboid(a: [f64; 3], b: [f64; 3], w: f64, h: f64) -> Node {
+        Node::Shape(Leaf::from(Shape::Cuboid(Cuboid { a, b, w, h })))
+    }
+
+    /// A deck slab and a row of 9 posts; the truth's own surface points as the cloud.
+    fn truth() -> Node {
+        let deck = cuboid([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], 0.6, 0.05);
+        let post = Node::Shape(Leaf::from(Shape::Cylinder(Cylinder {
+            a: [-2.0, 0.25, 0.025],
+            b: [-2.0, 0.25, 0.4],
+            r: 0.02,
+        })));
+        let row = Node::similar(
+            post,
+            SimilarParams::Translate1D {
+                count: 9,
+                distance: 0.5,
+                dir: [1.0, 0.0, 0.0],
+            },
+        );
+        Node::split(deck, row)
+    }
+
+    fn cloud_of(root: &Node) -> Vec<[f64; 3]> {
+        let comps = assemble(root, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
+        let mut pts = Vec::new();
+        for c in &comps {
+            surface_points(&c.local, 0.01, 100_000, &mut pts);
+        }
+        pts
+    }
+
+    fn posts(root: &Node) -> (u32, f64, f64, f64) {
+        let Node::Split(deck, row) = root else { panic!() };
+        let Node::Shape(Leaf { shape: Shape::Cuboid(d), .. }) = &**deck else { panic!() };
+        let Node::Similar(post, SimilarParams::Translate1D { count, distance, .. }) = &**row else {
+            panic!()
+        };
+        let Node::Shape(Leaf { shape: Shape::Cylinder(c), .. }) = &**post else { panic!() };
+        (*count, *distance, c.r, d.w)
+    }
+
+    /// A wrong count (7 posts over the same span), a fat post and a narrow deck are
+    /// fitted back to the truth: the count exactly, sizes within a step.
+    #[test]
+    fn fit_recovers_count_span_and_sizes() {
+        let t = truth();
+        let cloud = cloud_of(&t);
+        let mut guess = t.clone();
+        if let Node::Split(deck, row) = &mut guess {
+            if let Node::Shape(Leaf { shape: Shape::Cuboid(d), .. }) = &mut **deck {
+                d.w = 0.35;
+            }
+            if let Node::Similar(post, SimilarParams::Translate1D { count, distance, .. }) = &mut **row {
+                *count = 7;
+                *distance = 4.0 / 6.0;
+                if let Node::Shape(Leaf { shape: Shape::Cylinder(c), .. }) = &mut **post {
+                    c.r = 0.06;
+                    c.a[1] += 0.03;
+                    c.b[1] += 0.03;
+                }
+            }
+        }
+        let opts = FitOptions {
+            max_evaluations: 3000,
+            ..FitOptions::default()
+        };
+        let r = fit_to_points(&mut guess, &cloud, &opts).unwrap();
+        let floor = fit_to_points(
+            &mut t.clone(),
+            &cloud,
+            &FitOptions {
+                max_evaluations: 1,
+                ..opts
+            },
+        )
+        .unwrap()
+        .cost_before;
+        let (count, distance, radius, w) = posts(&guess);
+        eprintln!("{r:?} truth {floor} fitted {:?}", posts(&guess));
+        assert!(r.cost_after < 1.3 * floor, "{r:?}, truth {floor}");
+        assert_eq!(count, 9, "{r:?}");
+        assert!((distance - 0.5).abs() < 0.01, "{distance}");
+        assert!((radius - 0.02).abs() < 0.01, "{radius}");
+        assert!((w - 0.6).abs() < 0.06, "{w}");
+        assert_eq!(r.components_after, 10);
+        // deterministic
+        let mut again = t.clone();
+        if let Node::Split(_, row) = &mut again {
+            if let Node::Similar(_, SimilarParams::Translate1D { count, .. }) = &mut **row {
+                *count = 7;
+            }
+        }
+        let mut again2 = again.clone();
+        let r1 = fit_to_points(&mut again, &cloud, &opts).unwrap();
+        let r2 = fit_to_points(&mut again2, &cloud, &opts).unwrap();
+        assert_eq!(r1, r2);
+        assert_eq!(again, again2);
+    }
+
+    /// The truth itself is (almost) a fixed point, and the cost never rises.
+    #[test]
+    fn fit_keeps_a_correct_tree_and_never_raises_the_cost() {
+        let t = truth();
+        let cloud = cloud_of(&t);
+        let mut same = t.clone();
+        let r = fit_to_points(&mut same, &cloud, &FitOptions::default()).unwrap();
+        assert!(r.cost_after <= r.cost_before);
+        assert_eq!(posts(&same).0, 9);
+        // a cloud unrelated to the tree: still never worse
+        let far: Vec<[f64; 3]> = (0..500).map(|i| [i as f64 * 0.01, 3.0, 1.0]).collect();
+        let mut g = t.clone();
+        let r = fit_to_points(&mut g, &far, &FitOptions { max_evaluations: 200, ..FitOptions::default() }).unwrap();
+        assert!(r.cost_after <= r.cost_before);
+        assert!(fit_to_points(&mut g, &[], &FitOptions::default()).is_err());
+    }
+}
