@@ -68,6 +68,8 @@ def main():
     ap.add_argument("--data", default=None, help="existing synth --preset test folder (default: generate under --out)")
     ap.add_argument("--model", default=None)
     ap.add_argument("--out", default="bench/results/table")
+    ap.add_argument("--reuse", default=None, help="an earlier TABLE.json of the same --data: its dense, Poisson and "
+                    "ground-truth rows are taken as they are (they do not depend on the model)")
     ap.add_argument("--cli", default=str(CLI), help="the bridgerecon-cli binary (default: target/release)")
     ap.add_argument("--reconstruct-args", default="", help="extra reconstruct arguments, e.g. \"--no-fit\"")
     a = ap.parse_args()
@@ -78,6 +80,7 @@ def main():
     subprocess.run([cli, "synth", "--out", str(data), "--count", str(a.count), "--seed", str(a.seed),
                     "--preset", a.preset], check=True)
     rows = []
+    reused = json.loads(Path(a.reuse).read_text()) if a.reuse else []
     for i in range(a.count):
         ws = data / f"sample_{i:06d}"
         labels = ws / "labels"
@@ -88,13 +91,19 @@ def main():
         gst = br.tree_stats(tree)
         dense = br.obb_crop(br.read_points(ws / "dense" / "fused.ply")["positions"], box)
         gv, gf = br.read_mesh(labels / "gt_mesh.ply")
-        bridge = [row("dense point cloud", dense, gt, obb["dz"], None, 3 * len(dense))]
-        try:
-            v, f = poisson(dense)
-            bridge.append(row("Poisson (Open3D)", mesh_samples(v, f, i), gt, obb["dz"], None, 3 * len(v) + 3 * len(f)))
-        except ImportError:
-            bridge.append({"method": "Poisson (Open3D)", "error": "open3d is not installed (pip install open3d)"})
-        bridge.append(row("ground truth", mesh_samples(gv, gf, i), gt, obb["dz"], gst["components"], gst["data_size"]))
+        old = [dict(r) for r in reused if r["bridge"] == i and not r["method"].startswith("bridgerecon")]
+        if len(old) == 3:
+            bridge = old
+        else:
+            bridge = [row("dense point cloud", dense, gt, obb["dz"], None, 3 * len(dense))]
+            try:
+                v, f = poisson(dense)
+                bridge.append(row("Poisson (Open3D)", mesh_samples(v, f, i), gt, obb["dz"], None,
+                                  3 * len(v) + 3 * len(f)))
+            except ImportError:
+                bridge.append({"method": "Poisson (Open3D)", "error": "open3d is not installed (pip install open3d)"})
+            bridge.append(row("ground truth", mesh_samples(gv, gf, i), gt, obb["dz"], gst["components"],
+                              gst["data_size"]))
         if a.model:
             for name, extra in (("bridgerecon", []), ("bridgerecon (true box)", ["--obb", str(labels / "obb.json")])):
                 rec = out / "recon" / f"sample_{i:06d}{'_truebox' if extra else ''}"

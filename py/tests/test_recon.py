@@ -100,7 +100,7 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
     assert rep["counts"]["sampled_points"] == 128
     assert rep["obb_source"] == "classical"
     assert [s["stage"] for s in rep["stages"]] == [
-        "open", "points", "roi", "views", "encode", "decode", "assemble", "export"]
+        "open", "points", "roi", "views", "encode", "decode", "fit", "assemble", "export"]
     on_disk = json.loads((out / "report.json").read_text())
     assert on_disk["counts"] == rep["counts"]
     tree = json.loads((out / "tree.json").read_text())
@@ -126,6 +126,44 @@ def test_reconstruct_with_a_given_box(bundle, workspace, tmp_path):
     with pytest.raises(br.InvalidInputError, match=r"box\.json: expected an object"):
         br.reconstruct(str(workspace), str(tmp_path / "c"), model=str(bundle), obb=str(arr))
     assert not (tmp_path / "c").exists()
+
+
+def _chamfer_to_cloud(glb, cloud, seed=0):
+    """Symmetric mean nearest distance between the model's surface (trimesh's reader
+    and sampler) and the cloud, by scipy's KD-tree: a reference the fit does not use."""
+    import trimesh
+    from scipy.spatial import cKDTree
+    mesh = trimesh.load(glb, force="mesh")
+    samples, _ = trimesh.sample.sample_surface(mesh, 20000, seed=seed)
+    # glTF is y up: the root node turned (x, y, z) into (x, z, -y)
+    samples = np.stack([samples[:, 0], -samples[:, 2], samples[:, 1]], axis=1)
+    a = cKDTree(cloud).query(samples)[0].mean()
+    b = cKDTree(samples).query(cloud)[0].mean()
+    return a + b
+
+
+def test_fit_brings_the_model_closer_to_the_cloud(bundle, workspace, tmp_path):
+    # the tiny bundle's random weights decode a poor tree; fitting it to the cropped
+    # cloud must bring the written model closer to that cloud (trimesh + scipy)
+    from plyfile import PlyData
+    box = str(workspace / "labels" / "obb.json")
+    gt = json.loads((workspace / "labels" / "obb.json").read_text())
+    v = PlyData.read(str(workspace / "dense" / "fused.ply"))["vertex"]
+    pts = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(float)
+    cloud = br.obb_crop(pts, [gt[k] for k in ("tx", "ty", "rz", "dx", "dy", "tz", "dz")])
+    raw = br.reconstruct(str(workspace), str(tmp_path / "raw"), model=str(bundle), obb=box, fit=False)
+    fit = br.reconstruct(str(workspace), str(tmp_path / "fit"), model=str(bundle), obb=box)
+    assert raw["fit"] is None
+    f = fit["fit"]
+    assert f["cost_after"] < f["cost_before"] and f["accepted"] > 0, f
+    assert fit["counts"]["components"] == f["components_after"]
+    before = _chamfer_to_cloud(tmp_path / "raw" / "model.glb", cloud)
+    after = _chamfer_to_cloud(tmp_path / "fit" / "model.glb", cloud)
+    assert after < 0.8 * before, (before, after)
+    # the structure is the decoder's: same node count, same depth
+    assert fit["counts"]["tree_nodes"] == raw["counts"]["tree_nodes"]
+    assert br.tree_stats((tmp_path / "fit" / "tree.json").read_text())["nodes"] == \
+        br.tree_stats((tmp_path / "raw" / "tree.json").read_text())["nodes"]
 
 
 def test_reconstruct_failures_write_nothing(bundle, workspace, tmp_path):

@@ -117,7 +117,12 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
     if let Some(f) = &report.fit {
         println!(
             "  fit:    cost {:.4} → {:.4} ({} of {} moves kept), components {} → {}",
-            f.cost_before, f.cost_after, f.accepted, f.evaluations, f.components_before, f.components_after
+            f.cost_before,
+            f.cost_after,
+            f.accepted,
+            f.evaluations,
+            f.components_before,
+            f.components_after
         );
     }
     if report.truncated {

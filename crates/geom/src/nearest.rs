@@ -78,7 +78,9 @@ mod tests {
     fn nearest_matches_brute_force() {
         let mut s = 12345u64;
         let mut r = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64) / ((1u64 << 53) as f64)
         };
         let mut pts: Vec<[f64; 3]> = (0..500).map(|_| [r(), r(), r() * 0.1]).collect();
@@ -90,7 +92,9 @@ mod tests {
             let (_, d) = idx.nearest(&q);
             let best = pts
                 .iter()
-                .map(|p| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
+                .map(|p| {
+                    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+                })
                 .fold(f64::INFINITY, f64::min);
             assert!((d - best).abs() < 1e-12, "{d} vs {best}");
         }

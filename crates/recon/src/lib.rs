@@ -569,6 +569,7 @@ pub fn reconstruct_with_progress(
                     max_components: opts.max_components,
                     ..fo.assemble
                 },
+                bounds: fo.bounds.or(Some((lo, hi))),
                 ..*fo
             };
             Some(bridgerecon_tree::fit_to_points(&mut root, &local, &fo)?)

@@ -111,6 +111,11 @@ fn reconstructs_a_tiny_synthetic_workspace() {
                 .expect("report json");
         assert_eq!(rep["counts"]["components"], r.counts.components);
         assert_eq!(rep["obb"].as_array().expect("obb").len(), 7);
+        // the fit to the cloud ran, never raised its cost, and the report says so
+        let f = r.fit.as_ref().expect("the fit is on by default");
+        assert!(f.cost_after <= f.cost_before, "{f:?}");
+        assert_eq!(f.components_after, r.counts.components);
+        assert_eq!(rep["fit"]["evaluations"], f.evaluations);
     }
     // same inputs, same tree
     let out2 = parent.path().join("out2");
@@ -119,6 +124,18 @@ fn reconstructs_a_tiny_synthetic_workspace() {
         std::fs::read(out.join("tree.json")).expect("a"),
         std::fs::read(out2.join("tree.json")).expect("b")
     );
+    // without the fit: no fit report, the stage still timed (it did nothing)
+    let r = reconstruct(
+        sample_ws(),
+        &parent.path().join("out3"),
+        &ReconOptions {
+            fit: None,
+            ..opts()
+        },
+    )
+    .expect("no fit");
+    assert!(r.fit.is_none());
+    assert!(r.stages.iter().any(|s| s.stage == "fit"));
 }
 
 #[test]

@@ -382,7 +382,10 @@ pub fn assemble(root: &Node, frame: &LocalFrame, opts: &AssembleOptions) -> Resu
 /// in [`assemble`]'s order; merging as `opts` says, the same checks. For callers
 /// that assemble many candidate trees (the fit) and need neither the world frame
 /// nor the component records.
-pub(crate) fn expand_local(root: &Node, opts: &AssembleOptions) -> Result<Vec<(std::rc::Rc<str>, Shape)>> {
+pub(crate) fn expand_local(
+    root: &Node,
+    opts: &AssembleOptions,
+) -> Result<Vec<(std::rc::Rc<str>, Shape)>> {
     root.validate()?;
     let n = component_count(root);
     if n > opts.max_components {

@@ -20,12 +20,12 @@
 //! a translation's copy count (±1 keeping the step, ±1 keeping the span), its step
 //! and sag (×/÷ factor), a reflection's plane offset, an irregular shape's position.
 
-use crate::node::{Node, Shape, SimilarParams, MAX_COPIES};
 use crate::assemble::expand_local;
+use crate::node::{Node, Shape, SimilarParams, MAX_COPIES};
 use crate::{assemble, component_count, AssembleOptions, LocalFrame, Result, TreeError};
-use std::sync::Arc;
 use bridgerecon_geom::{section_frame, PointIndex};
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// Options of [`fit_to_points`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,16 +52,21 @@ pub struct FitOptions {
     /// Assembly options (merging as at inference); the component limit also bounds
     /// what a count move may create.
     pub assemble: AssembleOptions,
+    /// The box the bridge lies in (bridge-local, e.g. [`crate::frame_bounds`]): the
+    /// endpoints of every cuboid and cylinder leaf are first clamped into it (a
+    /// member decoded reaching far outside the box is cut back to it; the cost
+    /// alone moves it only a step at a time).
+    pub bounds: Option<([f64; 3], [f64; 3])>,
 }
 
 impl Default for FitOptions {
-    /// 12k cloud points, 8k surface points, 5 rounds with τ from 0.25 down to 0.03
+    /// 12k cloud points, 10k surface points, 5 rounds with τ from 0.25 down to 0.03
     /// and steps from 0.08,
     /// at most 2500 evaluations, inference assembly with at most 200k components.
     fn default() -> Self {
         FitOptions {
             cloud_points: 12_000,
-            surface_points: 8_000,
+            surface_points: 10_000,
             truncate_start: 0.25,
             truncate: 0.03,
             rounds: 5,
@@ -72,6 +77,34 @@ impl Default for FitOptions {
                 max_components: 200_000,
                 ..AssembleOptions::default()
             },
+            bounds: None,
+        }
+    }
+}
+
+/// Clamps the endpoints of every cuboid and cylinder leaf into `[lo, hi]`; returns
+/// how many leaves changed.
+fn clamp_leaves(n: &mut Node, lo: &[f64; 3], hi: &[f64; 3]) -> usize {
+    match n {
+        Node::Split(l, r) => clamp_leaves(l, lo, hi) + clamp_leaves(r, lo, hi),
+        Node::Similar(c, _) => clamp_leaves(c, lo, hi),
+        Node::Shape(l) => {
+            let ends = match &mut l.shape {
+                Shape::Cuboid(c) => [&mut c.a, &mut c.b],
+                Shape::Cylinder(c) => [&mut c.a, &mut c.b],
+                Shape::Irregular(_) => return 0,
+            };
+            let [a, b] = ends;
+            let ca = [0, 1, 2].map(|k| a[k].clamp(lo[k], hi[k]));
+            let cb = [0, 1, 2].map(|k| b[k].clamp(lo[k], hi[k]));
+            let len = crate::node::norm([cb[0] - ca[0], cb[1] - ca[1], cb[2] - ca[2]]);
+            // a member wholly outside would clamp to a point: left for the cost
+            if (ca == *a && cb == *b) || len < 1e-6 {
+                return 0;
+            }
+            *a = ca;
+            *b = cb;
+            1
         }
     }
 }
@@ -88,6 +121,8 @@ pub struct FitReport {
     /// Cloud points used, the surface spacing (local units).
     pub cloud_points: usize,
     pub spacing: f64,
+    /// Surface points of the fitted model.
+    pub surface_points: usize,
     /// Components before and after (count moves change it).
     pub components_before: usize,
     pub components_after: usize,
@@ -101,6 +136,8 @@ enum Param {
     Shift(usize),
     /// One endpoint coordinate: `0..3` = a, `3..6` = b.
     Coord(usize),
+    /// An irregular shape's size along a local axis, about its placed box centre.
+    Scale(usize),
     /// Cuboid width, height; cylinder radius.
     Width,
     Height,
@@ -114,13 +151,20 @@ enum Param {
     Sag(usize),
     /// A reflection's plane offset.
     Offset,
+    /// A translation's direction (translate-2D: `dir1`, then `dir2` at `3..6`),
+    /// one component, by the step in radians (about).
+    Dir(usize),
 }
 
 fn params_of(node: &Node) -> Vec<Param> {
     match node {
         Node::Split(..) => Vec::new(),
         Node::Similar(_, p) => match p {
-            SimilarParams::Translate1D { .. } => vec![Param::Count, Param::CountSpan, Param::Step(0)],
+            SimilarParams::Translate1D { .. } => {
+                let mut v = vec![Param::Count, Param::CountSpan, Param::Step(0)];
+                v.extend((0..3).map(Param::Dir));
+                v
+            }
             SimilarParams::Translate2D { .. } => vec![
                 Param::Count,
                 Param::CountSpan,
@@ -128,6 +172,12 @@ fn params_of(node: &Node) -> Vec<Param> {
                 Param::Step(1),
                 Param::Sag(0),
                 Param::Sag(1),
+                Param::Dir(0),
+                Param::Dir(1),
+                Param::Dir(2),
+                Param::Dir(3),
+                Param::Dir(4),
+                Param::Dir(5),
             ],
             SimilarParams::Reflect { .. } => vec![Param::Offset],
         },
@@ -142,7 +192,7 @@ fn params_of(node: &Node) -> Vec<Param> {
                     v.extend((0..6).map(Param::Coord));
                     v.push(Param::Radius);
                 }
-                Shape::Irregular(_) => {}
+                Shape::Irregular(_) => v.extend((0..3).map(Param::Scale)),
             }
             v
         }
@@ -186,8 +236,16 @@ fn node_mut<'a>(n: &'a mut Node, target: usize, seen: &mut usize) -> Option<&'a 
 fn apply(node: &mut Node, param: Param, up: bool, s: f64, step: f64) -> bool {
     let sign = if up { 1.0 } else { -1.0 };
     let d = sign * step * s;
-    let factor = if up { 1.0 + 0.5 * s } else { 1.0 / (1.0 + 0.5 * s) };
-    let fine = if up { 1.0 + 0.1 * s } else { 1.0 / (1.0 + 0.1 * s) };
+    let factor = if up {
+        1.0 + 0.5 * s
+    } else {
+        1.0 / (1.0 + 0.5 * s)
+    };
+    let fine = if up {
+        1.0 + 0.1 * s
+    } else {
+        1.0 / (1.0 + 0.1 * s)
+    };
     const MIN_SIZE: f64 = 1e-4;
     match node {
         Node::Split(..) => false,
@@ -205,6 +263,17 @@ fn apply(node: &mut Node, param: Param, up: bool, s: f64, step: f64) -> bool {
             (Shape::Irregular(g), Param::Shift(k)) => {
                 g.placement.translation[k] += d;
                 true
+            }
+            (Shape::Irregular(g), Param::Scale(k)) => {
+                // x ↦ c + f·(x − c) along axis k, c the placed box centre
+                let lo = g.placement.apply(g.bbox.min);
+                let hi = g.placement.apply(g.bbox.max);
+                let c = 0.5 * (lo[k] + hi[k]);
+                for x in g.placement.linear[k].iter_mut() {
+                    *x *= factor;
+                }
+                g.placement.translation[k] = c + factor * (g.placement.translation[k] - c);
+                g.placement.determinant().abs() > 1e-12
             }
             (Shape::Cuboid(c), Param::Coord(k)) => {
                 if k < 3 {
@@ -258,6 +327,17 @@ fn apply(node: &mut Node, param: Param, up: bool, s: f64, step: f64) -> bool {
                     sag[k] *= fine;
                     count > 2
                 }
+                (SimilarParams::Translate1D { dir, .. }, Param::Dir(k)) if k < 3 => {
+                    let n = crate::node::norm(*dir);
+                    dir[k] += d * n;
+                    count > 1 && crate::node::norm(*dir) > crate::MIN_DIR_NORM
+                }
+                (SimilarParams::Translate2D { dir1, dir2, .. }, Param::Dir(k)) if k < 6 => {
+                    let v = if k < 3 { dir1 } else { dir2 };
+                    let n = crate::node::norm(*v);
+                    v[k % 3] += d * n;
+                    count > 1 && crate::node::norm(*v) > crate::MIN_DIR_NORM
+                }
                 (SimilarParams::Reflect { offset, .. }, Param::Offset) => {
                     *offset += 0.5 * d;
                     true
@@ -275,7 +355,7 @@ fn count_candidates(c: u32) -> Vec<u32> {
         .flat_map(|d| [c.saturating_sub(d), c.saturating_add(d)])
         .collect();
     v.extend((5..=20).map(|k| (f64::from(c) * f64::from(k) / 10.0).round() as u32));
-    v.retain(|&n| n >= 1 && n <= MAX_COPIES && n != c);
+    v.retain(|&n| (1..=MAX_COPIES).contains(&n) && n != c);
     v.sort_unstable();
     v.dedup();
     v
@@ -353,7 +433,13 @@ fn surface_points(shape: &Shape, spacing: f64, cap: usize, out: &mut Vec<[f64; 3
             // centres of occupied cells with an empty (or outside) 6-neighbour
             let [nx, ny, nz] = g.resolution;
             let occ = |i: isize, j: isize, k: isize| -> bool {
-                if i < 0 || j < 0 || k < 0 || i >= nx as isize || j >= ny as isize || k >= nz as isize {
+                if i < 0
+                    || j < 0
+                    || k < 0
+                    || i >= nx as isize
+                    || j >= ny as isize
+                    || k >= nz as isize
+                {
                     return false;
                 }
                 g.occupancy[i as usize + nx * (j as usize + ny * k as usize)] >= 0.5
@@ -378,9 +464,8 @@ fn surface_points(shape: &Shape, spacing: f64, cap: usize, out: &mut Vec<[f64; 3
             }
             let stride = cells.len().div_ceil(cap.max(1)).max(1);
             for c in cells.iter().step_by(stride) {
-                let p = [0, 1, 2].map(|a| {
-                    g.bbox.min[a] + (c[a] as f64 + 0.5) * e[a] / g.resolution[a] as f64
-                });
+                let p = [0, 1, 2]
+                    .map(|a| g.bbox.min[a] + (c[a] as f64 + 0.5) * e[a] / g.resolution[a] as f64);
                 out.push(g.placement.apply(p));
             }
         }
@@ -417,21 +502,74 @@ fn rect_point(s: f64, w: f64, h: f64) -> (f64, f64) {
     }
 }
 
-/// Lateral surface area of a shape (irregular: its box's surface), for the spacing.
-fn area(shape: &Shape) -> f64 {
+/// The surface points a shape gets at `spacing` ([`surface_points`] without making
+/// them; an irregular shape counts its grid's boundary cells, at most the cap).
+fn points_at(shape: &Shape, spacing: f64, irregular: usize) -> usize {
+    let len = |a: [f64; 3], b: [f64; 3]| crate::node::norm([b[0] - a[0], b[1] - a[1], b[2] - a[2]]);
     match shape {
-        Shape::Cuboid(c) => c.length() * 2.0 * (c.w + c.h),
-        Shape::Cylinder(c) => c.length() * std::f64::consts::TAU * c.r,
-        Shape::Irregular(g) => {
-            let e = g.bbox.extent();
-            let det = g.placement.determinant().abs().cbrt();
-            2.0 * (e[0] * e[1] + e[1] * e[2] + e[0] * e[2]) * det * det
+        Shape::Cuboid(c) => {
+            let (nl, np) = grid_counts(
+                len(c.a, c.b),
+                2.0 * (c.w + c.h),
+                spacing,
+                4,
+                CAP_PER_COMPONENT,
+            );
+            nl * np
         }
+        Shape::Cylinder(c) => {
+            let (nl, np) = grid_counts(
+                len(c.a, c.b),
+                std::f64::consts::TAU * c.r,
+                spacing,
+                6,
+                CAP_PER_COMPONENT,
+            );
+            nl * np
+        }
+        Shape::Irregular(_) => irregular,
     }
 }
 
+/// The spacing (local units) at which the components get about `target` surface
+/// points in all: bisection on a log scale between 1e-3 and 10 (thin members get at
+/// least 4 points around, so the count is not the area over the spacing squared).
+fn spacing_for(comps: &[crate::Component], target: usize) -> f64 {
+    let irregular = |sh: &Shape| -> usize {
+        let mut v = Vec::new();
+        surface_points(sh, 1.0, CAP_PER_COMPONENT, &mut v);
+        v.len()
+    };
+    let irr: usize = comps
+        .iter()
+        .filter(|c| matches!(c.local, Shape::Irregular(_)))
+        .map(|c| irregular(&c.local))
+        .sum();
+    let total = |s: f64| -> usize {
+        comps
+            .iter()
+            .filter(|c| !matches!(c.local, Shape::Irregular(_)))
+            .map(|c| points_at(&c.local, s, 0))
+            .sum::<usize>()
+            + irr
+    };
+    let (mut lo, mut hi) = (1e-3f64.ln(), 10f64.ln());
+    if total(lo.exp()) <= target {
+        return lo.exp();
+    }
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if total(mid.exp()) > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi.exp()
+}
+
 /// Per-component cap on surface points.
-const CAP_PER_COMPONENT: usize = 4000;
+const CAP_PER_COMPONENT: usize = 500;
 
 /// Whether a leaf path lies in the subtree at `prefix` (tree-path syntax).
 fn under(path: &str, prefix: &str) -> bool {
@@ -486,7 +624,10 @@ impl Fitter<'_> {
                 let mut points = Vec::new();
                 surface_points(&shape, self.spacing, CAP_PER_COMPONENT, &mut points);
                 let sum = if points.iter().all(|p| p.iter().all(|x| x.is_finite())) {
-                    points.iter().map(|p| self.cloud.nearest(p).1.min(tau)).sum()
+                    points
+                        .iter()
+                        .map(|p| self.cloud.nearest(p).1.min(tau))
+                        .sum()
                 } else {
                     f64::NAN
                 };
@@ -527,7 +668,10 @@ impl Fitter<'_> {
     /// `J` of `base` plus `parts` (the subtree's components of a candidate), with
     /// the parsimony term of `components` in all.
     fn cost(&self, base: &Base, parts: &[Part], components: usize, tau: f64) -> f64 {
-        let pts: Vec<[f64; 3]> = parts.iter().flat_map(|p| p.points.iter().copied()).collect();
+        let pts: Vec<[f64; 3]> = parts
+            .iter()
+            .flat_map(|p| p.points.iter().copied())
+            .collect();
         let nm = base.n_model + pts.len();
         let model_term = if nm == 0 {
             tau
@@ -589,16 +733,15 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
     let cloud: Vec<[f64; 3]> = points.iter().step_by(stride).copied().collect();
     let index = PointIndex::new(&cloud)
         .map_err(|e| TreeError::invalid(crate::path::ROOT, format!("cloud: {e}")))?;
-    let first = assemble(root, &LocalFrame::default(), &opts.assemble)?;
     let given = root.clone();
-    let total_area: f64 = first
-        .iter()
-        .map(|c| area(&c.local))
-        .filter(|a| a.is_finite())
-        .sum();
-    let spacing = (total_area / opts.surface_points.max(1) as f64)
-        .sqrt()
-        .max(1e-3);
+    if let Some((lo, hi)) = &opts.bounds {
+        let mut clamped = root.clone();
+        if clamp_leaves(&mut clamped, lo, hi) > 0 && clamped.validate().is_ok() {
+            *root = clamped;
+        }
+    }
+    let first = assemble(root, &LocalFrame::default(), &opts.assemble)?;
+    let spacing = spacing_for(&first, opts.surface_points.max(1));
     // a fit may at most quadruple the model (plus 1000): count moves stay affordable
     let cap = (4 * first.len() as u64 + 1000).min(opts.assemble.max_components);
     let fitter = Fitter {
@@ -617,8 +760,8 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
         let c = fitter.cost(&fitter.base(&[], None, tau), &parts, n, tau);
         Some((parts, c))
     };
-    let (_, cost0) = full(root, opts.truncate).ok_or_else(no_assembly)?;
-    let n0 = first.len();
+    let (_, cost0) = full(&given, opts.truncate).ok_or_else(no_assembly)?;
+    let n0 = component_count(&given) as usize;
     let mut report = FitReport {
         cost_before: cost0,
         cost_after: cost0,
@@ -626,6 +769,7 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
         accepted: 0,
         cloud_points: cloud.len(),
         spacing,
+        surface_points: 0,
         components_before: n0,
         components_after: n0,
     };
@@ -635,11 +779,7 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
         nodes
             .into_iter()
             .enumerate()
-            .flat_map(|(i, (path, n))| {
-                params_of(n)
-                    .into_iter()
-                    .map(move |p| (i, path.clone(), p))
-            })
+            .flat_map(|(i, (path, n))| params_of(n).into_iter().map(move |p| (i, path.clone(), p)))
             .collect()
     };
     let tau_of =
@@ -652,6 +792,10 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
         let mut current: Option<(usize, Base, f64)> = None;
         for (node, prefix, param) in &handles {
             let (node, param) = (*node, *param);
+            if matches!(param, Param::Coord(_)) && round < 1 {
+                // whole members first; single endpoints once they are near
+                continue;
+            }
             if current.as_ref().is_none_or(|c| c.0 != node) {
                 let base = fitter.base(&model, Some(prefix), tau);
                 let own: Vec<&Part> = model.iter().filter(|p| under(&p.path, prefix)).collect();
@@ -680,10 +824,10 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
                 (c < best - 1e-12).then_some((cand, parts, n, c))
             };
             let accept = |(cand, parts, n, c): (Node, Vec<Part>, usize, f64),
-                              root: &mut Node,
-                              model: &mut Vec<Part>,
-                              report: &mut FitReport,
-                              best: &mut f64| {
+                          root: &mut Node,
+                          model: &mut Vec<Part>,
+                          report: &mut FitReport,
+                          best: &mut f64| {
                 *root = cand;
                 model.retain(|p| !under(&p.path, prefix));
                 model.extend(parts);
@@ -748,7 +892,8 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
             }
         }
     }
-    let (_, after) = full(root, opts.truncate).ok_or_else(no_assembly)?;
+    let (parts, after) = full(root, opts.truncate).ok_or_else(no_assembly)?;
+    report.surface_points = parts.iter().map(|p| p.points.len()).sum();
     report.evaluations += 1;
     report.cost_after = after;
     if report.cost_after > report.cost_before {
@@ -763,6 +908,7 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::node::Leaf;
@@ -801,12 +947,32 @@ mod tests {
     }
 
     fn posts(root: &Node) -> (u32, f64, f64, f64) {
-        let Node::Split(deck, row) = root else { panic!() };
-        let Node::Shape(Leaf { shape: Shape::Cuboid(d), .. }) = &**deck else { panic!() };
-        let Node::Similar(post, SimilarParams::Translate1D { count, distance, .. }) = &**row else {
+        let Node::Split(deck, row) = root else {
             panic!()
         };
-        let Node::Shape(Leaf { shape: Shape::Cylinder(c), .. }) = &**post else { panic!() };
+        let Node::Shape(Leaf {
+            shape: Shape::Cuboid(d),
+            ..
+        }) = &**deck
+        else {
+            panic!()
+        };
+        let Node::Similar(
+            post,
+            SimilarParams::Translate1D {
+                count, distance, ..
+            },
+        ) = &**row
+        else {
+            panic!()
+        };
+        let Node::Shape(Leaf {
+            shape: Shape::Cylinder(c),
+            ..
+        }) = &**post
+        else {
+            panic!()
+        };
         (*count, *distance, c.r, d.w)
     }
 
@@ -818,13 +984,27 @@ mod tests {
         let cloud = cloud_of(&t);
         let mut guess = t.clone();
         if let Node::Split(deck, row) = &mut guess {
-            if let Node::Shape(Leaf { shape: Shape::Cuboid(d), .. }) = &mut **deck {
+            if let Node::Shape(Leaf {
+                shape: Shape::Cuboid(d),
+                ..
+            }) = &mut **deck
+            {
                 d.w = 0.35;
             }
-            if let Node::Similar(post, SimilarParams::Translate1D { count, distance, .. }) = &mut **row {
+            if let Node::Similar(
+                post,
+                SimilarParams::Translate1D {
+                    count, distance, ..
+                },
+            ) = &mut **row
+            {
                 *count = 7;
                 *distance = 4.0 / 6.0;
-                if let Node::Shape(Leaf { shape: Shape::Cylinder(c), .. }) = &mut **post {
+                if let Node::Shape(Leaf {
+                    shape: Shape::Cylinder(c),
+                    ..
+                }) = &mut **post
+                {
                     c.r = 0.06;
                     c.a[1] += 0.03;
                     c.b[1] += 0.03;
@@ -880,7 +1060,15 @@ mod tests {
         // a cloud unrelated to the tree: still never worse
         let far: Vec<[f64; 3]> = (0..500).map(|i| [i as f64 * 0.01, 3.0, 1.0]).collect();
         let mut g = t.clone();
-        let r = fit_to_points(&mut g, &far, &FitOptions { max_evaluations: 200, ..FitOptions::default() }).unwrap();
+        let r = fit_to_points(
+            &mut g,
+            &far,
+            &FitOptions {
+                max_evaluations: 200,
+                ..FitOptions::default()
+            },
+        )
+        .unwrap();
         assert!(r.cost_after <= r.cost_before);
         assert!(fit_to_points(&mut g, &[], &FitOptions::default()).is_err());
     }
