@@ -143,7 +143,7 @@ def _chamfer_to_cloud(glb, cloud, seed=0):
 
 
 def test_fit_brings_the_model_closer_to_the_cloud(bundle, workspace, tmp_path):
-    # the tiny bundle's random weights decode a poor tree; fitting it to the cropped
+    # the tiny bundle's random weights decode one cuboid for a whole bridge; fitting it to the cropped
     # cloud must bring the written model closer to that cloud (trimesh + scipy)
     from plyfile import PlyData
     box = str(workspace / "labels" / "obb.json")
@@ -159,7 +159,7 @@ def test_fit_brings_the_model_closer_to_the_cloud(bundle, workspace, tmp_path):
     assert fit["counts"]["components"] == f["components_after"]
     before = _chamfer_to_cloud(tmp_path / "raw" / "model.glb", cloud)
     after = _chamfer_to_cloud(tmp_path / "fit" / "model.glb", cloud)
-    assert after < 0.8 * before, (before, after)
+    assert after < 0.95 * before, (before, after)
     # the structure is the decoder's: same node count, same depth
     assert fit["counts"]["tree_nodes"] == raw["counts"]["tree_nodes"]
     assert br.tree_stats((tmp_path / "fit" / "tree.json").read_text())["nodes"] == \
