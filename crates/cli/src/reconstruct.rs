@@ -40,6 +40,10 @@ pub struct ReconstructArgs {
     /// steps only where that brings the model closer to the points).
     #[arg(long)]
     pub no_fit: bool,
+    /// Keep the estimated box as the networks (or the classical estimate) gave it:
+    /// skip shrinking it to the 0.5 % / 99.5 % quantiles of the points inside it.
+    #[arg(long)]
+    pub no_tighten: bool,
     /// Cost evaluations the fit may make (more: slower, closer).
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().max_evaluations)]
     pub fit_evaluations: usize,
@@ -71,6 +75,11 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             max_evaluations: a.fit_evaluations,
             ..bridgerecon_tree::FitOptions::default()
         }),
+        tighten_box: if a.no_tighten {
+            None
+        } else {
+            ReconOptions::default().tighten_box
+        },
         ..ReconOptions::default()
     };
     let mut bar = None;

@@ -9,7 +9,9 @@
 //!    (PLY/LAS/LAZ), else the sparse points with a warning.
 //! 3. **roi** — sphere filter, bird and front views, the 7-DoF box (the bundle's box
 //!    networks, or roi's classical estimator when the bundle has none or
-//!    [`ObbMode::Classical`] is asked for), crop; the bridge-local normalised frame.
+//!    [`ObbMode::Classical`] is asked for), crop; an estimated box is then shrunk to
+//!    the 0.5 % / 99.5 % quantiles of the cropped points along its axes
+//!    ([`ReconOptions::tighten_box`]); the bridge-local normalised frame.
 //! 4. **views** — the cropped points rasterised into every registered photograph at
 //!    the bundle's view size `S` as binary foreground masks, 0 or 1 (roi's
 //!    [`occupancy_masks`], the function synth's training samples are made with, so
@@ -142,6 +144,10 @@ pub struct ReconOptions {
     /// Fit the decoded tree's numbers to the cropped cloud ([`bridgerecon_tree::fit_to_points`]);
     /// `None` keeps the decoder's numbers.
     pub fit: Option<FitOptions>,
+    /// Shrink an estimated box (learned or classical, not a given one) to the `q`
+    /// and `1 − q` quantiles of the cropped points along its axes
+    /// ([`bridgerecon_roi::Obb7::tighten`]); `None` keeps the estimate.
+    pub tighten_box: Option<f64>,
 }
 
 impl Default for ReconOptions {
@@ -157,6 +163,7 @@ impl Default for ReconOptions {
             decode: DecodeOptions::default(),
             max_components: 200_000,
             fit: Some(FitOptions::default()),
+            tighten_box: Some(0.005),
         }
     }
 }
@@ -200,6 +207,8 @@ pub struct ReconReport {
     pub obb_source: String,
     /// `(tx, ty, rz, dx, dy, tz, dz)`, world metres / radians.
     pub obb: [f64; 7],
+    /// The estimator's box before it was shrunk to the points (`null`: not shrunk).
+    pub obb_estimated: Option<[f64; 7]>,
     /// The photographs used as views, in encoder order.
     pub view_names: Vec<String>,
     pub counts: Counts,
@@ -391,8 +400,20 @@ pub fn reconstruct_with_progress(
         ObbMode::Learned => &learned_est,
         ObbMode::Classical => &classical,
     };
-    let roi = estimate_roi(&positions, est, &cfg)?;
+    let mut roi = estimate_roi(&positions, est, &cfg)?;
     drop(positions);
+    // an estimated box (learned or classical) is shrunk to the points inside it
+    let mut obb_estimated = None;
+    if let (Some(q), false) = (opts.tighten_box, matches!(mode, ObbMode::Given(_))) {
+        if let Some(t) = roi.obb.tighten(&roi.cropped, q) {
+            let cropped = t.crop(&roi.cropped);
+            if !cropped.is_empty() {
+                obb_estimated = Some(roi.obb.to_array());
+                roi.obb = t;
+                roi.cropped = cropped;
+            }
+        }
+    }
     counts.sphere_points = roi.bird.points_in_image;
     counts.cropped_points = roi.cropped.len();
     let obb7 = roi.obb.to_array();
@@ -624,6 +645,7 @@ pub fn reconstruct_with_progress(
         obb: obb7,
         view_names,
         counts,
+        obb_estimated,
         truncated: dec.truncated,
         fit,
         stages: st.timings.clone(),

@@ -224,6 +224,48 @@ impl Obb7 {
     pub fn validate(&self) -> Result<()> {
         check_params(&self.to_array(), &[3, 4, 6])
     }
+    /// The box shrunk to the points inside it: along each of its axes, the extent
+    /// from the `q` to the `1 − q` quantile of the points' coordinates (`q` in
+    /// `[0, 0.5)`; the yaw is kept). `inside` are points in the box (e.g. its
+    /// [`Obb7::crop`]); `None` with fewer than 16 of them, a bad `q`, or an extent
+    /// that collapses. A box estimate that is too long or too wide (a learned box
+    /// often is) comes back to where the points are.
+    pub fn tighten(&self, inside: &[[f64; 3]], q: f64) -> Option<Obb7> {
+        if inside.len() < 16 || !(0.0..0.5).contains(&q) {
+            return None;
+        }
+        let f = Frame2::new(&self.footprint());
+        let mut axes: [Vec<f64>; 3] = Default::default();
+        for p in inside {
+            let l = f.local_xy(p[0], p[1]);
+            axes[0].push(l[0]);
+            axes[1].push(l[1]);
+            axes[2].push(p[2]);
+        }
+        let n = inside.len();
+        let (i, j) = (
+            (q * (n - 1) as f64).floor() as usize,
+            ((1.0 - q) * (n - 1) as f64).ceil() as usize,
+        );
+        let mut lo = [0.0; 3];
+        let mut hi = [0.0; 3];
+        for (k, v) in axes.iter_mut().enumerate() {
+            lo[k] = *v.select_nth_unstable_by(i, f64::total_cmp).1;
+            hi[k] = *v.select_nth_unstable_by(j, f64::total_cmp).1;
+        }
+        let (mx, my) = (0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
+        let (s, c) = self.rz.sin_cos();
+        let b = Obb7 {
+            tx: self.tx + c * mx - s * my,
+            ty: self.ty + s * mx + c * my,
+            rz: self.rz,
+            dx: hi[0] - lo[0],
+            dy: hi[1] - lo[1],
+            tz: 0.5 * (lo[2] + hi[2]),
+            dz: hi[2] - lo[2],
+        };
+        b.validate().ok().map(|_| b)
+    }
     /// The footprint `(tx, ty, rz, dx, dy)`.
     pub fn footprint(&self) -> Obb2 {
         Obb2 {

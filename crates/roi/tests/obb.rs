@@ -313,3 +313,50 @@ fn obb2_contains_matches_corners() {
         assert!(!f.contains_xy(out[0], out[1]));
     }
 }
+
+/// A box twice too long and too wide, shifted, around points that fill a known box
+/// (with a few outliers): `tighten` comes back to the known box (the quantiles of
+/// a uniform fill lie `q` of the extent inside it); the yaw is kept; its crop is a
+/// subset of the loose box's.
+#[test]
+fn tighten_returns_to_the_points() {
+    let truth = sample_box();
+    let mut r = rng(11);
+    let mut pts: Vec<[f64; 3]> = (0..20_000)
+        .map(|_| {
+            truth.to_world(&[
+                r.random_range(-0.5..0.5) * truth.dx / truth.dz,
+                r.random_range(-0.5..0.5) * truth.dy / truth.dz,
+                r.random_range(-0.5..0.5),
+            ])
+        })
+        .collect();
+    // shifted 20 m along the box's axis
+    let loose = Obb7 {
+        tx: truth.tx + 20.0 * truth.rz.cos(),
+        ty: truth.ty + 20.0 * truth.rz.sin(),
+        dx: 2.4 * truth.dx,
+        dy: 2.0 * truth.dy,
+        dz: 1.6 * truth.dz,
+        ..truth
+    };
+    // a few outliers inside the loose box
+    for k in 0..20 {
+        pts.push(loose.to_world(&[0.45 * loose.dx / loose.dz, 0.0, 0.02 * k as f64]));
+    }
+    let inside = loose.crop(&pts);
+    assert_eq!(inside.len(), pts.len());
+    let q = 0.005;
+    let t = loose.tighten(&inside, q).expect("tightened");
+    assert_eq!(t.rz, loose.rz);
+    for (got, want) in [(t.dx, truth.dx), (t.dy, truth.dy), (t.dz, truth.dz)] {
+        assert!((got - want * (1.0 - 2.0 * q)).abs() < 0.01 * want, "{got} vs {want}");
+    }
+    assert!(t.iou(&truth).expect("iou") > 0.95, "{t:?}");
+    assert!(loose.iou(&truth).expect("iou") < 0.3);
+    let tc = t.crop(&pts);
+    assert!(tc.len() < pts.len() && tc.iter().all(|p| inside_brute(&loose, p)));
+    // too few points, a bad quantile
+    assert!(loose.tighten(&inside[..10], q).is_none());
+    assert!(loose.tighten(&inside, 0.5).is_none());
+}
