@@ -99,6 +99,13 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
     assert rep["counts"]["views"] == 3
     assert rep["counts"]["sampled_points"] == 128
     assert rep["obb_source"] == "classical"
+    # the estimate was shrunk to its points: inside the estimated box, same yaw
+    est = rep["obb_estimated"]
+    assert est is not None and est[2] == rep["obb"][2]
+    assert all(rep["obb"][k] <= est[k] + 1e-9 for k in (3, 4, 6))
+    loose = br.reconstruct(str(workspace), str(tmp_path / "loose"), model=str(bundle), obb="classical",
+                           tighten=False)
+    assert loose["obb_estimated"] is None and np.allclose(loose["obb"], est, rtol=0, atol=1e-9)
     assert [s["stage"] for s in rep["stages"]] == [
         "open", "points", "roi", "views", "encode", "decode", "fit", "assemble", "export"]
     on_disk = json.loads((out / "report.json").read_text())
@@ -117,6 +124,7 @@ def test_reconstruct_with_a_given_box(bundle, workspace, tmp_path):
     rep = br.reconstruct(str(workspace), str(tmp_path / "a"), model=str(bundle),
                          obb=str(workspace / "labels" / "obb.json"))
     assert rep["obb_source"] == "given"
+    assert rep["obb_estimated"] is None  # a given box is used as given
     assert np.allclose(rep["obb"], want, rtol=0, atol=1e-9)
     arr = tmp_path / "box.json"
     arr.write_text(json.dumps(want))
