@@ -350,7 +350,10 @@ fn tighten_returns_to_the_points() {
     let t = loose.tighten(&inside, q).expect("tightened");
     assert_eq!(t.rz, loose.rz);
     for (got, want) in [(t.dx, truth.dx), (t.dy, truth.dy), (t.dz, truth.dz)] {
-        assert!((got - want * (1.0 - 2.0 * q)).abs() < 0.01 * want, "{got} vs {want}");
+        assert!(
+            (got - want * (1.0 - 2.0 * q)).abs() < 0.01 * want,
+            "{got} vs {want}"
+        );
     }
     assert!(t.iou(&truth).expect("iou") > 0.95, "{t:?}");
     assert!(loose.iou(&truth).expect("iou") < 0.3);

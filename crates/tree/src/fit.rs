@@ -1072,4 +1072,59 @@ mod tests {
         assert!(r.cost_after <= r.cost_before);
         assert!(fit_to_points(&mut g, &[], &FitOptions::default()).is_err());
     }
+
+    /// A tower (irregular, a solid 6³ block) mirrored across the plane x = 0, the
+    /// pair decoded 0.12 too far apart: both towers come closer to the truth.
+    /// (Coordinate descent moves the original and the mirror plane one at a time,
+    /// so it does not always reach the truth exactly when both are off.)
+    #[test]
+    fn fit_moves_an_irregular_tower_and_its_mirror() {
+        use crate::node::Irregular;
+        use bridgerecon_geom::Aabb;
+        let tower = |x0: f64, s: f64| {
+            Node::Shape(Leaf::from(Shape::Irregular(Irregular::new(
+                Aabb {
+                    min: [x0, -0.1 * s, 0.0],
+                    max: [x0 + 0.2 * s, 0.1 * s, 0.8 * s],
+                },
+                [6, 6, 6],
+                vec![1.0; 216],
+            ))))
+        };
+        let pair = |x0: f64, s: f64, offset: f64| {
+            Node::similar(
+                tower(x0, s),
+                SimilarParams::Reflect {
+                    offset,
+                    normal: [1.0, 0.0, 0.0],
+                },
+            )
+        };
+        let truth = pair(1.0, 1.0, 0.0);
+        let cloud = cloud_of(&truth);
+        let mut guess = pair(1.12, 1.0, 0.0);
+        let start = assemble(&guess, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
+        let r = fit_to_points(&mut guess, &cloud, &FitOptions::default()).unwrap();
+        assert!(r.cost_after < 0.4 * r.cost_before, "{r:?}");
+        let comps = assemble(&guess, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
+        let want = assemble(&truth, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
+        let corner_error = |a: &[crate::Component]| -> f64 {
+            a.iter()
+                .zip(&want)
+                .map(|(c, w)| {
+                    let (Shape::Irregular(g), Shape::Irregular(t)) = (&c.local, &w.local) else {
+                        panic!()
+                    };
+                    g.corners()
+                        .iter()
+                        .zip(&t.corners())
+                        .map(|(a, b)| crate::node::norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]))
+                        .fold(0.0, f64::max)
+                })
+                .fold(0.0, f64::max)
+        };
+        let (e0, e1) = (corner_error(&start), corner_error(&comps));
+        assert!((e0 - 0.12).abs() < 1e-9);
+        assert!(e1 < 0.5 * e0, "corner error {e0} -> {e1}: {r:?}");
+    }
 }
