@@ -47,6 +47,10 @@ pub struct ReconstructArgs {
     /// Cost evaluations the fit may make (more: slower, closer).
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().max_evaluations)]
     pub fit_evaluations: usize,
+    /// The fit's price of a component, in cloud points at the full truncation (higher:
+    /// fewer copies added; 0: copies cost nothing).
+    #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().component_cost)]
+    pub fit_component_cost: f64,
     /// Print report.json to stdout.
     #[arg(long)]
     pub json: bool,
@@ -73,6 +77,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         seed: a.seed,
         fit: (!a.no_fit).then(|| bridgerecon_tree::FitOptions {
             max_evaluations: a.fit_evaluations,
+            component_cost: a.fit_component_cost,
             ..bridgerecon_tree::FitOptions::default()
         }),
         tighten_box: if a.no_tighten {

@@ -593,7 +593,11 @@ pub fn reconstruct_with_progress(
                 bounds: fo.bounds.or(Some((lo, hi))),
                 ..*fo
             };
-            Some(bridgerecon_tree::fit_to_points(&mut root, &local, &fo)?)
+            Some(
+                bridgerecon_tree::fit_to_points(&mut root, &local, &fo).map_err(|e| {
+                    ReconError::Invalid(format!("fitting the tree to the cloud: {e}"))
+                })?,
+            )
         }
         None => None,
     };

@@ -729,6 +729,22 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
             "fitting needs at least one cloud point",
         ));
     }
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    if !(positive(opts.truncate)
+        && positive(opts.truncate_start)
+        && positive(opts.step)
+        && opts.component_cost.is_finite()
+        && opts.component_cost >= 0.0)
+    {
+        return Err(TreeError::invalid(
+            crate::path::ROOT,
+            format!(
+                "fit options need truncate, truncate_start and step > 0 and component_cost >= 0, \
+                 got truncate {}, truncate_start {}, step {}, component_cost {}",
+                opts.truncate, opts.truncate_start, opts.step, opts.component_cost
+            ),
+        ));
+    }
     let stride = points.len().div_ceil(opts.cloud_points.max(1)).max(1);
     let cloud: Vec<[f64; 3]> = points.iter().step_by(stride).copied().collect();
     let index = PointIndex::new(&cloud)
@@ -1071,6 +1087,11 @@ mod tests {
         .unwrap();
         assert!(r.cost_after <= r.cost_before);
         assert!(fit_to_points(&mut g, &[], &FitOptions::default()).is_err());
+        let bad = FitOptions {
+            component_cost: -1.0,
+            ..FitOptions::default()
+        };
+        assert!(fit_to_points(&mut g, &far, &bad).is_err());
     }
 
     /// A tower (irregular, a solid 6³ block) mirrored across the plane x = 0, the
