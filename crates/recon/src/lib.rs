@@ -244,6 +244,10 @@ pub enum Progress<'a> {
     },
 }
 
+/// Trees that expand into more components than this are not fitted (each of the
+/// fit's evaluations assembles the whole tree).
+pub const FIT_MAX_COMPONENTS: u64 = 50_000;
+
 /// The stage names, in order.
 pub const STAGES: [&str; 9] = [
     "open", "points", "roi", "views", "encode", "decode", "fit", "assemble", "export",
@@ -576,7 +580,15 @@ pub fn reconstruct_with_progress(
 
     // 7. fit: the decoder's structure, the cloud's numbers
     st.start("fit");
+    let n_decoded = bridgerecon_tree::component_count(&root);
     let fit = match &opts.fit {
+        Some(_) if n_decoded > FIT_MAX_COMPONENTS => {
+            warnings.push(format!(
+                "the decoded tree expands into {n_decoded} components, more than the fit \
+                 handles ({FIT_MAX_COMPONENTS}): its numbers are the decoder's"
+            ));
+            None
+        }
         Some(fo) => {
             let step = roi.cropped.len().div_ceil(fo.cloud_points.max(1)).max(1);
             let local: Vec<[f64; 3]> = roi
