@@ -3,22 +3,28 @@
 //! The networks give the structure (which nodes, which shapes, how the copies are
 //! made) and a first guess of every number; the cropped cloud tells where the
 //! surfaces are. [`fit_to_points`] keeps the structure — node types, shape kinds,
-//! similar types and directions — and changes the numbers by coordinate descent on
-//! a truncated two-sided Chamfer cost between the assembled model and the cloud:
+//! similar types — and changes the numbers by coordinate descent on a truncated
+//! two-sided Chamfer cost between the assembled model and the cloud, with a price
+//! per component:
 //!
-//! `J = mean_m min(d(m, C), τ) + mean_c min(d(c, M), τ)`
+//! `J = mean_m min(d(m, C), τ) + mean_c min(d(c, M), τ) + κ·τ·n / |C|`
 //!
-//! where `M` are points on the lateral surfaces of the assembled components (a
+//! where `M` are points on the lateral surfaces of the `n` assembled components (a
 //! fixed spacing chosen once from the first model, so `J` is a deterministic
-//! function of the tree), `C` the cloud and `τ` the truncation (outliers and
-//! terrain cost at most `τ`). A move is kept only when it lowers `J`, so the fitted
+//! function of the tree), `C` the cloud, `τ` the truncation (outliers and terrain
+//! cost at most `τ`; it halves each round from [`FitOptions::truncate_start`]) and
+//! `κ` [`FitOptions::component_cost`]. A move is kept only when it lowers `J`, and
+//! the result is checked against the given tree at the final `τ`, so the fitted
 //! tree never costs more than the decoded one. Every copy of a similar node moves
 //! with its original, so a fit keeps the repetition the tree describes.
 //!
-//! Moves, with steps halved each round: both endpoints of a cuboid or cylinder
-//! together and each endpoint coordinate alone (±step), section sizes (×/÷ factor),
-//! a translation's copy count (±1 keeping the step, ±1 keeping the span), its step
-//! and sag (×/÷ factor), a reflection's plane offset, an irregular shape's position.
+//! Moves, with steps halved each round: a cuboid's or cylinder's two endpoints
+//! together, then (from the second round) each endpoint coordinate alone; section
+//! sizes (×/÷ factor); a translation's copy count (searched over `c ± 1..3` and
+//! `0.5c ... 2c`, keeping the step or the span), its step, sag and direction; a
+//! reflection's plane offset; an irregular shape's position and size per axis.
+//! Evaluation is incremental: the rest of the model is indexed once per node and a
+//! candidate queries only the cloud points near its own parts.
 
 use crate::assemble::expand_local;
 use crate::node::{Node, Shape, SimilarParams, MAX_COPIES};
