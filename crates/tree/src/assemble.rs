@@ -331,51 +331,28 @@ fn expand<'a>(n: &'a Node, p: &str, out: &mut Vec<Proto<'a>>) -> Result<()> {
 /// similar copy that degenerates a shape (e.g. a translate-2D copy that collapses an
 /// axis), each with the tree path.
 pub fn assemble(root: &Node, frame: &LocalFrame, opts: &AssembleOptions) -> Result<Vec<Component>> {
-    root.validate()?;
     frame.check("obb")?;
-    let n = component_count(root);
-    if n > opts.max_components {
-        return Err(TreeError::invalid(
-            path::ROOT,
-            format!(
-                "the tree expands into {n} components, more than the limit of {}",
-                opts.max_components
-            ),
-        ));
-    }
-    let merged;
-    let tree = if opts.merge_tolerance > 0.0 {
-        let mut t = root.clone();
-        merge_distances(&mut t, opts.merge_tolerance);
-        merged = t;
-        &merged
-    } else {
-        root
-    };
-    let mut protos = Vec::with_capacity(usize::try_from(n).unwrap_or(0));
-    expand(tree, path::ROOT, &mut protos)?;
     let w = frame.to_world_affine();
     let k = frame.scale();
-    Ok(protos
-        .into_iter()
-        .enumerate()
-        .map(|(id, q)| {
-            let kind = q.shape.kind();
-            Component {
-                id,
-                kind,
-                family: q
-                    .leaf
-                    .family
-                    .clone()
-                    .unwrap_or_else(|| kind.name().to_string()),
-                path: q.path.to_string(),
-                copy: q.copy,
-                world: map_shape(&q.shape, &w, k),
-                local: q.shape,
-            }
-        })
-        .collect())
+    let mut id = 0;
+    expand_checked(root, opts, |q| {
+        let kind = q.shape.kind();
+        let c = Component {
+            id,
+            kind,
+            family: q
+                .leaf
+                .family
+                .clone()
+                .unwrap_or_else(|| kind.name().to_string()),
+            path: q.path.to_string(),
+            copy: q.copy,
+            world: map_shape(&q.shape, &w, k),
+            local: q.shape,
+        };
+        id += 1;
+        c
+    })
 }
 
 /// The expanded shapes of `root` in its own (local) frame, each with its leaf's path,
@@ -386,6 +363,17 @@ pub(crate) fn expand_local(
     root: &Node,
     opts: &AssembleOptions,
 ) -> Result<Vec<(std::rc::Rc<str>, Shape)>> {
+    expand_checked(root, opts, |q| (q.path, q.shape))
+}
+
+/// The checks, merging and expansion shared by [`assemble`] and [`expand_local`]:
+/// validates `root`, refuses more than `opts.max_components` components, merges
+/// distances on a copy, expands, and maps every expanded shape through `f` in order.
+fn expand_checked<T>(
+    root: &Node,
+    opts: &AssembleOptions,
+    f: impl FnMut(Proto<'_>) -> T,
+) -> Result<Vec<T>> {
     root.validate()?;
     let n = component_count(root);
     if n > opts.max_components {
@@ -408,7 +396,7 @@ pub(crate) fn expand_local(
     };
     let mut protos = Vec::with_capacity(usize::try_from(n).unwrap_or(0));
     expand(tree, path::ROOT, &mut protos)?;
-    Ok(protos.into_iter().map(|q| (q.path, q.shape)).collect())
+    Ok(protos.into_iter().map(f).collect())
 }
 
 /// [`assemble`] for a document: uses its OBB, or the identity frame when it has none.
