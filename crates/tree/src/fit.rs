@@ -673,7 +673,7 @@ impl Fitter<'_> {
 
     /// `J` of `base` plus `parts` (the subtree's components of a candidate), with
     /// the parsimony term of `components` in all.
-    fn cost(&self, base: &Base, parts: &[Part], components: usize, tau: f64) -> f64 {
+    fn cost(&self, base: &Base, parts: &[&Part], components: usize, tau: f64) -> f64 {
         let pts: Vec<[f64; 3]> = parts
             .iter()
             .flat_map(|p| p.points.iter().copied())
@@ -695,15 +695,15 @@ impl Fitter<'_> {
                         hi[k] = hi[k].max(p[k] + tau);
                     }
                 }
-                let cloud = self.cloud.points();
                 sum_chunks(
-                    (0..cloud.len())
-                        .collect::<Vec<_>>()
+                    self.cloud
+                        .points()
                         .par_chunks(512)
-                        .map(|ch| {
-                            ch.iter()
-                                .map(|&i| {
-                                    let (c, d0) = (&cloud[i], base.d[i]);
+                        .zip(base.d.par_chunks(512))
+                        .map(|(cs, ds)| {
+                            cs.iter()
+                                .zip(ds)
+                                .map(|(c, &d0)| {
                                     if d0 > 0.0 && (0..3).all(|k| c[k] >= lo[k] && c[k] <= hi[k]) {
                                         d0.min(idx.nearest(c).1)
                                     } else {
@@ -779,7 +779,12 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
         || TreeError::invalid(crate::path::ROOT, "the tree does not assemble for fitting");
     let full = |root: &Node, tau: f64| -> Option<(Vec<Part>, f64)> {
         let (parts, n) = fitter.parts(root, crate::path::ROOT, tau)?;
-        let c = fitter.cost(&fitter.base(&[], None, tau), &parts, n, tau);
+        let c = fitter.cost(
+            &fitter.base(&[], None, tau),
+            &parts.iter().collect::<Vec<_>>(),
+            n,
+            tau,
+        );
         Some((parts, c))
     };
     let (_, cost0) = full(&given, opts.truncate).ok_or_else(no_assembly)?;
@@ -821,14 +826,6 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
             if current.as_ref().is_none_or(|c| c.0 != node) {
                 let base = fitter.base(&model, Some(prefix), tau);
                 let own: Vec<&Part> = model.iter().filter(|p| under(&p.path, prefix)).collect();
-                let own: Vec<Part> = own
-                    .into_iter()
-                    .map(|p| Part {
-                        path: p.path.clone(),
-                        points: p.points.clone(),
-                        sum: p.sum,
-                    })
-                    .collect();
                 let best = fitter.cost(&base, &own, model.len(), tau);
                 current = Some((node, base, best));
             }
@@ -842,7 +839,7 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
              -> Option<(Node, Vec<Part>, usize, f64)> {
                 report.evaluations += 1;
                 let (parts, n) = fitter.parts(&cand, prefix, tau)?;
-                let c = fitter.cost(base, &parts, n, tau);
+                let c = fitter.cost(base, &parts.iter().collect::<Vec<_>>(), n, tau);
                 (c < best - 1e-12).then_some((cand, parts, n, c))
             };
             let accept = |(cand, parts, n, c): (Node, Vec<Part>, usize, f64),
