@@ -71,6 +71,8 @@ def main():
     ap.add_argument("--reuse", default=None, help="an earlier TABLE.json of the same --data: its dense, Poisson and "
                     "ground-truth rows are taken as they are (they do not depend on the model)")
     ap.add_argument("--cli", default=str(CLI), help="the bridgerecon-cli binary (default: target/release)")
+    ap.add_argument("--no-true-box", action="store_true",
+                    help="skip the diagnostic row that reconstructs with the true box (halves the time)")
     ap.add_argument("--reconstruct-args", default="", help="extra reconstruct arguments, e.g. \"--no-fit\"")
     a = ap.parse_args()
     cli = a.cli
@@ -105,7 +107,8 @@ def main():
             bridge.append(row("ground truth", mesh_samples(gv, gf, i), gt, obb["dz"], gst["components"],
                               gst["data_size"]))
         if a.model:
-            for name, extra in (("bridgerecon", []), ("bridgerecon (true box)", ["--obb", str(labels / "obb.json")])):
+            runs = [("bridgerecon", []), ("bridgerecon (true box)", ["--obb", str(labels / "obb.json")])]
+            for name, extra in runs[:1] if a.no_true_box else runs:
                 rec = out / "recon" / f"sample_{i:06d}{'_truebox' if extra else ''}"
                 p = subprocess.run([cli, "reconstruct", str(ws), "--out", str(rec), "--model", a.model, *extra,
                                     *a.reconstruct_args.split()],

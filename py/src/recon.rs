@@ -66,16 +66,17 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
 /// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None,
-/// tighten=True) -> dict
+/// tighten=True, search=True) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
 /// `obb` is "learned", "classical" or the path of a box JSON file (tx ty rz dx dy
 /// tz dz) to use as given. `fit=False` keeps the decoder's numbers (no fit of the tree
 /// to the cropped cloud); `fit_evaluations` bounds the fit's cost evaluations;
-/// `tighten=False` keeps an estimated box as estimated (not shrunk to its points).
+/// `tighten=False` keeps an estimated box as estimated (not shrunk to its points);
+/// `search=False` keeps the decoded structure (no runner-up node types tried).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -91,6 +92,7 @@ fn reconstruct<'py>(
     fit: bool,
     fit_evaluations: Option<usize>,
     tighten: bool,
+    search: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -113,6 +115,7 @@ fn reconstruct<'py>(
             None
         },
         tighten_box: if tighten { d.tighten_box } else { None },
+        search: if search { d.search } else { None },
         ..d
     };
     let report = py

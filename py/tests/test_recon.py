@@ -107,7 +107,8 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
                            tighten=False)
     assert loose["obb_estimated"] is None and np.allclose(loose["obb"], est, rtol=0, atol=1e-9)
     assert [s["stage"] for s in rep["stages"]] == [
-        "open", "points", "roi", "views", "encode", "decode", "fit", "assemble", "export"]
+        "open", "points", "roi", "views", "encode", "decode", "fit", "search", "assemble",
+        "export"]
     on_disk = json.loads((out / "report.json").read_text())
     assert on_disk["counts"] == rep["counts"]
     tree = json.loads((out / "tree.json").read_text())
@@ -160,7 +161,7 @@ def test_fit_brings_the_model_closer_to_the_cloud(bundle, workspace, tmp_path):
     pts = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(float)
     cloud = br.obb_crop(pts, [gt[k] for k in ("tx", "ty", "rz", "dx", "dy", "tz", "dz")])
     raw = br.reconstruct(str(workspace), str(tmp_path / "raw"), model=str(bundle), obb=box, fit=False)
-    fit = br.reconstruct(str(workspace), str(tmp_path / "fit"), model=str(bundle), obb=box)
+    fit = br.reconstruct(str(workspace), str(tmp_path / "fit"), model=str(bundle), obb=box, search=False)
     assert raw["fit"] is None
     f = fit["fit"]
     assert f["cost_after"] < f["cost_before"] and f["accepted"] > 0, f
@@ -172,6 +173,28 @@ def test_fit_brings_the_model_closer_to_the_cloud(bundle, workspace, tmp_path):
     assert fit["counts"]["tree_nodes"] == raw["counts"]["tree_nodes"]
     assert br.tree_stats((tmp_path / "fit" / "tree.json").read_text())["nodes"] == \
         br.tree_stats((tmp_path / "raw" / "tree.json").read_text())["nodes"]
+
+
+def test_search_keeps_only_what_the_cloud_prefers(bundle, workspace, tmp_path):
+    box = str(workspace / "labels" / "obb.json")
+    off = br.reconstruct(str(workspace), str(tmp_path / "off"), model=str(bundle), obb=box, search=False)
+    on = br.reconstruct(str(workspace), str(tmp_path / "on"), model=str(bundle), obb=box)
+    assert off["search"] is None
+    s = on["search"]
+    # it starts from the fitted tree and never raises the fit's cost
+    assert s["cost_before"] == on["fit"]["cost_after"] == off["fit"]["cost_after"]
+    assert s["cost_after"] <= s["cost_before"]
+    assert len(s["tries"]) <= 8 and s["components_after"] == on["counts"]["components"]
+    for t in s["tries"]:
+        assert t["from"] != t["to"] and t["prob"] >= 0.2 and t["path"].startswith("/"), t
+    same = (tmp_path / "on" / "tree.json").read_bytes() == (tmp_path / "off" / "tree.json").read_bytes()
+    if any(t["accepted"] for t in s["tries"]):
+        assert s["cost_after"] < s["cost_before"] and not same
+    else:
+        assert s["cost_after"] == s["cost_before"] and same
+    # a workspace without a fit has no search either
+    raw = br.reconstruct(str(workspace), str(tmp_path / "raw"), model=str(bundle), obb=box, fit=False)
+    assert raw["search"] is None
 
 
 def test_reconstruct_failures_write_nothing(bundle, workspace, tmp_path):

@@ -51,6 +51,29 @@ pub struct ReconstructArgs {
     /// fewer copies added; 0: copies cost nothing).
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().component_cost)]
     pub fit_component_cost: f64,
+    /// Keep the decoded structure: skip trying the node classifier's runner-up type
+    /// where it was unsure (each try decodes that subtree again, fits it and keeps
+    /// it only when the model comes closer to the points). Needs the fit.
+    #[arg(long)]
+    pub no_search: bool,
+    /// Alternatives the structure search may try.
+    #[arg(long, default_value_t = bridgerecon_tree::SearchOptions::default().max_tries)]
+    pub search_tries: usize,
+    /// Fit evaluations of each alternative the search tries.
+    #[arg(long, default_value_t = bridgerecon_tree::SearchOptions::default().evaluations)]
+    pub search_evaluations: usize,
+    /// A node is tried with its runner-up type when the classifier gave that type at
+    /// least this probability.
+    #[arg(long, default_value_t = bridgerecon_tree::SearchOptions::default().min_prob)]
+    pub search_min_prob: f32,
+    /// Keep every part of the tree: skip removing the parts that explain no points
+    /// (a child of a split whose removal brings the model closer to the points).
+    #[arg(long)]
+    pub no_prune: bool,
+    /// The truncation of the cost that decides a removal, in box heights (larger:
+    /// only parts far from every point go).
+    #[arg(long, default_value_t = bridgerecon_tree::SearchOptions::default().prune_truncate)]
+    pub prune_truncate: f64,
     /// Print report.json to stdout.
     #[arg(long)]
     pub json: bool,
@@ -79,6 +102,13 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             max_evaluations: a.fit_evaluations,
             component_cost: a.fit_component_cost,
             ..bridgerecon_tree::FitOptions::default()
+        }),
+        search: (!a.no_search).then_some(bridgerecon_tree::SearchOptions {
+            min_prob: a.search_min_prob,
+            max_tries: a.search_tries,
+            evaluations: a.search_evaluations,
+            prune: !a.no_prune,
+            prune_truncate: a.prune_truncate,
         }),
         tighten_box: if a.no_tighten {
             None
@@ -138,6 +168,35 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             f.components_before,
             f.components_after
         );
+    }
+    if let Some(r) = &report.search {
+        let kept: Vec<String> = r
+            .tries
+            .iter()
+            .filter(|t| t.accepted)
+            .map(|t| format!("{} {}→{}", t.path, t.from, t.to))
+            .collect();
+        println!(
+            "  search: cost {:.4} → {:.4}, {} of {} alternatives kept{}, components {} → {}",
+            r.cost_before,
+            r.cost_after,
+            kept.len(),
+            r.tries.len(),
+            if kept.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", kept.join(", "))
+            },
+            r.components_before,
+            r.components_after
+        );
+        if !r.pruned.is_empty() {
+            println!(
+                "  pruned: {} subtrees ({} components) that explain no points",
+                r.pruned.len(),
+                r.pruned_components
+            );
+        }
     }
     if report.truncated {
         println!("  warning: the decoded tree hit a decoder limit and was truncated");

@@ -25,9 +25,13 @@
 //! 7. **fit** — the decoded tree's numbers fitted to the cropped cloud by
 //!    [`bridgerecon_tree::fit_to_points`] (its structure kept, its cost never raised;
 //!    [`ReconOptions::fit`] `None` turns it off).
-//! 8. **assemble** — similar expansion, distance merging, local → world.
-//! 9. **export** — `model.glb`, `tree.json` (with the box), `components.csv`,
-//!    `viewer.html`, `report.json`.
+//! 8. **search** — where the node classifier was unsure, its runner-up type is
+//!    decoded, fitted and kept when the cloud prefers it
+//!    ([`bridgerecon_tree::search_structure`]; [`ReconOptions::search`] `None` turns
+//!    it off).
+//! 9. **assemble** — similar expansion, distance merging, local → world.
+//! 10. **export** — `model.glb`, `tree.json` (with the box), `components.csv`,
+//!     `viewer.html`, `report.json`.
 //!
 //! Everything is written into a temporary folder beside `out_dir` and moved into
 //! place only when the run completes: on any error nothing appears in `out_dir`.
@@ -45,9 +49,13 @@ use bridgerecon_roi::{
     Obb2, RasterOptions, RoiConfig,
 };
 use bridgerecon_tree::decode::{decode, DecodeOptions};
-use bridgerecon_tree::{assemble, AssembleOptions, FitOptions, FitReport, LocalFrame, TreeDoc};
+use bridgerecon_tree::{
+    assemble, AssembleOptions, FitOptions, FitReport, LocalFrame, SearchOptions, SearchReport,
+    TreeDoc,
+};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -144,6 +152,10 @@ pub struct ReconOptions {
     /// Fit the decoded tree's numbers to the cropped cloud ([`bridgerecon_tree::fit_to_points`]);
     /// `None` keeps the decoder's numbers.
     pub fit: Option<FitOptions>,
+    /// After the fit, try the node classifier's runner-up type where it was unsure
+    /// and keep what the cloud prefers ([`bridgerecon_tree::search_structure`]);
+    /// `None` (or no fit) keeps the decoded structure.
+    pub search: Option<SearchOptions>,
     /// Shrink an estimated box (learned or classical, not a given one) to the `q`
     /// and `1 − q` quantiles of the cropped points along its axes
     /// ([`bridgerecon_roi::Obb7::tighten`]); `None` keeps the estimate.
@@ -163,6 +175,7 @@ impl Default for ReconOptions {
             decode: DecodeOptions::default(),
             max_components: 200_000,
             fit: Some(FitOptions::default()),
+            search: Some(SearchOptions::default()),
             tighten_box: Some(0.005),
         }
     }
@@ -216,6 +229,8 @@ pub struct ReconReport {
     pub truncated: bool,
     /// What the fit to the cloud did (`null` when it was off).
     pub fit: Option<FitReport>,
+    /// What the structure search did (`null` when it was off or there was no fit).
+    pub search: Option<SearchReport>,
     pub stages: Vec<StageTiming>,
     pub total_seconds: f64,
     pub warnings: Vec<String>,
@@ -249,8 +264,8 @@ pub enum Progress<'a> {
 pub const FIT_MAX_COMPONENTS: u64 = 50_000;
 
 /// The stage names, in order.
-pub const STAGES: [&str; 9] = [
-    "open", "points", "roi", "views", "encode", "decode", "fit", "assemble", "export",
+pub const STAGES: [&str; 10] = [
+    "open", "points", "roi", "views", "encode", "decode", "fit", "search", "assemble", "export",
 ];
 
 /// The files a complete run writes into `out_dir`.
@@ -581,7 +596,7 @@ pub fn reconstruct_with_progress(
     // 7. fit: the decoder's structure, the cloud's numbers
     st.start("fit");
     let n_decoded = bridgerecon_tree::component_count(&root);
-    let fit = match &opts.fit {
+    let fit_input = match &opts.fit {
         Some(_) if n_decoded > FIT_MAX_COMPONENTS => {
             warnings.push(format!(
                 "the decoded tree expands into {n_decoded} components, more than the fit \
@@ -605,16 +620,53 @@ pub fn reconstruct_with_progress(
                 bounds: fo.bounds.or(Some((lo, hi))),
                 ..*fo
             };
-            Some(
-                bridgerecon_tree::fit_to_points(&mut root, &local, &fo).map_err(|e| {
-                    ReconError::Invalid(format!("fitting the tree to the cloud: {e}"))
-                })?,
-            )
+            Some((local, fo))
         }
         None => None,
     };
+    let fit = match &fit_input {
+        Some((local, fo)) => Some(
+            bridgerecon_tree::fit_to_points(&mut root, local, fo)
+                .map_err(|e| ReconError::Invalid(format!("fitting the tree to the cloud: {e}")))?,
+        ),
+        None => None,
+    };
 
-    // 8. assemble
+    // 8. search: the classifier's runner-up types where it was unsure
+    st.start("search");
+    let search = match (&fit_input, &fit, &opts.search) {
+        (Some((local, fo)), Some(fr), Some(so)) => {
+            let mut forced = BTreeMap::new();
+            let r = bridgerecon_tree::search_structure(
+                &mut heads,
+                &code,
+                &opts.decode,
+                &dec.choices,
+                &mut forced,
+                &mut root,
+                local,
+                fo,
+                fr,
+                so,
+            );
+            for t in r
+                .tries
+                .iter()
+                .filter_map(|t| t.note.as_ref().map(|n| (t, n)))
+            {
+                warnings.push(format!(
+                    "search: {} as {}: {}",
+                    bridgerecon_tree::decode::short_path(&t.0.path),
+                    t.0.to,
+                    t.1
+                ));
+            }
+            Some(r)
+        }
+        _ => None,
+    };
+
+    // 9. assemble
     st.start("assemble");
     let comps = assemble(
         &root,
@@ -629,7 +681,7 @@ pub fn reconstruct_with_progress(
     doc.obb = Some(frame);
     let tree_json = doc.to_json_string();
 
-    // 9. export
+    // 10. export
     st.start("export");
     let tmp = temp_dir_beside(out_dir)?;
     let glb = bridgerecon_export::glb_bytes(&comps, &bridgerecon_export::GlbOptions::default())?;
@@ -664,6 +716,7 @@ pub fn reconstruct_with_progress(
         obb_estimated,
         truncated: dec.truncated,
         fit,
+        search,
         stages: st.timings.clone(),
         total_seconds: t0.elapsed().as_secs_f64(),
         warnings,

@@ -114,8 +114,17 @@ fn reconstructs_a_tiny_synthetic_workspace() {
         // the fit to the cloud ran, never raised its cost, and the report says so
         let f = r.fit.as_ref().expect("the fit is on by default");
         assert!(f.cost_after <= f.cost_before, "{f:?}");
-        assert_eq!(f.components_after, r.counts.components);
         assert_eq!(rep["fit"]["evaluations"], f.evaluations);
+        // the structure search starts from the fitted tree and never raises its cost
+        let s = r.search.as_ref().expect("the search is on by default");
+        assert_eq!(s.cost_before, f.cost_after);
+        assert!(s.cost_after <= s.cost_before, "{s:?}");
+        assert_eq!(s.components_before, f.components_after);
+        assert_eq!(s.components_after, r.counts.components);
+        assert_eq!(
+            rep["search"]["tries"].as_array().expect("tries").len(),
+            s.tries.len()
+        );
     }
     // same inputs, same tree
     let out2 = parent.path().join("out2");
@@ -135,6 +144,7 @@ fn reconstructs_a_tiny_synthetic_workspace() {
     )
     .expect("no fit");
     assert!(r.fit.is_none());
+    assert!(r.search.is_none(), "no fit, no search");
     assert!(r.stages.iter().any(|s| s.stage == "fit"));
 }
 

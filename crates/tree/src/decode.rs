@@ -32,6 +32,7 @@
 use crate::node::{Irregular, Node, Shape, SimilarParams};
 use crate::path;
 use bridgerecon_geom::{Aabb, Cuboid, Cylinder};
+use std::collections::BTreeMap;
 
 /// An error a [`HeadRunner`] returns (e.g. an ONNX Runtime error).
 pub type HeadError = Box<dyn std::error::Error + Send + Sync>;
@@ -126,6 +127,40 @@ pub struct Decoded {
     pub levels: usize,
     /// Head calls made (each a batch).
     pub calls: usize,
+    /// The node classifier's answer at every node it classified, in decoding order
+    /// (level by level): what [`crate::search_structure`] draws its alternatives from.
+    pub choices: Vec<Choice>,
+}
+
+/// The node classifier's answer at one node.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Choice {
+    /// The node's tree path.
+    pub path: String,
+    /// Softmax probabilities `[split, similar, shape]`.
+    pub probs: [f32; 3],
+    /// The type decoded (0 split, 1 similar, 2 shape): the arg-max, or the forced type.
+    pub chosen: usize,
+}
+
+impl Choice {
+    /// The most probable type other than the chosen one and its probability.
+    pub fn runner_up(&self) -> (usize, f32) {
+        let mut best = (usize::MAX, f32::NEG_INFINITY);
+        for (k, &p) in self.probs.iter().enumerate() {
+            if k != self.chosen && p > best.1 {
+                best = (k, p);
+            }
+        }
+        best
+    }
+}
+
+fn softmax3(l: &[f32; 3]) -> [f32; 3] {
+    let m = l[0].max(l[1]).max(l[2]);
+    let e = l.map(|x| (x - m).exp());
+    let s = e[0] + e[1] + e[2];
+    e.map(|x| x / s)
 }
 
 /// Why decoding failed.
@@ -325,6 +360,24 @@ pub fn decode(
     root_code: &[f32],
     opts: &DecodeOptions,
 ) -> Result<Decoded, DecodeError> {
+    decode_forced(heads, root_code, opts, &BTreeMap::new())
+}
+
+/// [`decode`] with the node type at some paths given instead of the classifier's
+/// arg-max (`forced`: path → 0 split, 1 similar, 2 shape). Everything outside the
+/// subtrees of the forced nodes decodes exactly as [`decode`] does (a node's code
+/// depends only on its ancestors). The limits still apply.
+pub fn decode_forced(
+    heads: &mut dyn HeadRunner,
+    root_code: &[f32],
+    opts: &DecodeOptions,
+    forced: &BTreeMap<String, usize>,
+) -> Result<Decoded, DecodeError> {
+    if let Some((p, t)) = forced.iter().find(|(_, &t)| t > 2) {
+        return Err(DecodeError::Invalid(format!(
+            "forced node type {t} at {p} (0 split, 1 similar, 2 shape)"
+        )));
+    }
     let dim = heads.code_dim();
     if dim == 0 || root_code.len() != dim {
         return Err(DecodeError::Invalid(format!(
@@ -346,6 +399,7 @@ pub fn decode(
     let mut warnings = Vec::new();
     let mut truncated = false;
     let mut calls = 0usize;
+    let mut choices = Vec::new();
     let mut levels = 0usize;
     let mut depth = 0usize;
     let mut frontier = vec![Item {
@@ -367,10 +421,18 @@ pub fn decode(
                 .map_err(head_err("node_cls"))?;
             calls += 1;
             check_rows("node_cls", &logits, &refs)?;
+            let mut types = Vec::with_capacity(refs.len());
             for (l, it) in logits.iter().zip(&refs) {
                 check_finite("node_cls", &it.path, l)?;
+                let chosen = forced.get(&it.path).copied().unwrap_or_else(|| argmax3(l));
+                choices.push(Choice {
+                    path: it.path.clone(),
+                    probs: softmax3(l),
+                    chosen,
+                });
+                types.push(chosen);
             }
-            logits.iter().map(argmax3).collect()
+            types
         };
         if at_limit {
             // nodes that would have been inner nodes are not known without the
@@ -598,6 +660,7 @@ pub fn decode(
         depth,
         levels,
         calls,
+        choices,
     })
 }
 
@@ -646,6 +709,9 @@ mod tests {
         /// always answer "split" with fresh ids (a runaway model)
         runaway: bool,
         next_id: f32,
+        /// the cuboid head answers [`STAND_IN`] for a node the script does not make
+        /// a cuboid (else NaN)
+        stand_in: bool,
     }
     const D: usize = 4;
     fn code(id: usize) -> Vec<f32> {
@@ -658,6 +724,7 @@ mod tests {
                 calls: Vec::new(),
                 runaway: false,
                 next_id: 1.0,
+                stand_in: false,
             }
         }
         fn ids(&self, codes: &[f32]) -> Vec<usize> {
@@ -746,6 +813,8 @@ mod tests {
                 .iter()
                 .map(|&i| match self.script[i] {
                     Step::Cuboid(p) => p,
+                    // an inner node decoded as a shape (forced): a stand-in cuboid
+                    _ if self.stand_in => STAND_IN,
                     _ => [f32::NAN; 8],
                 })
                 .collect())
@@ -780,6 +849,80 @@ mod tests {
                 })
                 .collect())
         }
+    }
+
+    const STAND_IN: [f32; 8] = [0.0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.1, 0.1];
+
+    /// Forcing a node's type changes its subtree only; every classified node's
+    /// probabilities and decoded type are recorded.
+    #[test]
+    fn forced_types_replace_one_subtree_and_choices_are_recorded() {
+        let mut r = Scripted::new(script());
+        let free = decode(&mut r, &code(0), &DecodeOptions::default()).expect("decodes");
+        assert_eq!(free.root, expected());
+        let paths: Vec<&str> = free.choices.iter().map(|c| c.path.as_str()).collect();
+        // level by level; in a level the splits' children come before the similars'
+        assert_eq!(paths, ["/", "/0", "/1", "/1/0", "/1/1", "/0/s", "/1/0/s"]);
+        let e = (2.0f32).exp();
+        let sure = e / (e + 2.0 * (-1.0f32).exp());
+        for (c, t) in free.choices.iter().zip([0, 1, 0, 1, 2, 2, 2]) {
+            assert_eq!(c.chosen, t, "{}", c.path);
+            assert!((c.probs[t] - sure).abs() < 1e-6, "{:?}", c.probs);
+            assert!((c.probs.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+            let (k, p) = c.runner_up();
+            assert!(k != t && (p - (1.0 - sure) / 2.0).abs() < 1e-6);
+        }
+        let mut r = Scripted::new(script());
+        r.stand_in = true;
+        let forced = BTreeMap::from([("/1".to_string(), 2)]);
+        let d =
+            decode_forced(&mut r, &code(0), &DecodeOptions::default(), &forced).expect("decodes");
+        let Node::Split(l, rr) = &d.root else {
+            panic!("{:?}", d.root)
+        };
+        assert_eq!(Some(&**l), expected().at("/0"));
+        let f = |x: f32| f64::from(x);
+        assert_eq!(
+            **rr,
+            Node::shape(Cuboid {
+                a: [0.0; 3],
+                b: [f(0.3), 0.0, 0.0],
+                w: f(0.1),
+                h: f(0.1)
+            })
+        );
+        let c: Vec<(&str, usize)> = d
+            .choices
+            .iter()
+            .map(|c| (c.path.as_str(), c.chosen))
+            .collect();
+        assert_eq!(c, [("/", 0), ("/0", 1), ("/1", 2), ("/0/s", 2)]);
+        assert_eq!(d.nodes, 4);
+        let bad = BTreeMap::from([("/0".to_string(), 3)]);
+        let e =
+            decode_forced(&mut r, &code(0), &DecodeOptions::default(), &bad).expect_err("type 3");
+        assert!(e.to_string().contains("forced node type 3 at /0"), "{e}");
+    }
+
+    #[test]
+    fn nodes_are_found_by_path() {
+        let mut t = expected();
+        assert_eq!(t.at("/"), Some(&t));
+        assert!(matches!(t.at("/1/0/s"), Some(Node::Shape(_))));
+        assert!(matches!(t.at("/1/0"), Some(Node::Similar(..))));
+        for bad in ["/2", "/0/1", "/0/s/s", "/1/0/0", "x"] {
+            assert_eq!(t.at(bad), None, "{bad}");
+        }
+        *t.at_mut("/1/1").expect("node") = Node::shape(Cuboid {
+            a: [0.0; 3],
+            b: [1.0, 0.0, 0.0],
+            w: 0.1,
+            h: 0.1,
+        });
+        assert!(
+            matches!(t.at("/1/1"), Some(Node::Shape(l)) if matches!(l.shape, Shape::Cuboid(_)))
+        );
+        assert_eq!(t.at("/0"), expected().at("/0"));
     }
 
     fn t1d(count: f32, dist: f32) -> [f32; 16] {

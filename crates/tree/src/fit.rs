@@ -393,7 +393,7 @@ fn set_count(p: &mut SimilarParams, n: u32, keep_span: bool) -> bool {
 }
 
 /// Points on the lateral surface of a shape at `spacing` (at most `cap`), appended.
-fn surface_points(shape: &Shape, spacing: f64, cap: usize, out: &mut Vec<[f64; 3]>) {
+pub(crate) fn surface_points(shape: &Shape, spacing: f64, cap: usize, out: &mut Vec<[f64; 3]>) {
     let along = |a: [f64; 3], b: [f64; 3]| -> f64 {
         ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
     };
@@ -578,7 +578,7 @@ fn spacing_for(comps: &[crate::Component], target: usize) -> f64 {
 const CAP_PER_COMPONENT: usize = 500;
 
 /// Whether a leaf path lies in the subtree at `prefix` (tree-path syntax).
-fn under(path: &str, prefix: &str) -> bool {
+pub(crate) fn under(path: &str, prefix: &str) -> bool {
     prefix == crate::path::ROOT
         || path == prefix
         || (path.len() > prefix.len()
@@ -722,6 +722,76 @@ impl Fitter<'_> {
     }
 }
 
+/// The fit's cost `J` of trees against one cloud at the final truncation and a fixed
+/// spacing (what [`FitReport::cost_after`] reports), for structural edits.
+pub(crate) struct CostModel {
+    index: PointIndex,
+    spacing: f64,
+    component_cost: f64,
+    assemble: AssembleOptions,
+    tau: f64,
+}
+
+impl CostModel {
+    /// The cloud thinned as [`fit_to_points`] thins it; `tau` the truncation.
+    pub(crate) fn new(
+        points: &[[f64; 3]],
+        opts: &FitOptions,
+        spacing: f64,
+        tau: f64,
+    ) -> Result<Self> {
+        let stride = points.len().div_ceil(opts.cloud_points.max(1)).max(1);
+        let cloud: Vec<[f64; 3]> = points.iter().step_by(stride).copied().collect();
+        let index = PointIndex::new(&cloud)
+            .map_err(|e| TreeError::invalid(crate::path::ROOT, format!("cloud: {e}")))?;
+        Ok(CostModel {
+            index,
+            spacing,
+            component_cost: opts.component_cost,
+            assemble: opts.assemble,
+            tau,
+        })
+    }
+
+    fn fitter(&self) -> Fitter<'_> {
+        Fitter {
+            cloud: &self.index,
+            component_cost: self.component_cost,
+            spacing: self.spacing,
+            assemble: self.assemble,
+        }
+    }
+
+    /// `J` of `root`; `None` when it does not assemble.
+    pub(crate) fn cost(&self, root: &Node) -> Option<f64> {
+        let f = self.fitter();
+        let (parts, n) = f.parts(root, crate::path::ROOT, self.tau)?;
+        Some(f.cost(
+            &f.base(&[], None, self.tau),
+            &parts.iter().collect::<Vec<_>>(),
+            n,
+            self.tau,
+        ))
+    }
+
+    /// `J` of `root` without the components under each of `prefixes` (one at a
+    /// time; the tree itself is not changed), or `None` when it does not assemble.
+    pub(crate) fn without_each(&self, root: &Node, prefixes: &[String]) -> Option<Vec<f64>> {
+        let f = self.fitter();
+        let (parts, n) = f.parts(root, crate::path::ROOT, self.tau)?;
+        Some(
+            prefixes
+                .iter()
+                .map(|q| {
+                    let gone = parts.iter().filter(|p| under(&p.path, q)).count();
+                    let base = f.base(&parts, Some(q), self.tau);
+                    f.cost(&base, &[], n - gone, self.tau)
+                })
+                .collect(),
+        )
+    }
+}
+
 /// Fits the numbers of `root` (bridge-local frame) to `points` (the same frame) and
 /// returns what changed; see the module docs. Deterministic (the cloud is thinned
 /// by index, sums are taken in a fixed order). The structure is never changed and
@@ -729,6 +799,40 @@ impl Fitter<'_> {
 ///
 /// Errors: no points, a non-finite point, or a tree that does not assemble.
 pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) -> Result<FitReport> {
+    fit_scoped(root, points, opts, crate::path::ROOT, None)
+}
+
+/// [`fit_to_points`] moving only the numbers of the subtree at `prefix` (a tree
+/// path); the cost is still that of the whole tree. `spacing` (local units) fixes
+/// the model's surface-point spacing, so that costs of different trees are
+/// comparable (pass an earlier [`FitReport::spacing`]); `None` chooses it from the
+/// tree as [`fit_to_points`] does. Errors also when `prefix` names no node.
+pub fn fit_subtree(
+    root: &mut Node,
+    points: &[[f64; 3]],
+    prefix: &str,
+    spacing: Option<f64>,
+    opts: &FitOptions,
+) -> Result<FitReport> {
+    if root.at(prefix).is_none() {
+        return Err(TreeError::invalid(prefix, "no node at this path to fit"));
+    }
+    if let Some(s) = spacing.filter(|s| !(s.is_finite() && *s > 0.0)) {
+        return Err(TreeError::invalid(
+            prefix,
+            format!("surface spacing must be > 0, got {s}"),
+        ));
+    }
+    fit_scoped(root, points, opts, prefix, spacing)
+}
+
+fn fit_scoped(
+    root: &mut Node,
+    points: &[[f64; 3]],
+    opts: &FitOptions,
+    scope: &str,
+    spacing: Option<f64>,
+) -> Result<FitReport> {
     if points.is_empty() {
         return Err(TreeError::invalid(
             crate::path::ROOT,
@@ -763,7 +867,7 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
         }
     }
     let first = assemble(root, &LocalFrame::default(), &opts.assemble)?;
-    let spacing = spacing_for(&first, opts.surface_points.max(1));
+    let spacing = spacing.unwrap_or_else(|| spacing_for(&first, opts.surface_points.max(1)));
     // a fit may at most quadruple the model (plus 1000): count moves stay affordable
     let cap = (4 * first.len() as u64 + 1000).min(opts.assemble.max_components);
     let fitter = Fitter {
@@ -806,6 +910,7 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
         nodes
             .into_iter()
             .enumerate()
+            .filter(|(_, (path, _))| under(path, scope))
             .flat_map(|(i, (path, n))| params_of(n).into_iter().map(move |p| (i, path.clone(), p)))
             .collect()
     };

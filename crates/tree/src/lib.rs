@@ -26,6 +26,7 @@ mod fit;
 mod frame;
 mod json;
 mod node;
+mod search;
 mod stats;
 mod validate;
 
@@ -43,12 +44,13 @@ pub use stats::{shape_data_size, TreeStats};
 pub use clamp::{clamp_to_box, frame_bounds, Clamp};
 pub use component::Component;
 pub use error::{Result, TreeError};
-pub use fit::{fit_to_points, FitOptions, FitReport};
+pub use fit::{fit_subtree, fit_to_points, FitOptions, FitReport};
 pub use frame::LocalFrame;
 pub use node::{
     Affine, ComponentKind, Irregular, Leaf, Node, NodeType, Shape, SimilarParams, SimilarType,
     MAX_COPIES, MIN_DIR_NORM,
 };
+pub use search::{search_structure, SearchOptions, SearchReport, SearchTry};
 
 /// Tree-path syntax (see the crate docs): the root is `"/"`, children of a split are
 /// `/0` and `/1`, the child of a similar node is `/s`.

@@ -61,6 +61,33 @@ impl Node {
             family: Some(family.into()),
         })
     }
+    /// The node at a tree path (`"/"` is `self`); `None` when the path leaves the
+    /// tree or is not of the path syntax.
+    pub fn at(&self, path: &str) -> Option<&Node> {
+        let mut n = self;
+        for step in path.split('/').filter(|s| !s.is_empty()) {
+            n = match (n, step) {
+                (Node::Split(l, _), "0") => l,
+                (Node::Split(_, r), "1") => r,
+                (Node::Similar(c, _), "s") => c,
+                _ => return None,
+            };
+        }
+        Some(n)
+    }
+    /// [`Node::at`], mutable.
+    pub fn at_mut(&mut self, path: &str) -> Option<&mut Node> {
+        let mut n = self;
+        for step in path.split('/').filter(|s| !s.is_empty()) {
+            n = match (n, step) {
+                (Node::Split(l, _), "0") => l,
+                (Node::Split(_, r), "1") => r,
+                (Node::Similar(c, _), "s") => c,
+                _ => return None,
+            };
+        }
+        Some(n)
+    }
     /// The node's type as the node classifier sees it.
     pub fn node_type(&self) -> NodeType {
         match self {

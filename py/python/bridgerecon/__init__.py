@@ -21,7 +21,8 @@ DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "default"
 
 
 def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="learned",
-                num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True):
+                num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
+                search=True):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -32,14 +33,16 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     ``dense/fused.ply``; ``obb`` is ``"learned"``, ``"classical"`` or a box JSON
     file. ``fit=False`` keeps the decoder's numbers (no fit of the tree to the
     cropped cloud); ``fit_evaluations`` bounds the fit's cost evaluations;
-    ``tighten=False`` keeps an estimated box as estimated (not shrunk to its points).
+    ``tighten=False`` keeps an estimated box as estimated (not shrunk to its points);
+    ``search=False`` keeps the decoded structure (no runner-up node types tried where
+    the node classifier was unsure).
     """
     if model is None and (DEFAULT_MODEL / "manifest.json").is_file():
         model = DEFAULT_MODEL
     return _rs.reconstruct(str(Path(workspace)), str(Path(out)),
                            None if model is None else str(Path(model)), views,
                            None if points is None else str(Path(points)), obb, num_points, seed,
-                           mask_points, fit, fit_evaluations, tighten)
+                           mask_points, fit, fit_evaluations, tighten, search)
 
 
 __all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]
