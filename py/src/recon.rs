@@ -66,7 +66,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
 /// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None,
-/// tighten=True, search=True) -> dict
+/// tighten=True, search=True, ground=True) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
@@ -74,9 +74,10 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// tz dz) to use as given. `fit=False` keeps the decoder's numbers (no fit of the tree
 /// to the cropped cloud); `fit_evaluations` bounds the fit's cost evaluations;
 /// `tighten=False` keeps an estimated box as estimated (not shrunk to its points);
-/// `search=False` keeps the decoded structure (no runner-up node types tried).
+/// `search=False` keeps the decoded structure (no runner-up node types tried, no
+/// parts pruned); `ground=False` fits to every cropped point (the terrain too).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -93,6 +94,7 @@ fn reconstruct<'py>(
     fit_evaluations: Option<usize>,
     tighten: bool,
     search: bool,
+    ground: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -116,6 +118,7 @@ fn reconstruct<'py>(
         },
         tighten_box: if tighten { d.tighten_box } else { None },
         search: if search { d.search } else { None },
+        ground: if ground { d.ground } else { None },
         ..d
     };
     let report = py

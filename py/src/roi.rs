@@ -204,6 +204,27 @@ fn obb_inside<'py>(
     Ok(PyArray1::from_vec(py, out).into_any())
 }
 
+/// ground_mask(points, obb, cell=0.02, band=0.02, bottom=0.1) -> (N,) bool: the points
+/// (world metres) that lie on the ground inside the box (roi's ground_mask in the box's
+/// local frame: in a grid cell whose lowest point is in the box's bottom `bottom`, the
+/// points within `band` above it; lengths in box heights).
+#[pyfunction]
+#[pyo3(signature = (points, obb, cell=0.02, band=0.02, bottom=0.1))]
+fn ground_mask<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+    cell: f64,
+    band: f64,
+    bottom: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts = points_arg(points, "points")?;
+    let b = obb7_arg(obb)?;
+    let opts = roi::GroundOptions { cell, band, bottom };
+    let out = py.detach(|| roi::ground_mask(&b.points_to_local(&pts), &opts));
+    Ok(PyArray1::from_vec(py, out).into_any())
+}
+
 /// obb_to_local(points, obb) -> (N, 3) f64: world metres to the bridge-local normalised
 /// frame (origin at the box centre, x along the box, z up, scaled by 1/dz).
 #[pyfunction]
@@ -554,6 +575,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(front_view, m)?)?;
     m.add_function(wrap_pyfunction!(obb_crop, m)?)?;
     m.add_function(wrap_pyfunction!(obb_inside, m)?)?;
+    m.add_function(wrap_pyfunction!(ground_mask, m)?)?;
     m.add_function(wrap_pyfunction!(obb_to_local, m)?)?;
     m.add_function(wrap_pyfunction!(obb_to_world, m)?)?;
     m.add_function(wrap_pyfunction!(obb_iou, m)?)?;

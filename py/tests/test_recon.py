@@ -197,6 +197,39 @@ def test_search_keeps_only_what_the_cloud_prefers(bundle, workspace, tmp_path):
     assert raw["search"] is None
 
 
+def test_ground_mask_marks_the_terrain_not_the_bridge(workspace):
+    # scipy's distances to the ground-truth surface are the reference: the points the
+    # mask takes are far from the bridge, the ones it leaves are on it
+    from plyfile import PlyData
+    from scipy.spatial import cKDTree
+
+    def load(p):
+        v = PlyData.read(str(p))["vertex"]
+        return np.stack([v["x"], v["y"], v["z"]], axis=1).astype(float)
+
+    gt = json.loads((workspace / "labels" / "obb.json").read_text())
+    box = [gt[k] for k in ("tx", "ty", "rz", "dx", "dy", "tz", "dz")]
+    crop = br.obb_crop(load(workspace / "dense" / "fused.ply"), box)
+    m = np.asarray(br.ground_mask(crop, box))
+    assert m.dtype == bool and m.shape == (len(crop),)
+    far = cKDTree(load(workspace / "labels" / "gt_points.ply")).query(crop)[0] > 0.02 * gt["dz"]
+    assert far.mean() > 0.05, far.mean()  # the box holds terrain
+    assert m[far].mean() > 0.8, m[far].mean()
+    assert m[~far].mean() < 0.05, m[~far].mean()
+    # options in box heights: no band, no ground
+    assert not np.asarray(br.ground_mask(crop, box, band=0.0)).any()
+
+
+def test_reconstruct_leaves_the_ground_out_of_the_fit(bundle, workspace, tmp_path):
+    box = str(workspace / "labels" / "obb.json")
+    on = br.reconstruct(str(workspace), str(tmp_path / "on"), model=str(bundle), obb=box, search=False)
+    off = br.reconstruct(str(workspace), str(tmp_path / "off"), model=str(bundle), obb=box, search=False,
+                         ground=False)
+    assert off["counts"]["ground_points"] == 0
+    assert on["counts"]["ground_points"] > 0.05 * on["counts"]["cropped_points"]
+    assert on["fit"]["cloud_points"] < off["fit"]["cloud_points"]
+
+
 def test_reconstruct_failures_write_nothing(bundle, workspace, tmp_path):
     out = tmp_path / "out"
     with pytest.raises(br.InvalidInputError, match="no model bundle: pass --model DIR"):

@@ -70,10 +70,16 @@ pub struct ReconstructArgs {
     /// (a child of a split whose removal brings the model closer to the points).
     #[arg(long)]
     pub no_prune: bool,
-    /// The truncation of the cost that decides a removal, in box heights (larger:
-    /// only parts far from every point go).
-    #[arg(long, default_value_t = bridgerecon_tree::SearchOptions::default().prune_truncate)]
-    pub prune_truncate: f64,
+    /// The truncation, in box heights, of the plain two-sided distance (no price
+    /// per component) that must fall for the search to keep an alternative or
+    /// remove a part.
+    #[arg(long, default_value_t = bridgerecon_tree::SearchOptions::default().plain_truncate)]
+    pub search_truncate: f64,
+    /// Fit the model to every cropped point: do not leave out the points that lie in
+    /// a thin layer on the lowest points of the box's bottom (the terrain under the
+    /// bridge). The encoder always sees all of them.
+    #[arg(long)]
+    pub keep_ground: bool,
     /// Print report.json to stdout.
     #[arg(long)]
     pub json: bool,
@@ -108,8 +114,13 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             max_tries: a.search_tries,
             evaluations: a.search_evaluations,
             prune: !a.no_prune,
-            prune_truncate: a.prune_truncate,
+            plain_truncate: a.search_truncate,
         }),
+        ground: if a.keep_ground {
+            None
+        } else {
+            ReconOptions::default().ground
+        },
         tighten_box: if a.no_tighten {
             None
         } else {

@@ -22,7 +22,8 @@
 //! 5. **encode** — `P` points sampled (seeded) from the crop in the local frame, and
 //!    the `V × 2 × S × S` views, through the encoder → the root code.
 //! 6. **decode** — tree's level-batched decoder ([`bridgerecon_tree::decode`]).
-//! 7. **fit** — the decoded tree's numbers fitted to the cropped cloud by
+//! 7. **fit** — the decoded tree's numbers fitted to the cropped cloud (without the
+//!    points [`bridgerecon_roi::ground_mask`] takes for the terrain under the bridge) by
 //!    [`bridgerecon_tree::fit_to_points`] (its structure kept, its cost never raised;
 //!    [`ReconOptions::fit`] `None` turns it off).
 //! 8. **search** — where the node classifier was unsure, its runner-up type is
@@ -46,7 +47,7 @@ use bridgerecon_geom::{io::read_points, Workspace};
 use bridgerecon_nn::Bundle;
 use bridgerecon_roi::{
     estimate_roi, occupancy_masks, BoxEstimator, CameraView, ClassicalEstimator, EmptyViewPolicy,
-    Obb2, RasterOptions, RoiConfig,
+    GroundOptions, Obb2, RasterOptions, RoiConfig,
 };
 use bridgerecon_tree::decode::{decode, DecodeOptions};
 use bridgerecon_tree::{
@@ -156,6 +157,10 @@ pub struct ReconOptions {
     /// and keep what the cloud prefers ([`bridgerecon_tree::search_structure`]);
     /// `None` (or no fit) keeps the decoded structure.
     pub search: Option<SearchOptions>,
+    /// Points of the crop taken as ground ([`bridgerecon_roi::ground_mask`]) are left
+    /// out of the fit and the search (not out of the encoder's input: the networks
+    /// were trained with them); `None` fits to all of them.
+    pub ground: Option<GroundOptions>,
     /// Shrink an estimated box (learned or classical, not a given one) to the `q`
     /// and `1 − q` quantiles of the cropped points along its axes
     /// ([`bridgerecon_roi::Obb7::tighten`]); `None` keeps the estimate.
@@ -176,6 +181,7 @@ impl Default for ReconOptions {
             max_components: 200_000,
             fit: Some(FitOptions::default()),
             search: Some(SearchOptions::default()),
+            ground: Some(GroundOptions::default()),
             tighten_box: Some(0.005),
         }
     }
@@ -201,6 +207,9 @@ pub struct Counts {
     pub tree_nodes: usize,
     pub tree_depth: usize,
     pub decoder_calls: usize,
+    /// Cropped points taken as ground and left out of the fit (about: counted on
+    /// the fit's even subsample, times its step).
+    pub ground_points: usize,
     /// Translations whose copy count was cut to keep the copies inside the box.
     pub clamped_translations: usize,
     pub components: usize,
@@ -606,12 +615,22 @@ pub fn reconstruct_with_progress(
         }
         Some(fo) => {
             let step = roi.cropped.len().div_ceil(fo.cloud_points.max(1)).max(1);
-            let local: Vec<[f64; 3]> = roi
+            let mut local: Vec<[f64; 3]> = roi
                 .cropped
                 .iter()
                 .step_by(step)
                 .map(|&p| frame.to_local(p))
                 .collect();
+            if let Some(g) = &opts.ground {
+                // the terrain under the bridge is no member to fit
+                let m = bridgerecon_roi::ground_mask(&local, g);
+                let n = m.iter().filter(|&&x| x).count();
+                if n < local.len() {
+                    let mut it = m.iter();
+                    local.retain(|_| !*it.next().unwrap_or(&false));
+                    counts.ground_points = n * step;
+                }
+            }
             let fo = FitOptions {
                 assemble: AssembleOptions {
                     max_components: opts.max_components,

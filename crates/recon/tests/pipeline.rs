@@ -145,6 +145,10 @@ fn reconstructs_a_tiny_synthetic_workspace() {
     .expect("no fit");
     assert!(r.fit.is_none());
     assert!(r.search.is_none(), "no fit, no search");
+    assert_eq!(
+        r.counts.ground_points, 0,
+        "no fit, no ground taken out of it"
+    );
     assert!(r.stages.iter().any(|s| s.stage == "fit"));
 }
 

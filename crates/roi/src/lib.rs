@@ -33,6 +33,7 @@
 
 pub mod error;
 pub mod estimate;
+pub mod ground;
 pub mod mask;
 pub mod obb;
 pub mod photo;
@@ -44,6 +45,7 @@ pub use estimate::{
     estimate_roi, footprint_classical, height_classical, BirdInput, BoxEstimator,
     ClassicalEstimator, FrontInput, Roi, RoiConfig,
 };
+pub use ground::{ground_mask, GroundOptions};
 pub use mask::{
     occupancy_mask, occupancy_masks, occupancy_to_bytes, splat_accumulate, splat_mask, splat_masks,
     CameraView, EmptyViewPolicy, Mask, MaskSet, RoiWarning,

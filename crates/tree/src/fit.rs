@@ -753,6 +753,10 @@ impl CostModel {
         })
     }
 
+    pub(crate) fn spacing(&self) -> f64 {
+        self.spacing
+    }
+
     fn fitter(&self) -> Fitter<'_> {
         Fitter {
             cloud: &self.index,

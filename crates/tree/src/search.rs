@@ -31,13 +31,16 @@ pub struct SearchOptions {
     /// Cost evaluations of each alternative's subtree fit.
     pub evaluations: usize,
     /// Then remove the parts that explain no points: a child of a split whose
-    /// removal lowers `J` at the truncation `prune_truncate` (the split becomes its
-    /// other child).
+    /// removal lowers the plain distance `D` (the split becomes its other child).
     pub prune: bool,
-    /// The truncation (local units, 1 = the box height) of the cost that decides a
-    /// removal. It is larger than the fit's: at the fit's few metres a coarse but
-    /// right member costs as much as a missing one, and removing it would look free.
-    pub prune_truncate: f64,
+    /// The truncation (local units, 1 = the box height) of the plain two-sided
+    /// distance `D` — `J` without the price per component — that must fall, with
+    /// `J`, for an alternative to be kept, and that alone decides a removal. It is
+    /// larger than the fit's: at the fit's few metres a coarse but right member
+    /// costs as much as a missing one, and removing it would look free; and
+    /// without the price per component, a truss is not traded for a box only
+    /// because it has more members.
+    pub plain_truncate: f64,
 }
 
 impl Default for SearchOptions {
@@ -48,7 +51,7 @@ impl Default for SearchOptions {
             max_tries: 8,
             evaluations: 400,
             prune: true,
-            prune_truncate: 0.25,
+            plain_truncate: 0.25,
         }
     }
 }
@@ -63,8 +66,10 @@ pub struct SearchTry {
     pub to: &'static str,
     /// The classifier's probability of the type tried.
     pub prob: f32,
-    /// The whole tree's fit cost `J` with the alternative (`None` when it failed).
+    /// The whole tree's fit cost `J` and plain distance `D` with the alternative
+    /// (`None` when it failed).
     pub cost: Option<f64>,
+    pub plain: Option<f64>,
     pub accepted: bool,
     /// Why the alternative could not be evaluated.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -85,9 +90,9 @@ pub struct SearchReport {
     /// are the decoder's paths), and the components they held.
     pub pruned: Vec<String>,
     pub pruned_components: usize,
-    /// `J` at [`SearchOptions::prune_truncate`] before and after pruning (`None`:
-    /// no pruning).
-    pub prune_cost: Option<(f64, f64)>,
+    /// The plain distance `D` ([`SearchOptions::plain_truncate`]) before and after.
+    pub plain_before: f64,
+    pub plain_after: f64,
     /// Cost evaluations of all the subtree fits and removals.
     pub evaluations: usize,
     pub components_before: usize,
@@ -146,11 +151,26 @@ pub fn search_structure(
         tries: Vec::new(),
         pruned: Vec::new(),
         pruned_components: 0,
-        prune_cost: None,
+        plain_before: f64::NAN,
+        plain_after: f64::NAN,
         evaluations: 0,
         components_before: n0,
         components_after: n0,
     };
+    // the plain distance: J without the price per component, at a larger τ
+    let plain_opts = FitOptions {
+        component_cost: 0.0,
+        ..*fit_opts
+    };
+    let Some(plain) = CostModel::new(points, &plain_opts, fit.spacing, opts.plain_truncate).ok()
+    else {
+        return report;
+    };
+    let Some(d0) = plain.cost(root) else {
+        return report;
+    };
+    report.plain_before = d0;
+    report.plain_after = d0;
     let mut queue = candidates(choices, opts.min_prob);
     report.candidates = queue.len();
     let sub_opts = FitOptions {
@@ -170,6 +190,7 @@ pub fn search_structure(
             to: TYPE_NAMES[to],
             prob,
             cost: None,
+            plain: None,
             accepted: false,
             note: None,
         };
@@ -200,9 +221,12 @@ pub fn search_structure(
             Ok(r) => {
                 report.evaluations += r.evaluations;
                 t.cost = Some(r.cost_after);
-                if r.cost_after < report.cost_after - 1e-12 {
+                t.plain = plain.cost(&cand);
+                let closer = t.plain.is_some_and(|d| d < report.plain_after - 1e-12);
+                if r.cost_after < report.cost_after - 1e-12 && closer {
                     t.accepted = true;
                     report.cost_after = r.cost_after;
+                    report.plain_after = t.plain.unwrap_or(report.plain_after);
                     *root = cand;
                     forced.insert(p.clone(), to);
                     // the old subtree's candidates go, the new one's come
@@ -221,14 +245,7 @@ pub fn search_structure(
         report.tries.push(t);
     }
     if opts.prune {
-        prune_pass(
-            root,
-            points,
-            fit_opts,
-            fit.spacing,
-            opts.prune_truncate,
-            &mut report,
-        );
+        prune_pass(root, points, fit_opts, &plain, &mut report);
     }
     report.components_after = component_count(root) as usize;
     report
@@ -279,22 +296,10 @@ fn prune_pass(
     root: &mut Node,
     points: &[[f64; 3]],
     fit_opts: &FitOptions,
-    spacing: f64,
-    tau: f64,
+    cm: &CostModel,
     report: &mut SearchReport,
 ) {
-    // the two-sided distance alone decides: no price per component
-    let plain = FitOptions {
-        component_cost: 0.0,
-        ..*fit_opts
-    };
-    let Ok(cm) = CostModel::new(points, &plain, spacing, tau) else {
-        return;
-    };
-    let Some(start) = cm.cost(root) else {
-        return;
-    };
-    let mut cur = start;
+    let mut cur = report.plain_after;
     let mut cands = Vec::new();
     split_children(root, path::ROOT, &mut cands);
     let Some(alone) = cm.without_each(root, &cands) else {
@@ -327,14 +332,14 @@ fn prune_pass(
             }
         }
     }
-    report.prune_cost = Some((start, cur));
+    report.plain_after = cur;
     if let Some(t) = best {
         let before = component_count(root) as usize;
         *root = t;
         report.pruned_components = before - component_count(root) as usize;
         report.pruned = removed.into_iter().collect();
         // the fit's cost of what is left
-        if let Some(c) = CostModel::new(points, fit_opts, spacing, fit_opts.truncate)
+        if let Some(c) = CostModel::new(points, fit_opts, cm.spacing(), fit_opts.truncate)
             .ok()
             .and_then(|m| m.cost(root))
         {
@@ -523,8 +528,7 @@ mod tests {
             (r.components_before, r.components_after, r.pruned_components),
             (2, 1, 1)
         );
-        let (a, b) = r.prune_cost.unwrap();
-        assert!(b < a, "{a} {b}");
+        assert!(r.plain_after < r.plain_before, "{r:?}");
         assert!(r.cost_after < r.cost_before);
         let Node::Shape(Leaf {
             shape: Shape::Cuboid(c),

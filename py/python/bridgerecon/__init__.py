@@ -22,7 +22,7 @@ DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "default"
 
 def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="learned",
                 num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
-                search=True):
+                search=True, ground=True):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -35,14 +35,15 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     cropped cloud); ``fit_evaluations`` bounds the fit's cost evaluations;
     ``tighten=False`` keeps an estimated box as estimated (not shrunk to its points);
     ``search=False`` keeps the decoded structure (no runner-up node types tried where
-    the node classifier was unsure).
+    the node classifier was unsure, no parts pruned); ``ground=False`` fits the model
+    to every cropped point, the terrain under the bridge too.
     """
     if model is None and (DEFAULT_MODEL / "manifest.json").is_file():
         model = DEFAULT_MODEL
     return _rs.reconstruct(str(Path(workspace)), str(Path(out)),
                            None if model is None else str(Path(model)), views,
                            None if points is None else str(Path(points)), obb, num_points, seed,
-                           mask_points, fit, fit_evaluations, tighten, search)
+                           mask_points, fit, fit_evaluations, tighten, search, ground)
 
 
 __all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]
