@@ -730,6 +730,8 @@ pub(crate) struct CostModel {
     component_cost: f64,
     assemble: AssembleOptions,
     tau: f64,
+    /// Truncation of the model-to-cloud distances (`tau` unless set apart).
+    model_tau: f64,
 }
 
 impl CostModel {
@@ -750,7 +752,16 @@ impl CostModel {
             component_cost: opts.component_cost,
             assemble: opts.assemble,
             tau,
+            model_tau: tau,
         })
+    }
+
+    /// The same cost with the model's distances to the cloud not truncated: a part
+    /// far from every point costs all its distance (the cloud's distances stay
+    /// truncated, so stray cloud points cannot pull the model out).
+    pub(crate) fn with_model_untruncated(mut self) -> Self {
+        self.model_tau = f64::INFINITY;
+        self
     }
 
     pub(crate) fn spacing(&self) -> f64 {
@@ -769,7 +780,7 @@ impl CostModel {
     /// `J` of `root`; `None` when it does not assemble.
     pub(crate) fn cost(&self, root: &Node) -> Option<f64> {
         let f = self.fitter();
-        let (parts, n) = f.parts(root, crate::path::ROOT, self.tau)?;
+        let (parts, n) = f.parts(root, crate::path::ROOT, self.model_tau)?;
         Some(f.cost(
             &f.base(&[], None, self.tau),
             &parts.iter().collect::<Vec<_>>(),
@@ -782,7 +793,7 @@ impl CostModel {
     /// time; the tree itself is not changed), or `None` when it does not assemble.
     pub(crate) fn without_each(&self, root: &Node, prefixes: &[String]) -> Option<Vec<f64>> {
         let f = self.fitter();
-        let (parts, n) = f.parts(root, crate::path::ROOT, self.tau)?;
+        let (parts, n) = f.parts(root, crate::path::ROOT, self.model_tau)?;
         Some(
             prefixes
                 .iter()

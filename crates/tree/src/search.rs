@@ -33,12 +33,13 @@ pub struct SearchOptions {
     /// Then remove the parts that explain no points: a child of a split whose
     /// removal lowers the plain distance `D` (the split becomes its other child).
     pub prune: bool,
-    /// The truncation (local units, 1 = the box height) of the plain two-sided
-    /// distance `D` — `J` without the price per component — that must fall, with
-    /// `J`, for an alternative to be kept, and that alone decides a removal. It is
-    /// larger than the fit's: at the fit's few metres a coarse but right member
-    /// costs as much as a missing one, and removing it would look free; and
-    /// without the price per component, a truss is not traded for a box only
+    /// The plain two-sided distance `D` is `J` without the price per component, with
+    /// the model's distances to the cloud not truncated (a part far from every
+    /// point costs all of its distance) and the cloud's truncated at this (local
+    /// units, 1 = the box height; stray points cannot pull the model out). `D` must
+    /// fall, with `J`, for an alternative to be kept, and alone decides a removal:
+    /// at the fit's few metres a far part costs as little as a near miss, and
+    /// with the price per component a truss would be traded for a box only
     /// because it has more members.
     pub plain_truncate: f64,
 }
@@ -162,7 +163,9 @@ pub fn search_structure(
         component_cost: 0.0,
         ..*fit_opts
     };
-    let Some(plain) = CostModel::new(points, &plain_opts, fit.spacing, opts.plain_truncate).ok()
+    let Some(plain) = CostModel::new(points, &plain_opts, fit.spacing, opts.plain_truncate)
+        .ok()
+        .map(CostModel::with_model_untruncated)
     else {
         return report;
     };
