@@ -207,8 +207,7 @@ pub struct Counts {
     pub tree_nodes: usize,
     pub tree_depth: usize,
     pub decoder_calls: usize,
-    /// Cropped points taken as ground and left out of the fit (about: counted on
-    /// the fit's even subsample, times its step).
+    /// Cropped points taken as ground and left out of the fit.
     pub ground_points: usize,
     /// Translations whose copy count was cut to keep the copies inside the box.
     pub clamped_translations: usize,
@@ -614,23 +613,28 @@ pub fn reconstruct_with_progress(
             None
         }
         Some(fo) => {
-            let step = roi.cropped.len().div_ceil(fo.cloud_points.max(1)).max(1);
-            let mut local: Vec<[f64; 3]> = roi
-                .cropped
-                .iter()
-                .step_by(step)
-                .map(|&p| frame.to_local(p))
-                .collect();
-            if let Some(g) = &opts.ground {
-                // the terrain under the bridge is no member to fit
-                let m = bridgerecon_roi::ground_mask(&local, g);
-                let n = m.iter().filter(|&&x| x).count();
-                if n < local.len() {
-                    let mut it = m.iter();
-                    local.retain(|_| !*it.next().unwrap_or(&false));
-                    counts.ground_points = n * step;
+            // the terrain under the bridge is no member to fit: the ground is found
+            // on the whole crop (a grid needs its density), then the rest thinned
+            let kept: Vec<[f64; 3]> = match &opts.ground {
+                Some(g) => {
+                    let all: Vec<[f64; 3]> =
+                        roi.cropped.par_iter().map(|&p| frame.to_local(p)).collect();
+                    let m = bridgerecon_roi::ground_mask(&all, g);
+                    let n = m.iter().filter(|&&x| x).count();
+                    if n < all.len() {
+                        counts.ground_points = n;
+                        all.into_iter()
+                            .zip(m)
+                            .filter_map(|(p, g)| (!g).then_some(p))
+                            .collect()
+                    } else {
+                        all
+                    }
                 }
-            }
+                None => roi.cropped.iter().map(|&p| frame.to_local(p)).collect(),
+            };
+            let step = kept.len().div_ceil(fo.cloud_points.max(1)).max(1);
+            let local: Vec<[f64; 3]> = kept.into_iter().step_by(step).collect();
             let fo = FitOptions {
                 assemble: AssembleOptions {
                     max_components: opts.max_components,
