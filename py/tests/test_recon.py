@@ -184,7 +184,7 @@ def test_search_keeps_only_what_the_cloud_prefers(bundle, workspace, tmp_path):
     # it starts from the fitted tree and never raises the fit's cost
     assert s["cost_before"] == on["fit"]["cost_after"] == off["fit"]["cost_after"]
     assert s["cost_after"] <= s["cost_before"]
-    assert len(s["tries"]) <= 8 and s["components_after"] == on["counts"]["components"]
+    assert len(s["tries"]) <= 16 and s["components_after"] == on["counts"]["components"]
     for t in s["tries"]:
         assert t["from"] != t["to"] and t["prob"] >= 0.2 and t["path"].startswith("/"), t
     same = (tmp_path / "on" / "tree.json").read_bytes() == (tmp_path / "off" / "tree.json").read_bytes()

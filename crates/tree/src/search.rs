@@ -45,11 +45,11 @@ pub struct SearchOptions {
 }
 
 impl Default for SearchOptions {
-    /// Runner-up probability ≥ 0.2, 8 tries of 400 evaluations, pruning on.
+    /// Runner-up probability ≥ 0.2, 16 tries of 400 evaluations, pruning on.
     fn default() -> Self {
         SearchOptions {
             min_prob: 0.2,
-            max_tries: 8,
+            max_tries: 16,
             evaluations: 400,
             prune: true,
             plain_truncate: 0.25,
