@@ -181,17 +181,17 @@ def test_search_keeps_only_what_the_cloud_prefers(bundle, workspace, tmp_path):
     on = br.reconstruct(str(workspace), str(tmp_path / "on"), model=str(bundle), obb=box)
     assert off["search"] is None
     s = on["search"]
-    # it starts from the fitted tree and never raises the fit's cost
+    # it starts from the fitted tree; every change it keeps lowers the plain distance D
     assert s["cost_before"] == on["fit"]["cost_after"] == off["fit"]["cost_after"]
-    assert s["cost_after"] <= s["cost_before"]
+    assert s["plain_after"] <= s["plain_before"]
     assert len(s["tries"]) <= 16 and s["components_after"] == on["counts"]["components"]
     for t in s["tries"]:
         assert t["from"] != t["to"] and t["prob"] >= 0.2 and t["path"].startswith("/"), t
     same = (tmp_path / "on" / "tree.json").read_bytes() == (tmp_path / "off" / "tree.json").read_bytes()
-    if any(t["accepted"] for t in s["tries"]):
-        assert s["cost_after"] < s["cost_before"] and not same
+    if any(t["accepted"] for t in s["tries"]) or s["pruned"]:
+        assert s["plain_after"] < s["plain_before"] and not same
     else:
-        assert s["cost_after"] == s["cost_before"] and same
+        assert s["plain_after"] == s["plain_before"] and same
     # a workspace without a fit has no search either
     raw = br.reconstruct(str(workspace), str(tmp_path / "raw"), model=str(bundle), obb=box, fit=False)
     assert raw["search"] is None

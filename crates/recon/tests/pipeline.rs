@@ -115,10 +115,11 @@ fn reconstructs_a_tiny_synthetic_workspace() {
         let f = r.fit.as_ref().expect("the fit is on by default");
         assert!(f.cost_after <= f.cost_before, "{f:?}");
         assert_eq!(rep["fit"]["evaluations"], f.evaluations);
-        // the structure search starts from the fitted tree and never raises its cost
+        // the structure search starts from the fitted tree and never raises its
+        // plain distance D (every change it keeps lowers D)
         let s = r.search.as_ref().expect("the search is on by default");
         assert_eq!(s.cost_before, f.cost_after);
-        assert!(s.cost_after <= s.cost_before, "{s:?}");
+        assert!(s.plain_after <= s.plain_before, "{s:?}");
         assert_eq!(s.components_before, f.components_after);
         assert_eq!(s.components_after, r.counts.components);
         assert_eq!(

@@ -9,10 +9,12 @@
 //! forced ([`crate::decode::decode_forced`] — everything outside the node's subtree
 //! decodes as before), the new subtree replaces the old one in the fitted tree,
 //! only that subtree is fitted ([`crate::fit_subtree`], the same surface spacing,
-//! so the costs compare), and the change is kept when the whole tree's fit cost `J`
-//! falls. Nodes of an accepted subtree become candidates in turn; candidates inside
-//! a replaced subtree are dropped. The result never costs more than the given tree,
-//! and the same inputs give the same tree.
+//! so the costs compare), and the change is kept when both the whole tree's fit cost
+//! `J` and the plain distance `D` fall (see [`SearchOptions::plain_truncate`]).
+//! Nodes of an accepted subtree become candidates in turn; candidates inside a
+//! replaced subtree are dropped. Last, children of splits whose removal lowers `D`
+//! are pruned: parts far from every point. Alternatives never raise `J`; the same
+//! inputs give the same tree.
 
 use crate::clamp::clamp_to_box;
 use crate::decode::{decode_forced, Choice, DecodeOptions, HeadRunner};
@@ -211,7 +213,7 @@ pub fn search_structure(
         if let Some((lo, hi)) = fit_opts.bounds {
             clamp_to_box(&mut alt, lo, hi);
         }
-        let (Some(sub), Some(_)) = (alt.at(&p), root.at(&p)) else {
+        let Some(sub) = alt.at(&p) else {
             t.note = Some("the alternative decode has no node at this path".into());
             report.tries.push(t);
             continue;
