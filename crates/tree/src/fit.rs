@@ -646,6 +646,19 @@ impl Fitter<'_> {
         Some((parts, n))
     }
 
+    /// All parts of `root` and its whole cost: the model's distances truncated at
+    /// `model_tau`, the cloud's at `tau`.
+    fn total(&self, root: &Node, model_tau: f64, tau: f64) -> Option<(Vec<Part>, f64)> {
+        let (parts, n) = self.parts(root, crate::path::ROOT, model_tau)?;
+        let c = self.cost(
+            &self.base(&[], None, tau),
+            &parts.iter().collect::<Vec<_>>(),
+            n,
+            tau,
+        );
+        Some((parts, c))
+    }
+
     /// The cost terms of `model` without the parts under `prefix` (`None`: all).
     fn base(&self, model: &[Part], prefix: Option<&str>, tau: f64) -> Base {
         let keep = |p: &Part| prefix.is_none_or(|x| !under(&p.path, x));
@@ -779,14 +792,9 @@ impl CostModel {
 
     /// `J` of `root`; `None` when it does not assemble.
     pub(crate) fn cost(&self, root: &Node) -> Option<f64> {
-        let f = self.fitter();
-        let (parts, n) = f.parts(root, crate::path::ROOT, self.model_tau)?;
-        Some(f.cost(
-            &f.base(&[], None, self.tau),
-            &parts.iter().collect::<Vec<_>>(),
-            n,
-            self.tau,
-        ))
+        self.fitter()
+            .total(root, self.model_tau, self.tau)
+            .map(|(_, c)| c)
     }
 
     /// `J` of `root` without the components under each of `prefixes` (one at a
@@ -896,16 +904,7 @@ fn fit_scoped(
     };
     let no_assembly =
         || TreeError::invalid(crate::path::ROOT, "the tree does not assemble for fitting");
-    let full = |root: &Node, tau: f64| -> Option<(Vec<Part>, f64)> {
-        let (parts, n) = fitter.parts(root, crate::path::ROOT, tau)?;
-        let c = fitter.cost(
-            &fitter.base(&[], None, tau),
-            &parts.iter().collect::<Vec<_>>(),
-            n,
-            tau,
-        );
-        Some((parts, c))
-    };
+    let full = |root: &Node, tau: f64| fitter.total(root, tau, tau);
     let (_, cost0) = full(&given, opts.truncate).ok_or_else(no_assembly)?;
     let n0 = component_count(&given) as usize;
     let mut report = FitReport {

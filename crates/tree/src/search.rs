@@ -104,14 +104,6 @@ pub struct SearchReport {
 
 const TYPE_NAMES: [&str; 3] = ["split", "similar", "shape"];
 
-fn node_type_index(n: &Node) -> usize {
-    match n {
-        Node::Split(..) => 0,
-        Node::Similar(..) => 1,
-        Node::Shape(..) => 2,
-    }
-}
-
 /// Candidates of `choices` (runner-up probability ≥ `min`), most probable first;
 /// ties by path, so the order is deterministic.
 fn candidates(choices: &[Choice], min: f32) -> Vec<(String, usize, usize, f32)> {
@@ -186,7 +178,7 @@ pub fn search_structure(
         let (p, from, to, prob) = queue.remove(0);
         // the node must still be what the classifier saw (an accepted change above
         // it removes its candidates, so this holds; checked all the same)
-        if root.at(&p).map(node_type_index) != Some(from) {
+        if root.at(&p).map(|n| n.node_type() as usize) != Some(from) {
             continue;
         }
         let mut t = SearchTry {
