@@ -66,7 +66,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
 /// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None,
-/// tighten=True, search=True, ground=True) -> dict
+/// tighten=True, search=True, ground=True, refine_box=True) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
@@ -74,10 +74,12 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// tz dz) to use as given. `fit=False` keeps the decoder's numbers (no fit of the tree
 /// to the cropped cloud); `fit_evaluations` bounds the fit's cost evaluations;
 /// `tighten=False` keeps an estimated box as estimated (not shrunk to its points);
+/// `refine_box=False` keeps its yaw and tightened width (not turned onto the points
+/// above the ground);
 /// `search=False` keeps the decoded structure (no runner-up node types tried, no
 /// parts pruned); `ground=False` fits to every cropped point (the terrain too).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -95,6 +97,7 @@ fn reconstruct<'py>(
     tighten: bool,
     search: bool,
     ground: bool,
+    refine_box: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -119,6 +122,7 @@ fn reconstruct<'py>(
         tighten_box: if tighten { d.tighten_box } else { None },
         search: if search { d.search } else { None },
         ground: if ground { d.ground } else { None },
+        refine_box: if refine_box { d.refine_box } else { None },
         ..d
     };
     let report = py

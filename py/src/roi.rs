@@ -225,6 +225,46 @@ fn ground_mask<'py>(
     Ok(PyArray1::from_vec(py, out).into_any())
 }
 
+/// refine_box(points, obb, widen=1.5, range=0.06, step=0.001, q=0.005) -> dict | None:
+/// roi's refine_yaw — the box turned (by at most `range` radians, in steps of `step`)
+/// to where the points above the ground around it (world metres, the whole cloud) are
+/// narrowest across, its width and lateral centre set to their `q` / `1 - q`
+/// quantiles (searched within `widen` times its width). Returns {"obb": [tx, ty, rz,
+/// dx, dy, tz, dz], "yaw_change", "width_before", "width_after", "points"}, or None when
+/// too few points lie above the ground or the options are not usable.
+#[pyfunction]
+#[pyo3(signature = (points, obb, widen=1.5, range=0.06, step=0.001, q=0.005))]
+#[allow(clippy::too_many_arguments)]
+fn refine_box<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+    widen: f64,
+    range: f64,
+    step: f64,
+    q: f64,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let pts = points_arg(points, "points")?;
+    let b = obb7_arg(obb)?;
+    let opts = roi::RefineOptions {
+        widen,
+        range,
+        step,
+        q,
+        ..roi::RefineOptions::default()
+    };
+    let Some(r) = py.detach(|| roi::refine_yaw(&b, &pts, &opts)) else {
+        return Ok(None);
+    };
+    let d = PyDict::new(py);
+    d.set_item("obb", r.obb.to_array().to_vec())?;
+    d.set_item("yaw_change", r.yaw_change)?;
+    d.set_item("width_before", r.width_before)?;
+    d.set_item("width_after", r.width_after)?;
+    d.set_item("points", r.points)?;
+    Ok(Some(d))
+}
+
 /// obb_to_local(points, obb) -> (N, 3) f64: world metres to the bridge-local normalised
 /// frame (origin at the box centre, x along the box, z up, scaled by 1/dz).
 #[pyfunction]
@@ -576,6 +616,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(obb_crop, m)?)?;
     m.add_function(wrap_pyfunction!(obb_inside, m)?)?;
     m.add_function(wrap_pyfunction!(ground_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(refine_box, m)?)?;
     m.add_function(wrap_pyfunction!(obb_to_local, m)?)?;
     m.add_function(wrap_pyfunction!(obb_to_world, m)?)?;
     m.add_function(wrap_pyfunction!(obb_iou, m)?)?;

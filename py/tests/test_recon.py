@@ -99,12 +99,21 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
     assert rep["counts"]["views"] == 3
     assert rep["counts"]["sampled_points"] == 128
     assert rep["obb_source"] == "classical"
-    # the estimate was shrunk to its points: inside the estimated box, same yaw
+    # the estimate was shrunk to its points (length and height), then turned by the
+    # yaw change the report gives, within the search range
     est = rep["obb_estimated"]
-    assert est is not None and est[2] == rep["obb"][2]
-    assert all(rep["obb"][k] <= est[k] + 1e-9 for k in (3, 4, 6))
+    ref = rep["obb_refinement"]
+    assert est is not None and ref is not None
+    assert abs(ref["yaw_change"]) <= 0.06 + 1e-12
+    assert rep["obb"][2] == pytest.approx(est[2] + ref["yaw_change"], abs=1e-12)
+    assert rep["obb"][4] == pytest.approx(ref["width_after"], abs=1e-9)
+    assert all(rep["obb"][k] <= est[k] + 1e-9 for k in (3, 6))
+    stiff = br.reconstruct(str(workspace), str(tmp_path / "stiff"), model=str(bundle), obb="classical",
+                           refine_box=False)
+    assert stiff["obb_refinement"] is None and stiff["obb_estimated"] == est
+    assert stiff["obb"][2] == est[2] and all(stiff["obb"][k] <= est[k] + 1e-9 for k in (3, 4, 6))
     loose = br.reconstruct(str(workspace), str(tmp_path / "loose"), model=str(bundle), obb="classical",
-                           tighten=False)
+                           tighten=False, refine_box=False)
     assert loose["obb_estimated"] is None and np.allclose(loose["obb"], est, rtol=0, atol=1e-9)
     assert [s["stage"] for s in rep["stages"]] == [
         "open", "points", "roi", "views", "encode", "decode", "fit", "search", "assemble",
@@ -218,6 +227,33 @@ def test_ground_mask_marks_the_terrain_not_the_bridge(workspace):
     assert m[~far].mean() < 0.05, m[~far].mean()
     # options in box heights: no band, no ground
     assert not np.asarray(br.ground_mask(crop, box, band=0.0)).any()
+
+
+def test_refine_box_turns_a_yawed_box_onto_the_bridge(workspace):
+    # synth's labels/obb.json is the reference: a box 0.03 rad off comes back to
+    # within a few thousandths of its yaw, from either side
+    from plyfile import PlyData
+
+    v = PlyData.read(str(workspace / "dense" / "fused.ply"))["vertex"]
+    pts = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(float)
+    gt = json.loads((workspace / "labels" / "obb.json").read_text())
+    box = [gt[k] for k in ("tx", "ty", "rz", "dx", "dy", "tz", "dz")]
+    for turn in (0.03, -0.03):
+        off = list(box)
+        off[2] += turn
+        r = br.refine_box(pts, off)
+        assert r is not None
+        err = (r["obb"][2] - box[2] + np.pi / 2) % np.pi - np.pi / 2
+        assert abs(err) < 0.006, (turn, err)
+        assert r["yaw_change"] == pytest.approx(r["obb"][2] - off[2], abs=1e-12)
+        assert r["obb"][4] == pytest.approx(r["width_after"], abs=1e-9)
+        assert [r["obb"][k] for k in (3, 5, 6)] == [off[k] for k in (3, 5, 6)]
+        # the same call gives the same box
+        assert br.refine_box(pts, off) == r
+    # a range of 0 keeps the yaw; unusable options or too few points give None
+    assert br.refine_box(pts, box, range=0.0)["yaw_change"] == 0.0
+    assert br.refine_box(pts, box, step=0.0) is None
+    assert br.refine_box(pts[:5], box) is None
 
 
 def test_reconstruct_leaves_the_ground_out_of_the_fit(bundle, workspace, tmp_path):

@@ -44,6 +44,12 @@ pub struct ReconstructArgs {
     /// skip shrinking it to the 0.5 % / 99.5 % quantiles of the points inside it.
     #[arg(long)]
     pub no_tighten: bool,
+    /// Keep the estimated box's yaw and its tightened width: skip turning it (±0.06
+    /// rad) to where the points above the ground are narrowest across the bridge and
+    /// setting its width to them (a yaw a few hundredths off makes the box of a long
+    /// bridge tens of metres too wide).
+    #[arg(long)]
+    pub no_refine_box: bool,
     /// Cost evaluations the fit may make (more: slower, closer).
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().max_evaluations)]
     pub fit_evaluations: usize,
@@ -75,6 +81,12 @@ pub struct ReconstructArgs {
     /// remove a part.
     #[arg(long, default_value_t = bridgerecon_tree::SearchOptions::default().plain_truncate)]
     pub search_truncate: f64,
+    /// Pruning removes a part only when the parts removed explain at most this
+    /// fraction of the cloud (points within the fit's final truncation of the model
+    /// before, farther after): 0 removes only parts far from every point, 1 lets the
+    /// plain distance alone decide.
+    #[arg(long, default_value_t = bridgerecon_tree::SearchOptions::default().prune_support)]
+    pub prune_support: f64,
     /// Fit the model to every cropped point: do not leave out the points that lie in
     /// a thin layer on the lowest points of the box's bottom (the terrain under the
     /// bridge). The encoder always sees all of them.
@@ -115,6 +127,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             evaluations: a.search_evaluations,
             prune: !a.no_prune,
             plain_truncate: a.search_truncate,
+            prune_support: a.prune_support,
         }),
         ground: if a.keep_ground {
             None
@@ -125,6 +138,11 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             None
         } else {
             ReconOptions::default().tighten_box
+        },
+        refine_box: if a.no_refine_box {
+            None
+        } else {
+            ReconOptions::default().refine_box
         },
         ..ReconOptions::default()
     };

@@ -45,9 +45,10 @@ pub use heads::{BundleHeads, LearnedBox};
 
 use bridgerecon_geom::{io::read_points, Workspace};
 use bridgerecon_nn::Bundle;
+use bridgerecon_roi::refine_yaw;
 use bridgerecon_roi::{
     estimate_roi, occupancy_masks, BoxEstimator, CameraView, ClassicalEstimator, EmptyViewPolicy,
-    GroundOptions, Obb2, RasterOptions, RoiConfig,
+    GroundOptions, Obb2, RasterOptions, RefineOptions, Refinement, RoiConfig,
 };
 use bridgerecon_tree::decode::{decode, DecodeOptions};
 use bridgerecon_tree::{
@@ -165,6 +166,10 @@ pub struct ReconOptions {
     /// and `1 − q` quantiles of the cropped points along its axes
     /// ([`bridgerecon_roi::Obb7::tighten`]); `None` keeps the estimate.
     pub tighten_box: Option<f64>,
+    /// Then turn an estimated box's yaw and set its width to where the points above
+    /// the ground are narrowest across ([`bridgerecon_roi::refine_yaw`]); `None`
+    /// keeps the yaw and the tightened width.
+    pub refine_box: Option<RefineOptions>,
 }
 
 impl Default for ReconOptions {
@@ -183,6 +188,7 @@ impl Default for ReconOptions {
             search: Some(SearchOptions::default()),
             ground: Some(GroundOptions::default()),
             tighten_box: Some(0.005),
+            refine_box: Some(RefineOptions::default()),
         }
     }
 }
@@ -230,6 +236,8 @@ pub struct ReconReport {
     pub obb: [f64; 7],
     /// The estimator's box before it was shrunk to the points (`null`: not shrunk).
     pub obb_estimated: Option<[f64; 7]>,
+    /// What the yaw refinement did (`null`: not run).
+    pub obb_refinement: Option<Refinement>,
     /// The photographs used as views, in encoder order.
     pub view_names: Vec<String>,
     pub counts: Counts,
@@ -428,10 +436,10 @@ pub fn reconstruct_with_progress(
         ObbMode::Classical => &classical,
     };
     let mut roi = estimate_roi(&positions, est, &cfg)?;
-    drop(positions);
     // an estimated box (learned or classical) is shrunk to the points inside it
     let mut obb_estimated = None;
-    if let (Some(q), false) = (opts.tighten_box, matches!(mode, ObbMode::Given(_))) {
+    let estimated = !matches!(mode, ObbMode::Given(_));
+    if let (Some(q), true) = (opts.tighten_box, estimated) {
         if let Some(t) = roi.obb.tighten(&roi.cropped, q) {
             let cropped = t.crop(&roi.cropped);
             if !cropped.is_empty() {
@@ -441,6 +449,20 @@ pub fn reconstruct_with_progress(
             }
         }
     }
+    // then turned onto the points above the ground and narrowed (or widened) to them
+    let mut obb_refinement = None;
+    if let (Some(r), true) = (&opts.refine_box, estimated) {
+        if let Some(f) = refine_yaw(&roi.obb, &positions, r) {
+            let cropped = f.obb.crop(&positions);
+            if !cropped.is_empty() {
+                obb_estimated.get_or_insert(roi.obb.to_array());
+                roi.obb = f.obb;
+                roi.cropped = cropped;
+                obb_refinement = Some(f);
+            }
+        }
+    }
+    drop(positions);
     counts.sphere_points = roi.bird.points_in_image;
     counts.cropped_points = roi.cropped.len();
     let obb7 = roi.obb.to_array();
@@ -737,6 +759,7 @@ pub fn reconstruct_with_progress(
         view_names,
         counts,
         obb_estimated,
+        obb_refinement,
         truncated: dec.truncated,
         fit,
         search,

@@ -15,6 +15,8 @@
 //!   the binary occupancy mask the networks see ([`occupancy_mask`],
 //!   [`occupancy_masks`]) and the bilinear density splat ([`splat_mask`],
 //!   [`splat_masks`]).
+//! * [`refine`] — the box's yaw and width refined on the points above the ground
+//!   ([`refine_yaw`]).
 //! * [`photo`] — the grey channel: a photograph resampled to the network size
 //!   ([`grey_view`]), the same call for training renders and real photographs.
 //!
@@ -37,6 +39,7 @@ pub mod ground;
 pub mod mask;
 pub mod obb;
 pub mod photo;
+pub mod refine;
 pub mod sphere;
 pub mod view;
 
@@ -52,6 +55,7 @@ pub use mask::{
 };
 pub use obb::{obb_loss, Obb2, Obb7};
 pub use photo::grey_view;
+pub use refine::{refine_yaw, RefineOptions, Refinement};
 pub use sphere::{sphere_filter, Sphere};
 pub use view::{bird_view, front_view, RasterOptions, View, ViewMap};
 

@@ -797,9 +797,28 @@ impl CostModel {
             .map(|(_, c)| c)
     }
 
-    /// `J` of `root` without the components under each of `prefixes` (one at a
-    /// time; the tree itself is not changed), or `None` when it does not assemble.
-    pub(crate) fn without_each(&self, root: &Node, prefixes: &[String]) -> Option<Vec<f64>> {
+    /// `J` of `root` and, per (thinned) cloud point, its distance to the model
+    /// truncated at the cost's `τ`; `None` when it does not assemble.
+    pub(crate) fn cost_and_distances(&self, root: &Node) -> Option<(f64, Vec<f64>)> {
+        let f = self.fitter();
+        let (parts, n) = f.parts(root, crate::path::ROOT, self.model_tau)?;
+        let base = f.base(&parts, None, self.tau);
+        let c = f.cost(&base, &[], n, self.tau);
+        Some((c, base.d))
+    }
+
+    /// For each of `prefixes`, `J` of `root` without the components under it (one
+    /// at a time; the tree itself is not changed) and the fraction of cloud points
+    /// it alone explains: within `within` of the model `reference` (per-point
+    /// distances, [`CostModel::cost_and_distances`]) and farther without it.
+    /// `None` when the tree does not assemble.
+    pub(crate) fn without_each(
+        &self,
+        root: &Node,
+        prefixes: &[String],
+        reference: &[f64],
+        within: f64,
+    ) -> Option<Vec<(f64, f64)>> {
         let f = self.fitter();
         let (parts, n) = f.parts(root, crate::path::ROOT, self.model_tau)?;
         Some(
@@ -808,11 +827,26 @@ impl CostModel {
                 .map(|q| {
                     let gone = parts.iter().filter(|p| under(&p.path, q)).count();
                     let base = f.base(&parts, Some(q), self.tau);
-                    f.cost(&base, &[], n - gone, self.tau)
+                    let lost = unexplained(reference, &base.d, within);
+                    (f.cost(&base, &[], n - gone, self.tau), lost)
                 })
                 .collect(),
         )
     }
+}
+
+/// The fraction of points within `within` of a model by `before` (per-point
+/// distances) that lie farther than that by `after`.
+pub(crate) fn unexplained(before: &[f64], after: &[f64], within: f64) -> f64 {
+    if before.is_empty() {
+        return 0.0;
+    }
+    let n = before
+        .iter()
+        .zip(after)
+        .filter(|(b, a)| **b <= within && **a > within)
+        .count();
+    n as f64 / before.len() as f64
 }
 
 /// Fits the numbers of `root` (bridge-local frame) to `points` (the same frame) and

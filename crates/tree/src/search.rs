@@ -18,7 +18,7 @@
 
 use crate::clamp::clamp_to_box;
 use crate::decode::{decode_forced, Choice, DecodeOptions, HeadRunner};
-use crate::fit::{fit_subtree, under, CostModel, FitOptions, FitReport};
+use crate::fit::{fit_subtree, under, unexplained, CostModel, FitOptions, FitReport};
 use crate::node::Node;
 use crate::{component_count, path};
 use std::collections::{BTreeMap, BTreeSet};
@@ -44,10 +44,19 @@ pub struct SearchOptions {
     /// with the price per component a truss would be traded for a box only
     /// because it has more members.
     pub plain_truncate: f64,
+    /// A removal is kept only when the parts removed explain at most this fraction
+    /// of the cloud: points within the fit's final truncation of the model before
+    /// and farther after. Without it `D`, whose cloud side is truncated, can prefer
+    /// dropping half a misplaced bridge to keeping the half that does lie on points
+    /// (it did, with networks trained on another generation of the synthetic
+    /// bridges: 99 % of the components went on 4 of 20 test bridges). At 5 % the
+    /// shipped model's removals on those bridges are all kept.
+    pub prune_support: f64,
 }
 
 impl Default for SearchOptions {
-    /// Runner-up probability ≥ 0.2, 16 tries of 400 evaluations, pruning on.
+    /// Runner-up probability ≥ 0.2, 16 tries of 400 evaluations, pruning on (parts
+    /// explaining ≤ 5 % of the cloud).
     fn default() -> Self {
         SearchOptions {
             min_prob: 0.2,
@@ -55,6 +64,7 @@ impl Default for SearchOptions {
             evaluations: 400,
             prune: true,
             plain_truncate: 0.25,
+            prune_support: 0.05,
         }
     }
 }
@@ -242,7 +252,14 @@ pub fn search_structure(
         report.tries.push(t);
     }
     if opts.prune {
-        prune_pass(root, points, fit_opts, &plain, &mut report);
+        prune_pass(
+            root,
+            points,
+            fit_opts,
+            &plain,
+            opts.prune_support,
+            &mut report,
+        );
     }
     report.components_after = component_count(root) as usize;
     report
@@ -286,27 +303,35 @@ fn split_children(n: &Node, at: &str, out: &mut Vec<String>) {
     }
 }
 
-/// Removes, most helpful first, the children of splits whose removal lowers `J`:
-/// every removal is ranked by `J` without it alone, then checked in turn against
-/// the tree with the removals kept so far.
+/// Removes, most helpful first, the children of splits whose removal lowers `D`
+/// and that explain at most `support` of the cloud (see
+/// [`SearchOptions::prune_support`]): every removal is ranked by `D` without it
+/// alone, then checked in turn against the tree with the removals kept so far (the
+/// support of all removals together, against the tree before pruning).
 fn prune_pass(
     root: &mut Node,
     points: &[[f64; 3]],
     fit_opts: &FitOptions,
     cm: &CostModel,
+    support: f64,
     report: &mut SearchReport,
 ) {
     let mut cur = report.plain_after;
+    let within = fit_opts.truncate;
     let mut cands = Vec::new();
     split_children(root, path::ROOT, &mut cands);
-    let Some(alone) = cm.without_each(root, &cands) else {
+    let Some((_, reference)) = cm.cost_and_distances(root) else {
+        return;
+    };
+    let Some(alone) = cm.without_each(root, &cands, &reference, within) else {
         return;
     };
     report.evaluations += 1 + cands.len();
     let mut ranked: Vec<(f64, String)> = alone
         .into_iter()
         .zip(cands)
-        .filter(|(c, _)| *c < cur - 1e-12)
+        .filter(|((c, lost), _)| *c < cur - 1e-12 && *lost <= support)
+        .map(|((c, _), q)| (c, q))
         .collect();
     ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
     let mut removed: BTreeSet<String> = BTreeSet::new();
@@ -321,8 +346,8 @@ fn prune_pass(
             continue;
         };
         report.evaluations += 1;
-        if let Some(c) = cm.cost(&t) {
-            if c < cur - 1e-12 {
+        if let Some((c, d)) = cm.cost_and_distances(&t) {
+            if c < cur - 1e-12 && unexplained(&reference, &d, within) <= support {
                 cur = c;
                 removed = trial;
                 best = Some(t);
@@ -620,5 +645,61 @@ mod tests {
         let mut c = Vec::new();
         split_children(&t, "/", &mut c);
         assert_eq!(c, ["/1/0", "/1/1", "/0", "/1"]);
+    }
+
+    /// A post that stands on points but runs far past them: `D` alone (support
+    /// 1) drops it, with the few points it explains; the default support keeps it.
+    #[test]
+    fn a_part_that_explains_points_is_not_pruned() {
+        let cub = |c: [f32; 8]| {
+            let v = c.map(f64::from);
+            Node::shape(Cuboid {
+                a: [v[0], v[1], v[2]],
+                b: [v[3], v[4], v[5]],
+                w: v[6],
+                h: v[7],
+            })
+        };
+        const POST: [f32; 8] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.6, 0.05, 0.05];
+        const LONG_POST: [f32; 8] = [0.0, 0.0, 0.0, 0.0, 0.0, 3.0, 0.05, 0.05];
+        let pts = cloud(&[DECK, POST]);
+        let tree = Node::split(cub(DECK), cub(LONG_POST));
+        let fopts = FitOptions::default();
+        let cm = CostModel::new(&pts, &fopts, 0.01, 0.25)
+            .unwrap()
+            .with_model_untruncated();
+        let d0 = cm.cost(&tree).unwrap();
+        let prune = |support: f64| {
+            let mut root = tree.clone();
+            let mut r = SearchReport {
+                cost_before: 0.0,
+                cost_after: 0.0,
+                candidates: 0,
+                tries: Vec::new(),
+                pruned: Vec::new(),
+                pruned_components: 0,
+                plain_before: d0,
+                plain_after: d0,
+                evaluations: 0,
+                components_before: 2,
+                components_after: 2,
+            };
+            prune_pass(&mut root, &pts, &fopts, &cm, support, &mut r);
+            (root, r)
+        };
+        // what the post alone explains: its points above the deck
+        let (_, reference) = cm.cost_and_distances(&tree).unwrap();
+        let (_, without_post) = cm.cost_and_distances(&cub(DECK)).unwrap();
+        let lost = unexplained(&reference, &without_post, fopts.truncate);
+        let support = SearchOptions::default().prune_support;
+        assert!(lost > support && lost < 0.3, "{lost}");
+        let (gone, r) = prune(1.0);
+        assert_eq!(r.pruned, ["/1"]);
+        assert!(r.plain_after < d0);
+        assert_eq!(gone, cub(DECK));
+        let (kept, r) = prune(support);
+        assert!(r.pruned.is_empty(), "{r:?}");
+        assert_eq!(r.plain_after, d0);
+        assert_eq!(kept, tree);
     }
 }

@@ -22,7 +22,7 @@ DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "default"
 
 def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="learned",
                 num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
-                search=True, ground=True):
+                search=True, ground=True, refine_box=True):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -34,6 +34,8 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     file. ``fit=False`` keeps the decoder's numbers (no fit of the tree to the
     cropped cloud); ``fit_evaluations`` bounds the fit's cost evaluations;
     ``tighten=False`` keeps an estimated box as estimated (not shrunk to its points);
+    ``refine_box=False`` keeps its yaw and tightened width (not turned onto the
+    points above the ground and set to their width across);
     ``search=False`` keeps the decoded structure (no runner-up node types tried where
     the node classifier was unsure, no parts pruned); ``ground=False`` fits the model
     to every cropped point, the terrain under the bridge too.
@@ -43,7 +45,7 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     return _rs.reconstruct(str(Path(workspace)), str(Path(out)),
                            None if model is None else str(Path(model)), views,
                            None if points is None else str(Path(points)), obb, num_points, seed,
-                           mask_points, fit, fit_evaluations, tighten, search, ground)
+                           mask_points, fit, fit_evaluations, tighten, search, ground, refine_box)
 
 
 __all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]

@@ -1,0 +1,261 @@
+//! The estimated box's yaw and width refined on the cloud.
+//!
+//! A box from the networks (or the classical estimate) is a few hundredths of a
+//! radian off in yaw, which across a long bridge is tens of metres: on the 20
+//! synthetic test bridges the learned boxes of the 2.4–2.9 km bridges were 0.02
+//! rad off and 2–3 times as wide as the bridge, because a yawed box must be wide
+//! to hold both ends. [`Obb7::tighten`] cannot fix that (it keeps the yaw), and the
+//! terrain at the box's bottom, which spans the whole box, holds its width.
+//!
+//! [`refine_yaw`] takes the points above the ground ([`crate::ground_mask`]) around
+//! the box (its width widened by [`RefineOptions::widen`] plus what the largest yaw
+//! change sweeps at the ends), tries yaw changes in `[−range, range]` by `step`, and
+//! keeps the one under which those points are most concentrated across the bridge:
+//! the largest `Σ hᵢ² / (Σ hᵢ)²` of the histogram of their local `y`
+//! ([`RefineOptions::bins`] bins over the widened width, the points within the box's
+//! length). A deck seen along its axis falls into a few bins; seen a little askew it
+//! smears over many; terrain the ground mask missed adds about the same to every
+//! bin at every yaw. The box's width and lateral centre then come from the `q` and
+//! `1 − q` quantiles of those points' `y` at the new yaw, within the widened width
+//! (terrain that rises above the box's bottom tenth there holds the width); its
+//! length, heights and centre along the bridge are kept.
+
+use crate::ground::{ground_mask, GroundOptions};
+use crate::obb::Obb7;
+use rayon::prelude::*;
+
+/// Settings of [`refine_yaw`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefineOptions {
+    /// The width searched is the box's times this (the box may also grow to it).
+    pub widen: f64,
+    /// The largest yaw change tried, radians.
+    pub range: f64,
+    /// The yaw step, radians.
+    pub step: f64,
+    /// The quantile that bounds the width (`q` and `1 − q`), in `[0, 0.5)`.
+    pub q: f64,
+    /// Histogram bins across the widened width (the concentration measure).
+    pub bins: usize,
+    /// What is ground (in the normalised frame of the searched region).
+    pub ground: GroundOptions,
+}
+
+impl Default for RefineOptions {
+    /// Width × 1.5, ±0.06 rad by 0.001, quantiles 0.5 % / 99.5 %, 64 bins, the
+    /// default ground. On the 20 synthetic test bridges the learned boxes' mean IoU
+    /// with the ground truth went from 0.63 to 0.83 (0.82 with the narrowest
+    /// quantile width as the criterion instead of the concentration).
+    fn default() -> Self {
+        RefineOptions {
+            widen: 1.5,
+            range: 0.06,
+            step: 0.001,
+            q: 0.005,
+            bins: 64,
+            ground: GroundOptions::default(),
+        }
+    }
+}
+
+/// What [`refine_yaw`] changed.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Refinement {
+    pub obb: Obb7,
+    /// The yaw change, radians.
+    pub yaw_change: f64,
+    /// The quantile width of the points above the ground at the old yaw (within the
+    /// widened width) and the box's new width (metres).
+    pub width_before: f64,
+    pub width_after: f64,
+    /// Points above the ground that decided it.
+    pub points: usize,
+}
+
+/// The quantile range of `v` (reordered).
+fn spread(v: &mut [f64], q: f64) -> Option<(f64, f64)> {
+    if v.len() < 16 {
+        return None;
+    }
+    let n = v.len();
+    let i = (q * (n - 1) as f64).floor() as usize;
+    let j = ((1.0 - q) * (n - 1) as f64).ceil() as usize;
+    let lo = *v.select_nth_unstable_by(i, f64::total_cmp).1;
+    let hi = *v.select_nth_unstable_by(j, f64::total_cmp).1;
+    Some((lo, hi))
+}
+
+/// `box` with its yaw, width and lateral centre refined on `points` (world metres,
+/// the whole cloud); see the module docs. `None` when the options are not usable,
+/// fewer than 16 points lie above the ground around the box, or the result is not
+/// a valid box. Deterministic: ties go to the smaller yaw change.
+pub fn refine_yaw(b: &Obb7, points: &[[f64; 3]], opts: &RefineOptions) -> Option<Refinement> {
+    let ok = |x: f64| x.is_finite() && x > 0.0;
+    if !(ok(opts.widen) && opts.range.is_finite() && opts.range >= 0.0 && ok(opts.step))
+        || opts.bins == 0
+        || !(0.0..0.5).contains(&opts.q)
+        || b.validate().is_err()
+    {
+        return None;
+    }
+    let half_w = 0.5 * b.dy * opts.widen;
+    let sweep = 0.5 * b.dx * opts.range.sin();
+    let region = Obb7 {
+        dy: 2.0 * (half_w + sweep),
+        ..*b
+    };
+    let around = region.crop(points);
+    let local = region.points_to_local(&around);
+    let ground = ground_mask(&local, &opts.ground);
+    // above the ground, box-centred metres in the box's yaw
+    let xy: Vec<[f64; 2]> = local
+        .iter()
+        .zip(&ground)
+        .filter(|(_, g)| !**g)
+        .map(|(l, _)| [l[0] * b.dz, l[1] * b.dz])
+        .collect();
+    let steps = (opts.range / opts.step).floor() as i64;
+    let half_x = 0.5 * b.dx;
+    // offsets by |d|, negative first: the first strict maximum wins
+    let mut offsets: Vec<i64> = (-steps..=steps).collect();
+    offsets.sort_by_key(|&k| (k.abs(), k));
+    let turned = |k: i64| -> Vec<f64> {
+        let (s, c) = (k as f64 * opts.step).sin_cos();
+        xy.iter()
+            .filter_map(|p| {
+                // the point in the frame turned by d
+                let x = c * p[0] + s * p[1];
+                let y = -s * p[0] + c * p[1];
+                (x.abs() <= half_x && y.abs() <= half_w).then_some(y)
+            })
+            .collect()
+    };
+    let bins = opts.bins;
+    let concentration: Vec<Option<f64>> = offsets
+        .par_iter()
+        .map(|&k| {
+            let ys = turned(k);
+            if ys.len() < 16 {
+                return None;
+            }
+            let mut h = vec![0u64; bins];
+            for y in &ys {
+                let i = ((y + half_w) / (2.0 * half_w) * bins as f64).floor() as usize;
+                h[i.min(bins - 1)] += 1;
+            }
+            let n = ys.len() as f64;
+            Some(h.iter().map(|&c| (c * c) as f64).sum::<f64>() / (n * n))
+        })
+        .collect();
+    let mut best: Option<(usize, f64)> = None;
+    for (i, c) in concentration.iter().enumerate() {
+        if let Some(c) = *c {
+            if best.is_none_or(|(_, b)| c > b) {
+                best = Some((i, c));
+            }
+        }
+    }
+    let (bi, _) = best?;
+    let (lo0, hi0) = spread(&mut turned(0), opts.q)?;
+    let mut ys = turned(offsets[bi]);
+    let n = ys.len();
+    let (lo, hi) = spread(&mut ys, opts.q)?;
+    let d = offsets[bi] as f64 * opts.step;
+    let rz = b.rz + d;
+    let (s, c) = rz.sin_cos();
+    let my = 0.5 * (lo + hi);
+    let out = Obb7 {
+        tx: b.tx - s * my,
+        ty: b.ty + c * my,
+        rz,
+        dy: hi - lo,
+        ..*b
+    };
+    out.validate().ok()?;
+    Some(Refinement {
+        obb: out,
+        yaw_change: d,
+        width_before: hi0 - lo0,
+        width_after: hi - lo,
+        points: n,
+    })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// A deck 1000 m × 20 m at z 50–52 on a yaw of 0.3, plus terrain at z 0 over a
+    /// wide square, a pier at the centre.
+    fn scene() -> Vec<[f64; 3]> {
+        let yaw: f64 = 0.3;
+        let (s, c) = yaw.sin_cos();
+        let mut pts = Vec::new();
+        let mut put = |x: f64, y: f64, z: f64| pts.push([c * x - s * y, s * x + c * y, z]);
+        for i in 0..2000 {
+            for j in 0..5 {
+                let x = -500.0 + 1000.0 * (i as f64 + 0.5) / 2000.0;
+                let y = -10.0 + 20.0 * j as f64 / 4.0;
+                put(x, y, 52.0);
+            }
+        }
+        for k in 0..200 {
+            put(0.0, 0.0, 50.0 * k as f64 / 200.0);
+        }
+        for i in 0..300 {
+            for j in 0..60 {
+                put(-600.0 + 4.0 * i as f64, -120.0 + 4.0 * j as f64, 0.0);
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn a_yawed_wide_box_turns_onto_the_deck_and_narrows() {
+        let pts = scene();
+        // 0.02 rad off, 3 times too wide, 5 m off centre across
+        let b = Obb7 {
+            tx: -5.0 * 0.3f64.sin(),
+            ty: 5.0 * 0.3f64.cos(),
+            rz: 0.32,
+            dx: 1000.0,
+            dy: 60.0,
+            tz: 26.0,
+            dz: 53.0,
+        };
+        let r = refine_yaw(&b, &pts, &RefineOptions::default()).unwrap();
+        assert!((r.obb.rz - 0.3).abs() < 0.0015, "yaw {}", r.obb.rz);
+        assert!((r.obb.dy - 20.0).abs() < 1.0, "width {}", r.obb.dy);
+        // centred on the deck again, length and heights kept
+        let c = r.obb.footprint().xy_to_local(0.0, 0.0);
+        assert!(c[1].abs() < 0.5, "lateral offset {}", c[1]);
+        assert_eq!((r.obb.dx, r.obb.tz, r.obb.dz), (b.dx, b.tz, b.dz));
+        assert!(r.width_after < r.width_before);
+        // the terrain (which spans 240 m across) did not hold the width
+        assert!(r.width_before < 60.0 * 1.5 + 1.0);
+    }
+
+    #[test]
+    fn a_right_box_stays_and_bad_options_give_none() {
+        let pts = scene();
+        let b = Obb7 {
+            tx: 0.0,
+            ty: 0.0,
+            rz: 0.3,
+            dx: 1000.0,
+            dy: 20.0,
+            tz: 26.0,
+            dz: 53.0,
+        };
+        let r = refine_yaw(&b, &pts, &RefineOptions::default()).unwrap();
+        assert!(r.yaw_change.abs() <= 0.001, "{}", r.yaw_change);
+        assert!((r.obb.dy - 20.0).abs() < 0.5);
+        let bad = RefineOptions {
+            step: 0.0,
+            ..RefineOptions::default()
+        };
+        assert!(refine_yaw(&b, &pts, &bad).is_none());
+        assert!(refine_yaw(&b, &pts[..10], &RefineOptions::default()).is_none());
+    }
+}
