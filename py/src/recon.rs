@@ -66,7 +66,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
 /// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None,
-/// tighten=True, search=True, ground=True, refine_box=True) -> dict
+/// tighten=True, search=True, ground=True, refine_box=True, irregular_faces=128) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
@@ -77,9 +77,11 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// `refine_box=False` keeps its yaw and tightened width (not turned onto the points
 /// above the ground);
 /// `search=False` keeps the decoded structure (no runner-up node types tried, no
-/// parts pruned); `ground=False` fits to every cropped point (the terrain too).
+/// parts pruned); `ground=False` fits to every cropped point (the terrain too);
+/// `irregular_faces` bounds the triangles of the mesh each irregular shape is given
+/// (0 keeps the occupancy grids).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -98,6 +100,7 @@ fn reconstruct<'py>(
     search: bool,
     ground: bool,
     refine_box: bool,
+    irregular_faces: usize,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -123,6 +126,10 @@ fn reconstruct<'py>(
         search: if search { d.search } else { None },
         ground: if ground { d.ground } else { None },
         refine_box: if refine_box { d.refine_box } else { None },
+        mesh: (irregular_faces > 0).then_some(bridgerecon_tree::MeshOptions {
+            max_faces: irregular_faces,
+            ..bridgerecon_tree::MeshOptions::default()
+        }),
         ..d
     };
     let report = py

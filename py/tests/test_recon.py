@@ -256,6 +256,43 @@ def test_refine_box_turns_a_yawed_box_onto_the_bridge(workspace):
     assert br.refine_box(pts[:5], box) is None
 
 
+def test_irregular_shapes_are_small_meshes(tmp_path):
+    # the shipped model decodes a tower on this bridge; trimesh reads the model back
+    trimesh = pytest.importorskip("trimesh")
+    ws = tmp_path / "ws"
+    br.synth_write_sample(str(ws), 6, preset="test", image_size=(96, 72), views=6,
+                          dense_samples=20000, sparse_points=1500, tower_resolution=16)
+    model = ROOT / "models" / "default"
+    box = str(ws / "labels" / "obb.json")
+    runs = {}
+    for faces in (128, 40, 0):
+        out = tmp_path / f"f{faces}"
+        rep = br.reconstruct(str(ws), str(out), model=str(model), obb=box, search=False,
+                             fit_evaluations=200, irregular_faces=faces)
+        tree = (out / "tree.json").read_text()
+        runs[faces] = (rep, br.tree_stats(tree), json.loads(tree), trimesh.load(out / "model.glb"))
+    rep, st, doc, scene = runs[128]
+    assert st["irregulars"] >= 1 and rep["counts"]["meshed_irregulars"] == st["irregulars"]
+    assert runs[0][0]["counts"]["meshed_irregulars"] == 0
+    # the structure is the same; only the irregular shapes' share of the data size changes
+    assert st["components"] == runs[0][1]["components"]
+    grid = st["component_irregulars"] * (6 + 16**3)
+    assert runs[0][1]["data_size"] - st["data_size"] > 0.7 * grid
+
+    def meshes(node):
+        if node[0] == "shape":
+            return [node[1]["mesh"]] if node[1]["type"] == "irregular" else []
+        return [m for c in node[1:] if isinstance(c, list) for m in meshes(c)]
+
+    for faces in (128, 40):
+        ms = meshes(runs[faces][2]["root"])
+        assert ms and all(0 < len(m["faces"]) <= faces for m in ms)
+    assert runs[40][1]["data_size"] < st["data_size"]
+    # the model trimesh reads has the tree's triangles: fewer with meshes than grids
+    tris = {f: sum(len(g.faces) for g in r[3].geometry.values()) for f, r in runs.items()}
+    assert tris[40] < tris[128] < tris[0]
+
+
 def test_reconstruct_leaves_the_ground_out_of_the_fit(bundle, workspace, tmp_path):
     box = str(workspace / "labels" / "obb.json")
     on = br.reconstruct(str(workspace), str(tmp_path / "on"), model=str(bundle), obb=box, search=False)

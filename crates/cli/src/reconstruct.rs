@@ -92,6 +92,11 @@ pub struct ReconstructArgs {
     /// bridge). The encoder always sees all of them.
     #[arg(long)]
     pub keep_ground: bool,
+    /// Triangles of the mesh each irregular shape (a tower) is given from its
+    /// occupancy grid (marching cubes, then simplified); 0 keeps the grids (16³
+    /// numbers each in the data size).
+    #[arg(long, default_value_t = bridgerecon_tree::MeshOptions::default().max_faces)]
+    pub irregular_faces: usize,
     /// Print report.json to stdout.
     #[arg(long)]
     pub json: bool,
@@ -139,6 +144,10 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         } else {
             ReconOptions::default().tighten_box
         },
+        mesh: (a.irregular_faces > 0).then_some(bridgerecon_tree::MeshOptions {
+            max_faces: a.irregular_faces,
+            ..bridgerecon_tree::MeshOptions::default()
+        }),
         refine_box: if a.no_refine_box {
             None
         } else {

@@ -6,7 +6,7 @@ use bridgerecon_geom::{marching_cubes::marching_cubes, TriMesh};
 use bridgerecon_tree::{Component, Irregular, Shape};
 
 /// The iso level used for occupancy grids without a mesh (occupancy in `[0, 1]`).
-pub const OCCUPANCY_ISO: f32 = 0.5;
+pub const OCCUPANCY_ISO: f32 = bridgerecon_tree::OCCUPANCY_ISO;
 
 /// Checks a name (family, tree path, title): not empty, no control characters.
 pub fn check_name(what: &str, name: &str) -> Result<()> {

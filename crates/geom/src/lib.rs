@@ -27,6 +27,7 @@ pub mod marching_cubes;
 pub mod nearest;
 pub mod primitives;
 pub mod sample;
+pub mod simplify;
 mod types;
 
 pub use camera::{Camera, CameraModel};
@@ -35,4 +36,5 @@ pub use colmap::{Image, Reconstruction, Workspace};
 pub use error::{GeomError, Result};
 pub use nearest::PointIndex;
 pub use primitives::{section_frame, Cuboid, Cylinder};
+pub use simplify::simplify;
 pub use types::{Aabb, PointCloud, TriMesh};

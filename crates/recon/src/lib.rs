@@ -52,8 +52,8 @@ use bridgerecon_roi::{
 };
 use bridgerecon_tree::decode::{decode, DecodeOptions};
 use bridgerecon_tree::{
-    assemble, AssembleOptions, FitOptions, FitReport, LocalFrame, SearchOptions, SearchReport,
-    TreeDoc,
+    assemble, AssembleOptions, FitOptions, FitReport, LocalFrame, MeshOptions, SearchOptions,
+    SearchReport, TreeDoc,
 };
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -170,6 +170,10 @@ pub struct ReconOptions {
     /// the ground are narrowest across ([`bridgerecon_roi::refine_yaw`]); `None`
     /// keeps the yaw and the tightened width.
     pub refine_box: Option<RefineOptions>,
+    /// Irregular shapes are given a simplified marching-cubes mesh of their grid
+    /// before assembly ([`bridgerecon_tree::mesh_irregulars`]: the tree, the model
+    /// and the data size carry the mesh); `None` keeps them as grids.
+    pub mesh: Option<MeshOptions>,
 }
 
 impl Default for ReconOptions {
@@ -189,6 +193,7 @@ impl Default for ReconOptions {
             ground: Some(GroundOptions::default()),
             tighten_box: Some(0.005),
             refine_box: Some(RefineOptions::default()),
+            mesh: Some(MeshOptions::default()),
         }
     }
 }
@@ -215,6 +220,8 @@ pub struct Counts {
     pub decoder_calls: usize,
     /// Cropped points taken as ground and left out of the fit.
     pub ground_points: usize,
+    /// Irregular shapes given a mesh of their grid.
+    pub meshed_irregulars: usize,
     /// Translations whose copy count was cut to keep the copies inside the box.
     pub clamped_translations: usize,
     pub components: usize,
@@ -711,8 +718,11 @@ pub fn reconstruct_with_progress(
         _ => None,
     };
 
-    // 9. assemble
+    // 9. assemble: irregular shapes as small meshes, then the components
     st.start("assemble");
+    if let Some(m) = &opts.mesh {
+        counts.meshed_irregulars = bridgerecon_tree::mesh_irregulars(&mut root, m)?;
+    }
     let comps = assemble(
         &root,
         &frame,

@@ -25,6 +25,7 @@ mod error;
 mod fit;
 mod frame;
 mod json;
+mod mesh;
 mod node;
 mod search;
 mod stats;
@@ -39,6 +40,7 @@ pub use compare::{
     compare, node_label, nodes_by_path, shape_error, tree_edit_distance, Comparison, ShapeError,
 };
 pub use json::{TreeDoc, FORMAT, VERSION};
+pub use mesh::{mesh_irregulars, MeshOptions, OCCUPANCY_ISO};
 pub use stats::{shape_data_size, TreeStats};
 
 pub use clamp::{clamp_to_box, frame_bounds, Clamp};

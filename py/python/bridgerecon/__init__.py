@@ -22,7 +22,7 @@ DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "default"
 
 def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="learned",
                 num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
-                search=True, ground=True, refine_box=True):
+                search=True, ground=True, refine_box=True, irregular_faces=128):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -38,14 +38,17 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     points above the ground and set to their width across);
     ``search=False`` keeps the decoded structure (no runner-up node types tried where
     the node classifier was unsure, no parts pruned); ``ground=False`` fits the model
-    to every cropped point, the terrain under the bridge too.
+    to every cropped point, the terrain under the bridge too; ``irregular_faces``
+    bounds the triangles of the mesh each irregular shape (a tower) is given from its
+    occupancy grid (0 keeps the grids).
     """
     if model is None and (DEFAULT_MODEL / "manifest.json").is_file():
         model = DEFAULT_MODEL
     return _rs.reconstruct(str(Path(workspace)), str(Path(out)),
                            None if model is None else str(Path(model)), views,
                            None if points is None else str(Path(points)), obb, num_points, seed,
-                           mask_points, fit, fit_evaluations, tighten, search, ground, refine_box)
+                           mask_points, fit, fit_evaluations, tighten, search, ground, refine_box,
+                           irregular_faces)
 
 
 __all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]
