@@ -66,7 +66,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
 /// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None,
-/// tighten=True, search=True, ground=True, refine_box=True, irregular_faces=128) -> dict
+/// tighten=True, search=True, ground=True, refine_box=True, irregular_faces=128, compare_boxes=True) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
@@ -79,9 +79,10 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// `search=False` keeps the decoded structure (no runner-up node types tried, no
 /// parts pruned); `ground=False` fits to every cropped point (the terrain too);
 /// `irregular_faces` bounds the triangles of the mesh each irregular shape is given
-/// (0 keeps the occupancy grids).
+/// (0 keeps the occupancy grids); `compare_boxes=False` makes the model for the
+/// refined box only (not also for the tightened one, keeping the closer model).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -101,6 +102,7 @@ fn reconstruct<'py>(
     ground: bool,
     refine_box: bool,
     irregular_faces: usize,
+    compare_boxes: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -126,6 +128,7 @@ fn reconstruct<'py>(
         search: if search { d.search } else { None },
         ground: if ground { d.ground } else { None },
         refine_box: if refine_box { d.refine_box } else { None },
+        compare_boxes,
         mesh: (irregular_faces > 0).then_some(bridgerecon_tree::MeshOptions {
             max_faces: irregular_faces,
             ..bridgerecon_tree::MeshOptions::default()

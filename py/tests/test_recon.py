@@ -105,9 +105,23 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
     ref = rep["obb_refinement"]
     assert est is not None and ref is not None
     assert abs(ref["yaw_change"]) <= 0.06 + 1e-12
-    assert rep["obb"][2] == pytest.approx(est[2] + ref["yaw_change"], abs=1e-12)
-    assert rep["obb"][4] == pytest.approx(ref["width_after"], abs=1e-9)
-    assert all(rep["obb"][k] <= est[k] + 1e-9 for k in (3, 6))
+    cands = rep["box_candidates"]
+    refined = [c for c in cands if c["refined"]]
+    assert len(refined) == 1
+    assert refined[0]["obb"][2] == pytest.approx(est[2] + ref["yaw_change"], abs=1e-12)
+    assert refined[0]["obb"][4] == pytest.approx(ref["width_after"], abs=1e-9)
+    assert all(c["obb"][k] <= est[k] + 1e-9 for c in cands for k in (3, 6))
+    # with the yaw changed, the tightened box is tried too; the model closer to the
+    # cloud (plain distance D) is the one written
+    if ref["yaw_change"] != 0.0:
+        assert len(cands) == 2 and cands[1]["obb"][2] == est[2]
+    (kept,) = [c for c in cands if c["chosen"]]
+    assert rep["obb"] == kept["obb"] and kept["plain"] == min(c["plain"] for c in cands)
+    assert rep["search"]["plain_after"] == kept["plain"]
+    one = br.reconstruct(str(workspace), str(tmp_path / "one"), model=str(bundle), obb="classical",
+                         compare_boxes=False)
+    assert [c["refined"] for c in one["box_candidates"]] == [True]
+    assert one["obb"] == refined[0]["obb"]
     stiff = br.reconstruct(str(workspace), str(tmp_path / "stiff"), model=str(bundle), obb="classical",
                            refine_box=False)
     assert stiff["obb_refinement"] is None and stiff["obb_estimated"] == est

@@ -50,6 +50,11 @@ pub struct ReconstructArgs {
     /// bridge tens of metres too wide).
     #[arg(long)]
     pub no_refine_box: bool,
+    /// Make the model for the refined box only: skip also running views → search for
+    /// the tightened box and keeping the model closer to the cloud (about halves the
+    /// time of those stages when the refinement turned the box).
+    #[arg(long)]
+    pub one_box: bool,
     /// Cost evaluations the fit may make (more: slower, closer).
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().max_evaluations)]
     pub fit_evaluations: usize,
@@ -148,6 +153,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             max_faces: a.irregular_faces,
             ..bridgerecon_tree::MeshOptions::default()
         }),
+        compare_boxes: !a.one_box,
         refine_box: if a.no_refine_box {
             None
         } else {

@@ -11,7 +11,9 @@
 //!    networks, or roi's classical estimator when the bundle has none or
 //!    [`ObbMode::Classical`] is asked for), crop; an estimated box is then shrunk to
 //!    the 0.5 % / 99.5 % quantiles of the cropped points along its axes
-//!    ([`ReconOptions::tighten_box`]); the bridge-local normalised frame.
+//!    ([`ReconOptions::tighten_box`]), and its yaw and width refined on the points
+//!    above the ground ([`bridgerecon_roi::refine_yaw`], [`ReconOptions::refine_box`]);
+//!    the bridge-local normalised frame.
 //! 4. **views** — the cropped points rasterised into every registered photograph at
 //!    the bundle's view size `S` as binary foreground masks, 0 or 1 (roi's
 //!    [`occupancy_masks`], the function synth's training samples are made with, so
@@ -30,7 +32,13 @@
 //!    decoded, fitted and kept when the cloud prefers it
 //!    ([`bridgerecon_tree::search_structure`]; [`ReconOptions::search`] `None` turns
 //!    it off).
-//! 9. **assemble** — similar expansion, distance merging, local → world.
+//!
+//!    Stages 4–8 run once per box: for the refined box, and, when the refinement
+//!    turned it and [`ReconOptions::compare_boxes`] is set, for the tightened box
+//!    too; the model with the lower plain distance to the cloud is kept (report:
+//!    `box_candidates`; a stage's timing is the sum over the boxes).
+//! 9. **assemble** — irregular shapes meshed ([`ReconOptions::mesh`]), similar
+//!    expansion, distance merging, local → world.
 //! 10. **export** — `model.glb`, `tree.json` (with the box), `components.csv`,
 //!     `viewer.html`, `report.json`.
 //!
@@ -174,6 +182,11 @@ pub struct ReconOptions {
     /// before assembly ([`bridgerecon_tree::mesh_irregulars`]: the tree, the model
     /// and the data size carry the mesh); `None` keeps them as grids.
     pub mesh: Option<MeshOptions>,
+    /// When the refinement changed the box, run stages 4–8 (views to search) for the
+    /// tightened box too and keep the model whose plain distance to the cloud
+    /// (`search.plain_after`, else the fit's cost) is lower: the decoded structure
+    /// changes with the box, and the cloud can tell which is right.
+    pub compare_boxes: bool,
 }
 
 impl Default for ReconOptions {
@@ -194,8 +207,24 @@ impl Default for ReconOptions {
             tighten_box: Some(0.005),
             refine_box: Some(RefineOptions::default()),
             mesh: Some(MeshOptions::default()),
+            compare_boxes: true,
         }
     }
+}
+
+/// A box the model was made for ([`ReconOptions::compare_boxes`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BoxCandidate {
+    pub obb: [f64; 7],
+    /// The refined box (else the tightened or given one).
+    pub refined: bool,
+    /// The search's plain distance `D` and cost `J` after the search (`J` after the
+    /// fit when there was no search); `null` when not run.
+    pub plain: Option<f64>,
+    pub cost: Option<f64>,
+    pub components: u64,
+    /// The model kept.
+    pub chosen: bool,
 }
 
 /// One timed stage.
@@ -245,6 +274,9 @@ pub struct ReconReport {
     pub obb_estimated: Option<[f64; 7]>,
     /// What the yaw refinement did (`null`: not run).
     pub obb_refinement: Option<Refinement>,
+    /// The boxes stages 4–8 ran for and how their models compared (one when only
+    /// one box was tried).
+    pub box_candidates: Vec<BoxCandidate>,
     /// The photographs used as views, in encoder order.
     pub view_names: Vec<String>,
     pub counts: Counts,
@@ -321,10 +353,14 @@ impl Stages<'_> {
         if let Some((stage, t)) = self.started.take() {
             let seconds = t.elapsed().as_secs_f64();
             (self.progress)(Progress::Done { stage, seconds });
-            self.timings.push(StageTiming {
-                stage: stage.to_string(),
-                seconds,
-            });
+            // a stage that runs once per box is timed in all
+            match self.timings.iter_mut().find(|t| t.stage == stage) {
+                Some(t) => t.seconds += seconds,
+                None => self.timings.push(StageTiming {
+                    stage: stage.to_string(),
+                    seconds,
+                }),
+            }
         }
     }
 }
@@ -458,29 +494,200 @@ pub fn reconstruct_with_progress(
     }
     // then turned onto the points above the ground and narrowed (or widened) to them
     let mut obb_refinement = None;
+    let mut unrefined = None;
     if let (Some(r), true) = (&opts.refine_box, estimated) {
         if let Some(f) = refine_yaw(&roi.obb, &positions, r) {
             let cropped = f.obb.crop(&positions);
             if !cropped.is_empty() {
                 obb_estimated.get_or_insert(roi.obb.to_array());
-                roi.obb = f.obb;
-                roi.cropped = cropped;
+                let before = std::mem::replace(&mut roi.cropped, cropped);
+                unrefined = Some((std::mem::replace(&mut roi.obb, f.obb), before));
                 obb_refinement = Some(f);
             }
         }
     }
     drop(positions);
     counts.sphere_points = roi.bird.points_in_image;
-    counts.cropped_points = roi.cropped.len();
-    let obb7 = roi.obb.to_array();
-    let frame = LocalFrame::from_obb7(obb7)?;
-
-    // 4. views
-    st.start("views");
+    // the boxes tried: the refined one first, the tightened one when
+    // ReconOptions::compare_boxes asks for it
+    let mut boxes = vec![(roi.obb, std::mem::take(&mut roi.cropped))];
+    if let (Some(u), true) = (unrefined, opts.compare_boxes) {
+        boxes.push(u);
+    }
+    // 4.-8. per box: views, encode, decode, fit, search; the cloud picks the box
     let images_dir = ws.images_dir.clone().ok_or_else(|| ReconError::NoImages {
         path: workspace.join("images"),
         message: "the folder is missing (the views need the photographs)".into(),
     })?;
+    let ctx = Context {
+        ws: &ws,
+        bundle: &bundle,
+        opts,
+        images_dir,
+    };
+    let mut runs = Vec::with_capacity(boxes.len());
+    for (obb, cropped) in boxes {
+        let mut c = counts.clone();
+        c.cropped_points = cropped.len();
+        runs.push(run_box(&ctx, &mut st, obb, cropped, c)?);
+    }
+    let chosen = runs
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.judge().total_cmp(&b.1.judge()).then(a.0.cmp(&b.0)))
+        .map_or(0, |(i, _)| i);
+    let box_candidates: Vec<BoxCandidate> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| BoxCandidate {
+            obb: r.obb7,
+            refined: i == 0 && obb_refinement.is_some(),
+            plain: r.search.as_ref().map(|s| s.plain_after),
+            cost: r
+                .search
+                .as_ref()
+                .map(|s| s.cost_after)
+                .or(r.fit.as_ref().map(|f| f.cost_after)),
+            components: bridgerecon_tree::component_count(&r.root),
+            chosen: i == chosen,
+        })
+        .collect();
+    let run = runs.swap_remove(chosen);
+    drop(runs);
+    let BoxRun {
+        obb7,
+        frame,
+        mut root,
+        truncated,
+        fit,
+        search,
+        counts: c,
+        warnings: w,
+        view_names,
+    } = run;
+    counts = c;
+    warnings.extend(w);
+
+    // 9. assemble: irregular shapes as small meshes, then the components
+    st.start("assemble");
+    if let Some(m) = &opts.mesh {
+        counts.meshed_irregulars = bridgerecon_tree::mesh_irregulars(&mut root, m)?;
+    }
+    let comps = assemble(
+        &root,
+        &frame,
+        &AssembleOptions {
+            max_components: opts.max_components,
+            ..AssembleOptions::default()
+        },
+    )?;
+    counts.components = comps.len();
+    let mut doc = TreeDoc::new(root);
+    doc.obb = Some(frame);
+    let tree_json = doc.to_json_string();
+
+    // 10. export
+    st.start("export");
+    let tmp = temp_dir_beside(out_dir)?;
+    let glb = bridgerecon_export::glb_bytes(&comps, &bridgerecon_export::GlbOptions::default())?;
+    let write = |name: &str, bytes: &[u8]| -> Result<()> {
+        let p = tmp.path().join(name);
+        std::fs::write(&p, bytes).map_err(|e| ReconError::Output {
+            path: p.clone(),
+            message: e.to_string(),
+        })
+    };
+    write("model.glb", &glb)?;
+    write("tree.json", tree_json.as_bytes())?;
+    bridgerecon_export::write_components_csv(&tmp.path().join("components.csv"), &comps)?;
+    bridgerecon_export::write_viewer_html(
+        &tmp.path().join("viewer.html"),
+        &glb,
+        Some(&tree_json),
+        "bridgerecon model",
+    )?;
+    st.finish();
+    let mut report = ReconReport {
+        workspace: workspace.to_path_buf(),
+        out_dir: out_dir.to_path_buf(),
+        model: model_dir,
+        model_name: bundle.manifest.name.clone(),
+        onnxruntime: ort_path,
+        point_source,
+        obb_source: mode.name().into(),
+        obb: obb7,
+        view_names,
+        counts,
+        obb_estimated,
+        obb_refinement,
+        truncated,
+        fit,
+        search,
+        box_candidates,
+        stages: st.timings.clone(),
+        total_seconds: t0.elapsed().as_secs_f64(),
+        warnings,
+        files: OUTPUT_FILES.iter().map(|s| s.to_string()).collect(),
+    };
+    write("report.json", report.to_json_string().as_bytes())?;
+    commit(tmp, out_dir)?;
+    report.total_seconds = t0.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// What the box-independent stages give the per-box ones.
+struct Context<'a> {
+    ws: &'a Workspace,
+    bundle: &'a Bundle,
+    opts: &'a ReconOptions,
+    images_dir: PathBuf,
+}
+
+/// One box's run of the views, encode, decode, fit and search stages.
+struct BoxRun {
+    obb7: [f64; 7],
+    frame: LocalFrame,
+    root: bridgerecon_tree::Node,
+    truncated: bool,
+    fit: Option<FitReport>,
+    search: Option<SearchReport>,
+    counts: Counts,
+    warnings: Vec<String>,
+    view_names: Vec<String>,
+}
+
+impl BoxRun {
+    /// What the boxes are compared by (lower is better): the search's plain distance
+    /// `D`, else the fit's cost, else nothing to tell them apart.
+    fn judge(&self) -> f64 {
+        self.search
+            .as_ref()
+            .map(|s| s.plain_after)
+            .or(self.fit.as_ref().map(|f| f.cost_after))
+            .filter(|c| c.is_finite())
+            .unwrap_or(f64::INFINITY)
+    }
+}
+
+/// Stages 4–8 for the box `obb` and its crop `cropped`.
+fn run_box(
+    ctx: &Context<'_>,
+    st: &mut Stages<'_>,
+    obb: bridgerecon_roi::Obb7,
+    cropped: Vec<[f64; 3]>,
+    mut counts: Counts,
+) -> Result<BoxRun> {
+    let obb7 = obb.to_array();
+    let frame = LocalFrame::from_obb7(obb7)?;
+
+    // 4. views
+    st.start("views");
+    let ws = ctx.ws;
+    let opts = ctx.opts;
+    let bundle = ctx.bundle;
+    let inp = *bundle.inputs();
+    let images_dir = ctx.images_dir.clone();
+    let mut warnings = Vec::new();
     let mut candidates: Vec<(&bridgerecon_geom::Image, PathBuf)> = ws
         .reconstruction
         .images
@@ -514,8 +721,8 @@ pub fn reconstruct_with_progress(
             Ok(CameraView::from_colmap(im, cam)?)
         })
         .collect::<Result<Vec<_>>>()?;
-    let step = roi.cropped.len().div_ceil(opts.mask_points).max(1);
-    let mask_pts: Vec<[f64; 3]> = roi.cropped.iter().step_by(step).copied().collect();
+    let step = cropped.len().div_ceil(opts.mask_points).max(1);
+    let mask_pts: Vec<[f64; 3]> = cropped.iter().step_by(step).copied().collect();
     let s = inp.view_size;
     // binary 0/1 occupancy: training's masks are bytes 0/255 scaled by 1/255
     let masks = occupancy_masks(&mask_pts, &cams, s, s, EmptyViewPolicy::Warn)?;
@@ -582,19 +789,19 @@ pub fn reconstruct_with_progress(
     // 5. encode
     st.start("encode");
     let p = opts.num_points.unwrap_or(inp.num_points);
-    let points = sample_local(&roi.cropped, &frame, p, opts.seed);
+    let points = sample_local(&cropped, &frame, p, opts.seed);
     counts.sampled_points = p;
-    if roi.cropped.len() < p {
+    if cropped.len() < p {
         warnings.push(format!(
             "only {} points inside the box: the {p} encoder points repeat them",
-            roi.cropped.len()
+            cropped.len()
         ));
     }
     let code = bundle.encode(&views, v, &points, p)?;
 
     // 6. decode
     st.start("decode");
-    let mut heads = BundleHeads { bundle: &bundle };
+    let mut heads = BundleHeads { bundle };
     let dec = decode(&mut heads, &code, &opts.decode)?;
     if dec.truncated {
         warnings.push(format!(
@@ -647,7 +854,7 @@ pub fn reconstruct_with_progress(
             let kept: Vec<[f64; 3]> = match &opts.ground {
                 Some(g) => {
                     let all: Vec<[f64; 3]> =
-                        roi.cropped.par_iter().map(|&p| frame.to_local(p)).collect();
+                        cropped.par_iter().map(|&p| frame.to_local(p)).collect();
                     let m = bridgerecon_roi::ground_mask(&all, g);
                     let n = m.iter().filter(|&&x| x).count();
                     if n < all.len() {
@@ -660,7 +867,7 @@ pub fn reconstruct_with_progress(
                         all
                     }
                 }
-                None => roi.cropped.iter().map(|&p| frame.to_local(p)).collect(),
+                None => cropped.iter().map(|&p| frame.to_local(p)).collect(),
             };
             let step = kept.len().div_ceil(fo.cloud_points.max(1)).max(1);
             let local: Vec<[f64; 3]> = kept.into_iter().step_by(step).collect();
@@ -718,70 +925,17 @@ pub fn reconstruct_with_progress(
         _ => None,
     };
 
-    // 9. assemble: irregular shapes as small meshes, then the components
-    st.start("assemble");
-    if let Some(m) = &opts.mesh {
-        counts.meshed_irregulars = bridgerecon_tree::mesh_irregulars(&mut root, m)?;
-    }
-    let comps = assemble(
-        &root,
-        &frame,
-        &AssembleOptions {
-            max_components: opts.max_components,
-            ..AssembleOptions::default()
-        },
-    )?;
-    counts.components = comps.len();
-    let mut doc = TreeDoc::new(root);
-    doc.obb = Some(frame);
-    let tree_json = doc.to_json_string();
-
-    // 10. export
-    st.start("export");
-    let tmp = temp_dir_beside(out_dir)?;
-    let glb = bridgerecon_export::glb_bytes(&comps, &bridgerecon_export::GlbOptions::default())?;
-    let write = |name: &str, bytes: &[u8]| -> Result<()> {
-        let p = tmp.path().join(name);
-        std::fs::write(&p, bytes).map_err(|e| ReconError::Output {
-            path: p.clone(),
-            message: e.to_string(),
-        })
-    };
-    write("model.glb", &glb)?;
-    write("tree.json", tree_json.as_bytes())?;
-    bridgerecon_export::write_components_csv(&tmp.path().join("components.csv"), &comps)?;
-    bridgerecon_export::write_viewer_html(
-        &tmp.path().join("viewer.html"),
-        &glb,
-        Some(&tree_json),
-        "bridgerecon model",
-    )?;
-    st.finish();
-    let mut report = ReconReport {
-        workspace: workspace.to_path_buf(),
-        out_dir: out_dir.to_path_buf(),
-        model: model_dir,
-        model_name: bundle.manifest.name.clone(),
-        onnxruntime: ort_path,
-        point_source,
-        obb_source: mode.name().into(),
-        obb: obb7,
-        view_names,
-        counts,
-        obb_estimated,
-        obb_refinement,
+    Ok(BoxRun {
+        obb7,
+        frame,
+        root,
         truncated: dec.truncated,
         fit,
         search,
-        stages: st.timings.clone(),
-        total_seconds: t0.elapsed().as_secs_f64(),
+        counts,
         warnings,
-        files: OUTPUT_FILES.iter().map(|s| s.to_string()).collect(),
-    };
-    write("report.json", report.to_json_string().as_bytes())?;
-    commit(tmp, out_dir)?;
-    report.total_seconds = t0.elapsed().as_secs_f64();
-    Ok(report)
+        view_names,
+    })
 }
 
 /// Reads a photograph as grey `S × S` in `[0, 1]` (triangle filter), with a warning

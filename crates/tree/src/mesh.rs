@@ -138,8 +138,8 @@ mod tests {
         );
         // inside the shape's box, and far smaller than the grid
         for v in &m.vertices {
-            for k in 0..3 {
-                assert!(v[k] >= g.bbox.min[k] - 1e-9 && v[k] <= g.bbox.max[k] + 1e-9);
+            for (k, x) in v.iter().enumerate() {
+                assert!(*x >= g.bbox.min[k] - 1e-9 && *x <= g.bbox.max[k] + 1e-9);
             }
         }
         assert!(shape_data_size(&leaf.shape) < grid_size / 5);

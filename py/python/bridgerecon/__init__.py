@@ -22,7 +22,8 @@ DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "default"
 
 def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="learned",
                 num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
-                search=True, ground=True, refine_box=True, irregular_faces=128):
+                search=True, ground=True, refine_box=True, irregular_faces=128,
+                compare_boxes=True):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -40,7 +41,9 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     the node classifier was unsure, no parts pruned); ``ground=False`` fits the model
     to every cropped point, the terrain under the bridge too; ``irregular_faces``
     bounds the triangles of the mesh each irregular shape (a tower) is given from its
-    occupancy grid (0 keeps the grids).
+    occupancy grid (0 keeps the grids); ``compare_boxes=False`` makes the model for the
+    refined box only (by default the tightened box's model is made too and the one
+    closer to the cloud kept).
     """
     if model is None and (DEFAULT_MODEL / "manifest.json").is_file():
         model = DEFAULT_MODEL
@@ -48,7 +51,7 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
                            None if model is None else str(Path(model)), views,
                            None if points is None else str(Path(points)), obb, num_points, seed,
                            mask_points, fit, fit_evaluations, tighten, search, ground, refine_box,
-                           irregular_faces)
+                           irregular_faces, compare_boxes)
 
 
 __all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]
