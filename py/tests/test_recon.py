@@ -285,7 +285,7 @@ def test_irregular_shapes_are_small_meshes(tmp_path):
                              fit_evaluations=200, irregular_faces=faces)
         tree = (out / "tree.json").read_text()
         runs[faces] = (rep, br.tree_stats(tree), json.loads(tree), trimesh.load(out / "model.glb"))
-    rep, st, doc, scene = runs[128]
+    rep, st = runs[128][:2]
     assert st["irregulars"] >= 1 and rep["counts"]["meshed_irregulars"] == st["irregulars"]
     assert runs[0][0]["counts"]["meshed_irregulars"] == 0
     # the structure is the same; only the irregular shapes' share of the data size changes
