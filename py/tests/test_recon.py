@@ -117,7 +117,9 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
         assert len(cands) == 2 and cands[1]["obb"][2] == est[2]
     (kept,) = [c for c in cands if c["chosen"]]
     assert rep["obb"] == kept["obb"] and kept["plain"] == min(c["plain"] for c in cands)
-    assert rep["search"]["plain_after"] == kept["plain"]
+    # the kept box's fit went on from its screening fit; the search starts from there
+    assert rep["fit"]["cost_after"] <= kept["cost"] + 1e-12
+    assert rep["search"]["cost_before"] == rep["fit"]["cost_after"]
     one = br.reconstruct(str(workspace), str(tmp_path / "one"), model=str(bundle), obb="classical",
                          compare_boxes=False)
     assert [c["refined"] for c in one["box_candidates"]] == [True]

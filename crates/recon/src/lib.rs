@@ -33,9 +33,11 @@
 //!    ([`bridgerecon_tree::search_structure`]; [`ReconOptions::search`] `None` turns
 //!    it off).
 //!
-//!    Stages 4–8 run once per box: for the refined box, and, when the refinement
+//!    Stages 4–7 run once per box: for the refined box, and, when the refinement
 //!    turned it and [`ReconOptions::compare_boxes`] is set, for the tightened box
-//!    too; the model with the lower plain distance to the cloud is kept (report:
+//!    too, each fit then with [`ReconOptions::screen_evaluations`] only; the box
+//!    whose model is closer to the cloud (plain distance) is kept, its fit goes on
+//!    with the rest of the budget, and only it is searched (report:
 //!    `box_candidates`; a stage's timing is the sum over the boxes).
 //! 9. **assemble** — irregular shapes meshed ([`ReconOptions::mesh`]), similar
 //!    expansion, distance merging, local → world.
@@ -182,11 +184,15 @@ pub struct ReconOptions {
     /// before assembly ([`bridgerecon_tree::mesh_irregulars`]: the tree, the model
     /// and the data size carry the mesh); `None` keeps them as grids.
     pub mesh: Option<MeshOptions>,
-    /// When the refinement changed the box, run stages 4–8 (views to search) for the
-    /// tightened box too and keep the model whose plain distance to the cloud
-    /// (`search.plain_after`, else the fit's cost) is lower: the decoded structure
-    /// changes with the box, and the cloud can tell which is right.
+    /// When the refinement changed the box, run stages 4–7 (views to fit) for the
+    /// tightened box too and keep the box whose fitted model has the lower plain
+    /// distance to the cloud ([`bridgerecon_tree::plain_distance`]; the fit's cost
+    /// without a search): the decoded structure changes with the box, and the cloud
+    /// can tell which is right. Only the kept box is searched.
     pub compare_boxes: bool,
+    /// With several boxes, each box's fit first runs at most this many evaluations;
+    /// the kept box's fit then goes on with the rest of [`FitOptions::max_evaluations`].
+    pub screen_evaluations: usize,
 }
 
 impl Default for ReconOptions {
@@ -208,6 +214,7 @@ impl Default for ReconOptions {
             refine_box: Some(RefineOptions::default()),
             mesh: Some(MeshOptions::default()),
             compare_boxes: true,
+            screen_evaluations: 1000,
         }
     }
 }
@@ -218,8 +225,10 @@ pub struct BoxCandidate {
     pub obb: [f64; 7],
     /// The refined box (else the tightened or given one).
     pub refined: bool,
-    /// The search's plain distance `D` and cost `J` after the search (`J` after the
-    /// fit when there was no search); `null` when not run.
+    /// The plain distance `D` ([`bridgerecon_tree::plain_distance`]; the fit's `J`
+    /// without a search) and the fit's `J` after the box's fit (with several boxes,
+    /// the screening fit of [`ReconOptions::screen_evaluations`]); `null` without a
+    /// fit. The lowest `plain` is kept.
     pub plain: Option<f64>,
     pub cost: Option<f64>,
     pub components: u64,
@@ -525,16 +534,18 @@ pub fn reconstruct_with_progress(
         opts,
         images_dir,
     };
+    let screen = (boxes.len() > 1).then_some(opts.screen_evaluations);
     let mut runs = Vec::with_capacity(boxes.len());
     for (obb, cropped) in boxes {
         let mut c = counts.clone();
         c.cropped_points = cropped.len();
-        runs.push(run_box(&ctx, &mut st, obb, cropped, c)?);
+        runs.push(run_box(&ctx, &mut st, obb, cropped, c, screen)?);
     }
+    let score = |r: &BoxRun| r.judge.filter(|j| j.is_finite()).unwrap_or(f64::INFINITY);
     let chosen = runs
         .iter()
         .enumerate()
-        .min_by(|a, b| a.1.judge().total_cmp(&b.1.judge()).then(a.0.cmp(&b.0)))
+        .min_by(|a, b| score(a.1).total_cmp(&score(b.1)).then(a.0.cmp(&b.0)))
         .map_or(0, |(i, _)| i);
     let box_candidates: Vec<BoxCandidate> = runs
         .iter()
@@ -542,12 +553,8 @@ pub fn reconstruct_with_progress(
         .map(|(i, r)| BoxCandidate {
             obb: r.obb7,
             refined: i == 0 && obb_refinement.is_some(),
-            plain: r.search.as_ref().map(|s| s.plain_after),
-            cost: r
-                .search
-                .as_ref()
-                .map(|s| s.cost_after)
-                .or(r.fit.as_ref().map(|f| f.cost_after)),
+            plain: r.judge,
+            cost: r.fit.as_ref().map(|f| f.cost_after),
             components: bridgerecon_tree::component_count(&r.root),
             chosen: i == chosen,
         })
@@ -559,14 +566,70 @@ pub fn reconstruct_with_progress(
         frame,
         mut root,
         truncated,
-        fit,
-        search,
+        choices,
+        code,
+        fit_input,
+        mut fit,
         counts: c,
         warnings: w,
         view_names,
+        ..
     } = run;
     counts = c;
     warnings.extend(w);
+    // the kept box's fit goes on with the rest of the budget (same spacing)
+    if let (Some(n), Some((local, fo)), Some(f0)) = (screen, &fit_input, &mut fit) {
+        let rest = fo.max_evaluations.saturating_sub(f0.evaluations);
+        if rest > 0 && f0.evaluations >= n.min(fo.max_evaluations) {
+            st.start("fit");
+            let more = FitOptions {
+                max_evaluations: rest,
+                ..*fo
+            };
+            let f1 = bridgerecon_tree::fit_subtree(&mut root, local, "/", Some(f0.spacing), &more)
+                .map_err(|e| ReconError::Invalid(format!("fitting the tree to the cloud: {e}")))?;
+            f0.cost_after = f1.cost_after;
+            f0.evaluations += f1.evaluations;
+            f0.accepted += f1.accepted;
+            f0.surface_points = f1.surface_points;
+            f0.components_after = f1.components_after;
+        }
+    }
+
+    // 8. search: the classifier's runner-up types where it was unsure
+    st.start("search");
+    let search = match (&fit_input, &fit, &opts.search) {
+        (Some((local, fo)), Some(fr), Some(so)) => {
+            let mut heads = BundleHeads { bundle: &bundle };
+            let mut forced = BTreeMap::new();
+            let r = bridgerecon_tree::search_structure(
+                &mut heads,
+                &code,
+                &opts.decode,
+                &choices,
+                &mut forced,
+                &mut root,
+                local,
+                fo,
+                fr,
+                so,
+            );
+            for t in r
+                .tries
+                .iter()
+                .filter_map(|t| t.note.as_ref().map(|n| (t, n)))
+            {
+                warnings.push(format!(
+                    "search: {} as {}: {}",
+                    bridgerecon_tree::decode::short_path(&t.0.path),
+                    t.0.to,
+                    t.1
+                ));
+            }
+            Some(r)
+        }
+        _ => None,
+    };
 
     // 9. assemble: irregular shapes as small meshes, then the components
     st.start("assemble");
@@ -643,39 +706,34 @@ struct Context<'a> {
     images_dir: PathBuf,
 }
 
-/// One box's run of the views, encode, decode, fit and search stages.
+/// One box's run of the views, encode, decode and fit stages.
 struct BoxRun {
     obb7: [f64; 7],
     frame: LocalFrame,
     root: bridgerecon_tree::Node,
     truncated: bool,
+    choices: Vec<bridgerecon_tree::decode::Choice>,
+    code: Vec<f32>,
+    /// The fit's cloud (local frame, ground out, thinned) and options.
+    fit_input: Option<(Vec<[f64; 3]>, FitOptions)>,
     fit: Option<FitReport>,
-    search: Option<SearchReport>,
+    /// The plain distance `D` after the fit (the fit's cost without a search), lower
+    /// is better; `None` without a fit.
+    judge: Option<f64>,
     counts: Counts,
     warnings: Vec<String>,
     view_names: Vec<String>,
 }
 
-impl BoxRun {
-    /// What the boxes are compared by (lower is better): the search's plain distance
-    /// `D`, else the fit's cost, else nothing to tell them apart.
-    fn judge(&self) -> f64 {
-        self.search
-            .as_ref()
-            .map(|s| s.plain_after)
-            .or(self.fit.as_ref().map(|f| f.cost_after))
-            .filter(|c| c.is_finite())
-            .unwrap_or(f64::INFINITY)
-    }
-}
-
-/// Stages 4–8 for the box `obb` and its crop `cropped`.
+/// Stages 4–7 for the box `obb` and its crop `cropped`; `screen` bounds the fit's
+/// evaluations (the screening of several boxes).
 fn run_box(
     ctx: &Context<'_>,
     st: &mut Stages<'_>,
     obb: bridgerecon_roi::Obb7,
     cropped: Vec<[f64; 3]>,
     mut counts: Counts,
+    screen: Option<usize>,
 ) -> Result<BoxRun> {
     let obb7 = obb.to_array();
     let frame = LocalFrame::from_obb7(obb7)?;
@@ -883,45 +941,30 @@ fn run_box(
         }
         None => None,
     };
+    // with several boxes, each is fitted with the screening budget only
     let fit = match &fit_input {
-        Some((local, fo)) => Some(
-            bridgerecon_tree::fit_to_points(&mut root, local, fo)
-                .map_err(|e| ReconError::Invalid(format!("fitting the tree to the cloud: {e}")))?,
-        ),
+        Some((local, fo)) => {
+            let fo = FitOptions {
+                max_evaluations: screen.map_or(fo.max_evaluations, |n| n.min(fo.max_evaluations)),
+                ..*fo
+            };
+            Some(
+                bridgerecon_tree::fit_to_points(&mut root, local, &fo).map_err(|e| {
+                    ReconError::Invalid(format!("fitting the tree to the cloud: {e}"))
+                })?,
+            )
+        }
         None => None,
     };
-
-    // 8. search: the classifier's runner-up types where it was unsure
-    st.start("search");
-    let search = match (&fit_input, &fit, &opts.search) {
-        (Some((local, fo)), Some(fr), Some(so)) => {
-            let mut forced = BTreeMap::new();
-            let r = bridgerecon_tree::search_structure(
-                &mut heads,
-                &code,
-                &opts.decode,
-                &dec.choices,
-                &mut forced,
-                &mut root,
-                local,
-                fo,
-                fr,
-                so,
-            );
-            for t in r
-                .tries
-                .iter()
-                .filter_map(|t| t.note.as_ref().map(|n| (t, n)))
-            {
-                warnings.push(format!(
-                    "search: {} as {}: {}",
-                    bridgerecon_tree::decode::short_path(&t.0.path),
-                    t.0.to,
-                    t.1
-                ));
-            }
-            Some(r)
-        }
+    // what the boxes are compared by: the plain distance D, else the fit's cost
+    let judge = match (&fit_input, &fit) {
+        (Some((local, fo)), Some(fr)) => opts
+            .search
+            .as_ref()
+            .and_then(|so| {
+                bridgerecon_tree::plain_distance(&root, local, fo, fr.spacing, so.plain_truncate)
+            })
+            .or(Some(fr.cost_after)),
         _ => None,
     };
 
@@ -930,8 +973,11 @@ fn run_box(
         frame,
         root,
         truncated: dec.truncated,
+        choices: dec.choices,
+        code,
+        fit_input,
         fit,
-        search,
+        judge,
         counts,
         warnings,
         view_names,

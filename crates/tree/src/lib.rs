@@ -52,7 +52,7 @@ pub use node::{
     Affine, ComponentKind, Irregular, Leaf, Node, NodeType, Shape, SimilarParams, SimilarType,
     MAX_COPIES, MIN_DIR_NORM,
 };
-pub use search::{search_structure, SearchOptions, SearchReport, SearchTry};
+pub use search::{plain_distance, search_structure, SearchOptions, SearchReport, SearchTry};
 
 /// Tree-path syntax (see the crate docs): the root is `"/"`, children of a split are
 /// `/0` and `/1`, the child of a similar node is `/s`.
