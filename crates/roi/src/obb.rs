@@ -22,6 +22,20 @@ use crate::error::RoiError;
 use crate::Result;
 use rayon::prelude::*;
 
+/// The `q` and `1 − q` quantiles of `v` (reordered; lower index rounded down, upper
+/// up); `None` with fewer than 16 values.
+pub(crate) fn quantile_range(v: &mut [f64], q: f64) -> Option<(f64, f64)> {
+    if v.len() < 16 {
+        return None;
+    }
+    let n = v.len();
+    let i = (q * (n - 1) as f64).floor() as usize;
+    let j = ((1.0 - q) * (n - 1) as f64).ceil() as usize;
+    let lo = *v.select_nth_unstable_by(i, f64::total_cmp).1;
+    let hi = *v.select_nth_unstable_by(j, f64::total_cmp).1;
+    Some((lo, hi))
+}
+
 /// The 2D box `(tx, ty, rz, dx, dy)` of the first network step (the bird view):
 /// centre (world metres), yaw (radians), full extents along local x and y (metres).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -242,16 +256,10 @@ impl Obb7 {
             axes[1].push(l[1]);
             axes[2].push(p[2]);
         }
-        let n = inside.len();
-        let (i, j) = (
-            (q * (n - 1) as f64).floor() as usize,
-            ((1.0 - q) * (n - 1) as f64).ceil() as usize,
-        );
         let mut lo = [0.0; 3];
         let mut hi = [0.0; 3];
         for (k, v) in axes.iter_mut().enumerate() {
-            lo[k] = *v.select_nth_unstable_by(i, f64::total_cmp).1;
-            hi[k] = *v.select_nth_unstable_by(j, f64::total_cmp).1;
+            (lo[k], hi[k]) = quantile_range(v, q)?;
         }
         let (mx, my) = (0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
         let (s, c) = self.rz.sin_cos();

@@ -21,7 +21,7 @@
 //! length, heights and centre along the bridge are kept.
 
 use crate::ground::{ground_mask, GroundOptions};
-use crate::obb::Obb7;
+use crate::obb::{quantile_range, Obb7};
 use rayon::prelude::*;
 
 /// Settings of [`refine_yaw`].
@@ -70,19 +70,6 @@ pub struct Refinement {
     pub width_after: f64,
     /// Points above the ground that decided it.
     pub points: usize,
-}
-
-/// The quantile range of `v` (reordered).
-fn spread(v: &mut [f64], q: f64) -> Option<(f64, f64)> {
-    if v.len() < 16 {
-        return None;
-    }
-    let n = v.len();
-    let i = (q * (n - 1) as f64).floor() as usize;
-    let j = ((1.0 - q) * (n - 1) as f64).ceil() as usize;
-    let lo = *v.select_nth_unstable_by(i, f64::total_cmp).1;
-    let hi = *v.select_nth_unstable_by(j, f64::total_cmp).1;
-    Some((lo, hi))
 }
 
 /// `box` with its yaw, width and lateral centre refined on `points` (world metres,
@@ -156,10 +143,10 @@ pub fn refine_yaw(b: &Obb7, points: &[[f64; 3]], opts: &RefineOptions) -> Option
         }
     }
     let (bi, _) = best?;
-    let (lo0, hi0) = spread(&mut turned(0), opts.q)?;
+    let (lo0, hi0) = quantile_range(&mut turned(0), opts.q)?;
     let mut ys = turned(offsets[bi]);
     let n = ys.len();
-    let (lo, hi) = spread(&mut ys, opts.q)?;
+    let (lo, hi) = quantile_range(&mut ys, opts.q)?;
     let d = offsets[bi] as f64 * opts.step;
     let rz = b.rz + d;
     let (s, c) = rz.sin_cos();
