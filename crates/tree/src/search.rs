@@ -49,8 +49,9 @@ pub struct SearchOptions {
     /// and farther after. Without it `D`, whose cloud side is truncated, can prefer
     /// dropping half a misplaced bridge to keeping the half that does lie on points
     /// (it did, with networks trained on another generation of the synthetic
-    /// bridges: 99 % of the components went on 4 of 20 test bridges). At 5 % the
-    /// shipped model's removals on those bridges are all kept.
+    /// bridges: 99 % of the components went on 4 of 20 test bridges). At 1 % it also
+    /// blocked removals that helped the shipped model (test bridges 5 and 19); at
+    /// 5 % those are kept.
     pub prune_support: f64,
 }
 
