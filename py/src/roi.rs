@@ -228,8 +228,8 @@ fn ground_mask<'py>(
 /// refine_box(points, obb, widen=1.5, range=0.06, step=0.001, q=0.005) -> dict | None:
 /// roi's refine_yaw — the box turned (by at most `range` radians, in steps of `step`)
 /// to where the points above the ground around it (world metres, the whole cloud) are
-/// narrowest across, its width and lateral centre set to their `q` / `1 - q`
-/// quantiles (searched within `widen` times its width). Returns {"obb": [tx, ty, rz,
+/// most concentrated across (a 64-bin histogram), its width and lateral centre set to
+/// their `q` / `1 - q` quantiles (searched within `widen` times its width). Returns {"obb": [tx, ty, rz,
 /// dx, dy, tz, dz], "yaw_change", "width_before", "width_after", "points"}, or None when
 /// too few points lie above the ground or the options are not usable.
 #[pyfunction]

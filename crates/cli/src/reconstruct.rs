@@ -45,7 +45,7 @@ pub struct ReconstructArgs {
     #[arg(long)]
     pub no_tighten: bool,
     /// Keep the estimated box's yaw and its tightened width: skip turning it (±0.06
-    /// rad) to where the points above the ground are narrowest across the bridge and
+    /// rad) to where the points above the ground are most concentrated across the bridge and
     /// setting its width to them (a yaw a few hundredths off makes the box of a long
     /// bridge tens of metres too wide).
     #[arg(long)]

@@ -176,9 +176,9 @@ pub struct ReconOptions {
     /// and `1 − q` quantiles of the cropped points along its axes
     /// ([`bridgerecon_roi::Obb7::tighten`]); `None` keeps the estimate.
     pub tighten_box: Option<f64>,
-    /// Then turn an estimated box's yaw and set its width to where the points above
-    /// the ground are narrowest across ([`bridgerecon_roi::refine_yaw`]); `None`
-    /// keeps the yaw and the tightened width.
+    /// Then turn an estimated box's yaw to where the points above the ground are most
+    /// concentrated across it and set its width to them
+    /// ([`bridgerecon_roi::refine_yaw`]); `None` keeps the yaw and the tightened width.
     pub refine_box: Option<RefineOptions>,
     /// Irregular shapes are given a simplified marching-cubes mesh of their grid
     /// before assembly ([`bridgerecon_tree::mesh_irregulars`]: the tree, the model
@@ -283,7 +283,7 @@ pub struct ReconReport {
     pub obb_estimated: Option<[f64; 7]>,
     /// What the yaw refinement did (`null`: not run).
     pub obb_refinement: Option<Refinement>,
-    /// The boxes stages 4–8 ran for and how their models compared (one when only
+    /// The boxes stages 4–7 ran for and how their models compared (one when only
     /// one box was tried).
     pub box_candidates: Vec<BoxCandidate>,
     /// The photographs used as views, in encoder order.
@@ -528,11 +528,46 @@ pub fn reconstruct_with_progress(
         path: workspace.join("images"),
         message: "the folder is missing (the views need the photographs)".into(),
     })?;
+    // the photographs and their cameras, once for all boxes
+    let mut candidates: Vec<(&bridgerecon_geom::Image, PathBuf)> = ws
+        .reconstruction
+        .images
+        .values()
+        .map(|im| (im, images_dir.join(&im.name)))
+        .filter(|(_, p)| p.is_file())
+        .collect();
+    counts.registered_images = ws.reconstruction.images.len();
+    if candidates.is_empty() {
+        return Err(ReconError::NoImages {
+            path: images_dir,
+            message: format!(
+                "none of the {} registered images of {} is in the folder",
+                ws.reconstruction.images.len(),
+                ws.sparse_dir.display()
+            ),
+        });
+    }
+    candidates.sort_by(|a, b| a.0.name.cmp(&b.0.name));
+    let cams = candidates
+        .iter()
+        .map(|(im, _)| {
+            let cam = ws.reconstruction.camera_of(im).ok_or_else(|| {
+                ReconError::Invalid(format!(
+                    "image {:?} refers to camera {}, which {} does not have",
+                    im.name,
+                    im.camera_id,
+                    ws.sparse_dir.display()
+                ))
+            })?;
+            Ok(CameraView::from_colmap(im, cam)?)
+        })
+        .collect::<Result<Vec<_>>>()?;
     let ctx = Context {
         ws: &ws,
         bundle: &bundle,
         opts,
-        images_dir,
+        photos: candidates,
+        cams,
     };
     let screen = (boxes.len() > 1).then_some(opts.screen_evaluations);
     let mut runs = Vec::with_capacity(boxes.len());
@@ -703,7 +738,9 @@ struct Context<'a> {
     ws: &'a Workspace,
     bundle: &'a Bundle,
     opts: &'a ReconOptions,
-    images_dir: PathBuf,
+    /// The registered photographs found in `images/`, by name, and their cameras.
+    photos: Vec<(&'a bridgerecon_geom::Image, PathBuf)>,
+    cams: Vec<CameraView>,
 }
 
 /// One box's run of the views, encode, decode and fit stages.
@@ -744,46 +781,14 @@ fn run_box(
     let opts = ctx.opts;
     let bundle = ctx.bundle;
     let inp = *bundle.inputs();
-    let images_dir = ctx.images_dir.clone();
     let mut warnings = Vec::new();
-    let mut candidates: Vec<(&bridgerecon_geom::Image, PathBuf)> = ws
-        .reconstruction
-        .images
-        .values()
-        .map(|im| (im, images_dir.join(&im.name)))
-        .filter(|(_, p)| p.is_file())
-        .collect();
-    counts.registered_images = ws.reconstruction.images.len();
-    if candidates.is_empty() {
-        return Err(ReconError::NoImages {
-            path: images_dir,
-            message: format!(
-                "none of the {} registered images of {} is in the folder",
-                ws.reconstruction.images.len(),
-                ws.sparse_dir.display()
-            ),
-        });
-    }
-    candidates.sort_by(|a, b| a.0.name.cmp(&b.0.name));
-    let cams = candidates
-        .iter()
-        .map(|(im, _)| {
-            let cam = ws.reconstruction.camera_of(im).ok_or_else(|| {
-                ReconError::Invalid(format!(
-                    "image {:?} refers to camera {}, which {} does not have",
-                    im.name,
-                    im.camera_id,
-                    ws.sparse_dir.display()
-                ))
-            })?;
-            Ok(CameraView::from_colmap(im, cam)?)
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let candidates = &ctx.photos;
+    let cams = &ctx.cams;
     let step = cropped.len().div_ceil(opts.mask_points).max(1);
     let mask_pts: Vec<[f64; 3]> = cropped.iter().step_by(step).copied().collect();
     let s = inp.view_size;
     // binary 0/1 occupancy: training's masks are bytes 0/255 scaled by 1/255
-    let masks = occupancy_masks(&mask_pts, &cams, s, s, EmptyViewPolicy::Warn)?;
+    let masks = occupancy_masks(&mask_pts, cams, s, s, EmptyViewPolicy::Warn)?;
     let seeing: Vec<usize> = (0..cams.len())
         .filter(|&i| masks.masks[i].visible > 0)
         .collect();
