@@ -265,6 +265,65 @@ fn refine_box<'py>(
     Ok(Some(d))
 }
 
+/// probe_points(local, obb, n=512, seed=0) -> (K, n, 3) float32: roi's probes, the
+/// encoder's close-ups — `local` (N, 3) in the bridge-local normalised frame of `obb`
+/// (`obb_to_local`), the slabs across the bridge at `PROBE_POSITIONS` (K = 4) of its
+/// half length, each as long as the box is wide, `n` points each normalised to the
+/// slab (zeros for an empty slab).
+#[pyfunction]
+#[pyo3(signature = (local, obb, n=512, seed=0))]
+fn probe_points<'py>(
+    py: Python<'py>,
+    local: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+    n: usize,
+    seed: u64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts: Vec<[f32; 3]> = points_arg(local, "local")?
+        .iter()
+        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+        .collect();
+    let b = obb7_arg(obb)?;
+    let a = b.to_array();
+    let k = roi::PROBE_POSITIONS.len();
+    let out = py
+        .detach(|| {
+            roi::probe_points(
+                &pts,
+                0.5 * a[3] / a[6],
+                0.5 * a[4] / a[6],
+                &roi::PROBE_POSITIONS,
+                n,
+                seed,
+            )
+        })
+        .map_err(err)?;
+    Ok(PyArray1::from_vec(py, out).reshape([k, n, 3])?.into_any())
+}
+
+/// profile_view(local, obb) -> (32, 64) float32: roi's profile — `local` (N, 3) in
+/// the bridge-local normalised frame of `obb`, folded about x = 0 into 64 columns along
+/// the half length, each a 16-cell histogram up (channels 0..16) and across (16..32),
+/// scaled by a quarter of the mean non-empty cell (any density gives the same view).
+#[pyfunction]
+fn profile_view<'py>(
+    py: Python<'py>,
+    local: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts: Vec<[f32; 3]> = points_arg(local, "local")?
+        .iter()
+        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+        .collect();
+    let a = obb7_arg(obb)?.to_array();
+    let out = py
+        .detach(|| roi::profile_view(&pts, 0.5 * a[3] / a[6], 0.5 * a[4] / a[6]))
+        .map_err(err)?;
+    Ok(PyArray1::from_vec(py, out)
+        .reshape([2 * roi::PROFILE_BINS, roi::PROFILE_BINS_X])?
+        .into_any())
+}
+
 /// obb_to_local(points, obb) -> (N, 3) f64: world metres to the bridge-local normalised
 /// frame (origin at the box centre, x along the box, z up, scaled by 1/dz).
 #[pyfunction]
@@ -617,6 +676,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(obb_inside, m)?)?;
     m.add_function(wrap_pyfunction!(ground_mask, m)?)?;
     m.add_function(wrap_pyfunction!(refine_box, m)?)?;
+    m.add_function(wrap_pyfunction!(probe_points, m)?)?;
+    m.add_function(wrap_pyfunction!(profile_view, m)?)?;
     m.add_function(wrap_pyfunction!(obb_to_local, m)?)?;
     m.add_function(wrap_pyfunction!(obb_to_world, m)?)?;
     m.add_function(wrap_pyfunction!(obb_iou, m)?)?;

@@ -2,6 +2,7 @@
 
 use crate::errors;
 use bridgerecon_geom::GeomError;
+use bridgerecon_roi as roi;
 use bridgerecon_synth as synth;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
@@ -38,12 +39,15 @@ fn array<'py, T: numpy::Element>(
 }
 
 /// synth_training_sample(seed, *, size=256, views=(4, 8), points=(4000, 8000),
-///     dense_samples=60000, tower_resolution=32, preset="train") -> dict
+///     dense_samples=60000, tower_resolution=32, preset="train", probe_points=0) -> dict
 ///
 /// One training sample in memory (paper §3.1), deterministic in `seed`:
 /// * `points` (N, 3) float32 — the dense cloud cropped by the ground-truth OBB and
 ///   subsampled to N in `points`, bridge-local normalised frame (OBB centre, x along
 ///   the bridge, OBB height 1).
+/// * `probes` (K, probe_points, 3) float32 when `probe_points` > 0 — `probe_points`
+///   of every cropped point at `PROBE_POSITIONS` (K = 4), and `profile` (32, 64)
+///   float32, roi's profile_view of them.
 /// * `grey`, `mask` (V, size, size) uint8 — V in `views` grey renders and their
 ///   re-projected foreground masks (0/255).
 /// * `camera_model` str, `camera_params` (P,) float64 (COLMAP order), `width`,
@@ -54,7 +58,7 @@ fn array<'py, T: numpy::Element>(
 ///
 /// Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (seed, *, size = 256, views = (4, 8), points = (4000, 8000), dense_samples = 60000, tower_resolution = 32, preset = "train"))]
+#[pyo3(signature = (seed, *, size = 256, views = (4, 8), points = (4000, 8000), dense_samples = 60000, tower_resolution = 32, preset = "train", probe_points = 0))]
 #[allow(clippy::too_many_arguments)]
 fn synth_training_sample<'py>(
     py: Python<'py>,
@@ -65,6 +69,7 @@ fn synth_training_sample<'py>(
     dense_samples: usize,
     tower_resolution: usize,
     preset: &str,
+    probe_points: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = synth::TrainingOptions {
         preset: self::preset(preset)?,
@@ -73,6 +78,7 @@ fn synth_training_sample<'py>(
         points: [points.0, points.1],
         dense_samples,
         tower_resolution,
+        probe_points,
     };
     let t = py
         .detach(|| synth::training_sample(seed, &opts))
@@ -87,6 +93,12 @@ fn synth_training_sample<'py>(
             &[n, 3],
         )?,
     )?;
+    if probe_points > 0 {
+        let k = t.probes.len() / (3 * probe_points);
+        d.set_item("probes", array(py, t.probes, &[k, probe_points, 3])?)?;
+        let (c, x) = (2 * roi::PROFILE_BINS, roi::PROFILE_BINS_X);
+        d.set_item("profile", array(py, t.profile, &[c, x])?)?;
+    }
     let v = t.views.len();
     let s = size as usize;
     d.set_item(
@@ -295,6 +307,7 @@ fn synth_generate_shards(
         points: [points.0, points.1],
         dense_samples,
         tower_resolution,
+        probe_points: 0,
     };
     py.detach(|| synth::generate_shards(&out_dir, count, seed, per_shard, &opts, &|_| {}))
         .map_err(err)

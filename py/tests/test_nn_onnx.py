@@ -92,3 +92,48 @@ def test_sha256_mismatch_is_refused(bundle, tmp_path):
         f.write(b"\0")
     with pytest.raises(ValueError, match="sha256"):
         OrtHeads(dst)
+
+
+def test_probe_encoder_exports_and_runs_in_reconstruct(tmp_path):
+    """A model with probes and profile (model.probe_points > 0): its manifest says so,
+    ONNX matches torch with the two extra encoder inputs, a training sample carries
+    them in roi's layout, and the Rust pipeline feeds them to the encoder."""
+    import bridgerecon_rs as rs
+
+    cfg = tiny_config()
+    cfg.model.probe_points = 16
+    cfg.model.probe_widths = [8, 16]
+    cfg.model.attribute_head = 1
+    torch.manual_seed(1)
+    net = BridgeNet(cfg.model).eval()
+    out = tmp_path / "probes"
+    man = export_bundle(net, cfg, out)
+    assert man["inputs"]["probe_points"] == 16
+    assert "attributes" not in man["networks"]  # the attribute head is training only
+    diffs = check_parity(net, cfg, out)
+    assert max(diffs.values()) < 1e-4, diffs
+    s = data.make_sample(3, cfg)
+    assert s["probes"].shape == (4, 16, 3) and s["profile"].shape == (32, 64)
+    # the training crop is the box enlarged by 2 %
+    assert np.abs(s["probes"]).max() <= 1.02 + 1e-6 and s["probes"].any()
+    assert 0.0 <= s["profile"].min() and s["profile"].max() == 1.0
+    assert (s["attributes"] >= 0).all()
+    # the torch encoder refuses to run without them
+    b = data.collate([s])
+    with pytest.raises(ValueError, match="probes"):
+        net.encoder(b["views"], b["points"])
+    ws = tmp_path / "ws"
+    rs.synth_write_sample(str(ws), 5, preset="test", image_size=(96, 72), views=4,
+                          dense_samples=20000, sparse_points=1500, tower_resolution=8)
+    rep = rs.reconstruct(str(ws), str(tmp_path / "rec"), model=str(out), obb="classical",
+                         fit=False, search=False, compare_boxes=False)
+    assert rep["counts"]["tree_nodes"] >= 1
+    # a bundle that says it takes probes but whose encoder does not is refused by name
+    plain = tmp_path / "plain"
+    export_bundle(BridgeNet(tiny_config().model).eval(), tiny_config(), plain)
+    m = json.loads((plain / "manifest.json").read_text())
+    m["inputs"]["probe_points"] = 16
+    (plain / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(Exception, match="probes"):
+        rs.reconstruct(str(ws), str(tmp_path / "rec2"), model=str(plain), obb="classical",
+                       fit=False, search=False)

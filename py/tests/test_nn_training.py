@@ -149,3 +149,51 @@ def test_splits_are_disjoint():
     cfg = tiny_config()
     sets = [set(data.split_seeds(cfg, s)) for s in ("train", "val", "test")]
     assert not (sets[0] & sets[1]) and not (sets[0] & sets[2]) and not (sets[1] & sets[2])
+
+
+def test_attribute_targets_and_head():
+    """The attribute head's targets are the generator's parameters (data.ATTRIBUTES),
+    and its loss falls in a few steps; a warm start takes every tensor of the same name
+    and shape from a model without probes and starts the rest fresh."""
+    cfg = tiny_config()
+    cfg.model.attribute_head = 1
+    cfg.loss.attributes = 1.0
+    d = rs.synth_training_sample(4, size=16, views=(2, 2), points=(16, 16),
+                                 dense_samples=2000, tower_resolution=8)
+    p = json.loads(d["params_json"])
+    t = data.attribute_targets(d["params_json"])
+    assert t.shape == (len(data.ATTRIBUTES),)
+    for k, (name, classes) in enumerate(data.ATTRIBUTES.items()):
+        v = min(p[name], 6) if name == "aux_piers" else p[name]
+        assert classes[t[k]] == v, name
+    torch.manual_seed(0)
+    samples = _tiny_samples(3, cfg)
+    net = BridgeNet(cfg.model)
+    opt = torch.optim.Adam(net.tree_parameters(), lr=3e-3)
+    order = list(range(len(samples)))
+    cfg.train.batch_size = 3
+    before = run_epoch(net, samples, cfg, None, order)
+    for _ in range(15):
+        run_epoch(net, samples, cfg, opt, order)
+    after = run_epoch(net, samples, cfg, None, order)
+    assert after["l_attr"] < 0.7 * before["l_attr"]
+    assert 0.0 <= after["attribute_acc"] <= 1.0
+
+
+def test_warm_start_across_a_model_change(tmp_path):
+    cfg = tiny_config()
+    cfg.train.epochs = 1
+    train(cfg, tmp_path / "a", progress=False, log=lambda *_: None)
+    cfg2 = tiny_config()
+    cfg2.train.epochs = 1
+    cfg2.model.probe_points = 8
+    cfg2.model.probe_widths = [8, 16]
+    lines = []
+    r = train(cfg2, tmp_path / "b", progress=False, log=lines.append, init=tmp_path / "a/best.pt")
+    warm = [x for x in lines if x.startswith("warm start")]
+    assert len(warm) == 1 and "encoder.probes.mlp.0.weight" in warm[0], lines
+    assert "encoder.fusion.0.weight" in warm[0] and "node_cls" not in warm[0]
+    a = torch.load(tmp_path / "a/best.pt", weights_only=False)["model"]
+    # trained one epoch on from the warm start, so only compare the untouched box nets
+    b = r["model"].state_dict()
+    assert torch.equal(a["obb_bird.head.0.weight"], b["obb_bird.head.0.weight"])

@@ -339,14 +339,55 @@ impl Bundle {
         &self.manifest.inputs
     }
 
-    /// The encoder on one sample: `views` (`V × 2 × S × S`: grey, mask) and `points`
-    /// (`P × 3`, bridge-local normalised frame) → the root code (`code_dim`).
-    pub fn encode(&self, views: &[f32], v: usize, points: &[f32], p: usize) -> Result<Vec<f32>> {
+    /// The encoder on one sample: `views` (`V × 2 × S × S`: grey, mask), `points`
+    /// (`P × 3`, bridge-local normalised frame) and, when the bundle's
+    /// `inputs.probe_points` is `n > 0`, `probes` (`4 × n × 3`, roi's `probe_points`)
+    /// and `profile` (`32 × 64`, roi's `profile_view`) → the root code (`code_dim`).
+    /// A bundle without probes ignores the last two.
+    pub fn encode(
+        &self,
+        views: &[f32],
+        v: usize,
+        points: &[f32],
+        p: usize,
+        probes: &[f32],
+        profile: &[f32],
+    ) -> Result<Vec<f32>> {
         let s = self.manifest.inputs.view_size;
-        let out = self.net("encoder")?.run(&[
-            ("views", &[1, v, 2, s, s], views),
-            ("points", &[1, p, 3], points),
-        ])?;
+        let n = self.manifest.inputs.probe_points;
+        let k = crate::manifest::NUM_PROBES;
+        let (vs, ps, shape) = ([1, v, 2, s, s], [1, p, 3], [1, k, n, 3]);
+        let (pc, pl) = (
+            crate::manifest::PROFILE_CHANNELS,
+            crate::manifest::PROFILE_LENGTH,
+        );
+        let prof = [1, pc, pl];
+        let mut inputs: Vec<(&str, &[usize], &[f32])> =
+            vec![("views", &vs, views), ("points", &ps, points)];
+        if n > 0 {
+            if probes.len() != k * n * 3 {
+                return Err(NnError::run(
+                    "encoder",
+                    format!(
+                        "the bundle's encoder takes {k} probes of {n} points ({} floats), got {}",
+                        k * n * 3,
+                        probes.len()
+                    ),
+                ));
+            }
+            if profile.len() != pc * pl {
+                return Err(NnError::run(
+                    "encoder",
+                    format!(
+                        "the bundle's encoder takes a {pc} x {pl} profile, got {} floats",
+                        profile.len()
+                    ),
+                ));
+            }
+            inputs.push(("probes", &shape, probes));
+            inputs.push(("profile", &prof, profile));
+        }
+        let out = self.net("encoder")?.run(&inputs)?;
         out.get("code")
             .map(|t| t.data.clone())
             .ok_or_else(|| NnError::run("encoder", "no output \"code\""))

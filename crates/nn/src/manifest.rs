@@ -30,6 +30,10 @@ pub struct BundleInputs {
     pub code_dim: usize,
     /// `R`: irregular occupancy grids are `R × R × R`.
     pub occupancy_resolution: usize,
+    /// Points per probe (roi's `probe_points`, the encoder's input `probes`,
+    /// `B × 4 × n × 3`); above 0 the encoder also takes `profile` (`B × 32 × 64`, roi's
+    /// `profile_view`); 0 (or absent from the manifest): neither.
+    pub probe_points: usize,
 }
 
 /// One entry of `"networks"`.
@@ -78,6 +82,13 @@ pub struct NetworkSpec {
     /// A node head (run on all nodes of a level at once): its batch axis must be dynamic.
     pub node_head: bool,
 }
+
+/// Slabs in the encoder's `probes` input (roi's `PROBE_POSITIONS`).
+pub const NUM_PROBES: usize = 4;
+/// Channels of the encoder's `profile` input (roi's `profile_view`: 2 × `PROFILE_BINS`).
+pub const PROFILE_CHANNELS: usize = 32;
+/// Cells along the bridge of the `profile` input (roi's `PROFILE_BINS_X`).
+pub const PROFILE_LENGTH: usize = 64;
 
 /// Networks a bundle must have.
 pub const REQUIRED: [&str; 8] = [
@@ -133,10 +144,17 @@ pub fn network_spec(name: &str, i: &BundleInputs) -> Option<NetworkSpec> {
         "encoder" => (
             "encoder",
             (
-                vec![
-                    t("views", &[B, F, Is(2), Is(i.view_size), Is(i.view_size)]),
-                    t("points", &[B, F, Is(3)]),
-                ],
+                {
+                    let mut v = vec![
+                        t("views", &[B, F, Is(2), Is(i.view_size), Is(i.view_size)]),
+                        t("points", &[B, F, Is(3)]),
+                    ];
+                    if i.probe_points > 0 {
+                        v.push(t("probes", &[B, Is(NUM_PROBES), F, Is(3)]));
+                        v.push(t("profile", &[B, Is(PROFILE_CHANNELS), Is(PROFILE_LENGTH)]));
+                    }
+                    v
+                },
                 vec![t("code", &[B, d])],
                 false,
             ),
@@ -254,6 +272,18 @@ impl Manifest {
             bird_channels: size("bird_channels")?,
             code_dim: size("code_dim")?,
             occupancy_resolution: size("occupancy_resolution")?,
+            probe_points: match inp.get("probe_points") {
+                None => 0,
+                Some(v) => match v.as_u64() {
+                    Some(n) if n <= 1 << 20 => n as usize,
+                    _ => {
+                        return Err(err(
+                            "inputs.probe_points",
+                            format!("expected a non-negative integer, got {v}"),
+                        ))
+                    }
+                },
+            },
         };
         if inputs.occupancy_resolution > 256 {
             return Err(err(

@@ -135,7 +135,7 @@ fn runtime_opens_and_runs_tiny_bundle() {
     }
     let b = Bundle::open(&tiny()).expect("open");
     let code = b
-        .encode(&vec![0.5; 3 * 2 * 16 * 16], 3, &[0.1; 10 * 3], 10)
+        .encode(&vec![0.5; 3 * 2 * 16 * 16], 3, &[0.1; 10 * 3], 10, &[], &[])
         .expect("encode");
     assert_eq!(code.len(), 8);
     // batched heads: N = 5 codes
@@ -192,4 +192,21 @@ fn runtime_refuses_a_network_that_breaks_the_table() {
         "{s}"
     );
     assert!(s.contains("[N, 8]"), "{s}");
+}
+
+#[test]
+fn probe_points_are_read_and_checked_against_the_encoder() {
+    assert_eq!(verify(&tiny()).expect("verify").inputs.probe_points, 0);
+    let d = copy_tiny();
+    edit_manifest(d.path(), |v| v["inputs"]["probe_points"] = "many".into());
+    let e = verify(d.path()).expect_err("bad").to_string();
+    assert!(e.contains("inputs.probe_points"), "{e}");
+    if no_ort() {
+        return;
+    }
+    // the tiny encoder has no probes: a manifest that says it has is refused
+    let d = copy_tiny();
+    edit_manifest(d.path(), |v| v["inputs"]["probe_points"] = 8.into());
+    let e = Bundle::open(d.path()).expect_err("table").to_string();
+    assert!(e.contains("encoder") && e.contains("probes"), "{e}");
 }

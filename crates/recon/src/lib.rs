@@ -860,7 +860,31 @@ fn run_box(
             cropped.len()
         ));
     }
-    let code = bundle.encode(&views, v, &points, p)?;
+    // the close-ups (roi's probes and profile) of every point in the box
+    let (probes, profile) = if inp.probe_points > 0 {
+        let local: Vec<[f32; 3]> = cropped
+            .iter()
+            .map(|&q| {
+                let l = frame.to_local(q);
+                [l[0] as f32, l[1] as f32, l[2] as f32]
+            })
+            .collect();
+        let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
+        (
+            bridgerecon_roi::probe_points(
+                &local,
+                hx,
+                hy,
+                &bridgerecon_roi::PROBE_POSITIONS,
+                inp.probe_points,
+                opts.seed,
+            )?,
+            bridgerecon_roi::profile_view(&local, hx, hy)?,
+        )
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    let code = bundle.encode(&views, v, &points, p, &probes, &profile)?;
 
     // 6. decode
     st.start("decode");

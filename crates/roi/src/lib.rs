@@ -39,6 +39,7 @@ pub mod ground;
 pub mod mask;
 pub mod obb;
 pub mod photo;
+pub mod probe;
 pub mod refine;
 pub mod sphere;
 pub mod view;
@@ -55,6 +56,7 @@ pub use mask::{
 };
 pub use obb::{obb_loss, Obb2, Obb7};
 pub use photo::grey_view;
+pub use probe::{probe_points, profile_view, PROBE_POSITIONS, PROFILE_BINS, PROFILE_BINS_X};
 pub use refine::{refine_yaw, RefineOptions, Refinement};
 pub use sphere::{sphere_filter, Sphere};
 pub use view::{bird_view, front_view, RasterOptions, View, ViewMap};

@@ -35,6 +35,10 @@ pub struct TrainingOptions {
     pub dense_samples: usize,
     /// Tower occupancy grid cells per axis.
     pub tower_resolution: usize,
+    /// Points per probe ([`bridgerecon_roi::probe_points`] at
+    /// [`bridgerecon_roi::PROBE_POSITIONS`] of the whole crop); above 0 the sample
+    /// also has its profile ([`bridgerecon_roi::profile_view`]); 0: neither.
+    pub probe_points: usize,
 }
 
 impl Default for TrainingOptions {
@@ -47,6 +51,7 @@ impl Default for TrainingOptions {
             points: [4000, 8000],
             dense_samples: 60_000,
             tower_resolution: 32,
+            probe_points: 0,
         }
     }
 }
@@ -69,6 +74,12 @@ pub struct TrainingSample {
     pub seed: u64,
     /// `(N, 3)` points in the bridge-local normalised frame.
     pub points: Vec<[f32; 3]>,
+    /// `PROBE_POSITIONS.len() × probe_points × 3` probe coordinates (empty when
+    /// `probe_points` is 0), from every cropped point, not only the `points`.
+    pub probes: Vec<f32>,
+    /// `2 · PROFILE_BINS × PROFILE_BINS_X` profile cells of the whole crop (empty
+    /// when `probe_points` is 0).
+    pub profile: Vec<f32>,
     pub views: Vec<TrainingView>,
     /// The tree document (with the OBB) as JSON.
     pub tree_json: String,
@@ -197,6 +208,31 @@ pub(crate) fn training_sample_and_crop(
             points.push([q[0] as f32, q[1] as f32, q[2] as f32]);
         }
     }
+    let (probes, profile) = if opts.probe_points > 0 {
+        let local: Vec<[f32; 3]> = crop
+            .iter()
+            .map(|&p| {
+                let q = f.to_local(p);
+                [q[0] as f32, q[1] as f32, q[2] as f32]
+            })
+            .collect();
+        let (hx, hy) = (0.5 * f.dx / f.dz, 0.5 * f.dy / f.dz);
+        let bad = |e| SynthError::Invalid(format!("training probes: {e}"));
+        (
+            bridgerecon_roi::probe_points(
+                &local,
+                hx,
+                hy,
+                &bridgerecon_roi::PROBE_POSITIONS,
+                opts.probe_points,
+                seed,
+            )
+            .map_err(bad)?,
+            bridgerecon_roi::profile_view(&local, hx, hy).map_err(bad)?,
+        )
+    } else {
+        (Vec::new(), Vec::new())
+    };
     let camera = s
         .reconstruction
         .cameras
@@ -237,6 +273,8 @@ pub(crate) fn training_sample_and_crop(
     let t = TrainingSample {
         seed,
         points,
+        probes,
+        profile,
         views,
         tree_json: doc.to_json_string(),
         obb: f.to_obb7(),
@@ -296,5 +334,54 @@ mod tests {
             assert!(v.mask.iter().all(|&b| b == 0 || b == 255));
         }
         assert!(seen >= 2, "{seen} views see the bridge");
+    }
+
+    /// The probes and profile of a training sample are roi's of every cropped point
+    /// in the local frame, as recon's encode stage computes them.
+    #[test]
+    fn training_probes_are_the_inference_probes() {
+        let opts = TrainingOptions {
+            size: 32,
+            views: [2, 2],
+            points: [100, 100],
+            dense_samples: 6000,
+            tower_resolution: 8,
+            probe_points: 32,
+            ..TrainingOptions::default()
+        };
+        let (t, crop) = training_sample_and_crop(11, &opts).expect("sample");
+        let doc: serde_json::Value = serde_json::from_str(&t.tree_json).expect("json");
+        assert!(doc["obb"].is_object());
+        let f = bridgerecon_tree::LocalFrame::from_obb7(t.obb).expect("frame");
+        let local: Vec<[f32; 3]> = crop
+            .iter()
+            .map(|&p| {
+                let q = f.to_local(p);
+                [q[0] as f32, q[1] as f32, q[2] as f32]
+            })
+            .collect();
+        let (hx, hy) = (0.5 * f.dx / f.dz, 0.5 * f.dy / f.dz);
+        let probes = bridgerecon_roi::probe_points(
+            &local,
+            hx,
+            hy,
+            &bridgerecon_roi::PROBE_POSITIONS,
+            32,
+            11,
+        )
+        .expect("probes");
+        assert_eq!(t.probes, probes);
+        assert_eq!(t.probes.len(), 4 * 32 * 3);
+        assert_eq!(
+            t.profile,
+            bridgerecon_roi::profile_view(&local, hx, hy).expect("profile")
+        );
+        let none = TrainingOptions {
+            probe_points: 0,
+            ..opts
+        };
+        let t0 = training_sample(11, &none).expect("sample");
+        assert!(t0.probes.is_empty() && t0.profile.is_empty());
+        assert_eq!(t0.points, t.points);
     }
 }

@@ -188,7 +188,8 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument(
         "--init",
         default=None,
-        help="start a new run from these weights (a best.pt / last.pt of the same config)",
+        help="start a new run from these weights (a best.pt / last.pt); of another model "
+        "config, the tensors of the same name and shape (a warm start)",
     )
     t.add_argument("--no-progress", action="store_true")
     t.set_defaults(fn=_train)

@@ -27,6 +27,14 @@ class ModelConfig:
     # point network: shared FC widths 3 -> ... (paper: 64, 256, 1024, 4096)
     point_widths: list[int] = field(default_factory=lambda: [64, 128, 256])
     fusion_hidden: int = 256
+    # probes (roi::probe_points): points per slab across the bridge at the 4
+    # PROBE_POSITIONS, through a shared point network of ``probe_widths``, the 4
+    # features concatenated into the fusion; 0: no probes (the encoder's third input)
+    probe_points: int = 0
+    probe_widths: list[int] = field(default_factory=lambda: [64, 128, 128])
+    # 1: an attribute head on the root code (training only, not exported) predicts the
+    # generator's structural parameters (data.ATTRIBUTES), weighted by loss.attributes
+    attribute_head: int = 0
     dropout: float = 0.5
     node_cls_hidden: int = 20
     split_hidden: int = 181
@@ -57,6 +65,8 @@ class LossConfig:
     # w of a translation's copy count inside Lsim's (w·(pred − gt))²: counts reach ~140,
     # so at w = 1 their squared errors outweigh every other term (docs in losses.py)
     count: float = 1.0
+    # weight of the attribute head's mean cross-entropy (model.attribute_head = 1)
+    attributes: float = 0.0
 
 
 @dataclass

@@ -25,6 +25,35 @@ from .config import Config
 
 SPLIT_OFFSET = {"train": 0, "val": 1_000_000, "test": 2_000_000}
 
+#: The generator's discrete parameters that decide a tree's structure, and their
+#: classes: the targets of the attribute head (training only, ``loss.attributes``).
+#: With these as the root code's only input the decoder reaches 0.98 node accuracy
+#: (600 bridges, teacher forced); from the views and points it reached 0.90.
+ATTRIBUTES: dict[str, list[Any]] = {
+    "family": ["cable_stayed_truss", "cable_stayed_box", "suspension_truss", "suspension_box"],
+    "towers": [1, 2, 3],
+    "cable_planes": [1, 2, 3],
+    "truss_type": ["warren", "pratt", "k"],
+    "verticals": [False, True],
+    "top_bracing": [False, True],
+    "aux_piers": [0, 1, 2, 3, 4, 5, 6],
+    "arrangement": ["fan", "semi_fan", "harp"],
+}
+
+
+def attribute_targets(params_json: str) -> np.ndarray:
+    """(len(ATTRIBUTES),) int64 class indices of a bridge's ``params_json``; -1 where
+    the value is not a listed class (aux_piers above 6 count as 6)."""
+    p = json.loads(params_json)
+    out = np.full(len(ATTRIBUTES), -1, dtype=np.int64)
+    for k, (name, classes) in enumerate(ATTRIBUTES.items()):
+        v = p.get(name)
+        if name == "aux_piers" and isinstance(v, int):
+            v = min(v, classes[-1])
+        if v in classes:
+            out[k] = classes.index(v)
+    return out
+
 
 def split_seeds(cfg: Config, split: str) -> list[int]:
     """Sample seeds of ``split`` ("train" | "val" | "test"): disjoint ranges."""
@@ -102,13 +131,14 @@ def make_sample(seed: int, cfg: Config) -> dict[str, Any] | None:
         dense_samples=cfg.data.dense_samples,
         tower_resolution=m.occupancy_resolution,
         preset=cfg.data.preset,
+        probe_points=m.probe_points,
     )
     views = np.stack([d["grey"], d["mask"]], axis=1)  # (V, 2, S, S) uint8
     try:
         tree = flatten_targets(d["tree_json"], m.occupancy_resolution)
     except rs.FormatError:
         return None
-    return {
+    out = {
         "views": views,
         "points": np.asarray(d["points"], dtype=np.float32),
         "tree": tree,
@@ -116,7 +146,12 @@ def make_sample(seed: int, cfg: Config) -> dict[str, Any] | None:
         "tree_json": d["tree_json"],
         "components": int(d["components"]),
         "seed": seed,
+        "attributes": attribute_targets(d["params_json"]),
     }
+    if m.probe_points > 0:
+        out["probes"] = np.asarray(d["probes"], dtype=np.float32)
+        out["profile"] = np.asarray(d["profile"], dtype=np.float32)
+    return out
 
 
 def make_split(
@@ -133,6 +168,8 @@ def make_split(
             "num_points": cfg.model.num_points,
             "res": cfg.model.occupancy_resolution,
             "split": split,
+            # absent when 0, so the caches written before probes existed stay valid
+            **({"probes+profile": cfg.model.probe_points} if cfg.model.probe_points else {}),
         },
         sort_keys=True,
     )
@@ -167,7 +204,14 @@ def make_split(
 
 def collate(samples: list[dict[str, Any]]) -> dict[str, Any]:
     """Stacks a batch: ``views`` (B, V, 2, S, S) float32 in [0, 1] (grey/255, mask/255),
-    ``points`` (B, P, 3) float32, ``trees`` the list of target trees."""
+    ``points`` (B, P, 3) float32, ``probes`` (B, 4, n, 3) and ``profile`` (B, 32, 64)
+    float32 when the samples have them, ``trees`` the list of target trees."""
     views = torch.from_numpy(np.stack([s["views"] for s in samples])).float() / 255.0
     points = torch.from_numpy(np.stack([s["points"] for s in samples]))
-    return {"views": views, "points": points, "trees": [s["tree"] for s in samples]}
+    out = {"views": views, "points": points, "trees": [s["tree"] for s in samples]}
+    if all("attributes" in s for s in samples):
+        out["attributes"] = torch.from_numpy(np.stack([s["attributes"] for s in samples]))
+    if "probes" in samples[0]:
+        out["probes"] = torch.from_numpy(np.stack([s["probes"] for s in samples]))
+        out["profile"] = torch.from_numpy(np.stack([s["profile"] for s in samples]))
+    return out

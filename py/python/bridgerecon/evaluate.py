@@ -65,6 +65,8 @@ class OrtHeads:
 
     def __call__(self, name: str, *inputs: np.ndarray) -> tuple[np.ndarray, ...]:
         ins, outs = SIGNATURES[name]
+        if name == "encoder" and len(inputs) == 4:
+            ins = [*ins, "probes", "profile"]
         return tuple(
             self.sessions[name].run(
                 outs, {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in zip(ins, inputs)}
@@ -207,7 +209,12 @@ def evaluate_samples(
         chunk = samples[s : s + batch]
         views = np.stack([c["views"] for c in chunk]).astype(np.float32) / 255.0
         points = np.stack([c["points"] for c in chunk]).astype(np.float32)
-        (codes,) = heads("encoder", views, points)
+        probes = (
+            tuple(np.stack([c[k] for c in chunk]).astype(np.float32) for k in ("probes", "profile"))
+            if "probes" in chunk[0]
+            else ()
+        )
+        (codes,) = heads("encoder", views, points, *probes)
         for c, d in zip(chunk, decode(heads, codes)):
             rec: dict[str, Any] = {
                 "seed": c["seed"],

@@ -95,6 +95,27 @@ def similar_weights(gt: torch.Tensor, count: float = 1.0) -> torch.Tensor:
     return w
 
 
+def attribute_loss(
+    model: BridgeNet, codes: torch.Tensor, targets: torch.Tensor
+) -> tuple[torch.Tensor, int, int]:
+    """Mean over the attributes (data.ATTRIBUTES) of the cross-entropy of the attribute
+    head on root ``codes`` (B, 128) against ``targets`` (B, A) (-1: no label); returns
+    (loss, correct, labelled)."""
+    from .models import ATTRIBUTE_CLASSES
+
+    logits = model.attributes(codes)
+    total, correct, labelled, k = codes.new_zeros(()), 0, 0, 0
+    for a, n in enumerate(ATTRIBUTE_CLASSES):
+        lg, t = logits[:, k : k + n], targets[:, a]
+        k += n
+        ok = t >= 0
+        if ok.any():
+            total = total + F.cross_entropy(lg[ok], t[ok])
+            correct += int((lg[ok].argmax(1) == t[ok]).sum())
+            labelled += int(ok.sum())
+    return total / len(ATTRIBUTE_CLASSES), correct, labelled
+
+
 def tree_loss(
     model: BridgeNet, codes: torch.Tensor, trees: list[dict[str, Any]], weights: LossConfig
 ) -> tuple[torch.Tensor, dict[str, float]]:

@@ -205,23 +205,85 @@ class PointNet(nn.Module):
         return self.mlp(points).amax(dim=1)
 
 
+class ProbeNet(nn.Module):
+    """The probes (B, K, n, 3) → (B, K·F): one point network (shared FC per point,
+    max over the slab's points) for every slab, the K features kept in slab order
+    (the slab's place along the bridge is part of what it says)."""
+
+    def __init__(self, widths: list[int], probes: int = 4):
+        super().__init__()
+        self.mlp = mlp([3, *widths], dropout=0.0, last_act=True)
+        self.out_dim = probes * widths[-1]
+
+    def forward(self, probes: torch.Tensor) -> torch.Tensor:
+        return self.mlp(probes).amax(dim=2).flatten(1)
+
+
+#: Slabs per sample (roi::PROBE_POSITIONS).
+NUM_PROBES = 4
+#: The profile (roi::profile_view): 2 × 16 channels (up, across) × 64 cells along.
+PROFILE_CHANNELS, PROFILE_LENGTH = 32, 64
+
+
+class ProfileNet(nn.Module):
+    """The profile (B, 32, 64) → (B, out): two Conv1d–PReLU–MaxPool blocks along the
+    bridge, flattened (where along the bridge matters) into one FC–PReLU."""
+
+    def __init__(self, channels: int = 64, out: int = 256):
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Conv1d(PROFILE_CHANNELS, channels, 3, padding=1),
+            nn.PReLU(),
+            nn.MaxPool1d(2),
+            nn.Conv1d(channels, channels, 3, padding=1),
+            nn.PReLU(),
+            nn.MaxPool1d(2),
+            nn.Flatten(),
+            nn.Linear(channels * (PROFILE_LENGTH // 4), out),
+            nn.PReLU(),
+        )
+        self.out_dim = out
+
+    def forward(self, profile: torch.Tensor) -> torch.Tensor:
+        return self.net(profile)
+
+
 class Encoder(nn.Module):
-    """Multi-view CNN + point network, fused by two FC layers into the root code."""
+    """Multi-view CNN + point network (+ the probes' and the profile's networks when
+    ``cfg.probe_points`` > 0: roi's close-ups), fused by two FC layers into the root
+    code."""
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
         self.mv = MultiViewCNN(cfg.view_size, cfg.mv_channels, cfg.mv_fc, cfg.dropout)
         self.pn = PointNet(cfg.point_widths, cfg.dropout)
+        close = cfg.probe_points > 0
+        self.probes = ProbeNet(cfg.probe_widths, NUM_PROBES) if close else None
+        self.profile = ProfileNet() if close else None
+        extra = self.probes.out_dim + self.profile.out_dim if close else 0
         self.fusion = nn.Sequential(
-            nn.Linear(self.mv.out_dim + self.pn.out_dim, cfg.fusion_hidden),
+            nn.Linear(self.mv.out_dim + self.pn.out_dim + extra, cfg.fusion_hidden),
             nn.Dropout(cfg.dropout),
             nn.PReLU(),
             nn.Linear(cfg.fusion_hidden, cfg.code_dim),
             nn.PReLU(),
         )
 
-    def forward(self, views: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
-        return self.fusion(torch.cat([self.mv(views), self.pn(points)], dim=1))
+    def forward(
+        self,
+        views: torch.Tensor,
+        points: torch.Tensor,
+        probes: torch.Tensor | None = None,
+        profile: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        parts = [self.mv(views), self.pn(points)]
+        if self.probes is not None:
+            if probes is None or profile is None:
+                raise ValueError(
+                    "this encoder takes probes (B, 4, n, 3) and profile (B, 32, 64) too"
+                )
+            parts += [self.probes(probes), self.profile(profile)]
+        return self.fusion(torch.cat(parts, dim=1))
 
 
 class NodeClassifier(nn.Module):
@@ -294,6 +356,11 @@ class IrregularHead(nn.Module):
         return box, torch.sigmoid(occ)
 
 
+#: Logits of the attribute head: the class counts of data.ATTRIBUTES, concatenated.
+ATTRIBUTE_CLASSES = [4, 3, 3, 3, 2, 2, 7, 3]
+ATTRIBUTE_LOGITS = sum(ATTRIBUTE_CLASSES)
+
+
 class BridgeNet(nn.Module):
     """All networks of a bundle; ``networks()`` names them as docs/model-bundle.md does."""
 
@@ -315,14 +382,19 @@ class BridgeNet(nn.Module):
         self.irregular = IrregularHead(
             d, cfg.shape_hidden, cfg.occupancy_resolution, cfg.occupancy_channels
         )
+        # training only: the root code → logits of every data.ATTRIBUTES entry
+        self.attributes = nn.Linear(d, ATTRIBUTE_LOGITS) if cfg.attribute_head else None
 
     def networks(self) -> dict[str, nn.Module]:
         return {n: getattr(self, n) for n in NETWORK_NAMES}
 
     def tree_parameters(self):
-        """Parameters of the encoder and decoder heads (everything but the box nets)."""
+        """Parameters of the encoder and decoder heads (everything but the box nets),
+        and the attribute head when there is one."""
         for n in NETWORK_NAMES[2:]:
             yield from getattr(self, n).parameters()
+        if self.attributes is not None:
+            yield from self.attributes.parameters()
 
 
 NETWORK_NAMES = [

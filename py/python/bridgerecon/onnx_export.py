@@ -18,7 +18,7 @@ import torch
 from torch import nn
 
 from .config import Config
-from .models import NETWORK_NAMES, BridgeNet
+from .models import NETWORK_NAMES, NUM_PROBES, PROFILE_CHANNELS, PROFILE_LENGTH, BridgeNet
 
 #: (input names, output names) of each network, as in docs/model-bundle.md.
 SIGNATURES: dict[str, tuple[list[str], list[str]]] = {
@@ -33,6 +33,15 @@ SIGNATURES: dict[str, tuple[list[str], list[str]]] = {
     "cylinder": (["code"], ["params"]),
     "irregular": (["code"], ["box", "occupancy"]),
 }
+
+
+def signature(name: str, cfg: Config) -> tuple[list[str], list[str]]:
+    """(input names, output names) of a network of ``cfg``: the encoder of a config
+    with probes (``model.probe_points`` > 0) has the inputs ``probes`` and ``profile``."""
+    ins, outs = SIGNATURES[name]
+    if name == "encoder" and cfg.model.probe_points > 0:
+        ins = [*ins, "probes", "profile"]
+    return ins, outs
 
 
 def example_inputs(
@@ -51,18 +60,28 @@ def example_inputs(
     if name == "encoder":
         v = views or m.num_views
         p = points or m.num_points
-        return (
+        out = (
             torch.rand(batch, v, 2, m.view_size, m.view_size, generator=g),
             torch.rand(batch, p, 3, generator=g) * 2 - 1,
         )
+        if m.probe_points > 0:
+            n = m.probe_points if points is None else max(points // 4, 1)
+            out += (
+                torch.rand(batch, NUM_PROBES, n, 3, generator=g) * 2 - 1,
+                torch.rand(batch, PROFILE_CHANNELS, PROFILE_LENGTH, generator=g),
+            )
+        return out
     return (torch.randn(batch, m.code_dim, generator=g),)
 
 
-def _dynamic_axes(name: str) -> dict[str, dict[int, str]]:
-    ins, outs = SIGNATURES[name]
+def _dynamic_axes(name: str, cfg: Config) -> dict[str, dict[int, str]]:
+    ins, outs = signature(name, cfg)
     axes: dict[str, dict[int, str]] = {n: {0: "N"} for n in ins + outs}
     if name == "encoder":
         axes = {"views": {0: "B", 1: "V"}, "points": {0: "B", 1: "P"}, "code": {0: "B"}}
+        if "probes" in ins:
+            axes["probes"] = {0: "B", 2: "Q"}
+            axes["profile"] = {0: "B"}
     elif name in ("obb_bird", "obb_front"):
         axes = {n: {0: "B"} for n in ins + outs}
     return axes
@@ -71,7 +90,7 @@ def _dynamic_axes(name: str) -> dict[str, dict[int, str]]:
 def export_network(net: nn.Module, name: str, cfg: Config, path: str | Path) -> None:
     """Exports one network (in eval mode) to ``path`` (opset 17)."""
     net.eval()
-    ins, outs = SIGNATURES[name]
+    ins, outs = signature(name, cfg)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation notice
         torch.onnx.export(
@@ -80,7 +99,7 @@ def export_network(net: nn.Module, name: str, cfg: Config, path: str | Path) -> 
             str(path),
             input_names=ins,
             output_names=outs,
-            dynamic_axes=_dynamic_axes(name),
+            dynamic_axes=_dynamic_axes(name, cfg),
             opset_version=17,
             dynamo=False,
         )
@@ -128,10 +147,19 @@ def export_bundle(
             "bird_channels": m.bird_channels,
             "code_dim": m.code_dim,
             "occupancy_resolution": m.occupancy_resolution,
+            **({"probe_points": m.probe_points} if m.probe_points > 0 else {}),
         },
         "normalisation": {
             "points": "bridge-local normalised frame (DESIGN.md)",
             "views": "grey/255 and mask in (0,1)",
+            **(
+                {
+                    "probes": "roi probe_points(local points, obb, n, seed) at PROBE_POSITIONS",
+                    "profile": "roi profile_view(local points, obb)",
+                }
+                if m.probe_points > 0
+                else {}
+            ),
         },
         "networks": entries,
         "training_data": training_data
@@ -183,7 +211,7 @@ def check_parity(
                     seed=seed + 1,
                 )
             )
-        ins, outs = SIGNATURES[n]
+        ins, outs = signature(n, cfg)
         for inp in cases:
             with torch.no_grad():
                 ref = net(*inp)

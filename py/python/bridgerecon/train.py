@@ -20,7 +20,7 @@ import torch
 
 from . import data
 from .config import Config
-from .losses import tree_loss
+from .losses import attribute_loss, tree_loss
 from .models import BridgeNet
 
 
@@ -63,8 +63,13 @@ def run_epoch(
     for idx in it:
         b = data.collate([samples[i] for i in idx])
         with torch.set_grad_enabled(train):
-            codes = model.encoder(b["views"], b["points"])
+            codes = model.encoder(b["views"], b["points"], b.get("probes"), b.get("profile"))
             loss, st = tree_loss(model, codes, b["trees"], cfg.loss)
+            if model.attributes is not None and "attributes" in b:
+                la, ok, lab = attribute_loss(model, codes, b["attributes"])
+                loss = loss + cfg.loss.attributes * la
+                st["l_attr"] = float(la.detach())
+                st["attr_correct"], st["attr_labelled"] = ok, lab
             if train:
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
@@ -76,7 +81,9 @@ def run_epoch(
         n += len(idx)
         if bar is not None:
             bar.set_postfix(loss=f"{st['loss']:.4f}")
-    out = {k: tot[k] / n for k in ("loss", "l_cls", "l_shape", "l_sim")}
+    out = {k: tot[k] / n for k in ("loss", "l_cls", "l_shape", "l_sim", "l_attr") if k in tot}
+    if tot.get("attr_labelled"):
+        out["attribute_acc"] = tot["attr_correct"] / tot["attr_labelled"]
     out["node_acc"] = tot["node_correct"] / max(tot["nodes"], 1)
     out["shape_kind_acc"] = tot["kind_correct"] / max(tot["shapes"], 1)
     out["similar_type_acc"] = tot["sim_type_correct"] / max(tot["similars"], 1)
@@ -115,8 +122,10 @@ def train(
     log=print,
 ) -> dict[str, Any]:
     """Trains (or resumes) into ``out``; returns {"model", "history", "best_epoch"}.
-    ``init`` (a ``best.pt``/``last.pt`` of the same model config) starts a fresh run
-    from those weights (fine-tuning); a run that resumes from ``out/last.pt`` ignores it."""
+    ``init`` (a ``best.pt``/``last.pt``) starts a fresh run from those weights
+    (fine-tuning); when its model config differs, the tensors of the same name and
+    shape are taken and the rest start fresh (a warm start); a run that resumes from
+    ``out/last.pt`` ignores it."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.train.threads)
@@ -148,13 +157,27 @@ def train(
             log("the loss weights differ from the checkpoint's: best.pt is chosen afresh")
     elif init is not None:
         ik = torch.load(init, weights_only=False)
-        if ik.get("config", {}).get("model") != cfg.to_dict()["model"]:
-            raise ValueError(
-                f"{init}: its model config differs from {cfg.name!r}'s; "
-                "fine-tuning needs the same network sizes"
+        if ik.get("config", {}).get("model") == cfg.to_dict()["model"]:
+            model.load_state_dict(ik["model"])
+            log(f"initialised from {init} (epoch {ik.get('epoch')})")
+        else:
+            # a warm start across a model change (e.g. probes added): every tensor of
+            # the same name and shape is taken, the others start fresh
+            own = model.state_dict()
+            same = {
+                k: v for k, v in ik["model"].items() if k in own and own[k].shape == v.shape
+            }
+            if not same:
+                raise ValueError(
+                    f"{init}: no tensor of its model has the name and shape of one of "
+                    f"{cfg.name!r}'s; nothing to start from"
+                )
+            model.load_state_dict(same, strict=False)
+            fresh = sorted(k for k in own if k not in same)
+            log(
+                f"warm start from {init} (epoch {ik.get('epoch')}): {len(same)} of "
+                f"{len(own)} tensors taken; fresh: {', '.join(fresh)}"
             )
-        model.load_state_dict(ik["model"])
-        log(f"initialised from {init} (epoch {ik.get('epoch')})")
     for epoch in range(start, cfg.train.epochs):
         last_s = history[-1]["seconds"] if history else 0.0
         if max_minutes is not None and (time.time() - t0 + last_s) / 60 > max_minutes:
@@ -175,7 +198,9 @@ def train(
         history.append(rec)
         log(
             f"epoch {epoch}: train {trm['loss']:.4f} val {vam['loss']:.4f} node acc "
-            f"{vam['node_acc']:.4f} kind acc {vam['shape_kind_acc']:.4f} ({rec['seconds']:.0f} s)"
+            f"{vam['node_acc']:.4f} kind acc {vam['shape_kind_acc']:.4f}"
+            + (f" attr acc {vam['attribute_acc']:.4f}" if "attribute_acc" in vam else "")
+            + f" ({rec['seconds']:.0f} s)"
         )
         if vam["loss"] < best:
             best, best_epoch = vam["loss"], epoch

@@ -1,0 +1,230 @@
+//! Probes: close-ups of the cloud in slabs across the bridge, the encoder's third input.
+//!
+//! The encoder's global inputs (64² views of a 0.3–3 km bridge, 2,048 points) are
+//! 5–50 m per pixel or point: a truss deck and a box girder, one cable plane and three,
+//! a centre vertical or none look the same in them, and these decide the tree's
+//! structure. A probe is the cloud in a slab across the bridge, as long as the box is
+//! wide, at a fixed fraction of the half length; its points are normalised to the slab
+//! (`[-1, 1]` along, across and up, for the points inside the box), so the deck's cross-section, the cables crossing
+//! it and the members inside it are resolved at the deck's own scale.
+//!
+//! The trees mirror about `x = 0`, so the probe at fraction `f > 0` holds the slabs at
+//! `+f` and `-f`, the second mirrored (`x → -x`). Training (synth's training samples)
+//! and inference (recon's encode stage) call [`probe_points`] on the same local-frame
+//! points, so the networks see byte-identical inputs.
+
+use crate::{Result, RoiError};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Slab centres as fractions of the half length (the shipped networks' layout).
+pub const PROBE_POSITIONS: [f64; 4] = [0.0, 0.3, 0.6, 0.9];
+
+/// The probes of `local` (bridge-local normalised frame: the box's centre at the
+/// origin, x along the bridge, z up, the box's height 1) for a box of half length
+/// `half_x` and half width `half_y` (local units: `dx / 2dz`, `dy / 2dz`).
+///
+/// Probe `k` holds the points with `|±x − c| ≤ s`, `c = positions[k] · half_x`,
+/// `s = half_y`, as `((±x − c) / s, y / half_y, 2z)`; `n` of them sampled without
+/// replacement (seeded partial Fisher–Yates), repeated when fewer, zeros when none.
+/// Returns `positions.len() × n × 3` floats, probe-major.
+pub fn probe_points(
+    local: &[[f32; 3]],
+    half_x: f64,
+    half_y: f64,
+    positions: &[f64],
+    n: usize,
+    seed: u64,
+) -> Result<Vec<f32>> {
+    if !(half_x.is_finite() && half_y.is_finite() && half_x > 0.0 && half_y > 0.0) {
+        return Err(RoiError::Invalid(format!(
+            "probes need a box of positive finite half length and width, got {half_x} x {half_y}"
+        )));
+    }
+    if let Some(f) = positions
+        .iter()
+        .find(|f| !(f.is_finite() && (0.0..=1.0).contains(*f)))
+    {
+        return Err(RoiError::Invalid(format!(
+            "probe position {f} is not a fraction of the half length in [0, 1]"
+        )));
+    }
+    let s = half_y;
+    let mut out = Vec::with_capacity(positions.len() * n * 3);
+    for (k, &f) in positions.iter().enumerate() {
+        let c = f * half_x;
+        let mut slab: Vec<[f32; 3]> = Vec::new();
+        for p in local {
+            let x = f64::from(p[0]);
+            let mut push = |xs: f64| {
+                slab.push([
+                    ((xs - c) / s) as f32,
+                    (f64::from(p[1]) / half_y) as f32,
+                    (2.0 * f64::from(p[2])) as f32,
+                ])
+            };
+            if (x - c).abs() <= s {
+                push(x);
+            }
+            // the mirrored slab, unless it is the same one (f = 0)
+            if c > 0.0 && (-x - c).abs() <= s {
+                push(-x);
+            }
+        }
+        if slab.is_empty() {
+            out.extend(std::iter::repeat_n(0.0, n * 3));
+            continue;
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (0x5052_4f42_4500_0000 + k as u64));
+        let m = slab.len();
+        for i in 0..n {
+            let j = i % m;
+            let r = rng.random_range(j..m);
+            slab.swap(j, r);
+            out.extend_from_slice(&slab[j]);
+        }
+    }
+    Ok(out)
+}
+
+/// Cells of the profile along the half length.
+pub const PROFILE_BINS_X: usize = 64;
+/// Cells of the profile across (y) and up (z).
+pub const PROFILE_BINS: usize = 16;
+
+/// The profile: the cloud folded about `x = 0` (the trees mirror there) and binned
+/// along the half length into [`PROFILE_BINS_X`] columns, each holding two
+/// [`PROFILE_BINS`]-cell histograms, up (z over the box's height) and across (y over
+/// its width). It shows what stands where along the bridge (piers, towers, anchorages)
+/// at 1/64 of the half length, where 64² views of the whole bridge blur them.
+///
+/// A cell's value is `min(1, count / (0.25 · mean))`, `mean` the mean count of the
+/// non-empty cells of its histogram kind: the same for a cloud of any density (a
+/// training sample's 300 k surface samples, a 5 M-point dense cloud), a stray point
+/// near 0. Returns `2 · PROFILE_BINS × PROFILE_BINS_X` floats, channel-major: channels
+/// `0..16` the z cells (bottom first), `16..32` the y cells; zeros for no points.
+pub fn profile_view(local: &[[f32; 3]], half_x: f64, half_y: f64) -> Result<Vec<f32>> {
+    if !(half_x.is_finite() && half_y.is_finite() && half_x > 0.0 && half_y > 0.0) {
+        return Err(RoiError::Invalid(format!(
+            "a profile needs a box of positive finite half length and width, got {half_x} x {half_y}"
+        )));
+    }
+    let (nx, nb) = (PROFILE_BINS_X, PROFILE_BINS);
+    let cell = |t: f64, n: usize| -> Option<usize> {
+        (0.0..=1.0)
+            .contains(&t)
+            .then(|| ((t * n as f64) as usize).min(n - 1))
+    };
+    let mut counts = vec![0u32; 2 * nb * nx];
+    for p in local {
+        let Some(ix) = cell(f64::from(p[0]).abs() / half_x, nx) else {
+            continue;
+        };
+        if let Some(iz) = cell(f64::from(p[2]) + 0.5, nb) {
+            counts[iz * nx + ix] += 1;
+        }
+        if let Some(iy) = cell(0.5 * (f64::from(p[1]) / half_y + 1.0), nb) {
+            counts[(nb + iy) * nx + ix] += 1;
+        }
+    }
+    let mut out = vec![0.0f32; counts.len()];
+    for (c, o) in counts.chunks(nb * nx).zip(out.chunks_mut(nb * nx)) {
+        let (sum, n) = c
+            .iter()
+            .filter(|&&v| v > 0)
+            .fold((0.0f64, 0usize), |(s, n), &v| (s + f64::from(v), n + 1));
+        if n == 0 {
+            continue;
+        }
+        let scale = 0.25 * sum / n as f64;
+        for (v, x) in c.iter().zip(o.iter_mut()) {
+            *x = (f64::from(*v) / scale).min(1.0) as f32;
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slabs_are_normalised_mirrored_and_deterministic() {
+        // a line of points along the bridge at y = 0.1, z = -0.2, from x = -4 to 4
+        let local: Vec<[f32; 3]> = (0..=800)
+            .map(|i| [-4.0 + 0.01 * i as f32, 0.1, -0.2])
+            .collect();
+        let p = probe_points(&local, 4.0, 0.5, &[0.0, 0.5], 64, 3).expect("ok");
+        assert_eq!(p.len(), 2 * 64 * 3);
+        for q in p.chunks(3) {
+            assert!(q[0].abs() <= 1.0 + 1e-6, "{q:?}");
+            assert!(
+                (q[1] - 0.2).abs() < 1e-6 && (q[2] + 0.4).abs() < 1e-6,
+                "{q:?}"
+            );
+        }
+        // the probe at 0.5 holds slab x in [1.5, 2.5] and its mirror: 2 × 101 points,
+        // so 64 distinct samples, each position at most twice
+        let xs: Vec<i32> = p[64 * 3..]
+            .chunks(3)
+            .map(|q| (q[0] * 100.0).round() as i32)
+            .collect();
+        for x in &xs {
+            assert!(xs.iter().filter(|y| *y == x).count() <= 2);
+        }
+        assert_eq!(
+            p,
+            probe_points(&local, 4.0, 0.5, &[0.0, 0.5], 64, 3).expect("ok")
+        );
+        assert_ne!(
+            p,
+            probe_points(&local, 4.0, 0.5, &[0.0, 0.5], 64, 4).expect("ok")
+        );
+    }
+
+    #[test]
+    fn profile_folds_bins_and_ignores_density() {
+        // a deck along the whole bridge at z = 0.1, one pier at x = ±3 (half length 4)
+        let mut local: Vec<[f32; 3]> = (0..=800)
+            .map(|i| [-4.0 + 0.01 * i as f32, 0.0, 0.1])
+            .collect();
+        for i in 0..60 {
+            let z = -0.5 + 0.01 * i as f32;
+            local.push([3.0, 0.0, z]);
+            local.push([-3.0, 0.0, z]);
+        }
+        let p = profile_view(&local, 4.0, 1.0).expect("ok");
+        let (nx, nb) = (PROFILE_BINS_X, PROFILE_BINS);
+        assert_eq!(p.len(), 2 * nb * nx);
+        let z = |iz: usize, ix: usize| p[iz * nx + ix];
+        // the deck's z cell is full everywhere; the pier fills its column below it
+        let deck = ((0.1 + 0.5) * nb as f32) as usize;
+        assert!((0..nx).all(|ix| z(deck, ix) == 1.0));
+        let pier = 3 * nx / 4;
+        assert!((0..deck - 1).all(|iz| z(iz, pier) > 0.0));
+        assert!((0..deck - 1).all(|iz| z(iz, pier / 2) == 0.0));
+        // across: everything at y = 0, the middle cell
+        assert!((0..nx).all(|ix| p[(nb + nb / 2) * nx + ix] == 1.0));
+        // twice the points, the same profile
+        let twice: Vec<[f32; 3]> = local.iter().chain(local.iter()).copied().collect();
+        assert_eq!(profile_view(&twice, 4.0, 1.0).expect("ok"), p);
+        assert!(profile_view(&[], 4.0, 1.0)
+            .expect("ok")
+            .iter()
+            .all(|&v| v == 0.0));
+        assert!(profile_view(&local, 4.0, f64::NAN).is_err());
+    }
+
+    #[test]
+    fn empty_slabs_are_zeros_and_small_slabs_repeat() {
+        let local = vec![[0.0f32, 0.0, 0.1], [0.05, 0.0, 0.1]];
+        let p = probe_points(&local, 2.0, 0.1, &[0.0, 0.9], 5, 0).expect("ok");
+        assert!(p[15..].iter().all(|&v| v == 0.0));
+        let mut xs: Vec<f32> = p[..15].chunks(3).map(|q| q[0]).collect();
+        xs.sort_by(f32::total_cmp);
+        xs.dedup();
+        assert_eq!(xs, vec![0.0, 0.5]);
+        assert!(probe_points(&local, 0.0, 0.1, &[0.0], 5, 0).is_err());
+        assert!(probe_points(&local, 1.0, 0.1, &[1.5], 5, 0).is_err());
+    }
+}
