@@ -163,9 +163,24 @@ def test_attribute_targets_and_head():
     p = json.loads(d["params_json"])
     t = data.attribute_targets(d["params_json"])
     assert t.shape == (len(data.ATTRIBUTES),)
+    truss = p["family"].endswith("truss")
+    stayed = p["family"].startswith("cable_stayed")
     for k, (name, classes) in enumerate(data.ATTRIBUTES.items()):
+        unused = (name in data.TRUSS_ONLY and not truss) or (
+            name in data.CABLE_STAYED_ONLY and not stayed
+        )
+        if unused:
+            assert t[k] == -1, name
+            continue
         v = min(p[name], 6) if name == "aux_piers" else p[name]
         assert classes[t[k]] == v, name
+    # a box-girder suspension bridge has no truss or cable-plane labels
+    q = dict(p, family="suspension_box")
+    u = data.attribute_targets(json.dumps(q))
+    names = list(data.ATTRIBUTES)
+    for name in (*data.TRUSS_ONLY, *data.CABLE_STAYED_ONLY):
+        assert u[names.index(name)] == -1, name
+    assert u[names.index("family")] == 3
     torch.manual_seed(0)
     samples = _tiny_samples(3, cfg)
     net = BridgeNet(cfg.model)

@@ -41,12 +41,24 @@ ATTRIBUTES: dict[str, list[Any]] = {
 }
 
 
+#: Attributes that shape nothing in some families (no label there): the truss's only
+#: in truss decks, the cable planes' and arrangement's only in cable-stayed bridges.
+TRUSS_ONLY = ("truss_type", "verticals", "top_bracing")
+CABLE_STAYED_ONLY = ("cable_planes", "arrangement")
+
+
 def attribute_targets(params_json: str) -> np.ndarray:
     """(len(ATTRIBUTES),) int64 class indices of a bridge's ``params_json``; -1 where
-    the value is not a listed class (aux_piers above 6 count as 6)."""
+    the value is not a listed class (aux_piers above 6 count as 6) or shapes nothing in
+    the bridge's family (:data:`TRUSS_ONLY`, :data:`CABLE_STAYED_ONLY`)."""
     p = json.loads(params_json)
+    fam = str(p.get("family", ""))
     out = np.full(len(ATTRIBUTES), -1, dtype=np.int64)
     for k, (name, classes) in enumerate(ATTRIBUTES.items()):
+        if name in TRUSS_ONLY and not fam.endswith("truss"):
+            continue
+        if name in CABLE_STAYED_ONLY and not fam.startswith("cable_stayed"):
+            continue
         v = p.get(name)
         if name == "aux_piers" and isinstance(v, int):
             v = min(v, classes[-1])
