@@ -109,7 +109,7 @@ def test_probe_encoder_exports_and_runs_in_reconstruct(tmp_path):
     out = tmp_path / "probes"
     man = export_bundle(net, cfg, out)
     assert man["inputs"]["probe_points"] == 16
-    assert "attributes" not in man["networks"]  # the attribute head is training only
+    assert "attributes" not in man["networks"]  # the attribute head is inside the encoder
     diffs = check_parity(net, cfg, out)
     assert max(diffs.values()) < 1e-4, diffs
     s = data.make_sample(3, cfg)

@@ -32,8 +32,8 @@ class ModelConfig:
     # features concatenated into the fusion; 0: no probes (the encoder's third input)
     probe_points: int = 0
     probe_widths: list[int] = field(default_factory=lambda: [64, 128, 128])
-    # 1: an attribute head on the root code (training only, not exported) predicts the
-    # generator's structural parameters (data.ATTRIBUTES), weighted by loss.attributes
+    # 1: the encoder's attribute head predicts the generator's structural parameters
+    # (data.ATTRIBUTES; trained with weight loss.attributes) and the fusion sees them
     attribute_head: int = 0
     dropout: float = 0.5
     node_cls_hidden: int = 20

@@ -95,16 +95,13 @@ def similar_weights(gt: torch.Tensor, count: float = 1.0) -> torch.Tensor:
     return w
 
 
-def attribute_loss(
-    model: BridgeNet, codes: torch.Tensor, targets: torch.Tensor
-) -> tuple[torch.Tensor, int, int]:
-    """Mean over the attributes (data.ATTRIBUTES) of the cross-entropy of the attribute
-    head on root ``codes`` (B, 128) against ``targets`` (B, A) (-1: no label); returns
+def attribute_loss(logits: torch.Tensor, targets: torch.Tensor) -> tuple[torch.Tensor, int, int]:
+    """Mean over the attributes (data.ATTRIBUTES) of the cross-entropy of the encoder's
+    attribute ``logits`` (B, 27) against ``targets`` (B, A) (-1: no label); returns
     (loss, correct, labelled)."""
     from .models import ATTRIBUTE_CLASSES
 
-    logits = model.attributes(codes)
-    total, correct, labelled, k = codes.new_zeros(()), 0, 0, 0
+    total, correct, labelled, k = logits.new_zeros(()), 0, 0, 0
     for a, n in enumerate(ATTRIBUTE_CLASSES):
         lg, t = logits[:, k : k + n], targets[:, a]
         k += n

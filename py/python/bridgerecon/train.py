@@ -63,10 +63,12 @@ def run_epoch(
     for idx in it:
         b = data.collate([samples[i] for i in idx])
         with torch.set_grad_enabled(train):
-            codes = model.encoder(b["views"], b["points"], b.get("probes"), b.get("profile"))
+            codes, logits = model.encoder.encode(
+                b["views"], b["points"], b.get("probes"), b.get("profile")
+            )
             loss, st = tree_loss(model, codes, b["trees"], cfg.loss)
-            if model.attributes is not None and "attributes" in b:
-                la, ok, lab = attribute_loss(model, codes, b["attributes"])
+            if logits is not None and "attributes" in b:
+                la, ok, lab = attribute_loss(logits, b["attributes"])
                 loss = loss + cfg.loss.attributes * la
                 st["l_attr"] = float(la.detach())
                 st["attr_correct"], st["attr_labelled"] = ok, lab
