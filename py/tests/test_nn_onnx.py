@@ -106,6 +106,8 @@ def test_probe_encoder_exports_and_runs_in_reconstruct(tmp_path):
     cfg.model.attribute_head = 1
     torch.manual_seed(1)
     net = BridgeNet(cfg.model).eval()
+    with torch.no_grad():  # random copy counts would expand past the component limit
+        net.similar.net[-1].weight.zero_()
     out = tmp_path / "probes"
     man = export_bundle(net, cfg, out)
     assert man["inputs"]["probe_points"] == 16

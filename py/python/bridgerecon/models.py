@@ -271,17 +271,19 @@ class Encoder(nn.Module):
         close = cfg.probe_points > 0
         self.probes = ProbeNet(cfg.probe_widths, NUM_PROBES) if close else None
         self.profile = ProfileNet() if close else None
-        feat = self.mv.out_dim + self.pn.out_dim
-        if close:
-            feat += self.probes.out_dim + self.profile.out_dim
+        base = self.mv.out_dim + self.pn.out_dim
+        close_dim = self.probes.out_dim + self.profile.out_dim if close else 0
         self.attributes = (
-            nn.Sequential(nn.Linear(feat, 128), nn.PReLU(), nn.Linear(128, ATTRIBUTE_LOGITS))
+            nn.Sequential(
+                nn.Linear(base + close_dim, 128), nn.PReLU(), nn.Linear(128, ATTRIBUTE_LOGITS)
+            )
             if cfg.attribute_head
             else None
         )
-        extra = ATTRIBUTE_LOGITS if cfg.attribute_head else 0
+        # with the attribute head the close-ups reach the fusion through it only
+        fused = base + (ATTRIBUTE_LOGITS if cfg.attribute_head else close_dim)
         self.fusion = nn.Sequential(
-            nn.Linear(feat + extra, cfg.fusion_hidden),
+            nn.Linear(fused, cfg.fusion_hidden),
             nn.Dropout(cfg.dropout),
             nn.PReLU(),
             nn.Linear(cfg.fusion_hidden, cfg.code_dim),
@@ -295,24 +297,30 @@ class Encoder(nn.Module):
         probes: torch.Tensor | None = None,
         profile: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """(root code, attribute logits or None)."""
-        parts = [self.mv(views), self.pn(points)]
+        """(root code, attribute logits or None).
+
+        With the attribute head the two paths are trained apart: the head (and the
+        probes' and profile's networks behind it) only by the attribute loss, on the
+        views' and points' features held fixed; the fusion and the decoder by the tree
+        loss, on the attributes' softmaxes held fixed. Trained jointly, the tree loss's
+        gradients swamped the profile's (aux-pier accuracy 0.34 after 2 epochs, against
+        0.93 for the profile's network trained on the attribute alone)."""
+        base = [self.mv(views), self.pn(points)]
+        close = []
         if self.probes is not None:
             if probes is None or profile is None:
                 raise ValueError(
                     "this encoder takes probes (B, 4, n, 3) and profile (B, 32, 64) too"
                 )
-            parts += [self.probes(probes), self.profile(profile)]
-        f = torch.cat(parts, dim=1)
-        logits = None
-        if self.attributes is not None:
-            logits = self.attributes(f)
-            probs, k = [], 0
-            for n in ATTRIBUTE_CLASSES:
-                probs.append(torch.softmax(logits[:, k : k + n], dim=1))
-                k += n
-            f = torch.cat([f, *probs], dim=1)
-        return self.fusion(f), logits
+            close = [self.probes(probes), self.profile(profile)]
+        if self.attributes is None:
+            return self.fusion(torch.cat(base + close, dim=1)), None
+        logits = self.attributes(torch.cat([b.detach() for b in base] + close, dim=1))
+        probs, k = [], 0
+        for n in ATTRIBUTE_CLASSES:
+            probs.append(torch.softmax(logits[:, k : k + n].detach(), dim=1))
+            k += n
+        return self.fusion(torch.cat(base + probs, dim=1)), logits
 
     def forward(
         self,
