@@ -66,7 +66,8 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
 /// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None,
-/// tighten=True, search=True, ground=True, refine_box=True, irregular_faces=128, compare_boxes=True) -> dict
+/// tighten=True, search=True, ground=True, refine_box=True, irregular_faces=128, compare_boxes=True,
+/// snap_angle=0.1) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
@@ -80,9 +81,11 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// parts pruned); `ground=False` fits to every cropped point (the terrain too);
 /// `irregular_faces` bounds the triangles of the mesh each irregular shape is given
 /// (0 keeps the occupancy grids); `compare_boxes=False` makes the model for the
-/// refined box only (not also for the tightened one, keeping the closer model).
+/// refined box only (not also for the tightened one, keeping the closer model);
+/// decoded directions within `snap_angle` radians of a box axis are turned onto it
+/// (0 keeps them).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.1))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -103,6 +106,7 @@ fn reconstruct<'py>(
     refine_box: bool,
     irregular_faces: usize,
     compare_boxes: bool,
+    snap_angle: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -129,6 +133,7 @@ fn reconstruct<'py>(
         ground: if ground { d.ground } else { None },
         refine_box: if refine_box { d.refine_box } else { None },
         compare_boxes,
+        snap_angle,
         mesh: (irregular_faces > 0).then_some(bridgerecon_tree::MeshOptions {
             max_faces: irregular_faces,
             ..bridgerecon_tree::MeshOptions::default()

@@ -102,6 +102,11 @@ pub struct ReconstructArgs {
     /// numbers each in the data size).
     #[arg(long, default_value_t = bridgerecon_tree::MeshOptions::default().max_faces)]
     pub irregular_faces: usize,
+    /// Decoded translation directions and reflection normals within this many
+    /// radians of the box's axes (along, across, up) are turned onto them before the
+    /// tree is clamped to the box; 0 keeps them as decoded.
+    #[arg(long, default_value_t = ReconOptions::default().snap_angle)]
+    pub snap_angle: f64,
     /// Print report.json to stdout.
     #[arg(long)]
     pub json: bool,
@@ -154,6 +159,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             ..bridgerecon_tree::MeshOptions::default()
         }),
         compare_boxes: !a.one_box,
+        snap_angle: a.snap_angle,
         refine_box: if a.no_refine_box {
             None
         } else {

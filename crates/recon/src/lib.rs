@@ -184,6 +184,10 @@ pub struct ReconOptions {
     /// before assembly ([`bridgerecon_tree::mesh_irregulars`]: the tree, the model
     /// and the data size carry the mesh); `None` keeps them as grids.
     pub mesh: Option<MeshOptions>,
+    /// Decoded translation directions and reflection normals within this many
+    /// radians of a frame axis are turned onto it before the tree is clamped to its
+    /// box ([`bridgerecon_tree::snap_directions`]); 0 keeps them as decoded.
+    pub snap_angle: f64,
     /// When the refinement changed the box, run stages 4–7 (views to fit) for the
     /// tightened box too and keep the box whose fitted model has the lower plain
     /// distance to the cloud ([`bridgerecon_tree::plain_distance`]; the fit's cost
@@ -213,6 +217,7 @@ impl Default for ReconOptions {
             tighten_box: Some(0.005),
             refine_box: Some(RefineOptions::default()),
             mesh: Some(MeshOptions::default()),
+            snap_angle: 0.1,
             compare_boxes: true,
             screen_evaluations: 1000,
         }
@@ -262,6 +267,8 @@ pub struct Counts {
     pub meshed_irregulars: usize,
     /// Translations whose copy count was cut to keep the copies inside the box.
     pub clamped_translations: usize,
+    /// Directions turned onto a frame axis (`ReconOptions::snap_angle`).
+    pub snapped_directions: usize,
     pub components: usize,
 }
 
@@ -912,6 +919,9 @@ fn run_box(
     // the bridge lies inside its box: translations decoded with too many copies are
     // cut back to the copies inside it (tree::frame_bounds: a small margin)
     let mut root = dec.root;
+    if opts.snap_angle > 0.0 {
+        counts.snapped_directions = bridgerecon_tree::snap_directions(&mut root, opts.snap_angle);
+    }
     let (lo, hi) = bridgerecon_tree::frame_bounds(&frame);
     let clamps = bridgerecon_tree::clamp_to_box(&mut root, lo, hi);
     counts.clamped_translations = clamps.len();

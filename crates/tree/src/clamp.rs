@@ -260,3 +260,90 @@ mod tests {
         assert_eq!(t, before);
     }
 }
+
+/// Turns every translation direction and reflection normal of a decoded tree that
+/// lies within `max_angle` radians of a frame axis (±x along the bridge, ±y across,
+/// ±z up) onto that axis; returns how many vectors were turned. A bridge repeats its
+/// members along, across or up, but the similar head regresses the directions as
+/// free 3-vectors: a deck translation 3° off x leaves a 40 m wide box after ~15 copies
+/// of a 1 km deck, and [`clamp_to_box`] then cuts the deck short.
+pub fn snap_directions(root: &mut Node, max_angle: f64) -> usize {
+    let cos = max_angle.cos();
+    let mut turned = 0;
+    let mut snap = |v: &mut [f64; 3]| {
+        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        if !(n > 0.0 && n.is_finite()) {
+            return;
+        }
+        let k = (0..3)
+            .max_by(|&i, &j| v[i].abs().total_cmp(&v[j].abs()))
+            .unwrap_or(0);
+        if v[k].abs() / n >= cos {
+            let mut axis = [0.0; 3];
+            axis[k] = v[k].signum();
+            if axis != *v {
+                *v = axis;
+                turned += 1;
+            }
+        }
+    };
+    fn walk(n: &mut Node, f: &mut dyn FnMut(&mut [f64; 3])) {
+        match n {
+            Node::Split(l, r) => {
+                walk(l, f);
+                walk(r, f);
+            }
+            Node::Shape(_) => {}
+            Node::Similar(c, p) => {
+                match p {
+                    SimilarParams::Translate1D { dir, .. } => f(dir),
+                    SimilarParams::Translate2D { dir1, dir2, .. } => {
+                        f(dir1);
+                        f(dir2);
+                    }
+                    SimilarParams::Reflect { normal, .. } => f(normal),
+                }
+                walk(c, f);
+            }
+        }
+    }
+    walk(root, &mut snap);
+    turned
+}
+
+#[cfg(test)]
+mod snap_tests {
+    use super::*;
+    use bridgerecon_geom::primitives::Cuboid;
+
+    #[test]
+    fn near_axis_directions_turn_onto_it_others_stay() {
+        let leaf = Node::shape(Shape::Cuboid(Cuboid {
+            a: [0.0, 0.0, 0.0],
+            b: [0.1, 0.0, 0.0],
+            w: 0.1,
+            h: 0.02,
+        }));
+        let t = |dir| SimilarParams::Translate1D {
+            count: 40,
+            distance: 0.1,
+            dir,
+        };
+        let mut root = Node::split(
+            Node::similar(leaf.clone(), t([0.88, 0.057, -0.0004])),
+            Node::similar(leaf, t([0.7, 0.7, 0.0])),
+        );
+        assert_eq!(snap_directions(&mut root, 0.1), 1);
+        let Node::Split(a, b) = &root else { panic!() };
+        let Node::Similar(_, SimilarParams::Translate1D { dir, .. }) = a.as_ref() else {
+            panic!()
+        };
+        assert_eq!(*dir, [1.0, 0.0, 0.0]);
+        let Node::Similar(_, SimilarParams::Translate1D { dir, .. }) = b.as_ref() else {
+            panic!()
+        };
+        assert_eq!(*dir, [0.7, 0.7, 0.0]);
+        // already on an axis: nothing to turn
+        assert_eq!(snap_directions(&mut root, 0.1), 0);
+    }
+}

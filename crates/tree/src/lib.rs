@@ -43,7 +43,7 @@ pub use json::{TreeDoc, FORMAT, VERSION};
 pub use mesh::{mesh_irregulars, MeshOptions, OCCUPANCY_ISO};
 pub use stats::{shape_data_size, TreeStats};
 
-pub use clamp::{clamp_to_box, frame_bounds, Clamp};
+pub use clamp::{clamp_to_box, frame_bounds, snap_directions, Clamp};
 pub use component::Component;
 pub use error::{Result, TreeError};
 pub use fit::{fit_subtree, fit_to_points, FitOptions, FitReport};

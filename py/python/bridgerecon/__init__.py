@@ -23,7 +23,7 @@ DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "default"
 def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="learned",
                 num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
                 search=True, ground=True, refine_box=True, irregular_faces=128,
-                compare_boxes=True):
+                compare_boxes=True, snap_angle=0.1):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -43,7 +43,8 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     bounds the triangles of the mesh each irregular shape (a tower) is given from its
     occupancy grid (0 keeps the grids); ``compare_boxes=False`` makes the model for the
     refined box only (by default the tightened box's model is made too and the one
-    closer to the cloud kept).
+    closer to the cloud kept); decoded translation directions and reflection normals
+    within ``snap_angle`` radians of a box axis are turned onto it (0 keeps them).
     """
     if model is None and (DEFAULT_MODEL / "manifest.json").is_file():
         model = DEFAULT_MODEL
@@ -51,7 +52,7 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
                            None if model is None else str(Path(model)), views,
                            None if points is None else str(Path(points)), obb, num_points, seed,
                            mask_points, fit, fit_evaluations, tighten, search, ground, refine_box,
-                           irregular_faces, compare_boxes)
+                           irregular_faces, compare_boxes, snap_angle)
 
 
 __all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]
