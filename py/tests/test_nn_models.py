@@ -22,8 +22,8 @@ def test_every_shipped_config_loads():
         cfg = load_config(p)
         assert cfg.name == p.stem
         assert cfg.model.code_dim == 128
-        # the paper's (λcls, λshape, λsim); the cpu config raises λcls (see its comment)
-        want_cls = 10.0 if p.stem == "cpu" else 1.0
+        # the paper's (λcls, λshape, λsim); the cpu configs raise λcls (see cpu.toml)
+        want_cls = 10.0 if p.stem.startswith("cpu") else 1.0
         assert (cfg.loss.cls, cfg.loss.shape, cfg.loss.sim) == (want_cls, 20.0, 5.0)
 
 

@@ -225,7 +225,9 @@ def evaluate_samples(
             if d["root"] is not None:
                 pred = json.dumps(d["root"])
                 try:
-                    # as recon does: translations whose copies leave the box are cut
+                    # as recon does: directions near a box axis are turned onto it,
+                    # then translations whose copies leave the box are cut
+                    pred, rec["snapped"] = rs.tree_snap_directions(pred, 0.1)
                     pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
                     rec["clamped"] = len(clamps)
                     cmp = rs.tree_compare(pred, c["tree_json"])
