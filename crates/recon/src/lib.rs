@@ -869,25 +869,13 @@ fn run_box(
     }
     // the close-ups (roi's probes and profile) of every point in the box
     let (probes, profile) = if inp.probe_points > 0 {
-        let local: Vec<[f32; 3]> = cropped
-            .iter()
-            .map(|&q| {
-                let l = frame.to_local(q);
-                [l[0] as f32, l[1] as f32, l[2] as f32]
-            })
-            .collect();
-        let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
-        (
-            bridgerecon_roi::probe_points(
-                &local,
-                hx,
-                hy,
-                &bridgerecon_roi::PROBE_POSITIONS,
-                inp.probe_points,
-                opts.seed,
-            )?,
-            bridgerecon_roi::profile_view(&local, hx, hy)?,
-        )
+        bridgerecon_roi::close_ups(
+            &cropped,
+            |q| frame.to_local(q),
+            [frame.dx, frame.dy, frame.dz],
+            inp.probe_points,
+            opts.seed,
+        )?
     } else {
         (Vec::new(), Vec::new())
     };

@@ -56,7 +56,9 @@ pub use mask::{
 };
 pub use obb::{obb_loss, Obb2, Obb7};
 pub use photo::grey_view;
-pub use probe::{probe_points, profile_view, PROBE_POSITIONS, PROFILE_BINS, PROFILE_BINS_X};
+pub use probe::{
+    close_ups, probe_points, profile_view, PROBE_POSITIONS, PROFILE_BINS, PROFILE_BINS_X,
+};
 pub use refine::{refine_yaw, RefineOptions, Refinement};
 pub use sphere::{sphere_filter, Sphere};
 pub use view::{bird_view, front_view, RasterOptions, View, ViewMap};

@@ -144,6 +144,31 @@ pub fn profile_view(local: &[[f32; 3]], half_x: f64, half_y: f64) -> Result<Vec<
     Ok(out)
 }
 
+/// The encoder's close-ups of world points: each mapped by `to_local` into the
+/// bridge-local normalised frame of a box `dx × dy × dz`, then [`probe_points`] (`n`
+/// per probe at [`PROBE_POSITIONS`], `seed`) and [`profile_view`]. Training samples
+/// (synth) and recon's encode stage both call this, so the inputs are the same bytes.
+pub fn close_ups(
+    points: &[[f64; 3]],
+    to_local: impl Fn([f64; 3]) -> [f64; 3],
+    [dx, dy, dz]: [f64; 3],
+    n: usize,
+    seed: u64,
+) -> Result<(Vec<f32>, Vec<f32>)> {
+    let local: Vec<[f32; 3]> = points
+        .iter()
+        .map(|&p| {
+            let q = to_local(p);
+            [q[0] as f32, q[1] as f32, q[2] as f32]
+        })
+        .collect();
+    let (hx, hy) = (0.5 * dx / dz, 0.5 * dy / dz);
+    Ok((
+        probe_points(&local, hx, hy, &PROBE_POSITIONS, n, seed)?,
+        profile_view(&local, hx, hy)?,
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

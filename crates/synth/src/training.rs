@@ -209,27 +209,14 @@ pub(crate) fn training_sample_and_crop(
         }
     }
     let (probes, profile) = if opts.probe_points > 0 {
-        let local: Vec<[f32; 3]> = crop
-            .iter()
-            .map(|&p| {
-                let q = f.to_local(p);
-                [q[0] as f32, q[1] as f32, q[2] as f32]
-            })
-            .collect();
-        let (hx, hy) = (0.5 * f.dx / f.dz, 0.5 * f.dy / f.dz);
-        let bad = |e| SynthError::Invalid(format!("training probes: {e}"));
-        (
-            bridgerecon_roi::probe_points(
-                &local,
-                hx,
-                hy,
-                &bridgerecon_roi::PROBE_POSITIONS,
-                opts.probe_points,
-                seed,
-            )
-            .map_err(bad)?,
-            bridgerecon_roi::profile_view(&local, hx, hy).map_err(bad)?,
+        bridgerecon_roi::close_ups(
+            &crop,
+            |p| f.to_local(p),
+            [f.dx, f.dy, f.dz],
+            opts.probe_points,
+            seed,
         )
+        .map_err(|e| SynthError::Invalid(format!("training probes: {e}")))?
     } else {
         (Vec::new(), Vec::new())
     };
