@@ -265,6 +265,17 @@ fn refine_box<'py>(
     Ok(Some(d))
 }
 
+/// `local` (N, 3) as f32 and the box's half length and half width in local units
+/// (`dx / 2dz`, `dy / 2dz`): the arguments of roi's close-ups.
+fn local_in_box(local: &Bound<'_, PyAny>, obb: Vec<f64>) -> PyResult<(Vec<[f32; 3]>, f64, f64)> {
+    let pts = points_arg(local, "local")?
+        .iter()
+        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+        .collect();
+    let a = obb7_arg(obb)?.to_array();
+    Ok((pts, 0.5 * a[3] / a[6], 0.5 * a[4] / a[6]))
+}
+
 /// probe_points(local, obb, n=512, seed=0) -> (K, n, 3) float32: roi's probes, the
 /// encoder's close-ups — `local` (N, 3) in the bridge-local normalised frame of `obb`
 /// (`obb_to_local`), the slabs across the bridge at `PROBE_POSITIONS` (K = 4) of its
@@ -279,24 +290,10 @@ fn probe_points<'py>(
     n: usize,
     seed: u64,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let pts: Vec<[f32; 3]> = points_arg(local, "local")?
-        .iter()
-        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
-        .collect();
-    let b = obb7_arg(obb)?;
-    let a = b.to_array();
+    let (pts, hx, hy) = local_in_box(local, obb)?;
     let k = roi::PROBE_POSITIONS.len();
     let out = py
-        .detach(|| {
-            roi::probe_points(
-                &pts,
-                0.5 * a[3] / a[6],
-                0.5 * a[4] / a[6],
-                &roi::PROBE_POSITIONS,
-                n,
-                seed,
-            )
-        })
+        .detach(|| roi::probe_points(&pts, hx, hy, &roi::PROBE_POSITIONS, n, seed))
         .map_err(err)?;
     Ok(PyArray1::from_vec(py, out).reshape([k, n, 3])?.into_any())
 }
@@ -311,14 +308,8 @@ fn profile_view<'py>(
     local: &Bound<'py, PyAny>,
     obb: Vec<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let pts: Vec<[f32; 3]> = points_arg(local, "local")?
-        .iter()
-        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
-        .collect();
-    let a = obb7_arg(obb)?.to_array();
-    let out = py
-        .detach(|| roi::profile_view(&pts, 0.5 * a[3] / a[6], 0.5 * a[4] / a[6]))
-        .map_err(err)?;
+    let (pts, hx, hy) = local_in_box(local, obb)?;
+    let out = py.detach(|| roi::profile_view(&pts, hx, hy)).map_err(err)?;
     Ok(PyArray1::from_vec(py, out)
         .reshape([2 * roi::PROFILE_BINS, roi::PROFILE_BINS_X])?
         .into_any())
