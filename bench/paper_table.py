@@ -73,6 +73,8 @@ def main():
     ap.add_argument("--cli", default=str(CLI), help="the bridgerecon-cli binary (default: target/release)")
     ap.add_argument("--no-true-box", action="store_true",
                     help="skip the diagnostic row that reconstructs with the true box (halves the time)")
+    ap.add_argument("--bridges", default=None,
+                    help="only these bridges of the set, e.g. \"0,6,19\" (indices; default: all --count)")
     ap.add_argument("--reconstruct-args", default="", help="extra reconstruct arguments, e.g. \"--no-fit\"")
     a = ap.parse_args()
     cli = a.cli
@@ -83,7 +85,10 @@ def main():
                     "--preset", a.preset], check=True)
     rows = []
     reused = json.loads(Path(a.reuse).read_text()) if a.reuse else []
-    for i in range(a.count):
+    only = sorted({int(b) for b in a.bridges.split(",")}) if a.bridges else range(a.count)
+    if any(not 0 <= i < a.count for i in only):
+        ap.error(f"--bridges must lie in 0..{a.count - 1}")
+    for i in only:
         ws = data / f"sample_{i:06d}"
         labels = ws / "labels"
         obb = json.loads((labels / "obb.json").read_text())

@@ -67,7 +67,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
 /// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None,
 /// tighten=True, search=True, ground=True, refine_box=True, irregular_faces=128, compare_boxes=True,
-/// snap_angle=0.1) -> dict
+/// snap_angle=0.1, refine_length=True) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
@@ -76,7 +76,8 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// to the cropped cloud); `fit_evaluations` bounds the fit's cost evaluations;
 /// `tighten=False` keeps an estimated box as estimated (not shrunk to its points);
 /// `refine_box=False` keeps its yaw and tightened width (not turned onto the points
-/// above the ground);
+/// above the ground); `refine_length=False` keeps its length (not grown to the
+/// deck's ends);
 /// `search=False` keeps the decoded structure (no runner-up node types tried, no
 /// parts pruned); `ground=False` fits to every cropped point (the terrain too);
 /// `irregular_faces` bounds the triangles of the mesh each irregular shape is given
@@ -85,7 +86,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// decoded directions within `snap_angle` radians of a box axis are turned onto it
 /// (0 keeps them).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.1))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.1, refine_length=true))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -107,6 +108,7 @@ fn reconstruct<'py>(
     irregular_faces: usize,
     compare_boxes: bool,
     snap_angle: f64,
+    refine_length: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -132,6 +134,7 @@ fn reconstruct<'py>(
         search: if search { d.search } else { None },
         ground: if ground { d.ground } else { None },
         refine_box: if refine_box { d.refine_box } else { None },
+        refine_length: if refine_length { d.refine_length } else { None },
         compare_boxes,
         snap_angle,
         mesh: (irregular_faces > 0).then_some(bridgerecon_tree::MeshOptions {

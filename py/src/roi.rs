@@ -265,6 +265,45 @@ fn refine_box<'py>(
     Ok(Some(d))
 }
 
+/// refine_length(points, obb, max_grow=0.3, band=0.03, density=0.15, beside=0.3) -> dict | None:
+/// roi's refine_length — the box grown along its axis (by at most `max_grow` of its
+/// length per end, in hundredths of it) to where the deck's points (world metres, the
+/// whole cloud) end: slices at the deck level (±`band` box heights) holding at least
+/// `density` of the middle half's median slice within the box's width and fewer than
+/// `beside` of that beside it. Returns {"obb", "grown": [metres at -x, at +x],
+/// "deck_level", "slice_points"}, or None when no deck level is found or the options
+/// are not usable.
+#[pyfunction]
+#[pyo3(signature = (points, obb, max_grow=0.3, band=0.03, density=0.15, beside=0.3))]
+fn refine_length<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+    max_grow: f64,
+    band: f64,
+    density: f64,
+    beside: f64,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let pts = points_arg(points, "points")?;
+    let b = obb7_arg(obb)?;
+    let opts = roi::LengthOptions {
+        max_grow,
+        band,
+        density,
+        beside,
+        ..roi::LengthOptions::default()
+    };
+    let Some(r) = py.detach(|| roi::refine_length(&b, &pts, &opts)) else {
+        return Ok(None);
+    };
+    let d = PyDict::new(py);
+    d.set_item("obb", r.obb.to_array().to_vec())?;
+    d.set_item("grown", r.grown.to_vec())?;
+    d.set_item("deck_level", r.deck_level)?;
+    d.set_item("slice_points", r.slice_points)?;
+    Ok(Some(d))
+}
+
 /// `local` (N, 3) as f32 and the box's half length and half width in local units
 /// (`dx / 2dz`, `dy / 2dz`): the arguments of roi's close-ups.
 fn local_in_box(local: &Bound<'_, PyAny>, obb: Vec<f64>) -> PyResult<(Vec<[f32; 3]>, f64, f64)> {
@@ -667,6 +706,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(obb_inside, m)?)?;
     m.add_function(wrap_pyfunction!(ground_mask, m)?)?;
     m.add_function(wrap_pyfunction!(refine_box, m)?)?;
+    m.add_function(wrap_pyfunction!(refine_length, m)?)?;
     m.add_function(wrap_pyfunction!(probe_points, m)?)?;
     m.add_function(wrap_pyfunction!(profile_view, m)?)?;
     m.add_function(wrap_pyfunction!(obb_to_local, m)?)?;

@@ -93,7 +93,9 @@ def test_bundle_checks_name_the_mismatch(bundle, tmp_path):
 
 def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
     out = tmp_path / "out"
-    rep = br.reconstruct(str(workspace), str(out), model=str(bundle), obb="classical")
+    rep = br.reconstruct(str(workspace), str(out), model=str(bundle), obb="classical",
+                         refine_length=False)
+    assert rep["obb_length"] is None
     for f in OUTPUTS:
         assert (out / f).stat().st_size > 0, f
     assert rep["counts"]["views"] == 3
@@ -121,15 +123,30 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
     assert rep["fit"]["cost_after"] <= kept["cost"] + 1e-12
     assert rep["search"]["cost_before"] == rep["fit"]["cost_after"]
     one = br.reconstruct(str(workspace), str(tmp_path / "one"), model=str(bundle), obb="classical",
-                         compare_boxes=False)
+                         compare_boxes=False, refine_length=False)
     assert [c["refined"] for c in one["box_candidates"]] == [True]
     assert one["obb"] == refined[0]["obb"]
+    # grown along the bridge (by default): the same box, longer by what the report
+    # says and moved along its axis by half the difference of the two ends
+    long = br.reconstruct(str(workspace), str(tmp_path / "long"), model=str(bundle), obb="classical",
+                          compare_boxes=False)
+    gr = long["obb_length"]
+    b0, b1 = one["obb"], long["obb"]
+    if gr is None:
+        assert b1 == b0
+    else:
+        assert min(gr["grown"]) >= 0.0 and max(gr["grown"]) > 0.0
+        assert b1[3] == pytest.approx(b0[3] + sum(gr["grown"]), abs=1e-6)
+        shift = 0.5 * (gr["grown"][1] - gr["grown"][0])
+        assert b1[0] == pytest.approx(b0[0] + np.cos(b0[2]) * shift, abs=1e-6)
+        assert b1[1] == pytest.approx(b0[1] + np.sin(b0[2]) * shift, abs=1e-6)
+        assert [b1[k] for k in (2, 4, 5, 6)] == [b0[k] for k in (2, 4, 5, 6)]
     stiff = br.reconstruct(str(workspace), str(tmp_path / "stiff"), model=str(bundle), obb="classical",
-                           refine_box=False)
+                           refine_box=False, refine_length=False)
     assert stiff["obb_refinement"] is None and stiff["obb_estimated"] == est
     assert stiff["obb"][2] == est[2] and all(stiff["obb"][k] <= est[k] + 1e-9 for k in (3, 4, 6))
     loose = br.reconstruct(str(workspace), str(tmp_path / "loose"), model=str(bundle), obb="classical",
-                           tighten=False, refine_box=False)
+                           tighten=False, refine_box=False, refine_length=False)
     assert loose["obb_estimated"] is None and np.allclose(loose["obb"], est, rtol=0, atol=1e-9)
     assert [s["stage"] for s in rep["stages"]] == [
         "open", "points", "roi", "views", "encode", "decode", "fit", "search", "assemble",
@@ -270,6 +287,36 @@ def test_refine_box_turns_a_yawed_box_onto_the_bridge(workspace):
     assert br.refine_box(pts, box, range=0.0)["yaw_change"] == 0.0
     assert br.refine_box(pts, box, step=0.0) is None
     assert br.refine_box(pts[:5], box) is None
+
+
+def test_refine_length_grows_a_short_box_to_the_deck_ends(workspace):
+    # synth's labels/obb.json is the reference: a box 16 % short (8 % at each end,
+    # or all of it at one end) grows back to within 3 % of the true length and centre
+    from plyfile import PlyData
+
+    v = PlyData.read(str(workspace / "dense" / "fused.ply"))["vertex"]
+    pts = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(float)
+    gt = json.loads((workspace / "labels" / "obb.json").read_text())
+    box = [gt[k] for k in ("tx", "ty", "rz", "dx", "dy", "tz", "dz")]
+    axis = np.array([np.cos(box[2]), np.sin(box[2])])
+    for along in (0.0, 0.08):
+        short = list(box)
+        short[3] = 0.84 * box[3]
+        short[0] += axis[0] * along * box[3]
+        short[1] += axis[1] * along * box[3]
+        r = br.refine_length(pts, short)
+        assert r is not None
+        got = r["obb"]
+        assert abs(got[3] / box[3] - 1.0) < 0.03, (along, got[3], box[3])
+        centre = np.dot(np.array(got[:2]) - np.array(box[:2]), axis)
+        assert abs(centre) < 0.03 * box[3], (along, centre)
+        assert [got[k] for k in (2, 4, 5, 6)] == [short[k] for k in (2, 4, 5, 6)]
+        assert got[3] == pytest.approx(short[3] + sum(r["grown"]), abs=1e-9)
+        assert br.refine_length(pts, short) == r
+    # the true box barely grows; no growth allowed keeps it; bad options give None
+    assert sum(br.refine_length(pts, box)["grown"]) < 0.03 * box[3]
+    assert br.refine_length(pts, box, max_grow=0.0)["grown"] == [0.0, 0.0]
+    assert br.refine_length(pts, box, band=0.0) is None
 
 
 def test_irregular_shapes_are_small_meshes(tmp_path):

@@ -50,6 +50,12 @@ pub struct ReconstructArgs {
     /// bridge tens of metres too wide).
     #[arg(long)]
     pub no_refine_box: bool,
+    /// Keep the estimated box's length: skip growing it along the bridge to where the
+    /// deck's points end (slices at deck level that hold points within the box's
+    /// width and few beside it; the box networks' boxes are often short, which cuts
+    /// the abutments out of the crop).
+    #[arg(long)]
+    pub no_refine_length: bool,
     /// Make the model for the refined box only: skip also running views → search for
     /// the tightened box and keeping the model closer to the cloud (about halves the
     /// time of those stages when the refinement turned the box).
@@ -62,6 +68,15 @@ pub struct ReconstructArgs {
     /// fewer copies added; 0: copies cost nothing).
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().component_cost)]
     pub fit_component_cost: f64,
+    /// The largest spacing of the model's surface points in the fit (local units, 1 =
+    /// the box height): a model of many components gets more points rather than a
+    /// coarser spacing.
+    #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().max_spacing)]
+    pub fit_max_spacing: f64,
+    /// The fit weighs the model's surface points by the area each stands for (a
+    /// member's few points stand for all of its surface): `true` or `false`.
+    #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().area_weighted, action = clap::ArgAction::Set)]
+    pub fit_area_weighted: bool,
     /// Keep the decoded structure: skip trying the node classifier's runner-up type
     /// where it was unsure (each try decodes that subtree again, fits it and keeps
     /// it only when the model comes closer to the points). Needs the fit.
@@ -134,6 +149,8 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         fit: (!a.no_fit).then(|| bridgerecon_tree::FitOptions {
             max_evaluations: a.fit_evaluations,
             component_cost: a.fit_component_cost,
+            max_spacing: a.fit_max_spacing,
+            area_weighted: a.fit_area_weighted,
             ..bridgerecon_tree::FitOptions::default()
         }),
         search: (!a.no_search).then_some(bridgerecon_tree::SearchOptions {
@@ -164,6 +181,11 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             None
         } else {
             ReconOptions::default().refine_box
+        },
+        refine_length: if a.no_refine_length {
+            None
+        } else {
+            ReconOptions::default().refine_length
         },
         ..ReconOptions::default()
     };
@@ -199,6 +221,12 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         report.obb_source,
         report.obb.map(|v| (v * 1000.0).round() / 1000.0)
     );
+    if let Some(l) = &report.obb_length {
+        println!(
+            "  box grown along the bridge by {:.1} m and {:.1} m to the deck's ends",
+            l.grown[0], l.grown[1]
+        );
+    }
     println!(
         "  model:  {} ({})",
         report.model_name,

@@ -12,7 +12,9 @@
 //!    [`ObbMode::Classical`] is asked for), crop; an estimated box is then shrunk to
 //!    the 0.5 % / 99.5 % quantiles of the cropped points along its axes
 //!    ([`ReconOptions::tighten_box`]), and its yaw and width refined on the points
-//!    above the ground ([`bridgerecon_roi::refine_yaw`], [`ReconOptions::refine_box`]);
+//!    above the ground ([`bridgerecon_roi::refine_yaw`], [`ReconOptions::refine_box`]),
+//!    and its length grown to where the deck's points end
+//!    ([`bridgerecon_roi::refine_length`], [`ReconOptions::refine_length`]);
 //!    the bridge-local normalised frame.
 //! 4. **views** — the cropped points rasterised into every registered photograph at
 //!    the bundle's view size `S` as binary foreground masks, 0 or 1 (roi's
@@ -55,11 +57,11 @@ pub use heads::{BundleHeads, LearnedBox};
 
 use bridgerecon_geom::{io::read_points, Workspace};
 use bridgerecon_nn::Bundle;
-use bridgerecon_roi::refine_yaw;
 use bridgerecon_roi::{
     estimate_roi, occupancy_masks, BoxEstimator, CameraView, ClassicalEstimator, EmptyViewPolicy,
     GroundOptions, Obb2, RasterOptions, RefineOptions, Refinement, RoiConfig,
 };
+use bridgerecon_roi::{refine_length, refine_yaw, LengthOptions, LengthRefinement};
 use bridgerecon_tree::decode::{decode, DecodeOptions};
 use bridgerecon_tree::{
     assemble, AssembleOptions, FitOptions, FitReport, LocalFrame, MeshOptions, SearchOptions,
@@ -180,6 +182,10 @@ pub struct ReconOptions {
     /// concentrated across it and set its width to them
     /// ([`bridgerecon_roi::refine_yaw`]); `None` keeps the yaw and the tightened width.
     pub refine_box: Option<RefineOptions>,
+    /// Then grow an estimated box along the bridge to where the deck's points end
+    /// ([`bridgerecon_roi::refine_length`]: the box networks' boxes are often short,
+    /// which cuts the abutments out of the crop); `None` keeps the length.
+    pub refine_length: Option<LengthOptions>,
     /// Irregular shapes are given a simplified marching-cubes mesh of their grid
     /// before assembly ([`bridgerecon_tree::mesh_irregulars`]: the tree, the model
     /// and the data size carry the mesh); `None` keeps them as grids.
@@ -216,6 +222,7 @@ impl Default for ReconOptions {
             ground: Some(GroundOptions::default()),
             tighten_box: Some(0.005),
             refine_box: Some(RefineOptions::default()),
+            refine_length: Some(LengthOptions::default()),
             mesh: Some(MeshOptions::default()),
             snap_angle: 0.1,
             compare_boxes: true,
@@ -290,6 +297,9 @@ pub struct ReconReport {
     pub obb_estimated: Option<[f64; 7]>,
     /// What the yaw refinement did (`null`: not run).
     pub obb_refinement: Option<Refinement>,
+    /// What the length refinement did to the refined box, the first of
+    /// `box_candidates` (`null`: not run, no deck found or nothing grown).
+    pub obb_length: Option<LengthRefinement>,
     /// The boxes stages 4–7 ran for and how their models compared (one when only
     /// one box was tried).
     pub box_candidates: Vec<BoxCandidate>,
@@ -522,6 +532,31 @@ pub fn reconstruct_with_progress(
             }
         }
     }
+    // then grown along the bridge to the deck's ends (each box tried)
+    let mut obb_length = None;
+    if let (Some(l), true) = (&opts.refine_length, estimated) {
+        let grow = |b: &bridgerecon_roi::Obb7| {
+            refine_length(b, &positions, l).filter(|r| r.grown != [0.0, 0.0])
+        };
+        if let Some(r) = grow(&roi.obb) {
+            let cropped = r.obb.crop(&positions);
+            if !cropped.is_empty() {
+                obb_estimated.get_or_insert(roi.obb.to_array());
+                roi.obb = r.obb;
+                roi.cropped = cropped;
+                obb_length = Some(r);
+            }
+        }
+        if let Some((b, c)) = unrefined.as_mut() {
+            if let Some(r) = grow(b) {
+                let cropped = r.obb.crop(&positions);
+                if !cropped.is_empty() {
+                    *b = r.obb;
+                    *c = cropped;
+                }
+            }
+        }
+    }
     drop(positions);
     counts.sphere_points = roi.bird.points_in_image;
     // the boxes tried: the refined one first, the tightened one when
@@ -725,6 +760,7 @@ pub fn reconstruct_with_progress(
         counts,
         obb_estimated,
         obb_refinement,
+        obb_length,
         truncated,
         fit,
         search,

@@ -16,7 +16,8 @@
 //!   [`occupancy_masks`]) and the bilinear density splat ([`splat_mask`],
 //!   [`splat_masks`]).
 //! * [`refine`] — the box's yaw and width refined on the points above the ground
-//!   ([`refine_yaw`]).
+//!   ([`refine_yaw`]), and its length grown to where the deck ends
+//!   ([`refine_length`]).
 //! * [`photo`] — the grey channel: a photograph resampled to the network size
 //!   ([`grey_view`]), the same call for training renders and real photographs.
 //!
@@ -59,7 +60,9 @@ pub use photo::grey_view;
 pub use probe::{
     close_ups, probe_points, profile_view, PROBE_POSITIONS, PROFILE_BINS, PROFILE_BINS_X,
 };
-pub use refine::{refine_yaw, RefineOptions, Refinement};
+pub use refine::{
+    refine_length, refine_yaw, LengthOptions, LengthRefinement, RefineOptions, Refinement,
+};
 pub use sphere::{sphere_filter, Sphere};
 pub use view::{bird_view, front_view, RasterOptions, View, ViewMap};
 

@@ -19,6 +19,17 @@
 //! `1 − q` quantiles of those points' `y` at the new yaw, within the widened width
 //! (terrain that rises above the box's bottom tenth there holds the width); its
 //! length, heights and centre along the bridge are kept.
+//!
+//! [`refine_length`] then grows the box along the bridge to where its deck ends:
+//! the box networks gave 8–16 % too short a box on 9 of the 20 synthetic test
+//! bridges, which cut the abutments (up to 17 % of a bridge's surface) and the
+//! approach spans out of the crop, so no later stage could model them. The deck
+//! level is the densest height of the points above the ground in the box's middle
+//! half; from each end of the box, slices of [`LengthOptions::bins`]ths of its
+//! length are added while they hold deck-level points within the box's width
+//! ([`LengthOptions::density`] of the middle's median slice) and few beside it
+//! ([`LengthOptions::beside`]): a bank or a road at deck level spans the terrain
+//! across, a deck only its own width. The box only grows.
 
 use crate::ground::{ground_mask, GroundOptions};
 use crate::obb::{quantile_range, Obb7};
@@ -168,6 +179,191 @@ pub fn refine_yaw(b: &Obb7, points: &[[f64; 3]], opts: &RefineOptions) -> Option
     })
 }
 
+/// Settings of [`refine_length`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LengthOptions {
+    /// Slices per box length (the step of the growth).
+    pub bins: usize,
+    /// Each end grows by at most this fraction of the length.
+    pub max_grow: f64,
+    /// Half the thickness of the deck band around the deck level, in box heights.
+    pub band: f64,
+    /// A slice continues the deck when it holds at least this fraction of the
+    /// median deck-band slice of the box's middle half …
+    pub density: f64,
+    /// … and beside the box (as wide a strip on each side, past a margin of a
+    /// tenth of the width) fewer than this fraction of its own deck-band points.
+    pub beside: f64,
+    /// One slice that fails may be stepped over when the next one holds (the
+    /// panels of a truss deck).
+    pub gap: bool,
+    /// What is ground (in the normalised frame of the searched region).
+    pub ground: GroundOptions,
+}
+
+impl Default for LengthOptions {
+    /// 100 slices, at most 30 % per end, a band of ±0.03 box heights, 15 % of the
+    /// middle's density, 30 % beside, one gap. On the 20 synthetic test bridges the
+    /// mean `|1 − length / true length|` of the refined learned boxes went from
+    /// 0.050 to 0.022; the longest grew to 1.031 of the true length.
+    fn default() -> Self {
+        LengthOptions {
+            bins: 100,
+            max_grow: 0.3,
+            band: 0.03,
+            density: 0.15,
+            beside: 0.3,
+            gap: true,
+            ground: GroundOptions::default(),
+        }
+    }
+}
+
+/// What [`refine_length`] changed.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct LengthRefinement {
+    pub obb: Obb7,
+    /// Metres added at the box's `−x` and `+x` ends.
+    pub grown: [f64; 2],
+    /// The deck level, metres above the box's centre.
+    pub deck_level: f64,
+    /// The median deck-band points of a slice of the middle half.
+    pub slice_points: f64,
+}
+
+/// `b` grown along its axis to where the deck in `points` (world metres, the whole
+/// cloud) ends; see the module docs. `None` when the options are not usable, the
+/// box is not valid, or its middle half holds no deck-band points above the
+/// ground. Deterministic.
+pub fn refine_length(
+    b: &Obb7,
+    points: &[[f64; 3]],
+    opts: &LengthOptions,
+) -> Option<LengthRefinement> {
+    let ok = |x: f64| x.is_finite() && x > 0.0;
+    let grow_ok = opts.max_grow.is_finite() && opts.max_grow >= 0.0;
+    if !(ok(opts.band) && ok(opts.density) && ok(opts.beside) && grow_ok)
+        || opts.bins < 4
+        || b.validate().is_err()
+    {
+        return None;
+    }
+    let margin = 0.1 * b.dy;
+    let region = Obb7 {
+        dx: b.dx * (1.0 + 2.0 * opts.max_grow),
+        dy: 3.0 * b.dy + 2.0 * margin,
+        ..*b
+    };
+    let around = region.crop(points);
+    let local = region.points_to_local(&around);
+    let ground = ground_mask(&local, &opts.ground);
+    // above the ground, box-centred metres
+    let m: Vec<[f64; 3]> = local
+        .iter()
+        .zip(&ground)
+        .filter(|(_, g)| !**g)
+        .map(|(l, _)| [l[0] * b.dz, l[1] * b.dz, l[2] * b.dz])
+        .collect();
+    let (hx, hy) = (0.5 * b.dx, 0.5 * b.dy);
+    // the deck level: the densest of 100 heights in the middle half, within the width
+    let levels = 100usize;
+    let mut h = vec![0u64; levels];
+    for p in m
+        .iter()
+        .filter(|p| p[0].abs() < 0.5 * hx && p[1].abs() <= hy)
+    {
+        let i = ((p[2] / b.dz + 0.5) * levels as f64).floor();
+        if (0.0..levels as f64).contains(&i) {
+            h[i as usize] += 1;
+        }
+    }
+    let (top, &most) = h
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))?;
+    if most == 0 {
+        return None;
+    }
+    let deck = ((top as f64 + 0.5) / levels as f64 - 0.5) * b.dz;
+    let band = opts.band * b.dz;
+    let w = b.dx / opts.bins as f64;
+    let far = ((opts.max_grow * opts.bins as f64).floor() as i64).max(0);
+    // deck-band points per slice, inside the width and beside it: slice k of the
+    // +x side starts at hx + k·w, of the −x side at −hx − k·w; the middle's slices
+    // are indexed from −x
+    let mid = opts.bins / 2;
+    let mut middle = vec![0u64; mid];
+    let mut inside = [vec![0u64; far as usize + 2], vec![0u64; far as usize + 2]];
+    let mut beside = [vec![0u64; far as usize + 2], vec![0u64; far as usize + 2]];
+    for p in m.iter().filter(|p| (p[2] - deck).abs() <= band) {
+        let (x, y) = (p[0], p[1].abs());
+        let within = y <= hy;
+        let next = y > hy + margin && y <= hy + margin + b.dy;
+        if x.abs() < 0.5 * hx && within {
+            let i = ((x + 0.5 * hx) / w).floor() as usize;
+            middle[i.min(mid - 1)] += 1;
+        }
+        let (side, out) = if x >= hx {
+            (1, x - hx)
+        } else if x <= -hx {
+            (0, -hx - x)
+        } else {
+            continue;
+        };
+        let k = (out / w).floor() as usize;
+        if k < inside[side].len() {
+            if within {
+                inside[side][k] += 1;
+            } else if next {
+                beside[side][k] += 1;
+            }
+        }
+    }
+    middle.sort_unstable();
+    let slice = middle[mid / 2] as f64;
+    if slice <= 0.0 {
+        return None;
+    }
+    let holds = |side: usize, k: i64| -> bool {
+        let (i, o) = (
+            inside[side][k as usize] as f64,
+            beside[side][k as usize] as f64,
+        );
+        i >= opts.density * slice && o < opts.beside * i
+    };
+    let grow = |side: usize| -> f64 {
+        let (mut k, mut last) = (0i64, 0i64);
+        while k < far {
+            if holds(side, k) {
+                k += 1;
+                last = k;
+            } else if opts.gap && k + 1 < far && holds(side, k + 1) {
+                k += 2;
+                last = k;
+            } else {
+                break;
+            }
+        }
+        last as f64 * w
+    };
+    let grown = [grow(0), grow(1)];
+    let shift = 0.5 * (grown[1] - grown[0]);
+    let (s, c) = b.rz.sin_cos();
+    let out = Obb7 {
+        tx: b.tx + c * shift,
+        ty: b.ty + s * shift,
+        dx: b.dx + grown[0] + grown[1],
+        ..*b
+    };
+    out.validate().ok()?;
+    Some(LengthRefinement {
+        obb: out,
+        grown,
+        deck_level: deck,
+        slice_points: slice,
+    })
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
@@ -244,5 +440,67 @@ mod tests {
         };
         assert!(refine_yaw(&b, &pts, &bad).is_none());
         assert!(refine_yaw(&b, &pts[..10], &RefineOptions::default()).is_none());
+    }
+
+    fn deck_box(along: f64, dx: f64) -> Obb7 {
+        let (s, c) = 0.3f64.sin_cos();
+        Obb7 {
+            tx: c * along,
+            ty: s * along,
+            rz: 0.3,
+            dx,
+            dy: 20.0,
+            tz: 26.0,
+            dz: 53.0,
+        }
+    }
+
+    #[test]
+    fn a_short_box_grows_to_the_deck_ends() {
+        let pts = scene();
+        // 800 m of the 1000 m deck, centred
+        let r = refine_length(&deck_box(0.0, 800.0), &pts, &LengthOptions::default()).unwrap();
+        assert!((r.obb.dx - 1000.0).abs() <= 16.0, "{r:?}");
+        assert!((r.grown[0] - r.grown[1]).abs() <= 8.0, "{r:?}");
+        assert!((r.deck_level - 26.0).abs() < 1.0, "{r:?}");
+        assert_eq!(
+            (r.obb.rz, r.obb.dy, r.obb.tz, r.obb.dz),
+            (0.3, 20.0, 26.0, 53.0)
+        );
+        // 800 m of it, 50 m towards +x: grows more at −x, and is centred again
+        let r = refine_length(&deck_box(50.0, 800.0), &pts, &LengthOptions::default()).unwrap();
+        let along = r.obb.tx * 0.3f64.cos() + r.obb.ty * 0.3f64.sin();
+        assert!((r.obb.dx - 1000.0).abs() <= 16.0, "{r:?}");
+        assert!(along.abs() <= 8.0, "centre {along} {r:?}");
+        assert!(r.grown[0] > r.grown[1] + 80.0, "{r:?}");
+        // the right box stays
+        let r = refine_length(&deck_box(0.0, 1000.0), &pts, &LengthOptions::default()).unwrap();
+        assert_eq!(r.grown, [0.0, 0.0]);
+    }
+
+    #[test]
+    fn a_bank_at_deck_level_is_not_taken_for_the_deck() {
+        let mut pts = scene();
+        // banks at the deck's height past both ends, 240 m across
+        let (s, c) = 0.3f64.sin_cos();
+        for i in 0..60 {
+            for j in 0..60 {
+                for sign in [-1.0, 1.0] {
+                    let x = sign * (500.0 + 2.0 * i as f64);
+                    let y = -120.0 + 4.0 * j as f64;
+                    pts.push([c * x - s * y, s * x + c * y, 52.0]);
+                }
+            }
+        }
+        let r = refine_length(&deck_box(0.0, 1000.0), &pts, &LengthOptions::default()).unwrap();
+        assert!(r.grown[0] <= 10.0 && r.grown[1] <= 10.0, "{r:?}");
+        let bad = LengthOptions {
+            bins: 2,
+            ..LengthOptions::default()
+        };
+        assert!(refine_length(&deck_box(0.0, 800.0), &pts, &bad).is_none());
+        // nothing at all in the box's middle: no deck level
+        let empty: Vec<[f64; 3]> = pts.iter().filter(|p| p[2] < 1.0).copied().collect();
+        assert!(refine_length(&deck_box(0.0, 800.0), &empty, &LengthOptions::default()).is_none());
     }
 }

@@ -40,6 +40,18 @@ pub struct FitOptions {
     pub cloud_points: usize,
     /// Model surface points aimed at for the first model (sets the spacing).
     pub surface_points: usize,
+    /// The surface spacing is at most this (local units): a model of thousands of
+    /// components reaches [`FitOptions::surface_points`] with only its minimum
+    /// points around each member, at a spacing of tenths of the box height, where a
+    /// long member is a ring of points at its middle and the cloud along it looks
+    /// unexplained. Then the model gets more points instead.
+    pub max_spacing: f64,
+    /// The model's side of `J` is a mean over its surface, each surface point
+    /// standing for the lateral area it samples (`false`: a plain mean over the
+    /// points). With the per-component cap on points, a plain mean prices a member
+    /// hundreds of metres wide like a small one: the fit widened a deck plate from
+    /// 14 m to 920 m to cover the deck's points at the cost of its 500 points.
+    pub area_weighted: bool,
     /// Truncation τ of the cost in the first round, local units (1 = the box
     /// height); it halves each round down to [`FitOptions::truncate`].
     pub truncate_start: f64,
@@ -73,6 +85,8 @@ impl Default for FitOptions {
         FitOptions {
             cloud_points: 12_000,
             surface_points: 10_000,
+            max_spacing: f64::INFINITY,
+            area_weighted: false,
             truncate_start: 0.25,
             truncate: 0.03,
             rounds: 5,
@@ -591,7 +605,33 @@ pub(crate) fn under(path: &str, prefix: &str) -> bool {
 struct Part {
     path: Arc<str>,
     points: Vec<[f64; 3]>,
+    /// The weight of each of the points (1 unless [`FitOptions::area_weighted`]).
+    weight: f64,
+    /// Their truncated distances to the cloud, summed and weighted.
     sum: f64,
+}
+
+/// The lateral area of a shape (an irregular one's boundary cells' mean face area
+/// each), local units.
+fn lateral_area(shape: &Shape) -> f64 {
+    let len = |a: [f64; 3], b: [f64; 3]| crate::node::norm([b[0] - a[0], b[1] - a[1], b[2] - a[2]]);
+    match shape {
+        Shape::Cuboid(c) => len(c.a, c.b) * 2.0 * (c.w + c.h),
+        Shape::Cylinder(c) => len(c.a, c.b) * std::f64::consts::TAU * c.r,
+        Shape::Irregular(g) => {
+            let [nx, ny, nz] = g.resolution;
+            let e = g.bbox.extent();
+            let c = [e[0] / nx as f64, e[1] / ny as f64, e[2] / nz as f64];
+            let face = (c[0] * c[1] + c[1] * c[2] + c[0] * c[2]) / 3.0;
+            let l = g.placement.linear;
+            let det = l[0][0] * (l[1][1] * l[2][2] - l[1][2] * l[2][1])
+                - l[0][1] * (l[1][0] * l[2][2] - l[1][2] * l[2][0])
+                + l[0][2] * (l[1][0] * l[2][1] - l[1][1] * l[2][0]);
+            let mut v = Vec::new();
+            surface_points(shape, 1.0, usize::MAX, &mut v);
+            v.len() as f64 * face * det.abs().powf(2.0 / 3.0)
+        }
+    }
 }
 
 /// The cost terms of the model without one subtree's components.
@@ -599,13 +639,15 @@ struct Base {
     /// Per cloud point: `min(distance to the remaining model, τ)`.
     d: Vec<f64>,
     sum_model: f64,
-    n_model: usize,
+    /// The weight of the remaining model's points, summed.
+    n_model: f64,
 }
 
 struct Fitter<'a> {
     cloud: &'a PointIndex,
     component_cost: f64,
     spacing: f64,
+    area_weighted: bool,
     assemble: AssembleOptions,
 }
 
@@ -629,15 +671,31 @@ impl Fitter<'_> {
             .map(|(path, shape)| {
                 let mut points = Vec::new();
                 surface_points(&shape, self.spacing, CAP_PER_COMPONENT, &mut points);
+                let weight = if self.area_weighted && !points.is_empty() {
+                    let w = lateral_area(&shape) / (points.len() as f64 * self.spacing.powi(2));
+                    if w.is_finite() && w > 0.0 {
+                        w
+                    } else {
+                        1.0
+                    }
+                } else {
+                    1.0
+                };
                 let sum = if points.iter().all(|p| p.iter().all(|x| x.is_finite())) {
-                    points
-                        .iter()
-                        .map(|p| self.cloud.nearest(p).1.min(tau))
-                        .sum()
+                    weight
+                        * points
+                            .iter()
+                            .map(|p| self.cloud.nearest(p).1.min(tau))
+                            .sum::<f64>()
                 } else {
                     f64::NAN
                 };
-                Part { path, points, sum }
+                Part {
+                    path,
+                    points,
+                    weight,
+                    sum,
+                }
             })
             .collect();
         if parts.iter().any(|p| !p.sum.is_finite()) {
@@ -677,10 +735,15 @@ impl Fitter<'_> {
                 .collect(),
             Err(_) => vec![tau; self.cloud.len()],
         };
+        let n_model = model
+            .iter()
+            .filter(|p| keep(p))
+            .map(|p| p.weight * p.points.len() as f64)
+            .sum();
         Base {
             d,
             sum_model,
-            n_model: pts.len(),
+            n_model,
         }
     }
 
@@ -691,11 +754,15 @@ impl Fitter<'_> {
             .iter()
             .flat_map(|p| p.points.iter().copied())
             .collect();
-        let nm = base.n_model + pts.len();
-        let model_term = if nm == 0 {
+        let nm = base.n_model
+            + parts
+                .iter()
+                .map(|p| p.weight * p.points.len() as f64)
+                .sum::<f64>();
+        let model_term = if nm <= 0.0 {
             tau
         } else {
-            (base.sum_model + parts.iter().map(|p| p.sum).sum::<f64>()) / nm as f64
+            (base.sum_model + parts.iter().map(|p| p.sum).sum::<f64>()) / nm
         };
         let cloud_sum = match PointIndex::new(&pts) {
             Ok(idx) => {
@@ -741,6 +808,7 @@ pub(crate) struct CostModel {
     index: PointIndex,
     spacing: f64,
     component_cost: f64,
+    area_weighted: bool,
     assemble: AssembleOptions,
     tau: f64,
     /// Truncation of the model-to-cloud distances (`tau` unless set apart).
@@ -763,6 +831,7 @@ impl CostModel {
             index,
             spacing,
             component_cost: opts.component_cost,
+            area_weighted: opts.area_weighted,
             assemble: opts.assemble,
             tau,
             model_tau: tau,
@@ -786,6 +855,7 @@ impl CostModel {
             cloud: &self.index,
             component_cost: self.component_cost,
             spacing: self.spacing,
+            area_weighted: self.area_weighted,
             assemble: self.assemble,
         }
     }
@@ -901,14 +971,20 @@ fn fit_scoped(
         && positive(opts.truncate_start)
         && positive(opts.step)
         && opts.component_cost.is_finite()
-        && opts.component_cost >= 0.0)
+        && opts.component_cost >= 0.0
+        && opts.max_spacing > 0.0)
     {
         return Err(TreeError::invalid(
             crate::path::ROOT,
             format!(
-                "fit options need truncate, truncate_start and step > 0 and component_cost >= 0, \
-                 got truncate {}, truncate_start {}, step {}, component_cost {}",
-                opts.truncate, opts.truncate_start, opts.step, opts.component_cost
+                "fit options need truncate, truncate_start, step and max_spacing > 0 and \
+                 component_cost >= 0, got truncate {}, truncate_start {}, step {}, max_spacing {}, \
+                 component_cost {}",
+                opts.truncate,
+                opts.truncate_start,
+                opts.step,
+                opts.max_spacing,
+                opts.component_cost
             ),
         ));
     }
@@ -924,13 +1000,15 @@ fn fit_scoped(
         }
     }
     let first = assemble(root, &LocalFrame::default(), &opts.assemble)?;
-    let spacing = spacing.unwrap_or_else(|| spacing_for(&first, opts.surface_points.max(1)));
+    let spacing = spacing
+        .unwrap_or_else(|| spacing_for(&first, opts.surface_points.max(1)).min(opts.max_spacing));
     // a fit may at most quadruple the model (plus 1000): count moves stay affordable
     let cap = (4 * first.len() as u64 + 1000).min(opts.assemble.max_components);
     let fitter = Fitter {
         cloud: &index,
         component_cost: opts.component_cost,
         spacing,
+        area_weighted: opts.area_weighted,
         assemble: AssembleOptions {
             max_components: cap,
             ..opts.assemble
@@ -1218,6 +1296,46 @@ mod tests {
         let r2 = fit_to_points(&mut again2, &cloud, &opts).unwrap();
         assert_eq!(r1, r2);
         assert_eq!(again, again2);
+    }
+
+    /// A model with more components than the surface-point target allows at a fine
+    /// spacing is sampled at `max_spacing`, not coarser; a spacing cap of 0 is
+    /// refused by name.
+    #[test]
+    fn fit_caps_the_surface_spacing() {
+        let t = truth();
+        let cloud = cloud_of(&t);
+        let few = FitOptions {
+            surface_points: 40,
+            max_evaluations: 1,
+            ..FitOptions::default()
+        };
+        let coarse = fit_to_points(&mut t.clone(), &cloud, &few).unwrap();
+        assert!(coarse.spacing > 0.2, "{coarse:?}");
+        let capped = fit_to_points(
+            &mut t.clone(),
+            &cloud,
+            &FitOptions {
+                max_spacing: 0.05,
+                ..few
+            },
+        )
+        .unwrap();
+        assert_eq!(capped.spacing, 0.05);
+        assert!(
+            capped.surface_points > 4 * coarse.surface_points,
+            "{capped:?} {coarse:?}"
+        );
+        let e = fit_to_points(
+            &mut t.clone(),
+            &cloud,
+            &FitOptions {
+                max_spacing: 0.0,
+                ..few
+            },
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("max_spacing 0"), "{e}");
     }
 
     /// The truth itself is (almost) a fixed point, and the cost never rises.

@@ -23,7 +23,7 @@ DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "default"
 def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="learned",
                 num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
                 search=True, ground=True, refine_box=True, irregular_faces=128,
-                compare_boxes=True, snap_angle=0.1):
+                compare_boxes=True, snap_angle=0.1, refine_length=True):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -36,7 +36,8 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     cropped cloud); ``fit_evaluations`` bounds the fit's cost evaluations;
     ``tighten=False`` keeps an estimated box as estimated (not shrunk to its points);
     ``refine_box=False`` keeps its yaw and tightened width (not turned onto the
-    points above the ground and set to their width across);
+    points above the ground and set to their width across); ``refine_length=False``
+    keeps its length (not grown along the bridge to where the deck's points end);
     ``search=False`` keeps the decoded structure (no runner-up node types tried where
     the node classifier was unsure, no parts pruned); ``ground=False`` fits the model
     to every cropped point, the terrain under the bridge too; ``irregular_faces``
@@ -52,7 +53,7 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
                            None if model is None else str(Path(model)), views,
                            None if points is None else str(Path(points)), obb, num_points, seed,
                            mask_points, fit, fit_evaluations, tighten, search, ground, refine_box,
-                           irregular_faces, compare_boxes, snap_angle)
+                           irregular_faces, compare_boxes, snap_angle, refine_length)
 
 
 __all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]
