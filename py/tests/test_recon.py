@@ -286,6 +286,10 @@ def test_refine_box_turns_a_yawed_box_onto_the_bridge(workspace):
     # a range of 0 keeps the yaw; unusable options or too few points give None
     assert br.refine_box(pts, box, range=0.0)["yaw_change"] == 0.0
     assert br.refine_box(pts, box, step=0.0) is None
+    assert br.refine_box(pts, box, width_density=1.5) is None
+    # the width from the quantiles instead: within 15 % of the true width either way
+    for wd in (0.02, 0.0):
+        assert abs(br.refine_box(pts, box, width_density=wd)["obb"][4] / box[4] - 1) < 0.15, wd
     assert br.refine_box(pts[:5], box) is None
 
 

@@ -15,10 +15,11 @@
 //! ([`RefineOptions::bins`] bins over the widened width, the points within the box's
 //! length). A deck seen along its axis falls into a few bins; seen a little askew it
 //! smears over many; terrain the ground mask missed adds about the same to every
-//! bin at every yaw. The box's width and lateral centre then come from the `q` and
-//! `1 − q` quantiles of those points' `y` at the new yaw, within the widened width
-//! (terrain that rises above the box's bottom tenth there holds the width); its
-//! length, heights and centre along the bridge are kept.
+//! bin at every yaw. The box's width and lateral centre then come from the outermost
+//! slices across that hold [`RefineOptions::width_density`] of the fullest one's
+//! points at the new yaw, within the widened width (or from the `q` and `1 − q`
+//! quantiles of their `y`; terrain that rises above the box's bottom tenth there
+//! holds the width); its length, heights and centre along the bridge are kept.
 //!
 //! [`refine_length`] then grows the box along the bridge to where its deck ends:
 //! the box networks gave 8–16 % too short a box on 9 of the 20 synthetic test
@@ -44,8 +45,16 @@ pub struct RefineOptions {
     pub range: f64,
     /// The yaw step, radians.
     pub step: f64,
-    /// The quantile that bounds the width (`q` and `1 − q`), in `[0, 0.5)`.
+    /// The quantile that bounds the width (`q` and `1 − q`), in `[0, 0.5)`, when
+    /// [`RefineOptions::width_density`] is 0.
     pub q: f64,
+    /// Above 0, the width is instead that of the outermost slices (of `2·bins`
+    /// across the widened width) holding at least this fraction of the fullest
+    /// slice's points, and at least 4. The cloud has a floor of stray points across the whole box
+    /// (on the synthetic test bridges about 1 % of the deck's slice per slice), which
+    /// the 0.5 % quantiles take for bridge: the learned boxes came out up to 1.8
+    /// times too wide.
+    pub width_density: f64,
     /// Histogram bins across the widened width (the concentration measure).
     pub bins: usize,
     /// What is ground (in the normalised frame of the searched region).
@@ -63,6 +72,7 @@ impl Default for RefineOptions {
             range: 0.06,
             step: 0.001,
             q: 0.005,
+            width_density: 0.02,
             bins: 64,
             ground: GroundOptions::default(),
         }
@@ -92,6 +102,7 @@ pub fn refine_yaw(b: &Obb7, points: &[[f64; 3]], opts: &RefineOptions) -> Option
     if !(ok(opts.widen) && opts.range.is_finite() && opts.range >= 0.0 && ok(opts.step))
         || opts.bins == 0
         || !(0.0..0.5).contains(&opts.q)
+        || !(0.0..1.0).contains(&opts.width_density)
         || b.validate().is_err()
     {
         return None;
@@ -157,7 +168,25 @@ pub fn refine_yaw(b: &Obb7, points: &[[f64; 3]], opts: &RefineOptions) -> Option
     let (lo0, hi0) = quantile_range(&mut turned(0), opts.q)?;
     let mut ys = turned(offsets[bi]);
     let n = ys.len();
-    let (lo, hi) = quantile_range(&mut ys, opts.q)?;
+    let (lo, hi) = if opts.width_density > 0.0 {
+        let fine = 2 * bins;
+        let mut h = vec![0u64; fine];
+        let mut lo = vec![f64::INFINITY; fine];
+        let mut hi = vec![f64::NEG_INFINITY; fine];
+        for &y in &ys {
+            let i = (((y + half_w) / (2.0 * half_w) * fine as f64).floor() as usize).min(fine - 1);
+            h[i] += 1;
+            lo[i] = lo[i].min(y);
+            hi[i] = hi[i].max(y);
+        }
+        // (and at least 4 points: in a thin cloud a slice of 1–3 is stray points)
+        let least = (opts.width_density * *h.iter().max()? as f64).max(4.0);
+        let full: Vec<usize> = (0..fine).filter(|&i| h[i] as f64 >= least).collect();
+        // the outermost points of the outermost full slices
+        (lo[*full.first()?], hi[*full.last()?])
+    } else {
+        quantile_range(&mut ys, opts.q)?
+    };
     let d = offsets[bi] as f64 * opts.step;
     let rz = b.rz + d;
     let (s, c) = rz.sin_cos();
@@ -440,6 +469,37 @@ mod tests {
         };
         assert!(refine_yaw(&b, &pts, &bad).is_none());
         assert!(refine_yaw(&b, &pts[..10], &RefineOptions::default()).is_none());
+    }
+
+    #[test]
+    fn stray_points_across_the_box_do_not_widen_it() {
+        let mut pts = scene();
+        // a floor of stray points over the whole box, 3 % of the deck's: 300 at
+        // mid-height spread 45 m to each side
+        let (s, c) = 0.3f64.sin_cos();
+        for i in 0..300 {
+            let x = -500.0 + 1000.0 * ((i * 37) % 300) as f64 / 300.0;
+            let y = -45.0 + 90.0 * i as f64 / 300.0;
+            pts.push([c * x - s * y, s * x + c * y, 26.0]);
+        }
+        let b = Obb7 {
+            tx: 0.0,
+            ty: 0.0,
+            rz: 0.3,
+            dx: 1000.0,
+            dy: 60.0,
+            tz: 26.0,
+            dz: 53.0,
+        };
+        let r = refine_yaw(&b, &pts, &RefineOptions::default()).unwrap();
+        // within a slice (0.7 m) of the deck's edges
+        assert!((r.obb.dy - 20.0).abs() < 1.5, "width {}", r.obb.dy);
+        let q = RefineOptions {
+            width_density: 0.0,
+            ..RefineOptions::default()
+        };
+        let r = refine_yaw(&b, &pts, &q).unwrap();
+        assert!(r.obb.dy > 40.0, "quantile width {}", r.obb.dy);
     }
 
     fn deck_box(along: f64, dx: f64) -> Obb7 {
