@@ -225,17 +225,17 @@ fn ground_mask<'py>(
     Ok(PyArray1::from_vec(py, out).into_any())
 }
 
-/// refine_box(points, obb, widen=1.5, range=0.06, step=0.001, q=0.005, width_density=0.02) -> dict | None:
+/// refine_box(points, obb, widen=1.5, range=0.06, step=0.001, q=0.005, width_density=0.05) -> dict | None:
 /// roi's refine_yaw — the box turned (by at most `range` radians, in steps of `step`)
 /// to where the points above the ground around it (world metres, the whole cloud) are
 /// most concentrated across (a 64-bin histogram), its width and lateral centre set to
-/// the outermost of 128 slices across holding `width_density` of the fullest one's
-/// points (with `width_density=0`, to their `q` / `1 - q` quantiles), searched within
-/// `widen` times its width. Returns {"obb": [tx, ty, rz,
+/// the outermost of 128 strips along the bridge with a cell (of 64 along it) holding
+/// `width_density` of the fullest cell's points (with `width_density=0`, to their
+/// `q` / `1 - q` quantiles), searched within `widen` times its width. Returns {"obb": [tx, ty, rz,
 /// dx, dy, tz, dz], "yaw_change", "width_before", "width_after", "points"}, or None when
 /// too few points lie above the ground or the options are not usable.
 #[pyfunction]
-#[pyo3(signature = (points, obb, widen=1.5, range=0.06, step=0.001, q=0.005, width_density=0.02))]
+#[pyo3(signature = (points, obb, widen=1.5, range=0.06, step=0.001, q=0.005, width_density=0.05))]
 #[allow(clippy::too_many_arguments)]
 fn refine_box<'py>(
     py: Python<'py>,

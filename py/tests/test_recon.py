@@ -288,7 +288,7 @@ def test_refine_box_turns_a_yawed_box_onto_the_bridge(workspace):
     assert br.refine_box(pts, box, step=0.0) is None
     assert br.refine_box(pts, box, width_density=1.5) is None
     # the width from the quantiles instead: within 15 % of the true width either way
-    for wd in (0.02, 0.0):
+    for wd in (0.05, 0.0):
         assert abs(br.refine_box(pts, box, width_density=wd)["obb"][4] / box[4] - 1) < 0.15, wd
     assert br.refine_box(pts[:5], box) is None
 

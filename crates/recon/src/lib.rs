@@ -237,6 +237,8 @@ pub struct BoxCandidate {
     pub obb: [f64; 7],
     /// The refined box (else the tightened or given one).
     pub refined: bool,
+    /// `"refined"`, `"tightened"` or `"given"`.
+    pub kind: &'static str,
     /// The plain distance `D` ([`bridgerecon_tree::plain_distance`]; the fit's `J`
     /// without a search) and the fit's `J` after the box's fit (with several boxes,
     /// the screening fit of [`ReconOptions::screen_evaluations`]); `null` without a
@@ -561,9 +563,16 @@ pub fn reconstruct_with_progress(
     counts.sphere_points = roi.bird.points_in_image;
     // the boxes tried: the refined one first, the tightened one when
     // ReconOptions::compare_boxes asks for it
-    let mut boxes = vec![(roi.obb, std::mem::take(&mut roi.cropped))];
-    if let (Some(u), true) = (unrefined, opts.compare_boxes) {
-        boxes.push(u);
+    let first = if obb_refinement.is_some() {
+        "refined"
+    } else if estimated {
+        "tightened"
+    } else {
+        "given"
+    };
+    let mut boxes = vec![(roi.obb, std::mem::take(&mut roi.cropped), first)];
+    if let (Some((b, c)), true) = (unrefined, opts.compare_boxes) {
+        boxes.push((b, c, "tightened"));
     }
     // 4.-8. per box: views, encode, decode, fit, search; the cloud picks the box
     let images_dir = ws.images_dir.clone().ok_or_else(|| ReconError::NoImages {
@@ -613,7 +622,8 @@ pub fn reconstruct_with_progress(
     };
     let screen = (boxes.len() > 1).then_some(opts.screen_evaluations);
     let mut runs = Vec::with_capacity(boxes.len());
-    for (obb, cropped) in boxes {
+    let kinds: Vec<&'static str> = boxes.iter().map(|b| b.2).collect();
+    for (obb, cropped, _) in boxes {
         let mut c = counts.clone();
         c.cropped_points = cropped.len();
         runs.push(run_box(&ctx, &mut st, obb, cropped, c, screen)?);
@@ -629,7 +639,8 @@ pub fn reconstruct_with_progress(
         .enumerate()
         .map(|(i, r)| BoxCandidate {
             obb: r.obb7,
-            refined: i == 0 && obb_refinement.is_some(),
+            refined: kinds[i] == "refined",
+            kind: kinds[i],
             plain: r.judge,
             cost: r.fit.as_ref().map(|f| f.cost_after),
             components: bridgerecon_tree::component_count(&r.root),

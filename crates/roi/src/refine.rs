@@ -16,8 +16,8 @@
 //! length). A deck seen along its axis falls into a few bins; seen a little askew it
 //! smears over many; terrain the ground mask missed adds about the same to every
 //! bin at every yaw. The box's width and lateral centre then come from the outermost
-//! slices across that hold [`RefineOptions::width_density`] of the fullest one's
-//! points at the new yaw, within the widened width (or from the `q` and `1 − q`
+//! strips along the bridge with a cell that holds [`RefineOptions::width_density`]
+//! of the fullest cell's points at the new yaw, within the widened width (or from the `q` and `1 − q`
 //! quantiles of their `y`; terrain that rises above the box's bottom tenth there
 //! holds the width); its length, heights and centre along the bridge are kept.
 //!
@@ -48,13 +48,17 @@ pub struct RefineOptions {
     /// The quantile that bounds the width (`q` and `1 − q`), in `[0, 0.5)`, when
     /// [`RefineOptions::width_density`] is 0.
     pub q: f64,
-    /// Above 0, the width is instead that of the outermost slices (of `2·bins`
-    /// across the widened width) holding at least this fraction of the fullest
-    /// slice's points, and at least 4. The cloud has a floor of stray points across the whole box
-    /// (on the synthetic test bridges about 1 % of the deck's slice per slice), which
-    /// the 0.5 % quantiles take for bridge: the learned boxes came out up to 1.8
-    /// times too wide.
+    /// Above 0, the width is instead that of the outermost strips (of `2·bins`
+    /// along the bridge across the widened width) with a cell (of
+    /// [`RefineOptions::width_slabs`] along the box) holding at least this fraction
+    /// of the fullest cell's points, and at least 4. The cloud has a floor of stray
+    /// points spread over the whole box (on the synthetic test bridges about 1 % of
+    /// the deck's per strip), which the 0.5 % quantiles take for bridge: the learned
+    /// boxes came out up to 1.8 times too wide. Counted per cell, a tower wider than
+    /// the deck stands out from that floor; counted per strip, it does not.
     pub width_density: f64,
+    /// Cells along the box's length for [`RefineOptions::width_density`].
+    pub width_slabs: usize,
     /// Histogram bins across the widened width (the concentration measure).
     pub bins: usize,
     /// What is ground (in the normalised frame of the searched region).
@@ -72,7 +76,8 @@ impl Default for RefineOptions {
             range: 0.06,
             step: 0.001,
             q: 0.005,
-            width_density: 0.02,
+            width_density: 0.05,
+            width_slabs: 64,
             bins: 64,
             ground: GroundOptions::default(),
         }
@@ -103,6 +108,7 @@ pub fn refine_yaw(b: &Obb7, points: &[[f64; 3]], opts: &RefineOptions) -> Option
         || opts.bins == 0
         || !(0.0..0.5).contains(&opts.q)
         || !(0.0..1.0).contains(&opts.width_density)
+        || opts.width_slabs == 0
         || b.validate().is_err()
     {
         return None;
@@ -169,20 +175,34 @@ pub fn refine_yaw(b: &Obb7, points: &[[f64; 3]], opts: &RefineOptions) -> Option
     let mut ys = turned(offsets[bi]);
     let n = ys.len();
     let (lo, hi) = if opts.width_density > 0.0 {
-        let fine = 2 * bins;
-        let mut h = vec![0u64; fine];
+        let (fine, slabs) = (2 * bins, opts.width_slabs.max(1));
+        let (s, c) = (offsets[bi] as f64 * opts.step).sin_cos();
+        let mut cells = vec![0u64; fine * slabs];
         let mut lo = vec![f64::INFINITY; fine];
         let mut hi = vec![f64::NEG_INFINITY; fine];
-        for &y in &ys {
+        for p in &xy {
+            let x = c * p[0] + s * p[1];
+            let y = -s * p[0] + c * p[1];
+            if !(x.abs() <= half_x && y.abs() <= half_w) {
+                continue;
+            }
             let i = (((y + half_w) / (2.0 * half_w) * fine as f64).floor() as usize).min(fine - 1);
-            h[i] += 1;
+            let j =
+                (((x + half_x) / (2.0 * half_x) * slabs as f64).floor() as usize).min(slabs - 1);
+            cells[i * slabs + j] += 1;
             lo[i] = lo[i].min(y);
             hi[i] = hi[i].max(y);
         }
-        // (and at least 4 points: in a thin cloud a slice of 1–3 is stray points)
-        let least = (opts.width_density * *h.iter().max()? as f64).max(4.0);
-        let full: Vec<usize> = (0..fine).filter(|&i| h[i] as f64 >= least).collect();
-        // the outermost points of the outermost full slices
+        // (and at least 4 points: in a thin cloud a cell of 1–3 is stray points)
+        let least = (opts.width_density * *cells.iter().max()? as f64).max(4.0);
+        let full: Vec<usize> = (0..fine)
+            .filter(|&i| {
+                cells[i * slabs..(i + 1) * slabs]
+                    .iter()
+                    .any(|&n| n as f64 >= least)
+            })
+            .collect();
+        // the outermost points of the outermost full strips
         (lo[*full.first()?], hi[*full.last()?])
     } else {
         quantile_range(&mut ys, opts.q)?
@@ -492,8 +512,21 @@ mod tests {
             dz: 53.0,
         };
         let r = refine_yaw(&b, &pts, &RefineOptions::default()).unwrap();
-        // within a slice (0.7 m) of the deck's edges
+        // within a strip (0.7 m) of the deck's edges
         assert!((r.obb.dy - 20.0).abs() < 1.5, "width {}", r.obb.dy);
+        // a tower 30 m across (the legs 2 m square, 600 points each) is kept whole
+        let mut towered = pts.clone();
+        for k in 0..600 {
+            for leg in [-14.0, 14.0] {
+                let (x, y) = (
+                    -1.0 + 2.0 * (k % 10) as f64 / 9.0,
+                    leg + (k % 7) as f64 / 6.0 - 0.5,
+                );
+                towered.push([c * x - s * y, s * x + c * y, 52.0 * k as f64 / 600.0]);
+            }
+        }
+        let r = refine_yaw(&b, &towered, &RefineOptions::default()).unwrap();
+        assert!((r.obb.dy - 29.0).abs() < 1.5, "towered width {}", r.obb.dy);
         let q = RefineOptions {
             width_density: 0.0,
             ..RefineOptions::default()
