@@ -104,13 +104,15 @@ pub struct Refinement {
 /// a valid box. Deterministic: ties go to the smaller yaw change.
 pub fn refine_yaw(b: &Obb7, points: &[[f64; 3]], opts: &RefineOptions) -> Option<Refinement> {
     let ok = |x: f64| x.is_finite() && x > 0.0;
-    if !(ok(opts.widen) && opts.range.is_finite() && opts.range >= 0.0 && ok(opts.step))
-        || opts.bins == 0
-        || !(0.0..0.5).contains(&opts.q)
-        || !(0.0..1.0).contains(&opts.width_density)
-        || opts.width_slabs == 0
-        || b.validate().is_err()
-    {
+    let usable = ok(opts.widen)
+        && opts.range.is_finite()
+        && opts.range >= 0.0
+        && ok(opts.step)
+        && opts.bins > 0
+        && (0.0..0.5).contains(&opts.q)
+        && (0.0..1.0).contains(&opts.width_density)
+        && opts.width_slabs > 0;
+    if !usable || b.validate().is_err() {
         return None;
     }
     let half_w = 0.5 * b.dy * opts.widen;
