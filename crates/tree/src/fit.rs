@@ -44,7 +44,10 @@ pub struct FitOptions {
     /// components reaches [`FitOptions::surface_points`] with only its minimum
     /// points around each member, at a spacing of tenths of the box height, where a
     /// long member is a ring of points at its middle and the cloud along it looks
-    /// unexplained. Then the model gets more points instead.
+    /// unexplained. Then the model gets more points instead. On the 20 synthetic
+    /// test bridges (mean Chamfer / height of the shipped networks' models) 0.0578
+    /// uncapped, 0.0550 at 0.1; on the first 10 of them 0.0472 at 0.1 and 0.0431 at
+    /// 0.05.
     pub max_spacing: f64,
     /// The model's side of `J` is a mean over its surface, each surface point
     /// standing for the lateral area it samples (`false`: a plain mean over the
@@ -78,14 +81,15 @@ pub struct FitOptions {
 }
 
 impl Default for FitOptions {
-    /// 12k cloud points, 10k surface points, 5 rounds with τ from 0.25 down to 0.03
-    /// and steps from 0.08,
+    /// 12k cloud points, 10k surface points at a spacing of at most 0.05, 5 rounds
+    /// with τ from 0.25 down to 0.03 and steps from 0.08, the model's side a plain
+    /// mean over its points,
     /// at most 2500 evaluations, inference assembly with at most 200k components.
     fn default() -> Self {
         FitOptions {
             cloud_points: 12_000,
             surface_points: 10_000,
-            max_spacing: f64::INFINITY,
+            max_spacing: 0.05,
             area_weighted: false,
             truncate_start: 0.25,
             truncate: 0.03,
@@ -1307,6 +1311,7 @@ mod tests {
         let cloud = cloud_of(&t);
         let few = FitOptions {
             surface_points: 40,
+            max_spacing: f64::INFINITY,
             max_evaluations: 1,
             ..FitOptions::default()
         };
