@@ -537,25 +537,22 @@ pub fn reconstruct_with_progress(
     // then grown along the bridge to the deck's ends (each box tried)
     let mut obb_length = None;
     if let (Some(l), true) = (&opts.refine_length, estimated) {
+        // a grown box with its crop (`None`: nothing grown or nothing in it)
         let grow = |b: &bridgerecon_roi::Obb7| {
-            refine_length(b, &positions, l).filter(|r| r.grown != [0.0, 0.0])
-        };
-        if let Some(r) = grow(&roi.obb) {
+            let r = refine_length(b, &positions, l).filter(|r| r.grown != [0.0, 0.0])?;
             let cropped = r.obb.crop(&positions);
-            if !cropped.is_empty() {
-                obb_estimated.get_or_insert(roi.obb.to_array());
-                roi.obb = r.obb;
-                roi.cropped = cropped;
-                obb_length = Some(r);
-            }
+            (!cropped.is_empty()).then_some((r, cropped))
+        };
+        if let Some((r, cropped)) = grow(&roi.obb) {
+            obb_estimated.get_or_insert(roi.obb.to_array());
+            roi.obb = r.obb;
+            roi.cropped = cropped;
+            obb_length = Some(r);
         }
         if let Some((b, c)) = unrefined.as_mut() {
-            if let Some(r) = grow(b) {
-                let cropped = r.obb.crop(&positions);
-                if !cropped.is_empty() {
-                    *b = r.obb;
-                    *c = cropped;
-                }
+            if let Some((r, cropped)) = grow(b) {
+                *b = r.obb;
+                *c = cropped;
             }
         }
     }

@@ -27,7 +27,7 @@
 //! candidate queries only the cloud points near its own parts.
 
 use crate::assemble::expand_local;
-use crate::node::{Node, Shape, SimilarParams, MAX_COPIES};
+use crate::node::{Irregular, Node, Shape, SimilarParams, MAX_COPIES};
 use crate::{assemble, component_count, AssembleOptions, LocalFrame, Result, TreeError};
 use bridgerecon_geom::{section_frame, PointIndex};
 use rayon::prelude::*;
@@ -410,6 +410,36 @@ fn set_count(p: &mut SimilarParams, n: u32, keep_span: bool) -> bool {
     true
 }
 
+/// The occupied cells of an irregular shape's grid with an empty (or outside)
+/// 6-neighbour: its surface.
+fn boundary_cells(g: &Irregular) -> Vec<[isize; 3]> {
+    let [nx, ny, nz] = g.resolution;
+    let occ = |i: isize, j: isize, k: isize| -> bool {
+        if i < 0 || j < 0 || k < 0 || i >= nx as isize || j >= ny as isize || k >= nz as isize {
+            return false;
+        }
+        g.occupancy[i as usize + nx * (j as usize + ny * k as usize)] >= 0.5
+    };
+    let mut cells = Vec::new();
+    for k in 0..nz as isize {
+        for j in 0..ny as isize {
+            for i in 0..nx as isize {
+                if occ(i, j, k)
+                    && !(occ(i - 1, j, k)
+                        && occ(i + 1, j, k)
+                        && occ(i, j - 1, k)
+                        && occ(i, j + 1, k)
+                        && occ(i, j, k - 1)
+                        && occ(i, j, k + 1))
+                {
+                    cells.push([i, j, k]);
+                }
+            }
+        }
+    }
+    cells
+}
+
 /// Points on the lateral surface of a shape at `spacing` (at most `cap`), appended.
 pub(crate) fn surface_points(shape: &Shape, spacing: f64, cap: usize, out: &mut Vec<[f64; 3]>) {
     let along = |a: [f64; 3], b: [f64; 3]| -> f64 {
@@ -454,38 +484,8 @@ pub(crate) fn surface_points(shape: &Shape, spacing: f64, cap: usize, out: &mut 
             }
         }
         Shape::Irregular(g) => {
-            // centres of occupied cells with an empty (or outside) 6-neighbour
-            let [nx, ny, nz] = g.resolution;
-            let occ = |i: isize, j: isize, k: isize| -> bool {
-                if i < 0
-                    || j < 0
-                    || k < 0
-                    || i >= nx as isize
-                    || j >= ny as isize
-                    || k >= nz as isize
-                {
-                    return false;
-                }
-                g.occupancy[i as usize + nx * (j as usize + ny * k as usize)] >= 0.5
-            };
             let e = g.bbox.extent();
-            let mut cells = Vec::new();
-            for k in 0..nz as isize {
-                for j in 0..ny as isize {
-                    for i in 0..nx as isize {
-                        if occ(i, j, k)
-                            && !(occ(i - 1, j, k)
-                                && occ(i + 1, j, k)
-                                && occ(i, j - 1, k)
-                                && occ(i, j + 1, k)
-                                && occ(i, j, k - 1)
-                                && occ(i, j, k + 1))
-                        {
-                            cells.push([i, j, k]);
-                        }
-                    }
-                }
-            }
+            let cells = boundary_cells(g);
             let stride = cells.len().div_ceil(cap.max(1)).max(1);
             for c in cells.iter().step_by(stride) {
                 let p = [0, 1, 2]
@@ -631,9 +631,7 @@ fn lateral_area(shape: &Shape) -> f64 {
             let det = l[0][0] * (l[1][1] * l[2][2] - l[1][2] * l[2][1])
                 - l[0][1] * (l[1][0] * l[2][2] - l[1][2] * l[2][0])
                 + l[0][2] * (l[1][0] * l[2][1] - l[1][1] * l[2][0]);
-            let mut v = Vec::new();
-            surface_points(shape, 1.0, usize::MAX, &mut v);
-            v.len() as f64 * face * det.abs().powf(2.0 / 3.0)
+            boundary_cells(g).len() as f64 * face * det.abs().powf(2.0 / 3.0)
         }
     }
 }
