@@ -67,7 +67,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
 /// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None,
 /// tighten=True, search=True, ground=True, refine_box=True, irregular_faces=128, compare_boxes=True,
-/// snap_angle=0.1, refine_length=True) -> dict
+/// snap_angle=0.1, refine_length=True, second_fit=True) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
@@ -84,9 +84,10 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// (0 keeps the occupancy grids); `compare_boxes=False` makes the model for the
 /// refined box only (not also for the tightened one, keeping the closer model);
 /// decoded directions within `snap_angle` radians of a box axis are turned onto it
-/// (0 keeps them).
+/// (0 keeps them); `second_fit=False` fits the decoded tree once (not also with
+/// its sections unbounded, keeping the fitted tree closer to the cloud).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.1, refine_length=true))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.1, refine_length=true, second_fit=true))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -109,10 +110,15 @@ fn reconstruct<'py>(
     compare_boxes: bool,
     snap_angle: f64,
     refine_length: bool,
+    second_fit: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
     let d = ReconOptions::default();
+    let evaluations = |f: bridgerecon_tree::FitOptions| bridgerecon_tree::FitOptions {
+        max_evaluations: fit_evaluations.unwrap_or(f.max_evaluations),
+        ..f
+    };
     let opts = ReconOptions {
         model,
         views,
@@ -121,15 +127,8 @@ fn reconstruct<'py>(
         num_points,
         seed,
         mask_points: mask_points.unwrap_or(d.mask_points),
-        fit: if fit {
-            let f = bridgerecon_tree::FitOptions::default();
-            Some(bridgerecon_tree::FitOptions {
-                max_evaluations: fit_evaluations.unwrap_or(f.max_evaluations),
-                ..f
-            })
-        } else {
-            None
-        },
+        fit: d.fit.filter(|_| fit).map(evaluations),
+        second_fit: d.second_fit.filter(|_| fit && second_fit).map(evaluations),
         tighten_box: if tighten { d.tighten_box } else { None },
         search: if search { d.search } else { None },
         ground: if ground { d.ground } else { None },

@@ -8,10 +8,9 @@ import pytest
 torch = pytest.importorskip("torch")
 
 import bridgerecon_rs as rs
+from bridgerecon import boxes
 from bridgerecon.models import BridgeNet
 from nn_helpers import tiny_config
-
-from bridgerecon import boxes
 
 
 def test_canonical_obb_is_the_same_box():

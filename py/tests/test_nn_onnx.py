@@ -9,12 +9,11 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("onnxruntime")
 
+from bridgerecon import data
 from bridgerecon.evaluate import OrtHeads, TorchHeads, decode, evaluate_samples
 from bridgerecon.models import NETWORK_NAMES, BridgeNet
 from bridgerecon.onnx_export import check_parity, export_bundle
 from nn_helpers import tiny_config
-
-from bridgerecon import data
 
 
 @pytest.fixture(scope="module")

@@ -8,12 +8,11 @@ import pytest
 torch = pytest.importorskip("torch")
 
 import bridgerecon_rs as rs
+from bridgerecon import data
 from bridgerecon.losses import tree_loss
 from bridgerecon.models import BridgeNet
 from bridgerecon.train import run_epoch, train
 from nn_helpers import tiny_config
-
-from bridgerecon import data
 
 CUBOID = {"type": "cuboid", "a": [0.0, 0.0, 0.0], "b": [0.5, 0.0, 0.0], "w": 0.1, "h": 0.2}
 CYL = {"type": "cylinder", "a": [0.0, 0.2, 0.0], "b": [0.0, 0.2, 0.4], "r": 0.03}

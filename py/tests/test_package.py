@@ -3,10 +3,9 @@
 import json
 from pathlib import Path
 
+import bridgerecon
 import bridgerecon_rs as br
 import pytest
-
-import bridgerecon
 
 TINY = Path(__file__).resolve().parents[2] / "crates" / "nn" / "tests" / "data" / "tiny"
 

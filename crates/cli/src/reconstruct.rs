@@ -77,6 +77,26 @@ pub struct ReconstructArgs {
     /// member's few points stand for all of its surface): `true` or `false`.
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().area_weighted, action = clap::ArgAction::Set)]
     pub fit_area_weighted: bool,
+    /// How many times its decoded size a member's section may grow in the fit (and
+    /// never wider than the box); `inf`: unbounded.
+    #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().max_section_growth)]
+    pub fit_max_section_growth: f64,
+    /// The fit truncates the model's distances to the cloud at this (local units, 1 =
+    /// the box height) rather than at its τ of 0.03, so members in the air cost their
+    /// distance; 0: at τ.
+    #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().model_truncate)]
+    pub fit_model_truncate: f64,
+    /// One fit only: skip the second fit of the decoded tree (the same options but
+    /// the section growth and model truncation below; the fitted tree closer to the
+    /// cloud goes on to the search).
+    #[arg(long)]
+    pub no_second_fit: bool,
+    /// The second fit's section growth (`inf`: unbounded).
+    #[arg(long, default_value_t = f64::INFINITY)]
+    pub second_fit_max_section_growth: f64,
+    /// The second fit's model truncation (local units; 0: at τ).
+    #[arg(long, default_value_t = 0.0)]
+    pub second_fit_model_truncate: f64,
     /// Keep the decoded structure: skip trying the node classifier's runner-up type
     /// where it was unsure (each try decodes that subtree again, fits it and keeps
     /// it only when the model comes closer to the points). Needs the fit.
@@ -137,6 +157,15 @@ fn default_model() -> Option<PathBuf> {
 
 pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
     let model = a.model.clone().or_else(default_model);
+    let fit = (!a.no_fit).then(|| bridgerecon_tree::FitOptions {
+        max_evaluations: a.fit_evaluations,
+        component_cost: a.fit_component_cost,
+        max_spacing: a.fit_max_spacing,
+        area_weighted: a.fit_area_weighted,
+        max_section_growth: a.fit_max_section_growth,
+        model_truncate: a.fit_model_truncate,
+        ..bridgerecon_tree::FitOptions::default()
+    });
     let opts = ReconOptions {
         model,
         views: a.views,
@@ -146,13 +175,14 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             .parse::<ObbMode>()
             .map_err(|e| anyhow::anyhow!("--obb: {e}"))?,
         seed: a.seed,
-        fit: (!a.no_fit).then(|| bridgerecon_tree::FitOptions {
-            max_evaluations: a.fit_evaluations,
-            component_cost: a.fit_component_cost,
-            max_spacing: a.fit_max_spacing,
-            area_weighted: a.fit_area_weighted,
-            ..bridgerecon_tree::FitOptions::default()
-        }),
+        fit,
+        second_fit: fit
+            .filter(|_| !a.no_second_fit)
+            .map(|f| bridgerecon_tree::FitOptions {
+                max_section_growth: a.second_fit_max_section_growth,
+                model_truncate: a.second_fit_model_truncate,
+                ..f
+            }),
         search: (!a.no_search).then_some(bridgerecon_tree::SearchOptions {
             min_prob: a.search_min_prob,
             max_tries: a.search_tries,

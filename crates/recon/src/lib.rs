@@ -203,6 +203,17 @@ pub struct ReconOptions {
     /// With several boxes, each box's fit first runs at most this many evaluations;
     /// the kept box's fit then goes on with the rest of [`FitOptions::max_evaluations`].
     pub screen_evaluations: usize,
+    /// A second fit of the kept box's decoded tree with these options (the first
+    /// fit's cloud, spacing, assembly and box; its own section growth and model
+    /// truncation, say), and the fitted tree with the lower plain distance to the
+    /// cloud ([`bridgerecon_tree::plain_distance`]) goes on to the search. The fit
+    /// is coordinate descent, and which of its local minima is closer to the truth
+    /// changes from bridge to bridge while the plain distance mostly tells: on the
+    /// synthetic test bridges 0, 6, 8, 11 and 12, sections grown at most 4 times or
+    /// unbounded gave Chamfer / height 0.041 or 0.062, 0.055 or 0.053, 0.069 or
+    /// 0.069, 0.055 or 0.070, 0.121 or 0.097, and the lower plain distance picked
+    /// the better on each but 8 (0.001 apart). `None`: one fit.
+    pub second_fit: Option<FitOptions>,
 }
 
 impl Default for ReconOptions {
@@ -227,6 +238,10 @@ impl Default for ReconOptions {
             snap_angle: 0.1,
             compare_boxes: true,
             screen_evaluations: 1000,
+            second_fit: Some(FitOptions {
+                max_section_growth: f64::INFINITY,
+                ..FitOptions::default()
+            }),
         }
     }
 }
@@ -248,6 +263,18 @@ pub struct BoxCandidate {
     pub components: u64,
     /// The model kept.
     pub chosen: bool,
+}
+
+/// The second fit of the kept box's decoded tree ([`ReconOptions::second_fit`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SecondFit {
+    /// The plain distance `D` of the first and of the second fitted tree.
+    pub plain_first: f64,
+    pub plain_second: f64,
+    /// `"first"` or `"second"`: the lower `D`, the first on a tie.
+    pub kept: &'static str,
+    /// The second fit itself (the report's `fit` is the first's).
+    pub fit: FitReport,
 }
 
 /// One timed stage.
@@ -312,6 +339,8 @@ pub struct ReconReport {
     pub truncated: bool,
     /// What the fit to the cloud did (`null` when it was off).
     pub fit: Option<FitReport>,
+    /// What the second fit did and which was kept (`null`: no second fit).
+    pub second_fit: Option<SecondFit>,
     /// What the structure search did (`null` when it was off or there was no fit).
     pub search: Option<SearchReport>,
     pub stages: Vec<StageTiming>,
@@ -650,10 +679,11 @@ pub fn reconstruct_with_progress(
         obb7,
         frame,
         mut root,
+        decoded,
         truncated,
         choices,
         code,
-        fit_input,
+        mut fit_input,
         mut fit,
         counts: c,
         warnings: w,
@@ -679,6 +709,85 @@ pub fn reconstruct_with_progress(
             f0.surface_points = f1.surface_points;
             f0.components_after = f1.components_after;
         }
+    }
+
+    // the second fit from the decoded tree: the closer of the two goes on
+    let (second_fit, second_opts) = match (&opts.second_fit, &fit_input, &mut fit) {
+        (Some(o2), Some((local, fo)), Some(f0))
+            if (FitOptions {
+                cloud_points: fo.cloud_points,
+                assemble: fo.assemble,
+                bounds: fo.bounds,
+                ..*o2
+            }) != *fo =>
+        {
+            st.start("fit");
+            let o2 = FitOptions {
+                cloud_points: fo.cloud_points,
+                assemble: fo.assemble,
+                bounds: fo.bounds,
+                ..*o2
+            };
+            // in the first fit's passes (a screening fit, then the rest of the
+            // budget from where it stopped: each pass starts again at the coarse
+            // steps, and on the test bridges that beat one pass of the whole budget)
+            let mut alt = decoded;
+            let first = screen.map_or(o2.max_evaluations, |n| n.min(o2.max_evaluations));
+            let pass = |alt: &mut bridgerecon_tree::Node, n: usize| {
+                let o = FitOptions {
+                    max_evaluations: n,
+                    ..o2
+                };
+                bridgerecon_tree::fit_subtree(alt, local, "/", Some(f0.spacing), &o)
+                    .map_err(|e| ReconError::Invalid(format!("the second fit: {e}")))
+            };
+            let mut f2 = pass(&mut alt, first)?;
+            if o2.max_evaluations > first {
+                let r = pass(&mut alt, o2.max_evaluations - first)?;
+                f2 = FitReport {
+                    cost_after: r.cost_after,
+                    evaluations: f2.evaluations + r.evaluations,
+                    accepted: f2.accepted + r.accepted,
+                    surface_points: r.surface_points,
+                    components_after: r.components_after,
+                    ..f2
+                };
+            }
+            let t = opts
+                .search
+                .map_or(SearchOptions::default().plain_truncate, |s| {
+                    s.plain_truncate
+                });
+            let plain = |r: &bridgerecon_tree::Node| {
+                bridgerecon_tree::plain_distance(r, local, fo, f0.spacing, t)
+                    .filter(|d| d.is_finite())
+                    .unwrap_or(f64::INFINITY)
+            };
+            let (d1, d2) = (plain(&root), plain(&alt));
+            let second = d2 < d1;
+            if second {
+                root = alt;
+                // the search goes on from the second fit's tree and cost
+                *f0 = FitReport {
+                    cost_before: f0.cost_before,
+                    ..f2.clone()
+                };
+            }
+            (
+                Some(SecondFit {
+                    plain_first: d1,
+                    plain_second: d2,
+                    kept: if second { "second" } else { "first" },
+                    fit: f2,
+                }),
+                second.then_some(o2),
+            )
+        }
+        _ => (None, None),
+    };
+    // the search fits its alternatives with the kept fit's options
+    if let (Some(o2), Some((_, fo))) = (second_opts, fit_input.as_mut()) {
+        *fo = o2;
     }
 
     // 8. search: the classifier's runner-up types where it was unsure
@@ -771,6 +880,7 @@ pub fn reconstruct_with_progress(
         obb_length,
         truncated,
         fit,
+        second_fit,
         search,
         box_candidates,
         stages: st.timings.clone(),
@@ -799,6 +909,8 @@ struct BoxRun {
     obb7: [f64; 7],
     frame: LocalFrame,
     root: bridgerecon_tree::Node,
+    /// The tree as decoded, snapped and clamped to the box: what the fit started from.
+    decoded: bridgerecon_tree::Node,
     truncated: bool,
     choices: Vec<bridgerecon_tree::decode::Choice>,
     code: Vec<f32>,
@@ -968,6 +1080,7 @@ fn run_box(
 
     // 7. fit: the decoder's structure, the cloud's numbers
     st.start("fit");
+    let decoded = root.clone();
     let n_decoded = bridgerecon_tree::component_count(&root);
     let fit_input = match &opts.fit {
         Some(_) if n_decoded > FIT_MAX_COMPONENTS => {
@@ -1043,6 +1156,7 @@ fn run_box(
         obb7,
         frame,
         root,
+        decoded,
         truncated: dec.truncated,
         choices: dec.choices,
         code,

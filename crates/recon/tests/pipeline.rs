@@ -126,6 +126,23 @@ fn reconstructs_a_tiny_synthetic_workspace() {
             rep["search"]["tries"].as_array().expect("tries").len(),
             s.tries.len()
         );
+        // the second fit (sections unbounded) ran from the same decoded tree; the
+        // closer of the two went on to the search
+        let sf = r
+            .second_fit
+            .as_ref()
+            .expect("the second fit is on by default");
+        let second = sf.plain_second < sf.plain_first;
+        assert_eq!(sf.kept, if second { "second" } else { "first" });
+        assert_eq!(
+            s.plain_before,
+            sf.plain_first.min(sf.plain_second),
+            "{sf:?}"
+        );
+        if second {
+            assert_eq!(f.cost_after, sf.fit.cost_after);
+        }
+        assert_eq!(rep["second_fit"]["kept"], sf.kept);
     }
     // same inputs, same tree
     let out2 = parent.path().join("out2");
@@ -146,6 +163,7 @@ fn reconstructs_a_tiny_synthetic_workspace() {
     .expect("no fit");
     assert!(r.fit.is_none());
     assert!(r.search.is_none(), "no fit, no search");
+    assert!(r.second_fit.is_none(), "no fit, no second fit");
     assert_eq!(
         r.counts.ground_points, 0,
         "no fit, no ground taken out of it"

@@ -7,13 +7,14 @@
 //! two-sided Chamfer cost between the assembled model and the cloud, with a price
 //! per component:
 //!
-//! `J = mean_m min(d(m, C), τ) + mean_c min(d(c, M), τ) + κ·τ·n / |C|`
+//! `J = mean_m min(d(m, C), τₘ) + mean_c min(d(c, M), τ) + κ·τ·n / |C|`
 //!
 //! where `M` are points on the lateral surfaces of the `n` assembled components (a
 //! fixed spacing chosen once from the first model, so `J` is a deterministic
 //! function of the tree), `C` the cloud, `τ` the truncation (outliers and terrain
-//! cost at most `τ`; it halves each round from [`FitOptions::truncate_start`]) and
-//! `κ` [`FitOptions::component_cost`]. A move is kept only when it lowers `J`, and
+//! cost at most `τ`; it halves each round from [`FitOptions::truncate_start`]),
+//! `τₘ = max(τ, ` [`FitOptions::model_truncate`]`)` and `κ`
+//! [`FitOptions::component_cost`]. A move is kept only when it lowers `J`, and
 //! the result is checked against the given tree at the final `τ`, so the fitted
 //! tree never costs more than the decoded one. Every copy of a similar node moves
 //! with its original, so a fit keeps the repetition the tree describes.
@@ -55,11 +56,26 @@ pub struct FitOptions {
     /// hundreds of metres wide like a small one: the fit widened a deck plate from
     /// 14 m to 920 m to cover the deck's points at the cost of its 500 points.
     pub area_weighted: bool,
+    /// A cuboid's width or height, or a cylinder's radius, grows to at most this
+    /// many times its size in the given tree, and with [`FitOptions::bounds`] to at
+    /// most the box's width across the bridge (`f64::INFINITY`: unbounded, the box
+    /// too). A size
+    /// move is ×1.5 at the first round and up to 8 are kept in a row: unbounded, the
+    /// fit widened a decoded deck plate from 14 m to 920 m to cover the deck's
+    /// points (synthetic test bridge 12), a wall that then costs more than it
+    /// explains elsewhere.
+    pub max_section_growth: f64,
     /// Truncation τ of the cost in the first round, local units (1 = the box
     /// height); it halves each round down to [`FitOptions::truncate`].
     pub truncate_start: f64,
     /// The final truncation τ (the cost reported), local units.
     pub truncate: f64,
+    /// The model's distances to the cloud are truncated at τ or at this, whichever
+    /// is larger (local units; 0: at τ). The cloud's side keeps τ, so stray points
+    /// and terrain cost little, but a member's surface in the air costs its whole
+    /// distance: truncated at τ, a block 40 m across standing for a truss deck
+    /// costs as little as a near miss.
+    pub model_truncate: f64,
     /// Coordinate-descent rounds (steps halve each round).
     pub rounds: usize,
     /// First positional step, local units.
@@ -83,7 +99,7 @@ pub struct FitOptions {
 impl Default for FitOptions {
     /// 12k cloud points, 10k surface points at a spacing of at most 0.05, 5 rounds
     /// with τ from 0.25 down to 0.03 and steps from 0.08, the model's side a plain
-    /// mean over its points,
+    /// mean over its points, section sizes grown at most 4 times,
     /// at most 2500 evaluations, inference assembly with at most 200k components.
     fn default() -> Self {
         FitOptions {
@@ -91,8 +107,10 @@ impl Default for FitOptions {
             surface_points: 10_000,
             max_spacing: 0.05,
             area_weighted: false,
+            max_section_growth: 4.0,
             truncate_start: 0.25,
             truncate: 0.03,
+            model_truncate: 0.0,
             rounds: 5,
             step: 0.08,
             max_evaluations: 2500,
@@ -369,6 +387,19 @@ fn apply(node: &mut Node, param: Param, up: bool, s: f64, step: f64) -> bool {
                 _ => false,
             }
         }
+    }
+}
+
+/// A cuboid's larger section size (width or height), a cylinder's radius; `None`
+/// for other nodes.
+fn section_size(n: &Node) -> Option<f64> {
+    match n {
+        Node::Shape(l) => match &l.shape {
+            Shape::Cuboid(c) => Some(c.w.max(c.h)),
+            Shape::Cylinder(c) => Some(c.r),
+            Shape::Irregular(_) => None,
+        },
+        _ => None,
     }
 }
 
@@ -836,7 +867,7 @@ impl CostModel {
             area_weighted: opts.area_weighted,
             assemble: opts.assemble,
             tau,
-            model_tau: tau,
+            model_tau: tau.max(opts.model_truncate),
         })
     }
 
@@ -974,19 +1005,24 @@ fn fit_scoped(
         && positive(opts.step)
         && opts.component_cost.is_finite()
         && opts.component_cost >= 0.0
-        && opts.max_spacing > 0.0)
+        && opts.max_spacing > 0.0
+        && opts.max_section_growth >= 1.0
+        && opts.model_truncate >= 0.0)
     {
         return Err(TreeError::invalid(
             crate::path::ROOT,
             format!(
-                "fit options need truncate, truncate_start, step and max_spacing > 0 and \
-                 component_cost >= 0, got truncate {}, truncate_start {}, step {}, max_spacing {}, \
-                 component_cost {}",
+                "fit options need truncate, truncate_start, step and max_spacing > 0, \
+                 component_cost >= 0, max_section_growth >= 1 and model_truncate >= 0, got \
+                 truncate {}, truncate_start {}, step {}, max_spacing {}, component_cost {}, \
+                 max_section_growth {}, model_truncate {}",
                 opts.truncate,
                 opts.truncate_start,
                 opts.step,
                 opts.max_spacing,
-                opts.component_cost
+                opts.component_cost,
+                opts.max_section_growth,
+                opts.model_truncate
             ),
         ));
     }
@@ -1018,7 +1054,8 @@ fn fit_scoped(
     };
     let no_assembly =
         || TreeError::invalid(crate::path::ROOT, "the tree does not assemble for fitting");
-    let full = |root: &Node, tau: f64| fitter.total(root, tau, tau);
+    let model_tau = |tau: f64| tau.max(opts.model_truncate);
+    let full = |root: &Node, tau: f64| fitter.total(root, model_tau(tau), tau);
     let (_, cost0) = full(&given, opts.truncate).ok_or_else(no_assembly)?;
     let n0 = component_count(&given) as usize;
     let mut report = FitReport {
@@ -1040,6 +1077,22 @@ fn fit_scoped(
             .enumerate()
             .filter(|(_, (path, _))| under(path, scope))
             .flat_map(|(i, (path, n))| params_of(n).into_iter().map(move |p| (i, path.clone(), p)))
+            .collect()
+    };
+    // the largest section size each leaf may reach (pre-order index)
+    let section_cap: Vec<f64> = {
+        let mut nodes = Vec::new();
+        preorder_paths(&given, crate::path::ROOT, &mut nodes);
+        let width = opts.bounds.map_or(f64::INFINITY, |(lo, hi)| hi[1] - lo[1]);
+        nodes
+            .iter()
+            .map(|(_, n)| {
+                section_size(n)
+                    .filter(|_| opts.max_section_growth.is_finite())
+                    .map_or(f64::INFINITY, |m| {
+                        (opts.max_section_growth * m).min(width.max(m))
+                    })
+            })
             .collect()
     };
     let tau_of =
@@ -1071,7 +1124,7 @@ fn fit_scoped(
                             best: f64|
              -> Option<(Node, Vec<Part>, usize, f64)> {
                 report.evaluations += 1;
-                let (parts, n) = fitter.parts(&cand, prefix, tau)?;
+                let (parts, n) = fitter.parts(&cand, prefix, model_tau(tau))?;
                 let c = fitter.cost(base, &parts.iter().collect::<Vec<_>>(), n, tau);
                 (c < best - 1e-12).then_some((cand, parts, n, c))
             };
@@ -1125,6 +1178,12 @@ fn fit_scoped(
                         break;
                     };
                     if !apply(n, param, up, s, opts.step) {
+                        break;
+                    }
+                    if up
+                        && matches!(param, Param::Width | Param::Height | Param::Radius)
+                        && section_size(n).is_some_and(|m| m > section_cap[node])
+                    {
                         break;
                     }
                     match try_cand(cand, &mut report, *best) {
@@ -1339,6 +1398,114 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("max_spacing 0"), "{e}");
+    }
+
+    /// A slab decoded 0.1 wide over a cloud 2.4 wide: unbounded, the fit widens it
+    /// past 1; `max_section_growth` stops it at 4 times its size, the box's width
+    /// stops it sooner, and a growth below 1 is refused by name.
+    #[test]
+    fn fit_bounds_the_section_growth() {
+        let wide = cuboid([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], 2.4, 0.05);
+        let cloud = cloud_of(&wide);
+        let slab = || cuboid([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], 0.1, 0.05);
+        let size = |n: &Node| section_size(n).unwrap();
+        let opts = FitOptions {
+            max_evaluations: 400,
+            max_section_growth: f64::INFINITY,
+            ..FitOptions::default()
+        };
+        let mut free = slab();
+        fit_to_points(&mut free, &cloud, &opts).unwrap();
+        assert!(size(&free) > 1.0, "{free:?}");
+        let mut grown = slab();
+        let r = fit_to_points(
+            &mut grown,
+            &cloud,
+            &FitOptions {
+                max_section_growth: 4.0,
+                ..opts
+            },
+        )
+        .unwrap();
+        assert!(
+            size(&grown) > 0.2 && size(&grown) <= 0.4 + 1e-12,
+            "{grown:?}"
+        );
+        assert!(r.cost_after < r.cost_before, "{r:?}");
+        let mut boxed = slab();
+        fit_to_points(
+            &mut boxed,
+            &cloud,
+            &FitOptions {
+                max_section_growth: 4.0,
+                bounds: Some(([-3.0, -0.15, -1.0], [3.0, 0.15, 1.0])),
+                ..opts
+            },
+        )
+        .unwrap();
+        assert!(size(&boxed) <= 0.3 + 1e-12, "{boxed:?}");
+        let e = fit_to_points(
+            &mut slab(),
+            &cloud,
+            &FitOptions {
+                max_section_growth: 0.5,
+                ..opts
+            },
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("max_section_growth 0.5"), "{e}");
+    }
+
+    /// A block decoded a box height above a deck it stands for: with the
+    /// model's distances truncated at τ it is out of the cost's reach and stays;
+    /// with `model_truncate` its surface costs its distance and the fit brings it
+    /// down onto the deck's points.
+    #[test]
+    fn fit_model_truncation_pulls_in_a_member_in_the_air() {
+        let deck = cuboid([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], 0.6, 0.05);
+        let cloud = cloud_of(&deck);
+        let guess = Node::split(
+            deck.clone(),
+            cuboid([-0.5, 0.0, 1.0], [0.5, 0.0, 1.0], 0.3, 0.3),
+        );
+        let model_to_cloud = |t: &Node| {
+            let comps = assemble(t, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
+            let mut pts = Vec::new();
+            for c in &comps {
+                surface_points(&c.local, 0.02, 100_000, &mut pts);
+            }
+            let idx = PointIndex::new(&cloud).unwrap();
+            pts.iter().map(|p| idx.nearest(p).1).sum::<f64>() / pts.len() as f64
+        };
+        let opts = FitOptions {
+            max_evaluations: 600,
+            ..FitOptions::default()
+        };
+        let mut plain = guess.clone();
+        fit_to_points(&mut plain, &cloud, &opts).unwrap();
+        let mut pulled = guess.clone();
+        let r = fit_to_points(
+            &mut pulled,
+            &cloud,
+            &FitOptions {
+                model_truncate: 1.0,
+                ..opts
+            },
+        )
+        .unwrap();
+        let (d0, d1, d2) = (
+            model_to_cloud(&guess),
+            model_to_cloud(&plain),
+            model_to_cloud(&pulled),
+        );
+        assert!(d1 > 0.5 * d0, "{d0} {d1}");
+        assert!(d2 < 0.25 * d0, "{d0} {d2} {r:?}");
+        let bad = FitOptions {
+            model_truncate: -1.0,
+            ..opts
+        };
+        let e = fit_to_points(&mut guess.clone(), &cloud, &bad).unwrap_err();
+        assert!(e.to_string().contains("model_truncate -1"), "{e}");
     }
 
     /// The truth itself is (almost) a fixed point, and the cost never rises.

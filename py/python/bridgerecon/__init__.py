@@ -23,7 +23,7 @@ DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "default"
 def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="learned",
                 num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
                 search=True, ground=True, refine_box=True, irregular_faces=128,
-                compare_boxes=True, snap_angle=0.1, refine_length=True):
+                compare_boxes=True, snap_angle=0.1, refine_length=True, second_fit=True):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -45,7 +45,10 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     occupancy grid (0 keeps the grids); ``compare_boxes=False`` makes the model for the
     refined box only (by default the tightened box's model is made too and the one
     closer to the cloud kept); decoded translation directions and reflection normals
-    within ``snap_angle`` radians of a box axis are turned onto it (0 keeps them).
+    within ``snap_angle`` radians of a box axis are turned onto it (0 keeps them);
+    ``second_fit=False`` fits the decoded tree once (by default it is fitted a second
+    time with its members' sections unbounded, and the fitted tree closer to the cloud
+    goes on to the search).
     """
     if model is None and (DEFAULT_MODEL / "manifest.json").is_file():
         model = DEFAULT_MODEL
@@ -53,7 +56,7 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
                            None if model is None else str(Path(model)), views,
                            None if points is None else str(Path(points)), obb, num_points, seed,
                            mask_points, fit, fit_evaluations, tighten, search, ground, refine_box,
-                           irregular_faces, compare_boxes, snap_angle, refine_length)
+                           irregular_faces, compare_boxes, snap_angle, refine_length, second_fit)
 
 
 __all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]
