@@ -85,7 +85,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// refined box only (not also for the tightened one, keeping the closer model);
 /// decoded directions within `snap_angle` radians of a box axis are turned onto it
 /// (0 keeps them); `second_fit=False` fits the decoded tree once (not also with
-/// its sections unbounded, keeping the fitted tree closer to the cloud).
+/// its sections grown at most 4 times, keeping the fitted tree closer to the cloud).
 #[pyfunction]
 #[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.1, refine_length=true, second_fit=true))]
 #[allow(clippy::too_many_arguments)]

@@ -211,7 +211,7 @@ def test_fit_brings_the_model_closer_to_the_cloud(bundle, workspace, tmp_path):
     before = _chamfer_to_cloud(tmp_path / "raw" / "model.glb", cloud)
     after = _chamfer_to_cloud(tmp_path / "fit" / "model.glb", cloud)
     assert after < 0.95 * before, (before, after)
-    # the second fit (sections unbounded) started from the same decoded tree; the one closer to the
+    # the second fit (sections grown at most 4 times) started from the same decoded tree; the one closer to the
     # cloud is in the model, and second_fit=False fits once
     sf = fit["second_fit"]
     assert sf["kept"] == ("second" if sf["plain_second"] < sf["plain_first"] else "first"), sf

@@ -78,7 +78,7 @@ pub struct ReconstructArgs {
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().area_weighted, action = clap::ArgAction::Set)]
     pub fit_area_weighted: bool,
     /// How many times its decoded size a member's section may grow in the fit (and
-    /// never wider than the box); `inf`: unbounded.
+    /// then never wider than the box); `inf`: unbounded.
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().max_section_growth)]
     pub fit_max_section_growth: f64,
     /// The fit truncates the model's distances to the cloud at this (local units, 1 =
@@ -92,7 +92,7 @@ pub struct ReconstructArgs {
     #[arg(long)]
     pub no_second_fit: bool,
     /// The second fit's section growth (`inf`: unbounded).
-    #[arg(long, default_value_t = f64::INFINITY)]
+    #[arg(long, default_value_t = 4.0)]
     pub second_fit_max_section_growth: f64,
     /// The second fit's model truncation (local units; 0: at τ).
     #[arg(long, default_value_t = 0.0)]

@@ -204,15 +204,18 @@ pub struct ReconOptions {
     /// the kept box's fit then goes on with the rest of [`FitOptions::max_evaluations`].
     pub screen_evaluations: usize,
     /// A second fit of the kept box's decoded tree with these options (the first
-    /// fit's cloud, spacing, assembly and box; its own section growth and model
-    /// truncation, say), and the fitted tree with the lower plain distance to the
-    /// cloud ([`bridgerecon_tree::plain_distance`]) goes on to the search. The fit
-    /// is coordinate descent, and which of its local minima is closer to the truth
+    /// fit's cloud, spacing, assembly, box and passes; its own section growth and
+    /// model truncation, say; by default sections grown at most 4 times), and the
+    /// fitted tree with the lower plain distance to the cloud
+    /// ([`bridgerecon_tree::plain_distance`]) goes on to the search. The fit is
+    /// coordinate descent, and which of its local minima is closer to the truth
     /// changes from bridge to bridge while the plain distance mostly tells: on the
-    /// synthetic test bridges 0, 6, 8, 11 and 12, sections grown at most 4 times or
-    /// unbounded gave Chamfer / height 0.041 or 0.062, 0.055 or 0.053, 0.069 or
-    /// 0.069, 0.055 or 0.070, 0.121 or 0.097, and the lower plain distance picked
-    /// the better on each but 8 (0.001 apart). `None`: one fit.
+    /// synthetic test bridges 0, 6, 8, 11, 12 and 16, sections grown at most 4 times
+    /// or unbounded gave Chamfer / height 0.041 or 0.062, 0.055 or 0.053, 0.069 or
+    /// 0.069, 0.055 or 0.070, 0.121 or 0.097, 0.063 or 0.050, and the lower plain
+    /// distance picked the better on each but 8 (0.001 apart). The boxes are
+    /// screened with the first fit only (the screening's short fit did not tell
+    /// the two apart). `None`: one fit.
     pub second_fit: Option<FitOptions>,
 }
 
@@ -239,7 +242,7 @@ impl Default for ReconOptions {
             compare_boxes: true,
             screen_evaluations: 1000,
             second_fit: Some(FitOptions {
-                max_section_growth: f64::INFINITY,
+                max_section_growth: 4.0,
                 ..FitOptions::default()
             }),
         }

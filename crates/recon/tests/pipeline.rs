@@ -126,7 +126,7 @@ fn reconstructs_a_tiny_synthetic_workspace() {
             rep["search"]["tries"].as_array().expect("tries").len(),
             s.tries.len()
         );
-        // the second fit (sections unbounded) ran from the same decoded tree; the
+        // the second fit (sections grown at most 4 times) ran from the same decoded tree; the
         // closer of the two went on to the search
         let sf = r
             .second_fit

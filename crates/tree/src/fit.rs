@@ -58,12 +58,12 @@ pub struct FitOptions {
     pub area_weighted: bool,
     /// A cuboid's width or height, or a cylinder's radius, grows to at most this
     /// many times its size in the given tree, and with [`FitOptions::bounds`] to at
-    /// most the box's width across the bridge (`f64::INFINITY`: unbounded, the box
-    /// too). A size
-    /// move is ×1.5 at the first round and up to 8 are kept in a row: unbounded, the
-    /// fit widened a decoded deck plate from 14 m to 920 m to cover the deck's
-    /// points (synthetic test bridge 12), a wall that then costs more than it
-    /// explains elsewhere.
+    /// most the box's width across the bridge (`f64::INFINITY`, the default:
+    /// unbounded, the box too). A size move is ×1.5 at the first round and up to 8
+    /// are kept in a row: unbounded, the fit made the decoded members of truss decks
+    /// blocks 40–200 m across (synthetic test bridges 8 and 12). Bounded at 4 it
+    /// came closer to the truth on some bridges and farther on others, so the
+    /// reconstruction fits both ways and keeps the one closer to the cloud.
     pub max_section_growth: f64,
     /// Truncation τ of the cost in the first round, local units (1 = the box
     /// height); it halves each round down to [`FitOptions::truncate`].
@@ -99,7 +99,7 @@ pub struct FitOptions {
 impl Default for FitOptions {
     /// 12k cloud points, 10k surface points at a spacing of at most 0.05, 5 rounds
     /// with τ from 0.25 down to 0.03 and steps from 0.08, the model's side a plain
-    /// mean over its points, section sizes grown at most 4 times,
+    /// mean over its points, section sizes unbounded,
     /// at most 2500 evaluations, inference assembly with at most 200k components.
     fn default() -> Self {
         FitOptions {
@@ -107,7 +107,7 @@ impl Default for FitOptions {
             surface_points: 10_000,
             max_spacing: 0.05,
             area_weighted: false,
-            max_section_growth: 4.0,
+            max_section_growth: f64::INFINITY,
             truncate_start: 0.25,
             truncate: 0.03,
             model_truncate: 0.0,

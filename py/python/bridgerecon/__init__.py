@@ -47,7 +47,7 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     closer to the cloud kept); decoded translation directions and reflection normals
     within ``snap_angle`` radians of a box axis are turned onto it (0 keeps them);
     ``second_fit=False`` fits the decoded tree once (by default it is fitted a second
-    time with its members' sections unbounded, and the fitted tree closer to the cloud
+    time with its members' sections grown at most 4 times, and the fitted tree closer to the cloud
     goes on to the search).
     """
     if model is None and (DEFAULT_MODEL / "manifest.json").is_file():
