@@ -205,17 +205,17 @@ pub struct ReconOptions {
     pub screen_evaluations: usize,
     /// A second fit of the kept box's decoded tree with these options (the first
     /// fit's cloud, spacing, assembly, box and passes; its own section growth and
-    /// model truncation, say; by default sections grown at most 4 times), and the
-    /// fitted tree with the lower plain distance to the cloud
-    /// ([`bridgerecon_tree::plain_distance`]) goes on to the search. The fit is
+    /// model truncation, say; by default sections grown at most 4 times), searched
+    /// too; the model with the lower plain distance to the cloud
+    /// ([`bridgerecon_tree::plain_distance`]) after its search is kept. The fit is
     /// coordinate descent, and which of its local minima is closer to the truth
     /// changes from bridge to bridge while the plain distance mostly tells: on the
     /// synthetic test bridges 0, 6, 8, 11, 12 and 16, sections grown at most 4 times
     /// or unbounded gave Chamfer / height 0.041 or 0.062, 0.055 or 0.053, 0.069 or
     /// 0.069, 0.055 or 0.070, 0.121 or 0.097, 0.063 or 0.050, and the lower plain
-    /// distance picked the better on each but 8 (0.001 apart). The boxes are
-    /// screened with the first fit only (the screening's short fit did not tell
-    /// the two apart). `None`: one fit.
+    /// distance after the search picked the better on each but 8 (0.001 apart);
+    /// before the search it did not (bridge 0: 0.087 against 0.088, the wrong
+    /// way). The boxes are screened with the first fit only. `None`: one fit.
     pub second_fit: Option<FitOptions>,
 }
 
@@ -271,7 +271,8 @@ pub struct BoxCandidate {
 /// The second fit of the kept box's decoded tree ([`ReconOptions::second_fit`]).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SecondFit {
-    /// The plain distance `D` of the first and of the second fitted tree.
+    /// The plain distance `D` of the first and of the second fitted tree, after
+    /// their searches (without a search, after the fits).
     pub plain_first: f64,
     pub plain_second: f64,
     /// `"first"` or `"second"`: the lower `D`, the first on a tie.
@@ -686,7 +687,7 @@ pub fn reconstruct_with_progress(
         truncated,
         choices,
         code,
-        mut fit_input,
+        fit_input,
         mut fit,
         counts: c,
         warnings: w,
@@ -714,9 +715,9 @@ pub fn reconstruct_with_progress(
         }
     }
 
-    // the second fit from the decoded tree: the closer of the two goes on
-    let (second_fit, second_opts) = match (&opts.second_fit, &fit_input, &mut fit) {
-        (Some(o2), Some((local, fo)), Some(f0))
+    // the second fit from the decoded tree (searched too; the closer goes on)
+    let second = match (&opts.second_fit, &fit_input, &fit) {
+        (Some(o2), Some((_, fo)), Some(_))
             if (FitOptions {
                 cloud_points: fo.cloud_points,
                 assemble: fo.assemble,
@@ -724,109 +725,123 @@ pub fn reconstruct_with_progress(
                 ..*o2
             }) != *fo =>
         {
-            st.start("fit");
-            let o2 = FitOptions {
+            Some(FitOptions {
                 cloud_points: fo.cloud_points,
                 assemble: fo.assemble,
                 bounds: fo.bounds,
                 ..*o2
-            };
-            // in the first fit's passes (a screening fit, then the rest of the
-            // budget from where it stopped: each pass starts again at the coarse
-            // steps, and on the test bridges that beat one pass of the whole budget)
-            let mut alt = decoded;
-            let first = screen.map_or(o2.max_evaluations, |n| n.min(o2.max_evaluations));
-            let pass = |alt: &mut bridgerecon_tree::Node, n: usize| {
-                let o = FitOptions {
-                    max_evaluations: n,
-                    ..o2
+            })
+        }
+        _ => None,
+    };
+    let mut second_fit = None;
+    let mut search = None;
+    if let (Some((local, fo)), Some(f0)) = (&fit_input, &mut fit) {
+        let second = match second {
+            Some(o2) => {
+                st.start("fit");
+                // in the first fit's passes (a screening fit, then the rest of the
+                // budget from where it stopped: each pass starts again at the coarse
+                // steps, and on the test bridges that beat one pass of the whole
+                // budget)
+                let mut alt = decoded;
+                let first = screen.map_or(o2.max_evaluations, |n| n.min(o2.max_evaluations));
+                let pass = |alt: &mut bridgerecon_tree::Node, n: usize| {
+                    let o = FitOptions {
+                        max_evaluations: n,
+                        ..o2
+                    };
+                    bridgerecon_tree::fit_subtree(alt, local, "/", Some(f0.spacing), &o)
+                        .map_err(|e| ReconError::Invalid(format!("the second fit: {e}")))
                 };
-                bridgerecon_tree::fit_subtree(alt, local, "/", Some(f0.spacing), &o)
-                    .map_err(|e| ReconError::Invalid(format!("the second fit: {e}")))
-            };
-            let mut f2 = pass(&mut alt, first)?;
-            if o2.max_evaluations > first {
-                let r = pass(&mut alt, o2.max_evaluations - first)?;
-                f2 = FitReport {
-                    cost_after: r.cost_after,
-                    evaluations: f2.evaluations + r.evaluations,
-                    accepted: f2.accepted + r.accepted,
-                    surface_points: r.surface_points,
-                    components_after: r.components_after,
-                    ..f2
-                };
+                let mut f2 = pass(&mut alt, first)?;
+                if o2.max_evaluations > first {
+                    let r = pass(&mut alt, o2.max_evaluations - first)?;
+                    f2 = FitReport {
+                        cost_after: r.cost_after,
+                        evaluations: f2.evaluations + r.evaluations,
+                        accepted: f2.accepted + r.accepted,
+                        surface_points: r.surface_points,
+                        components_after: r.components_after,
+                        ..f2
+                    };
+                }
+                Some((alt, o2, f2))
             }
+            None => None,
+        };
+
+        // 8. search: the classifier's runner-up types where it was unsure, for
+        // each fitted tree
+        st.start("search");
+        let run_search = |root: &mut bridgerecon_tree::Node, fo: &FitOptions, fr: &FitReport| {
+            opts.search.as_ref().map(|so| {
+                let mut heads = BundleHeads { bundle: &bundle };
+                let mut forced = BTreeMap::new();
+                bridgerecon_tree::search_structure(
+                    &mut heads,
+                    &code,
+                    &opts.decode,
+                    &choices,
+                    &mut forced,
+                    root,
+                    local,
+                    fo,
+                    fr,
+                    so,
+                )
+            })
+        };
+        search = run_search(&mut root, fo, f0);
+        if let Some((mut alt, o2, f2)) = second {
+            let s2 = run_search(&mut alt, &o2, &f2);
+            // the final plain distance D of each: the search's, else the fit's
             let t = opts
                 .search
                 .map_or(SearchOptions::default().plain_truncate, |s| {
                     s.plain_truncate
                 });
-            let plain = |r: &bridgerecon_tree::Node| {
-                bridgerecon_tree::plain_distance(r, local, fo, f0.spacing, t)
+            let plain = |r: &bridgerecon_tree::Node, s: &Option<SearchReport>| {
+                s.as_ref()
+                    .map(|s| s.plain_after)
+                    .or_else(|| bridgerecon_tree::plain_distance(r, local, fo, f0.spacing, t))
                     .filter(|d| d.is_finite())
                     .unwrap_or(f64::INFINITY)
             };
-            let (d1, d2) = (plain(&root), plain(&alt));
-            let second = d2 < d1;
-            if second {
+            let (d1, d2) = (plain(&root, &search), plain(&alt, &s2));
+            let kept_second = d2 < d1;
+            if kept_second {
                 root = alt;
-                // the search goes on from the second fit's tree and cost
                 *f0 = FitReport {
                     cost_before: f0.cost_before,
                     ..f2.clone()
                 };
+                search = s2;
             }
-            (
-                Some(SecondFit {
-                    plain_first: d1,
-                    plain_second: d2,
-                    kept: if second { "second" } else { "first" },
-                    fit: f2,
-                }),
-                second.then_some(o2),
-            )
+            second_fit = Some(SecondFit {
+                plain_first: d1,
+                plain_second: d2,
+                kept: if kept_second { "second" } else { "first" },
+                fit: f2,
+            });
         }
-        _ => (None, None),
-    };
-    // the search fits its alternatives with the kept fit's options
-    if let (Some(o2), Some((_, fo))) = (second_opts, fit_input.as_mut()) {
-        *fo = o2;
+    } else {
+        st.start("search");
     }
-
-    // 8. search: the classifier's runner-up types where it was unsure
-    st.start("search");
-    let search = match (&fit_input, &fit, &opts.search) {
-        (Some((local, fo)), Some(fr), Some(so)) => {
-            let mut heads = BundleHeads { bundle: &bundle };
-            let mut forced = BTreeMap::new();
-            let r = bridgerecon_tree::search_structure(
-                &mut heads,
-                &code,
-                &opts.decode,
-                &choices,
-                &mut forced,
-                &mut root,
-                local,
-                fo,
-                fr,
-                so,
-            );
-            for t in r
-                .tries
-                .iter()
-                .filter_map(|t| t.note.as_ref().map(|n| (t, n)))
-            {
-                warnings.push(format!(
-                    "search: {} as {}: {}",
-                    bridgerecon_tree::decode::short_path(&t.0.path),
-                    t.0.to,
-                    t.1
-                ));
-            }
-            Some(r)
+    if let Some(r) = &search {
+        for t in r
+            .tries
+            .iter()
+            .filter_map(|t| t.note.as_ref().map(|n| (t, n)))
+        {
+            warnings.push(format!(
+                "search: {} as {}: {}",
+                bridgerecon_tree::decode::short_path(&t.0.path),
+                t.0.to,
+                t.1
+            ));
         }
-        _ => None,
-    };
+    }
 
     // 9. assemble: irregular shapes as small meshes, then the components
     st.start("assemble");

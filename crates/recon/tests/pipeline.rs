@@ -126,19 +126,15 @@ fn reconstructs_a_tiny_synthetic_workspace() {
             rep["search"]["tries"].as_array().expect("tries").len(),
             s.tries.len()
         );
-        // the second fit (sections grown at most 4 times) ran from the same decoded tree; the
-        // closer of the two went on to the search
+        // the second fit (sections grown at most 4 times) ran from the same decoded tree
+        // and was searched too; the closer of the two is the model
         let sf = r
             .second_fit
             .as_ref()
             .expect("the second fit is on by default");
         let second = sf.plain_second < sf.plain_first;
         assert_eq!(sf.kept, if second { "second" } else { "first" });
-        assert_eq!(
-            s.plain_before,
-            sf.plain_first.min(sf.plain_second),
-            "{sf:?}"
-        );
+        assert_eq!(s.plain_after, sf.plain_first.min(sf.plain_second), "{sf:?}");
         if second {
             assert_eq!(f.cost_after, sf.fit.cost_after);
         }
