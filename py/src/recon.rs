@@ -67,7 +67,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
 /// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None,
 /// tighten=True, search=True, ground=True, refine_box=True, irregular_faces=128, compare_boxes=True,
-/// snap_angle=0.1, refine_length=True, second_fit=True) -> dict
+/// snap_angle=0.1, refine_length=True, second_fit=False) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
@@ -84,10 +84,11 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// (0 keeps the occupancy grids); `compare_boxes=False` makes the model for the
 /// refined box only (not also for the tightened one, keeping the closer model);
 /// decoded directions within `snap_angle` radians of a box axis are turned onto it
-/// (0 keeps them); `second_fit=False` fits the decoded tree once (not also with
-/// its sections grown at most 4 times, keeping the fitted tree closer to the cloud).
+/// (0 keeps them); `second_fit=True` fits the decoded tree a second time with its
+/// sections grown at most 4 times, searches both and keeps the model closer to the
+/// cloud.
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.1, refine_length=true, second_fit=true))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.1, refine_length=true, second_fit=false))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -128,7 +129,10 @@ fn reconstruct<'py>(
         seed,
         mask_points: mask_points.unwrap_or(d.mask_points),
         fit: d.fit.filter(|_| fit).map(evaluations),
-        second_fit: d.second_fit.filter(|_| fit && second_fit).map(evaluations),
+        second_fit: d
+            .bounded_second_fit()
+            .filter(|_| fit && second_fit)
+            .map(evaluations),
         tighten_box: if tighten { d.tighten_box } else { None },
         search: if search { d.search } else { None },
         ground: if ground { d.ground } else { None },

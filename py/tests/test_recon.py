@@ -211,16 +211,16 @@ def test_fit_brings_the_model_closer_to_the_cloud(bundle, workspace, tmp_path):
     before = _chamfer_to_cloud(tmp_path / "raw" / "model.glb", cloud)
     after = _chamfer_to_cloud(tmp_path / "fit" / "model.glb", cloud)
     assert after < 0.95 * before, (before, after)
-    # the second fit (sections grown at most 4 times) started from the same decoded tree; the one closer to the
-    # cloud is in the model, and second_fit=False fits once
-    sf = fit["second_fit"]
+    # asked for, the second fit (sections grown at most 4 times) starts from the same decoded tree; the
+    # one closer to the cloud is the model, and without it there is one fit
+    assert fit["second_fit"] is None and raw["second_fit"] is None
+    two = br.reconstruct(str(workspace), str(tmp_path / "two"), model=str(bundle), obb=box, search=False,
+                         second_fit=True)
+    sf = two["second_fit"]
     assert sf["kept"] == ("second" if sf["plain_second"] < sf["plain_first"] else "first"), sf
-    assert raw["second_fit"] is None
-    once = br.reconstruct(str(workspace), str(tmp_path / "once"), model=str(bundle), obb=box, search=False,
-                          second_fit=False)
-    assert once["second_fit"] is None and once["fit"]["cost_before"] == f["cost_before"]
+    assert two["fit"]["cost_before"] == f["cost_before"]
     if sf["kept"] == "first":
-        assert (tmp_path / "once" / "tree.json").read_bytes() == (tmp_path / "fit" / "tree.json").read_bytes()
+        assert (tmp_path / "two" / "tree.json").read_bytes() == (tmp_path / "fit" / "tree.json").read_bytes()
     # the structure is the decoder's: same node count, same depth
     assert fit["counts"]["tree_nodes"] == raw["counts"]["tree_nodes"]
     assert br.tree_stats((tmp_path / "fit" / "tree.json").read_text())["nodes"] == \

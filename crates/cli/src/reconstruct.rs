@@ -86,11 +86,12 @@ pub struct ReconstructArgs {
     /// distance; 0: at τ.
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().model_truncate)]
     pub fit_model_truncate: f64,
-    /// One fit only: skip the second fit of the decoded tree (the same options but
-    /// the section growth and model truncation below; the fitted tree closer to the
-    /// cloud goes on to the search).
+    /// Fit the kept box's decoded tree a second time (the same options but the
+    /// section growth and model truncation below), search both and keep the model
+    /// closer to the cloud: on the synthetic test bridges a little closer on
+    /// average, and about 1.6 times the time.
     #[arg(long)]
-    pub no_second_fit: bool,
+    pub second_fit: bool,
     /// The second fit's section growth (`inf`: unbounded).
     #[arg(long, default_value_t = 4.0)]
     pub second_fit_max_section_growth: f64,
@@ -177,7 +178,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         seed: a.seed,
         fit,
         second_fit: fit
-            .filter(|_| !a.no_second_fit)
+            .filter(|_| a.second_fit)
             .map(|f| bridgerecon_tree::FitOptions {
                 max_section_growth: a.second_fit_max_section_growth,
                 model_truncate: a.second_fit_model_truncate,

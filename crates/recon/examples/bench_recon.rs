@@ -4,8 +4,11 @@
 //!
 //! ```text
 //! cargo run --release -p bridgerecon-recon --example bench_recon -- \
-//!     [--points 5000000] [--model crates/nn/tests/data/tiny] [--keep DIR]
+//!     [--points 5000000] [--model crates/nn/tests/data/tiny] [--keep DIR] \
+//!     [--obb classical|learned|both] [--second-fit]
 //! ```
+//!
+//! `--second-fit` turns the second fit on ([`ReconOptions::second_fit`]).
 //!
 //! The network stages depend on the bundle (the default is the tiny random test
 //! bundle: its encoder and heads cost next to nothing; pass a trained bundle for
@@ -31,6 +34,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         PathBuf::from,
     );
     let keep = arg("--keep").map(PathBuf::from);
+    let boxes = match arg("--obb").as_deref().unwrap_or("both") {
+        "classical" => vec![ObbMode::Classical],
+        "learned" => vec![ObbMode::Learned],
+        "both" => vec![ObbMode::Classical, ObbMode::Learned],
+        other => return Err(format!("--obb: classical, learned or both, got {other:?}").into()),
+    };
+    let two_fits = args.iter().any(|a| a == "--second-fit");
     let tmp = tempfile::tempdir()?;
     let ws = keep.clone().unwrap_or_else(|| tmp.path().join("ws"));
     let t = Instant::now();
@@ -66,7 +76,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ws.display(),
         t.elapsed().as_secs_f64()
     );
-    for obb in [ObbMode::Classical, ObbMode::Learned] {
+    for obb in boxes {
         let out = tmp.path().join(format!("out-{obb:?}"));
         let r = reconstruct(
             &ws,
@@ -74,11 +84,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &ReconOptions {
                 model: Some(model.clone()),
                 obb,
+                second_fit: if two_fits {
+                    ReconOptions::default().bounded_second_fit()
+                } else {
+                    None
+                },
                 ..ReconOptions::default()
             },
         )?;
         println!(
-            "\n{obb:?} box, {} input points, {} cropped, {} views, {} components ({} threads)",
+            "\n{obb:?} box, {}, {} input points, {} cropped, {} views, {} components ({} threads)",
+            if two_fits { "two fits" } else { "one fit" },
             r.counts.input_points,
             r.counts.cropped_points,
             r.counts.views,

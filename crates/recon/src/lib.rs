@@ -205,7 +205,8 @@ pub struct ReconOptions {
     pub screen_evaluations: usize,
     /// A second fit of the kept box's decoded tree with these options (the first
     /// fit's cloud, spacing, assembly, box and passes; its own section growth and
-    /// model truncation, say; by default sections grown at most 4 times), searched
+    /// model truncation, say; [`ReconOptions::bounded_second_fit`]: sections grown at
+    /// most 4 times), searched
     /// too; the model with the lower plain distance to the cloud
     /// ([`bridgerecon_tree::plain_distance`]) after its search is kept. The fit is
     /// coordinate descent, and which of its local minima is closer to the truth
@@ -215,8 +216,22 @@ pub struct ReconOptions {
     /// 0.069, 0.055 or 0.070, 0.121 or 0.097, 0.063 or 0.050, and the lower plain
     /// distance after the search picked the better on each but 8 (0.001 apart);
     /// before the search it did not (bridge 0: 0.087 against 0.088, the wrong
-    /// way). The boxes are screened with the first fit only. `None`: one fit.
+    /// way). The boxes are screened with the first fit only. `None` (the default):
+    /// one fit. On the 20 test bridges the mean went 0.0453 → 0.0447 (the second
+    /// kept on 2), and on the 5M-point benchmark the run took 285 s instead of 180
+    /// s, so it is asked for ([`ReconOptions::bounded_second_fit`]).
     pub second_fit: Option<FitOptions>,
+}
+
+impl ReconOptions {
+    /// [`ReconOptions::second_fit`] with sections grown at most 4 times, the
+    /// first fit's other options.
+    pub fn bounded_second_fit(&self) -> Option<FitOptions> {
+        self.fit.map(|f| FitOptions {
+            max_section_growth: 4.0,
+            ..f
+        })
+    }
 }
 
 impl Default for ReconOptions {
@@ -241,10 +256,7 @@ impl Default for ReconOptions {
             snap_angle: 0.1,
             compare_boxes: true,
             screen_evaluations: 1000,
-            second_fit: Some(FitOptions {
-                max_section_growth: 4.0,
-                ..FitOptions::default()
-            }),
+            second_fit: None,
         }
     }
 }

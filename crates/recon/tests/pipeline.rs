@@ -126,19 +126,26 @@ fn reconstructs_a_tiny_synthetic_workspace() {
             rep["search"]["tries"].as_array().expect("tries").len(),
             s.tries.len()
         );
-        // the second fit (sections grown at most 4 times) ran from the same decoded tree
-        // and was searched too; the closer of the two is the model
-        let sf = r
-            .second_fit
-            .as_ref()
-            .expect("the second fit is on by default");
-        let second = sf.plain_second < sf.plain_first;
-        assert_eq!(sf.kept, if second { "second" } else { "first" });
-        assert_eq!(s.plain_after, sf.plain_first.min(sf.plain_second), "{sf:?}");
-        if second {
-            assert_eq!(f.cost_after, sf.fit.cost_after);
-        }
-        assert_eq!(rep["second_fit"]["kept"], sf.kept);
+        assert!(r.second_fit.is_none(), "one fit by default");
+    }
+    // asked for, the second fit (sections grown at most 4 times) runs from the same
+    // decoded tree and is searched too; the closer of the two is the model
+    let two = ReconOptions {
+        second_fit: opts().bounded_second_fit(),
+        ..opts()
+    };
+    let r = reconstruct(sample_ws(), &parent.path().join("two"), &two).expect("two fits");
+    let (f, s) = (
+        r.fit.as_ref().expect("fit"),
+        r.search.as_ref().expect("search"),
+    );
+    let sf = r.second_fit.as_ref().expect("the second fit was asked for");
+    let second = sf.plain_second < sf.plain_first;
+    assert_eq!(sf.kept, if second { "second" } else { "first" });
+    assert_eq!(s.plain_after, sf.plain_first.min(sf.plain_second), "{sf:?}");
+    assert_eq!(s.cost_before, f.cost_after);
+    if second {
+        assert_eq!(f.cost_after, sf.fit.cost_after);
     }
     // same inputs, same tree
     let out2 = parent.path().join("out2");

@@ -23,7 +23,7 @@ DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "default"
 def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="learned",
                 num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
                 search=True, ground=True, refine_box=True, irregular_faces=128,
-                compare_boxes=True, snap_angle=0.1, refine_length=True, second_fit=True):
+                compare_boxes=True, snap_angle=0.1, refine_length=True, second_fit=False):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -46,9 +46,8 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     refined box only (by default the tightened box's model is made too and the one
     closer to the cloud kept); decoded translation directions and reflection normals
     within ``snap_angle`` radians of a box axis are turned onto it (0 keeps them);
-    ``second_fit=False`` fits the decoded tree once (by default it is fitted a second
-    time with its members' sections grown at most 4 times, and the fitted tree closer to the cloud
-    goes on to the search).
+    ``second_fit=True`` fits the decoded tree a second time with its members' sections grown at
+    most 4 times, searches both and keeps the model closer to the cloud (about 1.6 times the time).
     """
     if model is None and (DEFAULT_MODEL / "manifest.json").is_file():
         model = DEFAULT_MODEL
