@@ -728,22 +728,15 @@ pub fn reconstruct_with_progress(
     }
 
     // the second fit from the decoded tree (searched too; the closer goes on)
+    // (none when it would repeat the first fit)
     let second = match (&opts.second_fit, &fit_input, &fit) {
-        (Some(o2), Some((_, fo)), Some(_))
-            if (FitOptions {
-                cloud_points: fo.cloud_points,
-                assemble: fo.assemble,
-                bounds: fo.bounds,
-                ..*o2
-            }) != *fo =>
-        {
-            Some(FitOptions {
-                cloud_points: fo.cloud_points,
-                assemble: fo.assemble,
-                bounds: fo.bounds,
-                ..*o2
-            })
-        }
+        (Some(o2), Some((_, fo)), Some(_)) => Some(FitOptions {
+            cloud_points: fo.cloud_points,
+            assemble: fo.assemble,
+            bounds: fo.bounds,
+            ..*o2
+        })
+        .filter(|o2| o2 != fo),
         _ => None,
     };
     let mut second_fit = None;
