@@ -289,7 +289,7 @@ pub struct SecondFit {
     pub plain_second: f64,
     /// `"first"` or `"second"`: the lower `D`, the first on a tie.
     pub kept: &'static str,
-    /// The second fit itself (the report's `fit` is the first's).
+    /// The second fit itself (the report's `fit` and `search` are the kept model's).
     pub fit: FitReport,
 }
 
@@ -719,11 +719,7 @@ pub fn reconstruct_with_progress(
             };
             let f1 = bridgerecon_tree::fit_subtree(&mut root, local, "/", Some(f0.spacing), &more)
                 .map_err(|e| ReconError::Invalid(format!("fitting the tree to the cloud: {e}")))?;
-            f0.cost_after = f1.cost_after;
-            f0.evaluations += f1.evaluations;
-            f0.accepted += f1.accepted;
-            f0.surface_points = f1.surface_points;
-            f0.components_after = f1.components_after;
+            then_pass(f0, &f1);
         }
     }
 
@@ -749,7 +745,11 @@ pub fn reconstruct_with_progress(
                 // budget from where it stopped: each pass starts again at the coarse
                 // steps, and on the test bridges that beat one pass of the whole
                 // budget)
-                let mut alt = decoded;
+                let Some(mut alt) = decoded else {
+                    return Err(ReconError::Invalid(
+                        "the second fit has no decoded tree to start from".into(),
+                    ));
+                };
                 let first = screen.map_or(o2.max_evaluations, |n| n.min(o2.max_evaluations));
                 let pass = |alt: &mut bridgerecon_tree::Node, n: usize| {
                     let o = FitOptions {
@@ -761,15 +761,7 @@ pub fn reconstruct_with_progress(
                 };
                 let mut f2 = pass(&mut alt, first)?;
                 if o2.max_evaluations > first {
-                    let r = pass(&mut alt, o2.max_evaluations - first)?;
-                    f2 = FitReport {
-                        cost_after: r.cost_after,
-                        evaluations: f2.evaluations + r.evaluations,
-                        accepted: f2.accepted + r.accepted,
-                        surface_points: r.surface_points,
-                        components_after: r.components_after,
-                        ..f2
-                    };
+                    then_pass(&mut f2, &pass(&mut alt, o2.max_evaluations - first)?);
                 }
                 Some((alt, o2, f2))
             }
@@ -932,8 +924,9 @@ struct BoxRun {
     obb7: [f64; 7],
     frame: LocalFrame,
     root: bridgerecon_tree::Node,
-    /// The tree as decoded, snapped and clamped to the box: what the fit started from.
-    decoded: bridgerecon_tree::Node,
+    /// The tree as decoded, snapped and clamped to the box, what the fit started
+    /// from; kept only for [`ReconOptions::second_fit`].
+    decoded: Option<bridgerecon_tree::Node>,
     truncated: bool,
     choices: Vec<bridgerecon_tree::decode::Choice>,
     code: Vec<f32>,
@@ -946,6 +939,15 @@ struct BoxRun {
     counts: Counts,
     warnings: Vec<String>,
     view_names: Vec<String>,
+}
+
+/// `a`, a fit's report, followed by the pass `b` from where it stopped.
+fn then_pass(a: &mut FitReport, b: &FitReport) {
+    a.cost_after = b.cost_after;
+    a.evaluations += b.evaluations;
+    a.accepted += b.accepted;
+    a.surface_points = b.surface_points;
+    a.components_after = b.components_after;
 }
 
 /// Stages 4–7 for the box `obb` and its crop `cropped`; `screen` bounds the fit's
@@ -1103,7 +1105,7 @@ fn run_box(
 
     // 7. fit: the decoder's structure, the cloud's numbers
     st.start("fit");
-    let decoded = root.clone();
+    let decoded = opts.second_fit.is_some().then(|| root.clone());
     let n_decoded = bridgerecon_tree::component_count(&root);
     let fit_input = match &opts.fit {
         Some(_) if n_decoded > FIT_MAX_COMPONENTS => {
