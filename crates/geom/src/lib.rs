@@ -34,7 +34,7 @@ pub use camera::{Camera, CameraModel};
 pub use chamfer::{chamfer, ChamferOptions, ChamferReport, Precision};
 pub use colmap::{Image, Reconstruction, Workspace};
 pub use error::{GeomError, Result};
-pub use nearest::PointIndex;
+pub use nearest::{PointIndex, RadiusIndex};
 pub use primitives::{section_frame, Cuboid, Cylinder};
 pub use simplify::simplify;
 pub use types::{Aabb, PointCloud, TriMesh};

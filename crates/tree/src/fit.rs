@@ -30,9 +30,10 @@
 use crate::assemble::expand_local;
 use crate::node::{Irregular, Node, Shape, SimilarParams, MAX_COPIES};
 use crate::{assemble, component_count, AssembleOptions, LocalFrame, Result, TreeError};
-use bridgerecon_geom::{section_frame, PointIndex};
+use bridgerecon_geom::{section_frame, PointIndex, RadiusIndex};
 use rayon::prelude::*;
 use std::sync::Arc;
+use std::sync::Mutex;
 
 /// Options of [`fit_to_points`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -676,8 +677,86 @@ struct Base {
     n_model: f64,
 }
 
+/// The thinned cloud: its KD-tree (distances not truncated) and, made when first
+/// asked for, one grid per truncation radius (a fit uses a handful).
+struct Cloud {
+    index: PointIndex,
+    grids: Mutex<Vec<(f64, Arc<RadiusIndex>)>>,
+}
+
+impl Cloud {
+    fn new(points: &[[f64; 3]]) -> Result<Cloud> {
+        let index = PointIndex::new(points)
+            .map_err(|e| TreeError::invalid(crate::path::ROOT, format!("cloud: {e}")))?;
+        Ok(Cloud {
+            index,
+            grids: Mutex::new(Vec::new()),
+        })
+    }
+
+    fn points(&self) -> &[[f64; 3]] {
+        self.index.points()
+    }
+
+    fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    /// The grid for distances truncated at `tau`; `None` when `tau` is not finite
+    /// (then the KD-tree answers).
+    fn truncated(&self, tau: f64) -> Option<Arc<RadiusIndex>> {
+        if !tau.is_finite() {
+            return None;
+        }
+        let mut grids = self.grids.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, g)) = grids.iter().find(|(t, _)| *t == tau) {
+            return Some(g.clone());
+        }
+        let g = Arc::new(RadiusIndex::new(self.index.points(), tau).ok()?);
+        grids.push((tau, g.clone()));
+        Some(g)
+    }
+
+    /// `min(distance to the cloud, tau)`, from `grid` when there is one.
+    #[inline]
+    fn distance(&self, grid: Option<&RadiusIndex>, q: &[f64; 3], tau: f64) -> f64 {
+        match grid {
+            Some(g) => g.distance(q),
+            None => self.index.nearest(q).1.min(tau),
+        }
+    }
+}
+
+/// Distances to a set of model points truncated at `tau`: a grid, or the KD-tree
+/// when `tau` is not finite; `None` for no points.
+enum Near {
+    Grid(RadiusIndex),
+    Tree(PointIndex),
+}
+
+impl Near {
+    fn new(points: &[[f64; 3]], tau: f64) -> Option<Near> {
+        if points.is_empty() {
+            return None;
+        }
+        if tau.is_finite() && tau > 0.0 {
+            RadiusIndex::new(points, tau).ok().map(Near::Grid)
+        } else {
+            PointIndex::new(points).ok().map(Near::Tree)
+        }
+    }
+
+    #[inline]
+    fn distance(&self, q: &[f64; 3], tau: f64) -> f64 {
+        match self {
+            Near::Grid(g) => g.distance(q),
+            Near::Tree(t) => t.nearest(q).1.min(tau),
+        }
+    }
+}
+
 struct Fitter<'a> {
-    cloud: &'a PointIndex,
+    cloud: &'a Cloud,
     component_cost: f64,
     spacing: f64,
     area_weighted: bool,
@@ -699,6 +778,7 @@ impl Fitter<'_> {
             .filter(|(p, _)| under(p, prefix))
             .map(|(p, s)| (Arc::from(&*p), s))
             .collect();
+        let grid = self.cloud.truncated(tau);
         let parts: Vec<Part> = mine
             .into_par_iter()
             .map(|(path, shape)| {
@@ -718,7 +798,7 @@ impl Fitter<'_> {
                     weight
                         * points
                             .iter()
-                            .map(|p| self.cloud.nearest(p).1.min(tau))
+                            .map(|p| self.cloud.distance(grid.as_deref(), p, tau))
                             .sum::<f64>()
                 } else {
                     f64::NAN
@@ -759,14 +839,14 @@ impl Fitter<'_> {
             .flat_map(|p| p.points.iter().copied())
             .collect();
         let sum_model = model.iter().filter(|p| keep(p)).map(|p| p.sum).sum();
-        let d = match PointIndex::new(&pts) {
-            Ok(idx) => self
+        let d = match Near::new(&pts, tau) {
+            Some(near) => self
                 .cloud
                 .points()
                 .par_iter()
-                .map(|c| idx.nearest(c).1.min(tau))
+                .map(|c| near.distance(c, tau))
                 .collect(),
-            Err(_) => vec![tau; self.cloud.len()],
+            None => vec![tau; self.cloud.len()],
         };
         let n_model = model
             .iter()
@@ -797,8 +877,8 @@ impl Fitter<'_> {
         } else {
             (base.sum_model + parts.iter().map(|p| p.sum).sum::<f64>()) / nm
         };
-        let cloud_sum = match PointIndex::new(&pts) {
-            Ok(idx) => {
+        let cloud_sum = match Near::new(&pts, tau) {
+            Some(near) => {
                 // only cloud points within τ of the parts' box can come closer
                 let mut lo = [f64::INFINITY; 3];
                 let mut hi = [f64::NEG_INFINITY; 3];
@@ -818,7 +898,7 @@ impl Fitter<'_> {
                                 .zip(ds)
                                 .map(|(c, &d0)| {
                                     if d0 > 0.0 && (0..3).all(|k| c[k] >= lo[k] && c[k] <= hi[k]) {
-                                        d0.min(idx.nearest(c).1)
+                                        d0.min(near.distance(c, tau))
                                     } else {
                                         d0
                                     }
@@ -828,7 +908,7 @@ impl Fitter<'_> {
                         .collect(),
                 )
             }
-            Err(_) => base.d.iter().sum(),
+            None => base.d.iter().sum(),
         };
         let n = self.cloud.len() as f64;
         model_term + cloud_sum / n + self.component_cost * tau * components as f64 / n
@@ -838,7 +918,7 @@ impl Fitter<'_> {
 /// The fit's cost `J` of trees against one cloud at the final truncation and a fixed
 /// spacing (what [`FitReport::cost_after`] reports), for structural edits.
 pub(crate) struct CostModel {
-    index: PointIndex,
+    cloud: Cloud,
     spacing: f64,
     component_cost: f64,
     area_weighted: bool,
@@ -858,10 +938,8 @@ impl CostModel {
     ) -> Result<Self> {
         let stride = points.len().div_ceil(opts.cloud_points.max(1)).max(1);
         let cloud: Vec<[f64; 3]> = points.iter().step_by(stride).copied().collect();
-        let index = PointIndex::new(&cloud)
-            .map_err(|e| TreeError::invalid(crate::path::ROOT, format!("cloud: {e}")))?;
         Ok(CostModel {
-            index,
+            cloud: Cloud::new(&cloud)?,
             spacing,
             component_cost: opts.component_cost,
             area_weighted: opts.area_weighted,
@@ -885,7 +963,7 @@ impl CostModel {
 
     fn fitter(&self) -> Fitter<'_> {
         Fitter {
-            cloud: &self.index,
+            cloud: &self.cloud,
             component_cost: self.component_cost,
             spacing: self.spacing,
             area_weighted: self.area_weighted,
@@ -1028,8 +1106,7 @@ fn fit_scoped(
     }
     let stride = points.len().div_ceil(opts.cloud_points.max(1)).max(1);
     let cloud: Vec<[f64; 3]> = points.iter().step_by(stride).copied().collect();
-    let index = PointIndex::new(&cloud)
-        .map_err(|e| TreeError::invalid(crate::path::ROOT, format!("cloud: {e}")))?;
+    let index = Cloud::new(&cloud)?;
     let given = root.clone();
     if let Some((lo, hi)) = &opts.bounds {
         let mut clamped = root.clone();
