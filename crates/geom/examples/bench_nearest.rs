@@ -25,14 +25,14 @@ use std::time::Instant;
 fn bridge_surface(n: usize, jitter: f64, rng: &mut ChaCha8Rng) -> Vec<[f64; 3]> {
     (0..n)
         .map(|_| {
-            let mut p = if rng.gen_bool(0.7) {
+            let mut p = if rng.random_bool(0.7) {
                 // deck: a box 20 x 2 x 0.3 at z in [0.7, 1.0], a point on one of its faces
                 let (x, y, z) = (
-                    rng.gen_range(0.0..20.0),
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(0.7..1.0),
+                    rng.random_range(0.0..20.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(0.7..1.0),
                 );
-                match rng.gen_range(0..4) {
+                match rng.random_range(0..4) {
                     0 => [x, y, 1.0],
                     1 => [x, y, 0.7],
                     2 => [x, -1.0, z],
@@ -40,16 +40,16 @@ fn bridge_surface(n: usize, jitter: f64, rng: &mut ChaCha8Rng) -> Vec<[f64; 3]> 
                 }
             } else {
                 // one of 40 posts of radius 0.05 from z = 0 to 0.7
-                let i = rng.gen_range(0..40) as f64;
-                let a = rng.gen_range(0.0..std::f64::consts::TAU);
+                let i = rng.random_range(0..40) as f64;
+                let a = rng.random_range(0.0..std::f64::consts::TAU);
                 [
                     0.25 + 0.5 * i + 0.05 * a.cos(),
                     0.05 * a.sin(),
-                    rng.gen_range(0.0..0.7),
+                    rng.random_range(0.0..0.7),
                 ]
             };
             for x in &mut p {
-                *x += rng.gen_range(-jitter..=jitter);
+                *x += rng.random_range(-jitter..=jitter);
             }
             p
         })
