@@ -6,6 +6,7 @@
 
 use crate::{GeomError, Result};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
 
 /// Nearest-neighbour queries against a fixed, non-empty set of points.
 pub struct PointIndex {
@@ -70,6 +71,9 @@ impl PointIndex {
         (i, (x * x + y * y + z * z).sqrt())
     }
 }
+
+/// Sets at least this large build a [`RadiusIndex`] on the thread pool.
+const PARALLEL_BUILD: usize = 20_000;
 
 /// Distances truncated at a fixed radius `r`: `min(distance to the nearest point,
 /// r)`, what a truncated cost needs, from a uniform grid whose cells are at least
@@ -153,7 +157,11 @@ impl RadiusIndex {
             });
             c[0] + dims[0] * (c[1] + dims[1] * c[2])
         };
-        let ids: Vec<usize> = points.iter().map(cell_of).collect();
+        let ids: Vec<usize> = if points.len() >= PARALLEL_BUILD {
+            points.par_iter().map(cell_of).collect()
+        } else {
+            points.iter().map(cell_of).collect()
+        };
         let mut start = vec![0u32; n_cells + 1];
         for &c in &ids {
             start[c + 1] += 1;
@@ -167,10 +175,50 @@ impl RadiusIndex {
             sorted[next[c] as usize] = *p;
             next[c] += 1;
         }
-        // x-sorted within each cell, so a row of cells is x-sorted too
-        for c in 0..n_cells {
-            sorted[start[c] as usize..start[c + 1] as usize]
-                .sort_unstable_by(|a, b| a[0].total_cmp(&b[0]));
+        // x-sorted within each cell, so a row of cells is x-sorted too; large sets
+        // in runs of whole cells on the thread pool
+        let sort_cells = |cells: std::ops::Range<usize>, slice: &mut [[f64; 3]]| {
+            let base = start[cells.start] as usize;
+            for c in cells {
+                let cell = &mut slice[start[c] as usize - base..start[c + 1] as usize - base];
+                if cell.len() <= 12 {
+                    // insertion sort: most cells hold a few points
+                    for i in 1..cell.len() {
+                        let mut j = i;
+                        while j > 0 && cell[j - 1][0] > cell[j][0] {
+                            cell.swap(j - 1, j);
+                            j -= 1;
+                        }
+                    }
+                } else {
+                    cell.sort_unstable_by(|a, b| a[0].total_cmp(&b[0]));
+                }
+            }
+        };
+        if points.len() >= PARALLEL_BUILD {
+            let runs = rayon::current_num_threads() * 4;
+            let mut chunks = Vec::with_capacity(runs);
+            let mut rest: &mut [[f64; 3]] = &mut sorted;
+            let mut c0 = 0;
+            for i in 1..=runs {
+                // the first cell at or after the i-th share of the points
+                let c1 = if i == runs {
+                    n_cells
+                } else {
+                    let goal = (points.len() * i / runs) as u32;
+                    start.partition_point(|&s| s < goal).clamp(c0, n_cells)
+                };
+                let len = (start[c1] - start[c0]) as usize;
+                let (head, tail) = rest.split_at_mut(len);
+                chunks.push((c0..c1, head));
+                rest = tail;
+                c0 = c1;
+            }
+            chunks
+                .into_par_iter()
+                .for_each(|(cells, slice)| sort_cells(cells, slice));
+        } else {
+            sort_cells(0..n_cells, &mut sorted);
         }
         Ok(RadiusIndex {
             radius,
@@ -303,7 +351,8 @@ mod tests {
 
     /// Truncated distances against brute force and against the KD-tree, for
     /// radii smaller and larger than the points' spread, with duplicates, a flat
-    /// set (one extent zero) and queries far outside the points.
+    /// set (one extent zero), a set built on the thread pool and queries far
+    /// outside the points.
     #[test]
     fn radius_index_matches_brute_force_and_the_kd_tree() {
         let mut s = 987654321u64;
@@ -316,7 +365,11 @@ mod tests {
         let mut pts: Vec<[f64; 3]> = (0..2000).map(|_| [r() * 10.0, r(), r() * 0.5]).collect();
         pts.extend_from_within(0..100);
         let flat: Vec<[f64; 3]> = (0..300).map(|_| [r() * 3.0, r() * 2.0, 0.25]).collect();
-        for set in [&pts, &flat] {
+        // large enough to be built on the thread pool
+        let big: Vec<[f64; 3]> = (0..PARALLEL_BUILD + 5000)
+            .map(|_| [r() * 20.0, r() * 2.0, r()])
+            .collect();
+        for set in [&pts, &flat, &big] {
             let kd = PointIndex::new(set).unwrap();
             for radius in [0.003, 0.03, 0.25, 2.0, 50.0] {
                 let idx = RadiusIndex::new(set, radius).unwrap();

@@ -677,6 +677,10 @@ struct Base {
     n_model: f64,
 }
 
+/// The radius of the grid that answers untruncated distances to the cloud where
+/// it sees a point (local units; the KD-tree answers the farther ones).
+const UNTRUNCATED_GRID: f64 = 0.25;
+
 /// The thinned cloud: its KD-tree (distances not truncated) and, made when first
 /// asked for, one grid per truncation radius (a fit uses a handful).
 struct Cloud {
@@ -702,12 +706,14 @@ impl Cloud {
         self.index.len()
     }
 
-    /// The grid for distances truncated at `tau`; `None` when `tau` is not finite
-    /// (then the KD-tree answers).
+    /// The grid for distances truncated at `tau`, or for a `tau` that is not finite
+    /// the grid at [`UNTRUNCATED_GRID`] (the KD-tree answers beyond it).
     fn truncated(&self, tau: f64) -> Option<Arc<RadiusIndex>> {
-        if !tau.is_finite() {
-            return None;
-        }
+        let tau = if tau.is_finite() {
+            tau
+        } else {
+            UNTRUNCATED_GRID
+        };
         let mut grids = self.grids.lock().unwrap_or_else(|e| e.into_inner());
         if let Some((_, g)) = grids.iter().find(|(t, _)| *t == tau) {
             return Some(g.clone());
@@ -717,13 +723,54 @@ impl Cloud {
         Some(g)
     }
 
-    /// `min(distance to the cloud, tau)`, from `grid` when there is one.
+    /// `min(distance to the cloud, tau)`, from `grid` ([`Cloud::truncated`]) when
+    /// there is one and it sees a point within its radius, else from the KD-tree.
     #[inline]
     fn distance(&self, grid: Option<&RadiusIndex>, q: &[f64; 3], tau: f64) -> f64 {
         match grid {
-            Some(g) => g.distance(q),
+            Some(g) if tau <= g.radius() => g.distance(q),
+            Some(g) => {
+                let d = g.distance(q);
+                if d < g.radius() {
+                    d.min(tau)
+                } else {
+                    self.index.nearest(q).1.min(tau)
+                }
+            }
             None => self.index.nearest(q).1.min(tau),
         }
+    }
+}
+
+/// The points of a candidate's parts for the cloud's side of the cost: their
+/// truncated distances and their box grown by `tau` (only cloud points in it can
+/// come closer).
+struct Probe {
+    near: Near,
+    lo: [f64; 3],
+    hi: [f64; 3],
+}
+
+impl Probe {
+    /// `None` when the parts have no points.
+    fn new(parts: &[&Part], tau: f64) -> Option<Probe> {
+        let pts: Vec<[f64; 3]> = parts
+            .iter()
+            .flat_map(|p| p.points.iter().copied())
+            .collect();
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in &pts {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k] - tau);
+                hi[k] = hi[k].max(p[k] + tau);
+            }
+        }
+        Some(Probe {
+            near: Near::new(&pts, tau)?,
+            lo,
+            hi,
+        })
     }
 }
 
@@ -771,6 +818,37 @@ impl Fitter<'_> {
     /// The parts of `root` under `prefix` (all of them for the root path), or
     /// `None` when the tree does not assemble or a point is not finite.
     fn parts(&self, root: &Node, prefix: &str, tau: f64) -> Option<(Vec<Part>, usize)> {
+        let (mut parts, n) = self.surfaces(root, prefix)?;
+        let sums = self.sums(&parts, tau)?;
+        for (p, s) in parts.iter_mut().zip(sums) {
+            p.sum = s;
+        }
+        Some((parts, n))
+    }
+
+    /// [`Fitter::parts`] of a candidate with the [`Probe`] of its points for the
+    /// cloud's side at `tau`, built while the model's side is summed.
+    fn candidate(
+        &self,
+        root: &Node,
+        prefix: &str,
+        model_tau: f64,
+        tau: f64,
+    ) -> Option<(Vec<Part>, usize, Option<Probe>)> {
+        let (mut parts, n) = self.surfaces(root, prefix)?;
+        let (sums, probe) = rayon::join(
+            || self.sums(&parts, model_tau),
+            || Probe::new(&parts.iter().collect::<Vec<_>>(), tau),
+        );
+        for (p, s) in parts.iter_mut().zip(sums?) {
+            p.sum = s;
+        }
+        Some((parts, n, probe))
+    }
+
+    /// The components of `root` under `prefix` with their surface points and
+    /// weights (sums not yet taken), and the number of all components.
+    fn surfaces(&self, root: &Node, prefix: &str) -> Option<(Vec<Part>, usize)> {
         let shapes = expand_local(root, &self.assemble).ok()?;
         let n = shapes.len();
         let mine: Vec<(Arc<str>, Shape)> = shapes
@@ -778,8 +856,7 @@ impl Fitter<'_> {
             .filter(|(p, _)| under(p, prefix))
             .map(|(p, s)| (Arc::from(&*p), s))
             .collect();
-        let grid = self.cloud.truncated(tau);
-        let parts: Vec<Part> = mine
+        let parts = mine
             .into_par_iter()
             .map(|(path, shape)| {
                 let mut points = Vec::new();
@@ -794,27 +871,36 @@ impl Fitter<'_> {
                 } else {
                     1.0
                 };
-                let sum = if points.iter().all(|p| p.iter().all(|x| x.is_finite())) {
-                    weight
-                        * points
-                            .iter()
-                            .map(|p| self.cloud.distance(grid.as_deref(), p, tau))
-                            .sum::<f64>()
-                } else {
-                    f64::NAN
-                };
                 Part {
                     path,
                     points,
                     weight,
-                    sum,
+                    sum: 0.0,
                 }
             })
             .collect();
-        if parts.iter().any(|p| !p.sum.is_finite()) {
-            return None;
-        }
         Some((parts, n))
+    }
+
+    /// Each part's weighted sum of its points' distances to the cloud truncated at
+    /// `tau`; `None` when a point is not finite.
+    fn sums(&self, parts: &[Part], tau: f64) -> Option<Vec<f64>> {
+        let grid = self.cloud.truncated(tau);
+        parts
+            .par_iter()
+            .map(|p| {
+                p.points
+                    .iter()
+                    .all(|q| q.iter().all(|x| x.is_finite()))
+                    .then(|| {
+                        p.weight
+                            * p.points
+                                .iter()
+                                .map(|q| self.cloud.distance(grid.as_deref(), q, tau))
+                                .sum::<f64>()
+                    })
+            })
+            .collect()
     }
 
     /// All parts of `root` and its whole cost: the model's distances truncated at
@@ -863,10 +949,24 @@ impl Fitter<'_> {
     /// `J` of `base` plus `parts` (the subtree's components of a candidate), with
     /// the parsimony term of `components` in all.
     fn cost(&self, base: &Base, parts: &[&Part], components: usize, tau: f64) -> f64 {
-        let pts: Vec<[f64; 3]> = parts
-            .iter()
-            .flat_map(|p| p.points.iter().copied())
-            .collect();
+        self.cost_probe(
+            base,
+            parts,
+            Probe::new(parts, tau).as_ref(),
+            components,
+            tau,
+        )
+    }
+
+    /// [`Fitter::cost`] with the parts' [`Probe`] at `tau` given (`None`: no points).
+    fn cost_probe(
+        &self,
+        base: &Base,
+        parts: &[&Part],
+        probe: Option<&Probe>,
+        components: usize,
+        tau: f64,
+    ) -> f64 {
         let nm = base.n_model
             + parts
                 .iter()
@@ -877,17 +977,9 @@ impl Fitter<'_> {
         } else {
             (base.sum_model + parts.iter().map(|p| p.sum).sum::<f64>()) / nm
         };
-        let cloud_sum = match Near::new(&pts, tau) {
-            Some(near) => {
+        let cloud_sum = match probe {
+            Some(Probe { near, lo, hi }) => {
                 // only cloud points within τ of the parts' box can come closer
-                let mut lo = [f64::INFINITY; 3];
-                let mut hi = [f64::NEG_INFINITY; 3];
-                for p in &pts {
-                    for k in 0..3 {
-                        lo[k] = lo[k].min(p[k] - tau);
-                        hi[k] = hi[k].max(p[k] + tau);
-                    }
-                }
                 sum_chunks(
                     self.cloud
                         .points()
@@ -1201,8 +1293,14 @@ fn fit_scoped(
                             best: f64|
              -> Option<(Node, Vec<Part>, usize, f64)> {
                 report.evaluations += 1;
-                let (parts, n) = fitter.parts(&cand, prefix, model_tau(tau))?;
-                let c = fitter.cost(base, &parts.iter().collect::<Vec<_>>(), n, tau);
+                let (parts, n, probe) = fitter.candidate(&cand, prefix, model_tau(tau), tau)?;
+                let c = fitter.cost_probe(
+                    base,
+                    &parts.iter().collect::<Vec<_>>(),
+                    probe.as_ref(),
+                    n,
+                    tau,
+                );
                 (c < best - 1e-12).then_some((cand, parts, n, c))
             };
             let accept = |(cand, parts, n, c): (Node, Vec<Part>, usize, f64),
