@@ -946,6 +946,50 @@ impl Fitter<'_> {
         }
     }
 
+    /// [`Fitter::base`] without the parts under `prefix`, which lies inside `scope`,
+    /// given the cloud's distances to the parts outside `scope` (`outside`): only
+    /// the parts inside are indexed. The same numbers (a minimum is exact, and the
+    /// sums are taken over `model` in its order as there).
+    fn base_within(
+        &self,
+        model: &[Part],
+        prefix: &str,
+        scope: &str,
+        outside: &[f64],
+        tau: f64,
+    ) -> Base {
+        let keep = |p: &Part| !under(&p.path, prefix);
+        let inner: Vec<&Part> = model
+            .iter()
+            .filter(|p| keep(p) && under(&p.path, scope))
+            .collect();
+        let d = match Probe::new(&inner, tau) {
+            Some(Probe { near, lo, hi }) => self
+                .cloud
+                .points()
+                .par_iter()
+                .zip(outside)
+                .map(|(c, &d0)| {
+                    if d0 > 0.0 && (0..3).all(|k| c[k] >= lo[k] && c[k] <= hi[k]) {
+                        d0.min(near.distance(c, tau))
+                    } else {
+                        d0
+                    }
+                })
+                .collect(),
+            None => outside.to_vec(),
+        };
+        Base {
+            d,
+            sum_model: model.iter().filter(|p| keep(p)).map(|p| p.sum).sum(),
+            n_model: model
+                .iter()
+                .filter(|p| keep(p))
+                .map(|p| p.weight * p.points.len() as f64)
+                .sum(),
+        }
+    }
+
     /// `J` of `base` plus `parts` (the subtree's components of a candidate), with
     /// the parsimony term of `components` in all.
     fn cost(&self, base: &Base, parts: &[&Part], components: usize, tau: f64) -> f64 {
@@ -1269,8 +1313,13 @@ fn fit_scoped(
     'rounds: for round in 0..opts.rounds {
         let s = 0.5f64.powi(round as i32);
         let tau = tau_of(round);
-        let (mut model, _) = full(root, tau).ok_or_else(no_assembly)?;
+        let (mut model, _) = fitter
+            .parts(root, crate::path::ROOT, model_tau(tau))
+            .ok_or_else(no_assembly)?;
         report.evaluations += 1;
+        // the cloud's distances to the parts outside the scope: they do not change
+        // in a round, and the parts inside are few when a subtree is fitted
+        let outside = (scope != crate::path::ROOT).then(|| fitter.base(&model, Some(scope), tau).d);
         let mut current: Option<(usize, Base, f64)> = None;
         for (node, prefix, param) in &handles {
             let (node, param) = (*node, *param);
@@ -1279,7 +1328,10 @@ fn fit_scoped(
                 continue;
             }
             if current.as_ref().is_none_or(|c| c.0 != node) {
-                let base = fitter.base(&model, Some(prefix), tau);
+                let base = match &outside {
+                    Some(d) => fitter.base_within(&model, prefix, scope, d, tau),
+                    None => fitter.base(&model, Some(prefix), tau),
+                };
                 let own: Vec<&Part> = model.iter().filter(|p| under(&p.path, prefix)).collect();
                 let best = fitter.cost(&base, &own, model.len(), tau);
                 current = Some((node, base, best));
