@@ -12,6 +12,8 @@
 //! all of itself but its foot; a deck over a cell with no ground points below it is
 //! higher than the bottom slab, so it is kept whole.
 
+use rayon::prelude::*;
+
 /// Settings of [`ground_mask`], in the bridge-local normalised frame (box height 1,
 /// `z` from −0.5 to 0.5).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,22 +55,50 @@ pub fn ground_mask(local: &[[f64; 3]], opts: &GroundOptions) -> Vec<bool> {
             )
         })
     };
+    let keys: Vec<Option<(i64, i64)>> = local.par_iter().map(key).collect();
+    let floor = -0.5 + opts.bottom;
+    let ground = |z0: f64, z: f64| z0 < floor && z < z0 + opts.band;
+    // the lowest point per cell: a dense grid over the cells' range when it is not
+    // much larger than the points, else a map
+    let (mut lo, mut hi) = ([i64::MAX; 2], [i64::MIN; 2]);
+    for &(x, y) in keys.iter().flatten() {
+        lo = [lo[0].min(x), lo[1].min(y)];
+        hi = [hi[0].max(x), hi[1].max(y)];
+    }
+    let span = |k: usize| (hi[k] as i128 - lo[k] as i128 + 1).max(0);
+    if span(0) * span(1) <= 4 * local.len() as i128 + 1024 {
+        let nx = span(0) as usize;
+        let at = |(x, y): (i64, i64)| (x - lo[0]) as usize + nx * (y - lo[1]) as usize;
+        let mut lowest = vec![f64::INFINITY; nx * span(1) as usize];
+        for (p, k) in local.iter().zip(&keys) {
+            if let Some(k) = k {
+                let z = &mut lowest[at(*k)];
+                if p[2] < *z {
+                    *z = p[2];
+                }
+            }
+        }
+        return local
+            .par_iter()
+            .zip(&keys)
+            .map(|(p, k)| k.is_some_and(|k| ground(lowest[at(k)], p[2])))
+            .collect();
+    }
     let mut lowest: std::collections::HashMap<(i64, i64), f64> = std::collections::HashMap::new();
-    for p in local {
-        if let Some(k) = key(p) {
-            let z = lowest.entry(k).or_insert(p[2]);
+    for (p, k) in local.iter().zip(&keys) {
+        if let Some(k) = k {
+            let z = lowest.entry(*k).or_insert(p[2]);
             if p[2] < *z {
                 *z = p[2];
             }
         }
     }
-    let floor = -0.5 + opts.bottom;
     local
         .iter()
-        .map(|p| {
-            key(p)
-                .and_then(|k| lowest.get(&k))
-                .is_some_and(|&z0| z0 < floor && p[2] < z0 + opts.band)
+        .zip(&keys)
+        .map(|(p, k)| {
+            k.and_then(|k| lowest.get(&k))
+                .is_some_and(|&z0| ground(z0, p[2]))
         })
         .collect()
 }
@@ -140,5 +170,13 @@ mod tests {
             ground_mask(&[[f64::NAN, 0.0, -0.5]], &GroundOptions::default()),
             [false]
         );
+        // two points a kilometre apart (in box heights) make the cells' range too
+        // large for the dense grid: the map marks the same points
+        let mut far = pts.clone();
+        far.push([1e6, 1e6, -0.5]);
+        far.push([f64::NAN, 0.0, -0.5]);
+        let mf = ground_mask(&far, &GroundOptions::default());
+        assert_eq!(mf[..pts.len()], m[..]);
+        assert_eq!(mf[pts.len()..], [true, false]);
     }
 }
