@@ -248,7 +248,19 @@ impl RadiusIndex {
     /// `min(distance from q to the nearest point, radius)`.
     #[inline]
     pub fn distance(&self, q: &[f64; 3]) -> f64 {
-        let r = self.radius;
+        self.distance_within(q, self.radius)
+    }
+
+    /// `min(distance from q to the nearest point, r)` for an `r` up to the radius
+    /// (a larger one is taken as the radius): a smaller `r` reads fewer cells, so a
+    /// caller that only needs to know whether a point comes closer than a distance
+    /// it has asks with that distance.
+    #[inline]
+    pub fn distance_within(&self, q: &[f64; 3], r: f64) -> f64 {
+        let r = r.min(self.radius);
+        if r <= 0.0 {
+            return r;
+        }
         let mut range = [(0usize, 0usize); 3];
         for k in 0..3 {
             let a = (q[k] - r - self.lo[k]) / self.cell;
@@ -391,11 +403,22 @@ mod tests {
                     let got = idx.distance(&q);
                     assert_eq!(got, brute, "radius {radius}, query {q:?}");
                     assert_eq!(got, kd.nearest(&q).1.min(radius));
+                    // asked within a smaller distance (or a larger one: the radius)
+                    let within = radius * 2.0 * r();
+                    assert_eq!(
+                        idx.distance_within(&q, within),
+                        kd.nearest(&q).1.min(within.min(radius)),
+                        "radius {radius}, within {within}, query {q:?}"
+                    );
                 }
                 assert_eq!(idx.distance(&[1e9, 0.0, 0.0]), radius);
                 assert_eq!(idx.distance(&[f64::NAN, 0.0, 0.0]), radius);
             }
         }
+        let idx = RadiusIndex::new(&pts, 0.1).unwrap();
+        assert_eq!(idx.distance_within(&pts[0], 0.0), 0.0);
+        assert_eq!(idx.distance_within(&pts[0], -1.0), -1.0);
+        assert_eq!(idx.distance_within(&[1e9, 0.0, 0.0], f64::NAN), 0.1);
         let empty = RadiusIndex::new(&[], 0.5).unwrap();
         assert!(empty.is_empty());
         assert_eq!(empty.distance(&[0.0; 3]), 0.5);

@@ -742,13 +742,31 @@ impl Cloud {
     }
 }
 
+/// The cloud's distances to the parts outside each node on a path from the fit's
+/// scope: `(node path, distances)`, the scope first. The nodes are visited in
+/// pre-order and a move changes only parts under the node moved, so while the
+/// fit is inside a node's subtree the parts outside it stay as they were, and so
+/// do the distances; a node's base needs only the parts between it and its
+/// nearest ancestor on the path indexed.
+struct Outside(Vec<(String, Vec<f64>)>);
+
 /// The points of a candidate's parts for the cloud's side of the cost: their
-/// truncated distances and their box grown by `tau` (only cloud points in it can
-/// come closer).
+/// truncated distances and their box (only a cloud point within a distance `d0`
+/// of the box can come closer than `d0`).
 struct Probe {
     near: Near,
     lo: [f64; 3],
     hi: [f64; 3],
+}
+
+impl Probe {
+    /// Whether `c` lies within `d0` of the box along every axis (with a margin of
+    /// 1e-9 d0 for rounding: a point let through is only asked).
+    #[inline]
+    fn reaches(&self, c: &[f64; 3], d0: f64) -> bool {
+        let m = d0 * (1.0 + 1e-9);
+        (0..3).all(|k| c[k] >= self.lo[k] - m && c[k] <= self.hi[k] + m)
+    }
 }
 
 impl Probe {
@@ -762,8 +780,8 @@ impl Probe {
         let mut hi = [f64::NEG_INFINITY; 3];
         for p in &pts {
             for k in 0..3 {
-                lo[k] = lo[k].min(p[k] - tau);
-                hi[k] = hi[k].max(p[k] + tau);
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
             }
         }
         Some(Probe {
@@ -798,6 +816,16 @@ impl Near {
         match self {
             Near::Grid(g) => g.distance(q),
             Near::Tree(t) => t.nearest(q).1.min(tau),
+        }
+    }
+
+    /// `min(distance, d0)` for a `d0` up to `tau`: whether the points come closer
+    /// to `q` than `d0`, and how close (a grid reads fewer cells for it).
+    #[inline]
+    fn closer(&self, q: &[f64; 3], d0: f64) -> f64 {
+        match self {
+            Near::Grid(g) => g.distance_within(q, d0),
+            Near::Tree(t) => t.nearest(q).1.min(d0),
         }
     }
 }
@@ -946,41 +974,69 @@ impl Fitter<'_> {
         }
     }
 
-    /// [`Fitter::base`] without the parts under `prefix`, which lies inside `scope`,
-    /// given the cloud's distances to the parts outside `scope` (`outside`): only
-    /// the parts inside are indexed. The same numbers (a minimum is exact, and the
-    /// sums are taken over `model` in its order as there).
-    fn base_within(
+    /// The cloud's distances (truncated at `tau`) to the parts of `model` under
+    /// `scope` but not under `prefix`, which lies inside it, and to the parts
+    /// outside `scope`, given as `outside`: only the parts between are indexed.
+    fn distances_within(
         &self,
         model: &[Part],
         prefix: &str,
         scope: &str,
         outside: &[f64],
         tau: f64,
-    ) -> Base {
-        let keep = |p: &Part| !under(&p.path, prefix);
+    ) -> Vec<f64> {
         let inner: Vec<&Part> = model
             .iter()
-            .filter(|p| keep(p) && under(&p.path, scope))
+            .filter(|p| !under(&p.path, prefix) && under(&p.path, scope))
             .collect();
-        let d = match Probe::new(&inner, tau) {
-            Some(Probe { near, lo, hi }) => self
+        match Probe::new(&inner, tau) {
+            Some(probe) => self
                 .cloud
                 .points()
                 .par_iter()
                 .zip(outside)
                 .map(|(c, &d0)| {
-                    if d0 > 0.0 && (0..3).all(|k| c[k] >= lo[k] && c[k] <= hi[k]) {
-                        d0.min(near.distance(c, tau))
+                    if d0 > 0.0 && probe.reaches(c, d0) {
+                        probe.near.closer(c, d0)
                     } else {
                         d0
                     }
                 })
                 .collect(),
             None => outside.to_vec(),
-        };
+        }
+    }
+
+    /// [`Fitter::base`] without the parts under `prefix`, from the cloud's
+    /// distances to the parts outside its ancestors ([`Outside`]). The same numbers:
+    /// a minimum is exact, and the sums are taken over `model` in its order.
+    fn base_along(&self, model: &[Part], prefix: &str, chain: &mut Outside, tau: f64) -> Base {
+        while !under(
+            prefix,
+            &chain.0.last().map_or(crate::path::ROOT, |c| &c.0)[..],
+        ) {
+            chain.0.pop();
+        }
+        loop {
+            let Some((a, d_a)) = chain.0.last() else {
+                break;
+            };
+            if a == prefix {
+                break;
+            }
+            // the child of `a` on the way to `prefix`
+            let rest = if a == crate::path::ROOT {
+                &prefix[1..]
+            } else {
+                &prefix[a.len() + 1..]
+            };
+            let next = crate::path::child(a, rest.split('/').next().unwrap_or(rest));
+            let d = self.distances_within(model, &next, a, d_a, tau);
+            chain.0.push((next, d));
+        }
+        let keep = |p: &Part| !under(&p.path, prefix);
         Base {
-            d,
+            d: chain.0.last().map(|c| c.1.clone()).unwrap_or_default(),
             sum_model: model.iter().filter(|p| keep(p)).map(|p| p.sum).sum(),
             n_model: model
                 .iter()
@@ -1022,8 +1078,8 @@ impl Fitter<'_> {
             (base.sum_model + parts.iter().map(|p| p.sum).sum::<f64>()) / nm
         };
         let cloud_sum = match probe {
-            Some(Probe { near, lo, hi }) => {
-                // only cloud points within τ of the parts' box can come closer
+            Some(probe) => {
+                // only cloud points within d0 of the parts' box can come closer than d0
                 sum_chunks(
                     self.cloud
                         .points()
@@ -1033,8 +1089,8 @@ impl Fitter<'_> {
                             cs.iter()
                                 .zip(ds)
                                 .map(|(c, &d0)| {
-                                    if d0 > 0.0 && (0..3).all(|k| c[k] >= lo[k] && c[k] <= hi[k]) {
-                                        d0.min(near.distance(c, tau))
+                                    if d0 > 0.0 && probe.reaches(c, d0) {
+                                        probe.near.closer(c, d0)
                                     } else {
                                         d0
                                     }
@@ -1317,9 +1373,12 @@ fn fit_scoped(
             .parts(root, crate::path::ROOT, model_tau(tau))
             .ok_or_else(no_assembly)?;
         report.evaluations += 1;
-        // the cloud's distances to the parts outside the scope: they do not change
-        // in a round, and the parts inside are few when a subtree is fitted
-        let outside = (scope != crate::path::ROOT).then(|| fitter.base(&model, Some(scope), tau).d);
+        // the cloud's distances to the parts outside the scope (they do not change
+        // in a round), then outside each ancestor of the nodes visited
+        let mut outside = Outside(vec![(
+            scope.to_string(),
+            fitter.base(&model, Some(scope), tau).d,
+        )]);
         let mut current: Option<(usize, Base, f64)> = None;
         for (node, prefix, param) in &handles {
             let (node, param) = (*node, *param);
@@ -1328,10 +1387,7 @@ fn fit_scoped(
                 continue;
             }
             if current.as_ref().is_none_or(|c| c.0 != node) {
-                let base = match &outside {
-                    Some(d) => fitter.base_within(&model, prefix, scope, d, tau),
-                    None => fitter.base(&model, Some(prefix), tau),
-                };
+                let base = fitter.base_along(&model, prefix, &mut outside, tau);
                 let own: Vec<&Part> = model.iter().filter(|p| under(&p.path, prefix)).collect();
                 let best = fitter.cost(&base, &own, model.len(), tau);
                 current = Some((node, base, best));
