@@ -1011,19 +1011,11 @@ impl Fitter<'_> {
     /// distances to the parts outside its ancestors ([`Outside`]). The same numbers:
     /// a minimum is exact, and the sums are taken over `model` in its order.
     fn base_along(&self, model: &[Part], prefix: &str, chain: &mut Outside, tau: f64) -> Base {
-        while !under(
-            prefix,
-            &chain.0.last().map_or(crate::path::ROOT, |c| &c.0)[..],
-        ) {
+        // the scope, first, is an ancestor of every node the fit moves
+        while !under(prefix, chain.0.last().map_or(crate::path::ROOT, |c| &c.0)) {
             chain.0.pop();
         }
-        loop {
-            let Some((a, d_a)) = chain.0.last() else {
-                break;
-            };
-            if a == prefix {
-                break;
-            }
+        while let Some((a, d_a)) = chain.0.last().filter(|(a, _)| a != prefix) {
             // the child of `a` on the way to `prefix`
             let rest = if a == crate::path::ROOT {
                 &prefix[1..]
