@@ -760,16 +760,6 @@ struct Probe {
 }
 
 impl Probe {
-    /// Whether `c` lies within `d0` of the box along every axis (with a margin of
-    /// 1e-9 d0 for rounding: a point let through is only asked).
-    #[inline]
-    fn reaches(&self, c: &[f64; 3], d0: f64) -> bool {
-        let m = d0 * (1.0 + 1e-9);
-        (0..3).all(|k| c[k] >= self.lo[k] - m && c[k] <= self.hi[k] + m)
-    }
-}
-
-impl Probe {
     /// `None` when the parts have no points.
     fn new(parts: &[&Part], tau: f64) -> Option<Probe> {
         let pts: Vec<[f64; 3]> = parts
@@ -789,6 +779,19 @@ impl Probe {
             lo,
             hi,
         })
+    }
+
+    /// `min(d0, distance from c to the points)` for a cloud point `c` at `d0` from
+    /// the rest of the model: the points are asked only when `c` lies within `d0`
+    /// of their box along every axis (with a margin of 1e-9 d0 for rounding).
+    #[inline]
+    fn lower(&self, c: &[f64; 3], d0: f64) -> f64 {
+        let m = d0 * (1.0 + 1e-9);
+        if d0 > 0.0 && (0..3).all(|k| c[k] >= self.lo[k] - m && c[k] <= self.hi[k] + m) {
+            self.near.closer(c, d0)
+        } else {
+            d0
+        }
     }
 }
 
@@ -995,13 +998,7 @@ impl Fitter<'_> {
                 .points()
                 .par_iter()
                 .zip(outside)
-                .map(|(c, &d0)| {
-                    if d0 > 0.0 && probe.reaches(c, d0) {
-                        probe.near.closer(c, d0)
-                    } else {
-                        d0
-                    }
-                })
+                .map(|(c, &d0)| probe.lower(c, d0))
                 .collect(),
             None => outside.to_vec(),
         }
@@ -1070,28 +1067,14 @@ impl Fitter<'_> {
             (base.sum_model + parts.iter().map(|p| p.sum).sum::<f64>()) / nm
         };
         let cloud_sum = match probe {
-            Some(probe) => {
-                // only cloud points within d0 of the parts' box can come closer than d0
-                sum_chunks(
-                    self.cloud
-                        .points()
-                        .par_chunks(512)
-                        .zip(base.d.par_chunks(512))
-                        .map(|(cs, ds)| {
-                            cs.iter()
-                                .zip(ds)
-                                .map(|(c, &d0)| {
-                                    if d0 > 0.0 && probe.reaches(c, d0) {
-                                        probe.near.closer(c, d0)
-                                    } else {
-                                        d0
-                                    }
-                                })
-                                .sum()
-                        })
-                        .collect(),
-                )
-            }
+            Some(probe) => sum_chunks(
+                self.cloud
+                    .points()
+                    .par_chunks(512)
+                    .zip(base.d.par_chunks(512))
+                    .map(|(cs, ds)| cs.iter().zip(ds).map(|(c, &d0)| probe.lower(c, d0)).sum())
+                    .collect(),
+            ),
             None => base.d.iter().sum(),
         };
         let n = self.cloud.len() as f64;
