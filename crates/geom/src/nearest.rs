@@ -79,7 +79,9 @@ const PARALLEL_BUILD: usize = 20_000;
 /// r)`, what a truncated cost needs, from a uniform grid whose cells are at least
 /// `r` wide, so a query reads only the cells its `r`-ball's box meets (at most 8
 /// when the cells are wider than `2r`) and a query farther than `r` from every
-/// point reads none. Building is a counting sort, O(points + cells); the cells are
+/// point reads none. Each cell is sorted along x, so a row of cells is too, and a
+/// query binary-searches each row and sweeps out from `q` while `dx²` is below
+/// the best so far. Building is a counting sort, O(points + cells); the cells are
 /// at most about four per point (wider cells when the points' box is large). The
 /// value is the one [`PointIndex::nearest`] gives, truncated: the distance is
 /// computed from the point in the same way.
@@ -332,16 +334,21 @@ impl RadiusIndex {
 mod tests {
     use super::*;
 
-    /// Against brute force on a pseudo-random set (with duplicates).
-    #[test]
-    fn nearest_matches_brute_force() {
-        let mut s = 12345u64;
-        let mut r = || {
+    /// A seeded stream of numbers in [0, 1) (a 64-bit LCG's high bits).
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
             s = s
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             ((s >> 11) as f64) / ((1u64 << 53) as f64)
-        };
+        }
+    }
+
+    /// Against brute force on a pseudo-random set (with duplicates).
+    #[test]
+    fn nearest_matches_brute_force() {
+        let mut r = uniform(12345);
         let mut pts: Vec<[f64; 3]> = (0..500).map(|_| [r(), r(), r() * 0.1]).collect();
         pts.extend_from_within(0..50);
         let idx = PointIndex::new(&pts).unwrap();
@@ -367,13 +374,7 @@ mod tests {
     /// outside the points.
     #[test]
     fn radius_index_matches_brute_force_and_the_kd_tree() {
-        let mut s = 987654321u64;
-        let mut r = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64) / ((1u64 << 53) as f64)
-        };
+        let mut r = uniform(987654321);
         let mut pts: Vec<[f64; 3]> = (0..2000).map(|_| [r() * 10.0, r(), r() * 0.5]).collect();
         pts.extend_from_within(0..100);
         let flat: Vec<[f64; 3]> = (0..300).map(|_| [r() * 3.0, r() * 2.0, 0.25]).collect();
