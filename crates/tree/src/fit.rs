@@ -1549,6 +1549,56 @@ mod tests {
 
     /// A wrong count (7 posts over the same span), a fat post and a narrow deck are
     /// fitted back to the truth: the count exactly, sizes within a step.
+    /// A node's base from the chain of distances outside its ancestors is the base
+    /// made directly, to the bit, for every node of a tree in pre-order (a fit of
+    /// the whole tree and of a subtree), at a truncation where the distances vary.
+    #[test]
+    fn bases_along_the_chain_are_the_direct_bases() {
+        let cloud_pts = cloud_of(&truth());
+        let cloud = Cloud::new(&cloud_pts).unwrap();
+        let fitter = Fitter {
+            cloud: &cloud,
+            component_cost: 1.0,
+            spacing: 0.02,
+            area_weighted: false,
+            assemble: AssembleOptions::default(),
+        };
+        // the truth beside two slabs a little off the deck, one of them under a split
+        let tree = Node::split(
+            Node::split(
+                cuboid([-1.0, 0.1, 0.08], [1.0, 0.1, 0.08], 0.3, 0.04),
+                Node::split(
+                    cuboid([0.0, -0.3, 0.2], [1.5, -0.3, 0.2], 0.1, 0.1),
+                    cuboid([-1.8, 0.25, 0.45], [-1.2, 0.25, 0.45], 0.05, 0.05),
+                ),
+            ),
+            truth(),
+        );
+        let tau = 0.1;
+        let (model, _) = fitter.parts(&tree, crate::path::ROOT, tau).unwrap();
+        let mut nodes = Vec::new();
+        preorder_paths(&tree, crate::path::ROOT, &mut nodes);
+        let mut varied = 0;
+        for scope in [crate::path::ROOT, "/0"] {
+            let mut chain = Outside(vec![(
+                scope.to_string(),
+                fitter.base(&model, Some(scope), tau).d,
+            )]);
+            for (path, _) in nodes.iter().filter(|(p, _)| under(p, scope)) {
+                let along = fitter.base_along(&model, path, &mut chain, tau);
+                let direct = fitter.base(&model, Some(path), tau);
+                assert_eq!(along.d, direct.d, "scope {scope}, node {path}");
+                assert_eq!(along.sum_model.to_bits(), direct.sum_model.to_bits());
+                assert_eq!(along.n_model.to_bits(), direct.n_model.to_bits());
+                varied += direct.d.iter().filter(|&&d| d > 0.0 && d < tau).count();
+            }
+        }
+        assert!(
+            varied > 0,
+            "every distance 0 or τ: the test would not see a wrong one"
+        );
+    }
+
     #[test]
     fn fit_recovers_count_span_and_sizes() {
         let t = truth();
