@@ -816,21 +816,30 @@ impl Near {
         }
     }
 
-    #[inline]
-    fn distance(&self, q: &[f64; 3], tau: f64) -> f64 {
-        match self {
-            Near::Grid(g) => g.distance(q),
-            Near::Tree(t) => t.nearest(q).1.min(tau),
-        }
-    }
-
-    /// `min(distance, d0)` for a `d0` up to `tau`: whether the points come closer
-    /// to `q` than `d0`, and how close (a grid reads fewer cells for it).
+    /// `min(distance, d0)` for a `d0` up to `tau` (`tau` itself: the truncated
+    /// distance): whether the points come closer to `q` than `d0`, and how close
+    /// (a grid reads fewer cells for a smaller `d0`).
     #[inline]
     fn closer(&self, q: &[f64; 3], d0: f64) -> f64 {
         match self {
             Near::Grid(g) => g.distance_within(q, d0),
             Near::Tree(t) => t.nearest(q).1.min(d0),
+        }
+    }
+}
+
+impl Base {
+    /// The cloud's distances `d` with the sums of the parts of `model` that `keep`
+    /// holds, taken in `model`'s order.
+    fn of(model: &[Part], keep: impl Fn(&Part) -> bool, d: Vec<f64>) -> Base {
+        Base {
+            d,
+            sum_model: model.iter().filter(|p| keep(p)).map(|p| p.sum).sum(),
+            n_model: model
+                .iter()
+                .filter(|p| keep(p))
+                .map(|p| p.weight * p.points.len() as f64)
+                .sum(),
         }
     }
 }
@@ -957,26 +966,16 @@ impl Fitter<'_> {
             .filter(|p| keep(p))
             .flat_map(|p| p.points.iter().copied())
             .collect();
-        let sum_model = model.iter().filter(|p| keep(p)).map(|p| p.sum).sum();
         let d = match Near::new(&pts, tau) {
             Some(near) => self
                 .cloud
                 .points()
                 .par_iter()
-                .map(|c| near.distance(c, tau))
+                .map(|c| near.closer(c, tau))
                 .collect(),
             None => vec![tau; self.cloud.len()],
         };
-        let n_model = model
-            .iter()
-            .filter(|p| keep(p))
-            .map(|p| p.weight * p.points.len() as f64)
-            .sum();
-        Base {
-            d,
-            sum_model,
-            n_model,
-        }
+        Base::of(model, keep, d)
     }
 
     /// The cloud's distances (truncated at `tau`) to the parts of `model` under
@@ -1025,16 +1024,8 @@ impl Fitter<'_> {
             let d = self.distances_within(model, &next, a, d_a, tau);
             chain.0.push((next, d));
         }
-        let keep = |p: &Part| !under(&p.path, prefix);
-        Base {
-            d: chain.0.last().map(|c| c.1.clone()).unwrap_or_default(),
-            sum_model: model.iter().filter(|p| keep(p)).map(|p| p.sum).sum(),
-            n_model: model
-                .iter()
-                .filter(|p| keep(p))
-                .map(|p| p.weight * p.points.len() as f64)
-                .sum(),
-        }
+        let d = chain.0.last().map(|c| c.1.clone()).unwrap_or_default();
+        Base::of(model, |p| !under(&p.path, prefix), d)
     }
 
     /// `J` of `base` plus `parts` (the subtree's components of a candidate), with
