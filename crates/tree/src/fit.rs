@@ -93,7 +93,12 @@ pub struct FitOptions {
     /// The box the bridge lies in (bridge-local, e.g. [`crate::frame_bounds`]): the
     /// endpoints of every cuboid and cylinder leaf are first clamped into it (a
     /// member decoded reaching far outside the box is cut back to it; the cost
-    /// alone moves it only a step at a time).
+    /// alone moves it only a step at a time), and a model surface point outside it
+    /// costs its distance to the box on top of its truncated distance to the cloud.
+    /// The cloud lies in the box, so no point out there explains anything, but
+    /// truncated at τ a plate grown hundreds of metres past the box, or copies
+    /// stepped out of it, cost as little as a near miss (the synthetic test bridges'
+    /// truss decks: on bridge 12 half the components lay mostly outside the box).
     pub bounds: Option<([f64; 3], [f64; 3])>,
 }
 
@@ -850,6 +855,17 @@ struct Fitter<'a> {
     spacing: f64,
     area_weighted: bool,
     assemble: AssembleOptions,
+    /// [`FitOptions::bounds`]: a truncated model distance adds the point's distance
+    /// to the box.
+    bounds: Option<([f64; 3], [f64; 3])>,
+}
+
+/// The distance from `q` to the box `[lo, hi]` (0 inside).
+fn outside(q: &[f64; 3], (lo, hi): &([f64; 3], [f64; 3])) -> f64 {
+    (0..3)
+        .map(|k| (lo[k] - q[k]).max(q[k] - hi[k]).max(0.0).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }
 
 fn sum_chunks(v: Vec<f64>) -> f64 {
@@ -938,7 +954,13 @@ impl Fitter<'_> {
                         p.weight
                             * p.points
                                 .iter()
-                                .map(|q| self.cloud.distance(grid.as_deref(), q, tau))
+                                .map(|q| {
+                                    let d = self.cloud.distance(grid.as_deref(), q, tau);
+                                    match &self.bounds {
+                                        Some(b) if tau.is_finite() => d + outside(q, b),
+                                        _ => d,
+                                    }
+                                })
                                 .sum::<f64>()
                     })
             })
@@ -1083,6 +1105,7 @@ pub(crate) struct CostModel {
     component_cost: f64,
     area_weighted: bool,
     assemble: AssembleOptions,
+    bounds: Option<([f64; 3], [f64; 3])>,
     tau: f64,
     /// Truncation of the model-to-cloud distances (`tau` unless set apart).
     model_tau: f64,
@@ -1104,6 +1127,7 @@ impl CostModel {
             component_cost: opts.component_cost,
             area_weighted: opts.area_weighted,
             assemble: opts.assemble,
+            bounds: opts.bounds,
             tau,
             model_tau: tau.max(opts.model_truncate),
         })
@@ -1128,6 +1152,7 @@ impl CostModel {
             spacing: self.spacing,
             area_weighted: self.area_weighted,
             assemble: self.assemble,
+            bounds: self.bounds,
         }
     }
 
@@ -1288,6 +1313,7 @@ fn fit_scoped(
             max_components: cap,
             ..opts.assemble
         },
+        bounds: opts.bounds,
     };
     let no_assembly =
         || TreeError::invalid(crate::path::ROOT, "the tree does not assemble for fitting");
@@ -1553,6 +1579,7 @@ mod tests {
             spacing: 0.02,
             area_weighted: false,
             assemble: AssembleOptions::default(),
+            bounds: None,
         };
         // the truth beside two slabs a little off the deck, one of them under a split
         let tree = Node::split(
@@ -1755,6 +1782,53 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("max_section_growth 0.5"), "{e}");
+    }
+
+    /// A block decoded sticking out of the top of the box, farther from the deck's
+    /// points than τ ever is: without bounds every place costs it the same and it
+    /// stays; with them its surface outside the box costs its distance to the box
+    /// as well, and the fit brings it inside.
+    #[test]
+    fn fit_bounds_pull_a_member_back_into_the_box() {
+        let deck = cuboid([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], 0.6, 0.05);
+        let cloud = cloud_of(&deck);
+        let guess = Node::split(
+            deck.clone(),
+            cuboid([-0.5, 0.0, 0.48], [0.5, 0.0, 0.48], 0.3, 0.2),
+        );
+        let bounds = ([-3.0, -1.0, -0.5], [3.0, 1.0, 0.5]);
+        let top = |t: &Node| {
+            let comps = assemble(t, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
+            let mut pts = Vec::new();
+            for c in &comps {
+                surface_points(&c.local, 0.02, 100_000, &mut pts);
+            }
+            pts.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max)
+        };
+        let opts = FitOptions {
+            max_evaluations: 600,
+            ..FitOptions::default()
+        };
+        assert!((top(&guess) - 0.58).abs() < 1e-9);
+        let mut free = guess.clone();
+        fit_to_points(&mut free, &cloud, &opts).unwrap();
+        assert!(top(&free) > 0.57, "{free:?}");
+        let mut boxed = guess.clone();
+        let r = fit_to_points(
+            &mut boxed,
+            &cloud,
+            &FitOptions {
+                bounds: Some(bounds),
+                ..opts
+            },
+        )
+        .unwrap();
+        assert!(top(&boxed) <= 0.5 + 0.01, "{boxed:?} {r:?}");
+        assert!(r.cost_after < r.cost_before, "{r:?}");
+        // the term itself: a point's distance to the box, 0 inside
+        assert_eq!(outside(&[0.0, 0.0, 0.0], &bounds), 0.0);
+        assert_eq!(outside(&[0.0, 0.0, 0.75], &bounds), 0.25);
+        assert!((outside(&[3.3, 1.4, 0.0], &bounds) - 0.5).abs() < 1e-12);
     }
 
     /// A block decoded a box height above a deck it stands for: with the
