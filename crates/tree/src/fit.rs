@@ -106,8 +106,9 @@ impl Default for FitOptions {
     /// 12k cloud points, 10k surface points at a spacing of at most 0.05, 5 rounds
     /// with τ from 0.25 down to 0.03 and steps from 0.08, the model's side a plain
     /// mean over its points, section sizes unbounded,
-    /// at most 5000 evaluations (most of the 20 synthetic test bridges converge at
-    /// 2800–3900; at 2500 their mean Chamfer / height was 0.0453, at 5000 0.0419),
+    /// at most 10000 evaluations (15 of the 20 synthetic test bridges converge at
+    /// 2500–3900; at 2500 their mean Chamfer / height was 0.0453, at 5000 0.0419 and,
+    /// with the box term, 0.0401; the other 5 all came closer at 10000),
     /// inference assembly with at most 200k components.
     fn default() -> Self {
         FitOptions {
@@ -121,7 +122,7 @@ impl Default for FitOptions {
             model_truncate: 0.0,
             rounds: 5,
             step: 0.08,
-            max_evaluations: 5000,
+            max_evaluations: 10_000,
             component_cost: 1.0,
             assemble: AssembleOptions {
                 max_components: 200_000,
