@@ -1785,26 +1785,40 @@ mod tests {
         assert!(e.to_string().contains("max_section_growth 0.5"), "{e}");
     }
 
+    /// The cloud of a deck 4 long, 0.6 wide and 0.05 thick at z = 0, and a guess of
+    /// the deck with a block 1 long, 0.3 wide and `h` high at height `z` above it.
+    fn deck_and_block(z: f64, h: f64) -> (Vec<[f64; 3]>, Node) {
+        let deck = cuboid([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], 0.6, 0.05);
+        let cloud = cloud_of(&deck);
+        (
+            cloud,
+            Node::split(deck, cuboid([-0.5, 0.0, z], [0.5, 0.0, z], 0.3, h)),
+        )
+    }
+
+    /// Surface points of a tree's components at a spacing of 0.02, uncapped.
+    fn surface_of(t: &Node) -> Vec<[f64; 3]> {
+        let comps = assemble(t, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
+        let mut pts = Vec::new();
+        for c in &comps {
+            surface_points(&c.local, 0.02, 100_000, &mut pts);
+        }
+        pts
+    }
+
     /// A block decoded sticking out of the top of the box, farther from the deck's
     /// points than τ ever is: without bounds every place costs it the same and it
     /// stays; with them its surface outside the box costs its distance to the box
     /// as well, and the fit brings it inside.
     #[test]
     fn fit_bounds_pull_a_member_back_into_the_box() {
-        let deck = cuboid([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], 0.6, 0.05);
-        let cloud = cloud_of(&deck);
-        let guess = Node::split(
-            deck.clone(),
-            cuboid([-0.5, 0.0, 0.48], [0.5, 0.0, 0.48], 0.3, 0.2),
-        );
+        let (cloud, guess) = deck_and_block(0.48, 0.2);
         let bounds = ([-3.0, -1.0, -0.5], [3.0, 1.0, 0.5]);
         let top = |t: &Node| {
-            let comps = assemble(t, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
-            let mut pts = Vec::new();
-            for c in &comps {
-                surface_points(&c.local, 0.02, 100_000, &mut pts);
-            }
-            pts.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max)
+            surface_of(t)
+                .iter()
+                .map(|p| p[2])
+                .fold(f64::NEG_INFINITY, f64::max)
         };
         let opts = FitOptions {
             max_evaluations: 600,
@@ -1838,18 +1852,9 @@ mod tests {
     /// down onto the deck's points.
     #[test]
     fn fit_model_truncation_pulls_in_a_member_in_the_air() {
-        let deck = cuboid([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], 0.6, 0.05);
-        let cloud = cloud_of(&deck);
-        let guess = Node::split(
-            deck.clone(),
-            cuboid([-0.5, 0.0, 1.0], [0.5, 0.0, 1.0], 0.3, 0.3),
-        );
+        let (cloud, guess) = deck_and_block(1.0, 0.3);
         let model_to_cloud = |t: &Node| {
-            let comps = assemble(t, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
-            let mut pts = Vec::new();
-            for c in &comps {
-                surface_points(&c.local, 0.02, 100_000, &mut pts);
-            }
+            let pts = surface_of(t);
             let idx = PointIndex::new(&cloud).unwrap();
             pts.iter().map(|p| idx.nearest(p).1).sum::<f64>() / pts.len() as f64
         };
