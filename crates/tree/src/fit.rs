@@ -1526,13 +1526,18 @@ mod tests {
         Node::split(deck, row)
     }
 
-    fn cloud_of(root: &Node) -> Vec<[f64; 3]> {
+    /// Surface points of a tree's components at `spacing`, uncapped.
+    fn points_of(root: &Node, spacing: f64) -> Vec<[f64; 3]> {
         let comps = assemble(root, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
         let mut pts = Vec::new();
         for c in &comps {
-            surface_points(&c.local, 0.01, 100_000, &mut pts);
+            surface_points(&c.local, spacing, 100_000, &mut pts);
         }
         pts
+    }
+
+    fn cloud_of(root: &Node) -> Vec<[f64; 3]> {
+        points_of(root, 0.01)
     }
 
     fn posts(root: &Node) -> (u32, f64, f64, f64) {
@@ -1796,16 +1801,6 @@ mod tests {
         )
     }
 
-    /// Surface points of a tree's components at a spacing of 0.02, uncapped.
-    fn surface_of(t: &Node) -> Vec<[f64; 3]> {
-        let comps = assemble(t, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
-        let mut pts = Vec::new();
-        for c in &comps {
-            surface_points(&c.local, 0.02, 100_000, &mut pts);
-        }
-        pts
-    }
-
     /// A block decoded sticking out of the top of the box, farther from the deck's
     /// points than τ ever is: without bounds every place costs it the same and it
     /// stays; with them its surface outside the box costs its distance to the box
@@ -1815,7 +1810,7 @@ mod tests {
         let (cloud, guess) = deck_and_block(0.48, 0.2);
         let bounds = ([-3.0, -1.0, -0.5], [3.0, 1.0, 0.5]);
         let top = |t: &Node| {
-            surface_of(t)
+            points_of(t, 0.02)
                 .iter()
                 .map(|p| p[2])
                 .fold(f64::NEG_INFINITY, f64::max)
@@ -1854,7 +1849,7 @@ mod tests {
     fn fit_model_truncation_pulls_in_a_member_in_the_air() {
         let (cloud, guess) = deck_and_block(1.0, 0.3);
         let model_to_cloud = |t: &Node| {
-            let pts = surface_of(t);
+            let pts = points_of(t, 0.02);
             let idx = PointIndex::new(&cloud).unwrap();
             pts.iter().map(|p| idx.nearest(p).1).sum::<f64>() / pts.len() as f64
         };
