@@ -7,13 +7,14 @@
 //! two-sided Chamfer cost between the assembled model and the cloud, with a price
 //! per component:
 //!
-//! `J = mean_m min(d(m, C), τₘ) + mean_c min(d(c, M), τ) + κ·τ·n / |C|`
+//! `J = mean_m [min(d(m, C), τₘ) + d(m, B)] + mean_c min(d(c, M), τ) + κ·τ·n / |C|`
 //!
 //! where `M` are points on the lateral surfaces of the `n` assembled components (a
 //! fixed spacing chosen once from the first model, so `J` is a deterministic
 //! function of the tree), `C` the cloud, `τ` the truncation (outliers and terrain
 //! cost at most `τ`; it halves each round from [`FitOptions::truncate_start`]),
-//! `τₘ = max(τ, ` [`FitOptions::model_truncate`]`)` and `κ`
+//! `τₘ = max(τ, ` [`FitOptions::model_truncate`]`)`, `d(m, B)` the distance from `m`
+//! to the bridge's box [`FitOptions::bounds`] (0 inside it, and without bounds) and `κ`
 //! [`FitOptions::component_cost`]. A move is kept only when it lowers `J`, and
 //! the result is checked against the given tree at the final `τ`, so the fitted
 //! tree never costs more than the decoded one. Every copy of a similar node moves
