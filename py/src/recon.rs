@@ -67,7 +67,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
 /// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None,
 /// tighten=True, search=True, ground=True, refine_box=True, irregular_faces=128, compare_boxes=True,
-/// snap_angle=0.1, refine_length=True, second_fit=False) -> dict
+/// snap_angle=0.2, refine_length=True, second_fit=False, duplicate_tolerance=0.02) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
@@ -86,9 +86,10 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// decoded directions within `snap_angle` radians of a box axis are turned onto it
 /// (0 keeps them); `second_fit=True` fits the decoded tree a second time with its
 /// sections grown at most 4 times, searches both and keeps the model closer to the
-/// cloud.
+/// cloud; decoded leaves repeated at least 4 times in their split group within
+/// `duplicate_tolerance` (local units) keep one copy before the fit (0 keeps all).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.1, refine_length=true, second_fit=false))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -112,6 +113,7 @@ fn reconstruct<'py>(
     snap_angle: f64,
     refine_length: bool,
     second_fit: bool,
+    duplicate_tolerance: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -140,6 +142,7 @@ fn reconstruct<'py>(
         refine_length: if refine_length { d.refine_length } else { None },
         compare_boxes,
         snap_angle,
+        duplicate_tolerance,
         mesh: (irregular_faces > 0).then_some(bridgerecon_tree::MeshOptions {
             max_faces: irregular_faces,
             ..bridgerecon_tree::MeshOptions::default()

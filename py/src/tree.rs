@@ -303,16 +303,29 @@ fn tree_clamp_to_box<'py>(
     Ok((d.to_json_string(), list.into_any()))
 }
 
-/// tree_snap_directions(doc, max_angle=0.1) -> (str, int)
+/// tree_snap_directions(doc, max_angle=0.2) -> (str, int)
 ///
 /// Turns translation directions and reflection normals within `max_angle` radians
 /// of a frame axis onto it (`tree::snap_directions`, what recon does before clamping);
 /// returns the tree's JSON and how many vectors were turned.
 #[pyfunction]
-#[pyo3(signature = (doc, max_angle=0.1))]
+#[pyo3(signature = (doc, max_angle=0.2))]
 fn tree_snap_directions(doc: &Bound<'_, PyAny>, max_angle: f64) -> PyResult<(String, usize)> {
     let mut d = doc_arg(doc, "doc")?;
     let n = tree::snap_directions(&mut d.root, max_angle);
+    Ok((d.to_json_string(), n))
+}
+
+/// tree_drop_duplicate_leaves(doc, tol=0.02) -> (str, int)
+///
+/// Drops the repeats of the cuboid and cylinder leaves that appear at least 4 times
+/// in their split group within `tol` (`tree::drop_duplicate_leaves`, what recon does
+/// after decoding); returns the tree's JSON and how many leaves were dropped.
+#[pyfunction]
+#[pyo3(signature = (doc, tol=0.02))]
+fn tree_drop_duplicate_leaves(doc: &Bound<'_, PyAny>, tol: f64) -> PyResult<(String, usize)> {
+    let mut d = doc_arg(doc, "doc")?;
+    let n = tree::drop_duplicate_leaves(&mut d.root, tol);
     Ok((d.to_json_string(), n))
 }
 
@@ -409,6 +422,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tree_merge_distances, m)?)?;
     m.add_function(wrap_pyfunction!(tree_clamp_to_box, m)?)?;
     m.add_function(wrap_pyfunction!(tree_snap_directions, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_drop_duplicate_leaves, m)?)?;
     m.add_function(wrap_pyfunction!(tree_flatten, m)?)?;
     m.add_function(wrap_pyfunction!(similar_to_vec16, m)?)?;
     m.add_function(wrap_pyfunction!(similar_from_vec16, m)?)?;

@@ -252,3 +252,24 @@ def test_clamp_to_box_cuts_runaway_translations():
     assert none == [] and json.loads(again) == json.loads(out)
     with pytest.raises(br.InvalidInputError, match="7 numbers"):
         br.tree_clamp_to_box(doc, obb[:6])
+
+
+def test_drop_duplicate_leaves_keeps_one_of_a_repeated_chain():
+    # a chain that repeats one cable (last copy the other way round, a little off)
+    # beside the truss: the repeats go, the truss's parts and copies stay
+    chain = cyl([0.1, 0, 0.3], [0.2, 0, -0.3])
+    for k in range(5):
+        a, b = [0.1 + 0.001 * k, 0, 0.3], [0.2, 0, -0.3]
+        chain = ["split", chain, cyl(b, a) if k == 4 else cyl(a, b)]
+    doc = truss()
+    doc["root"] = ["split", doc["root"], chain]
+    n_before = br.tree_stats(doc)["components"]
+    out, dropped = br.tree_drop_duplicate_leaves(doc, 0.02)
+    assert dropped == 5
+    assert br.tree_stats(out)["components"] == n_before - 5
+    assert json.loads(out)["root"][1] == truss()["root"]
+    assert json.loads(out)["root"][2] == cyl([0.1, 0, 0.3], [0.2, 0, -0.3])
+    # a tolerance finer than the repeats' spread splits them into a run of 4 (its 3
+    # repeats go) and a pair (it stays); 0 keeps all
+    assert br.tree_drop_duplicate_leaves(doc, 0.0025)[1] == 3
+    assert br.tree_drop_duplicate_leaves(doc, 0.0)[1] == 0

@@ -143,6 +143,12 @@ pub struct ReconstructArgs {
     /// tree is clamped to the box; 0 keeps them as decoded.
     #[arg(long, default_value_t = ReconOptions::default().snap_angle)]
     pub snap_angle: f64,
+    /// A decoded leaf repeated at least 4 times in its split group within this (local
+    /// units, 1 = the box height: both endpoints, and the section within it or a
+    /// quarter) keeps one copy before the fit (a decoder that does not close a chain
+    /// repeats one member up to its depth limit); 0 keeps all.
+    #[arg(long, default_value_t = ReconOptions::default().duplicate_tolerance)]
+    pub duplicate_tolerance: f64,
     /// Print report.json to stdout.
     #[arg(long)]
     pub json: bool,
@@ -208,6 +214,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         }),
         compare_boxes: !a.one_box,
         snap_angle: a.snap_angle,
+        duplicate_tolerance: a.duplicate_tolerance,
         refine_box: if a.no_refine_box {
             None
         } else {

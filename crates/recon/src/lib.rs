@@ -194,6 +194,11 @@ pub struct ReconOptions {
     /// radians of a frame axis are turned onto it before the tree is clamped to its
     /// box ([`bridgerecon_tree::snap_directions`]); 0 keeps them as decoded.
     pub snap_angle: f64,
+    /// A leaf repeated at least 4 times in its split group within this (local units)
+    /// keeps one copy after decoding ([`bridgerecon_tree::drop_duplicate_leaves`]: a
+    /// decoder that does not close a chain repeats one member up to its depth limit);
+    /// 0 keeps all.
+    pub duplicate_tolerance: f64,
     /// When the refinement changed the box, run stages 4–7 (views to fit) for the
     /// tightened box too and keep the box whose fitted model has the lower plain
     /// distance to the cloud ([`bridgerecon_tree::plain_distance`]; the fit's cost
@@ -253,7 +258,8 @@ impl Default for ReconOptions {
             refine_box: Some(RefineOptions::default()),
             refine_length: Some(LengthOptions::default()),
             mesh: Some(MeshOptions::default()),
-            snap_angle: 0.1,
+            snap_angle: 0.2,
+            duplicate_tolerance: 0.02,
             compare_boxes: true,
             screen_evaluations: 1000,
             second_fit: None,
@@ -321,6 +327,9 @@ pub struct Counts {
     pub clamped_translations: usize,
     /// Directions turned onto a frame axis (`ReconOptions::snap_angle`).
     pub snapped_directions: usize,
+    /// Decoded leaves dropped as repeats of a runaway chain
+    /// (`ReconOptions::duplicate_tolerance`).
+    pub duplicate_leaves: usize,
     pub components: usize,
 }
 
@@ -1088,6 +1097,8 @@ fn run_box(
     // the bridge lies inside its box: translations decoded with too many copies are
     // cut back to the copies inside it (tree::frame_bounds: a small margin)
     let mut root = dec.root;
+    counts.duplicate_leaves =
+        bridgerecon_tree::drop_duplicate_leaves(&mut root, opts.duplicate_tolerance);
     if opts.snap_angle > 0.0 {
         counts.snapped_directions = bridgerecon_tree::snap_directions(&mut root, opts.snap_angle);
     }

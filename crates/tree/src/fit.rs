@@ -22,14 +22,22 @@
 //!
 //! Moves, with steps halved each round: a cuboid's or cylinder's two endpoints
 //! together, then (from the second round) each endpoint coordinate alone; section
-//! sizes (×/÷ factor); a translation's copy count (searched over `c ± 1..3` and
-//! `0.5c ... 2c`, keeping the step or the span), its step, sag and direction; a
+//! sizes (×/÷ factor); a translate-1D's step set to a period of the cloud along
+//! it or along the box axis nearest to it ([`crate::period`]: the lag at which the
+//! cloud's occupancy repeats; the count or the span kept, the row's middle kept and
+//! the copies moved by fractions of the period); a translation's copy count
+//! (searched over `c ± 1..3` and `0.5c ... 2c`, keeping the step — copies added or
+//! removed at the end or, translate-1D, at the start, and a translate-1D row also
+//! grown or cut to where the cloud in its cross-section ends — or the span), its
+//! step, sag and direction (a step set by a period stays, with its span and
+//! direction); a
 //! reflection's plane offset; an irregular shape's position and size per axis.
 //! Evaluation is incremental: the rest of the model is indexed once per node and a
 //! candidate queries only the cloud points near its own parts.
 
 use crate::assemble::expand_local;
 use crate::node::{Irregular, Node, Shape, SimilarParams, MAX_COPIES};
+use crate::period::{dot, period, Slab};
 use crate::{assemble, component_count, AssembleOptions, LocalFrame, Result, TreeError};
 use bridgerecon_geom::{section_frame, PointIndex, RadiusIndex};
 use rayon::prelude::*;
@@ -194,6 +202,10 @@ enum Param {
     Width,
     Height,
     Radius,
+    /// A translate-1D's step set to a period of the cloud along its direction
+    /// ([`periods`]), with its count kept or its span, and its subtree moved by
+    /// fractions of the period (the copies' phase).
+    Period,
     /// A translation's copy count keeping the step / keeping the span.
     Count,
     CountSpan,
@@ -213,7 +225,12 @@ fn params_of(node: &Node) -> Vec<Param> {
         Node::Split(..) => Vec::new(),
         Node::Similar(_, p) => match p {
             SimilarParams::Translate1D { .. } => {
-                let mut v = vec![Param::Count, Param::CountSpan, Param::Step(0)];
+                let mut v = vec![
+                    Param::Period,
+                    Param::Count,
+                    Param::CountSpan,
+                    Param::Step(0),
+                ];
                 v.extend((0..3).map(Param::Dir));
                 v
             }
@@ -410,6 +427,27 @@ fn section_size(n: &Node) -> Option<f64> {
             Shape::Irregular(_) => None,
         },
         _ => None,
+    }
+}
+
+/// Moves every shape of a subtree by `d` (a reflection's plane with them).
+fn shift_subtree(n: &mut Node, d: [f64; 3]) {
+    match n {
+        Node::Split(l, r) => {
+            shift_subtree(l, d);
+            shift_subtree(r, d);
+        }
+        Node::Similar(c, p) => {
+            if let SimilarParams::Reflect { offset, normal } = p {
+                let m = crate::node::norm(*normal);
+                *offset += (normal[0] * d[0] + normal[1] * d[1] + normal[2] * d[2]) / m;
+            }
+            shift_subtree(c, d);
+        }
+        Node::Shape(l) => {
+            l.shape =
+                crate::assemble::map_shape(&l.shape, &crate::node::Affine::translation(d), 1.0);
+        }
     }
 }
 
@@ -1360,6 +1398,10 @@ fn fit_scoped(
             })
             .collect()
     };
+    // translations whose step a period of the cloud set (pre-order index): their
+    // step, span and direction are measured, and the coarse rounds' blur would
+    // trade them for fewer copies; copies are still added or removed at the ends
+    let mut periodic = vec![false; section_cap.len()];
     let tau_of =
         |round: usize| (opts.truncate_start * 0.5f64.powi(round as i32)).max(opts.truncate);
     'rounds: for round in 0..opts.rounds {
@@ -1378,6 +1420,10 @@ fn fit_scoped(
         let mut current: Option<(usize, Base, f64)> = None;
         for (node, prefix, param) in &handles {
             let (node, param) = (*node, *param);
+            if periodic[node] && matches!(param, Param::Step(_) | Param::CountSpan | Param::Dir(_))
+            {
+                continue;
+            }
             if matches!(param, Param::Coord(_)) && round < 1 {
                 // whole members first; single endpoints once they are near
                 continue;
@@ -1419,6 +1465,96 @@ fn fit_scoped(
                 report.components_after = n;
                 *best = c;
             };
+            if param == Param::Period {
+                let mut seen = 0;
+                let Some(Node::Similar(
+                    _,
+                    SimilarParams::Translate1D {
+                        count,
+                        distance,
+                        dir,
+                        ..
+                    },
+                )) = node_mut(root, node, &mut seen)
+                else {
+                    continue;
+                };
+                let (c, step) = (*count, *distance);
+                let n = crate::node::norm(*dir);
+                let u = [dir[0] / n, dir[1] / n, dir[2] / n];
+                if c < 2 || n.is_nan() || n <= crate::MIN_DIR_NORM {
+                    continue;
+                }
+                // along the decoded direction, and along the box axis nearest to it
+                // when that is another (a direction a tenth of a radian off smears
+                // a deck's panels into one another)
+                let k = (0..3)
+                    .max_by(|&a, &b| u[a].abs().total_cmp(&u[b].abs()))
+                    .unwrap_or(0);
+                let mut axis = [0.0; 3];
+                axis[k] = u[k].signum();
+                let mut dirs = vec![u];
+                if u[k].abs() < 1.0 - 1e-9 && u[k].abs().acos() <= 0.35 {
+                    dirs.push(axis);
+                }
+                for e in dirs {
+                    let region = model
+                        .iter()
+                        .filter(|p| under(&p.path, prefix))
+                        .flat_map(|p| p.points.iter());
+                    let found = Slab::new(points, e, region).and_then(|s| period(&s, step));
+                    // a period within 3 % of the decoded step along it: the step
+                    // moves refine that
+                    let near = |p: f64| e == u && (p / step - 1.0).abs() < 0.03;
+                    if let Some(period) = found.filter(|&p| !near(p)) {
+                        let span = (f64::from(c - 1) * step / period).round() as u32 + 1;
+                        let mut counts = vec![c, span.clamp(2, MAX_COPIES)];
+                        counts.dedup();
+                        for &k in &counts {
+                            for phase in [0.0, 0.25, -0.25, 0.5] {
+                                if report.evaluations >= opts.max_evaluations {
+                                    break 'rounds;
+                                }
+                                let mut cand = root.clone();
+                                let mut seen = 0;
+                                let Some(Node::Similar(
+                                    child,
+                                    SimilarParams::Translate1D {
+                                        count,
+                                        distance,
+                                        dir,
+                                    },
+                                )) = node_mut(&mut cand, node, &mut seen)
+                                else {
+                                    break;
+                                };
+                                *count = k;
+                                *distance = period;
+                                *dir = [e[0] * n, e[1] * n, e[2] * n];
+                                // the row's middle stays, then the phase
+                                let (was, now) = (
+                                    0.5 * f64::from(c - 1) * step,
+                                    0.5 * f64::from(k - 1) * period,
+                                );
+                                let d = phase * period - now;
+                                shift_subtree(
+                                    child,
+                                    [
+                                        was * u[0] + d * e[0],
+                                        was * u[1] + d * e[1],
+                                        was * u[2] + d * e[2],
+                                    ],
+                                );
+                                if let Some(hit) = try_cand(cand, &mut report, *best) {
+                                    accept(hit, root, &mut model, &mut report, best);
+                                    periodic[node] = true;
+                                }
+                            }
+                        }
+                    }
+                }
+                continue;
+            }
             if matches!(param, Param::Count | Param::CountSpan) {
                 // a copy count is searched over a range at once: one more or one
                 // fewer copy rarely helps when every copy sits between two posts
@@ -1426,20 +1562,78 @@ fn fit_scoped(
                 let Some(Node::Similar(_, p)) = node_mut(root, node, &mut seen) else {
                     continue;
                 };
-                for n in count_candidates(p.copies()) {
-                    if report.evaluations >= opts.max_evaluations {
-                        break 'rounds;
+                // keeping the step, copies are added or removed at the end, or at
+                // the start (the subtree moves by the steps added, a translate-1D's)
+                let c = p.copies();
+                let mut tries: Vec<(u32, bool)> = count_candidates(c)
+                    .into_iter()
+                    .flat_map(|n| [(n, false), (n, true)])
+                    .collect();
+                match (param, &*p) {
+                    (Param::Count, SimilarParams::Translate1D { distance, dir, .. }) => {
+                        // and the row grown (or cut) to where the cloud in its
+                        // cross-section ends, at either end
+                        let n = crate::node::norm(*dir);
+                        let u = [dir[0] / n, dir[1] / n, dir[2] / n];
+                        let own = || {
+                            model
+                                .iter()
+                                .filter(|p| under(&p.path, prefix))
+                                .flat_map(|p| p.points.iter())
+                        };
+                        let (r0, r1) = own()
+                            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                                (a.min(dot(u, *p)), b.max(dot(u, *p)))
+                            });
+                        let step = *distance;
+                        if let Some((t0, t1)) = Slab::new(points, u, own()).and_then(|s| s.extent())
+                        {
+                            if r0.is_finite() && step > 1e-9 && n > crate::MIN_DIR_NORM {
+                                let fits = |x: f64| (x / step).floor();
+                                let to_end = fits(t1 - r1) as i64;
+                                let to_start = fits(r0 - t0) as i64;
+                                for (more, at_start) in [(to_end, false), (to_start, true)] {
+                                    let m = i64::from(c) + more;
+                                    if more != 0 && (1..=i64::from(MAX_COPIES)).contains(&m) {
+                                        tries.push((m as u32, at_start));
+                                    }
+                                }
+                            }
+                        }
                     }
-                    let mut cand = root.clone();
-                    let mut seen = 0;
-                    let Some(Node::Similar(_, p)) = node_mut(&mut cand, node, &mut seen) else {
-                        break;
-                    };
-                    if !set_count(p, n, param == Param::CountSpan) {
-                        continue;
-                    }
-                    if let Some(hit) = try_cand(cand, &mut report, *best) {
-                        accept(hit, root, &mut model, &mut report, best);
+                    _ => tries.retain(|&(_, at_start)| !at_start),
+                }
+                let mut seen_tries = Vec::new();
+                tries.retain(|t| {
+                    let new = !seen_tries.contains(t);
+                    seen_tries.push(*t);
+                    new
+                });
+                for (n, at_start) in tries {
+                    {
+                        if report.evaluations >= opts.max_evaluations {
+                            break 'rounds;
+                        }
+                        let mut cand = root.clone();
+                        let mut seen = 0;
+                        let Some(Node::Similar(child, p)) = node_mut(&mut cand, node, &mut seen)
+                        else {
+                            break;
+                        };
+                        let c = p.copies();
+                        if !set_count(p, n, param == Param::CountSpan) {
+                            continue;
+                        }
+                        if at_start {
+                            let Some((d, _)) = crate::assemble::translation_moves(p, 1) else {
+                                continue;
+                            };
+                            let k = f64::from(c) - f64::from(n);
+                            shift_subtree(child, [k * d[0], k * d[1], k * d[2]]);
+                        }
+                        if let Some(hit) = try_cand(cand, &mut report, *best) {
+                            accept(hit, root, &mut model, &mut report, best);
+                        }
                     }
                 }
                 continue;
@@ -1692,6 +1886,70 @@ mod tests {
         let r2 = fit_to_points(&mut again2, &cloud, &opts).unwrap();
         assert_eq!(r1, r2);
         assert_eq!(again, again2);
+    }
+
+    /// A row of 31 posts decoded as 6 at 2.8 times their spacing, off by a
+    /// fraction of it (a truss deck's panels, synthetic test bridge 8): the period
+    /// of the cloud along the row gives the step, the count follows and the fit
+    /// comes back to the truth. The count and step moves alone do not get there.
+    #[test]
+    fn fit_finds_the_period_of_a_row_decoded_too_coarse() {
+        let row = |count: u32, distance: f64, x0: f64| {
+            let post = Node::Shape(Leaf::from(Shape::Cylinder(Cylinder {
+                a: [x0, 0.25, 0.025],
+                b: [x0, 0.25, 0.4],
+                r: 0.01,
+            })));
+            let deck = cuboid([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], 0.6, 0.05);
+            let dir = [1.0, 0.0, 0.0];
+            let similar = SimilarParams::Translate1D {
+                count,
+                distance,
+                dir,
+            };
+            Node::split(deck, Node::similar(post, similar))
+        };
+        let (count, distance) = (31, 4.0 / 30.0);
+        let t = row(count, distance, -2.0);
+        let cloud = cloud_of(&t);
+        let opts = FitOptions {
+            max_evaluations: 3000,
+            ..FitOptions::default()
+        };
+        let mut guess = row(6, 0.37, -1.95);
+        let r = fit_to_points(&mut guess, &cloud, &opts).unwrap();
+        let (c, d, ..) = posts(&guess);
+        assert_eq!(c, count, "{r:?}");
+        assert!((d - distance).abs() < 0.002, "{d}");
+    }
+
+    /// A row of 61 posts decoded as its first 4 at the right step: in two rounds the
+    /// count moves alone reach at most 4 · 2 · 2 copies; the row grown to where the
+    /// cloud in its cross-section ends gets all 61 at once.
+    #[test]
+    fn fit_grows_a_short_row_to_the_end_of_the_cloud() {
+        let row = |count: u32| {
+            let post = Node::Shape(Leaf::from(Shape::Cylinder(Cylinder {
+                a: [-2.0, 0.25, 0.025],
+                b: [-2.0, 0.25, 0.4],
+                r: 0.01,
+            })));
+            let deck = cuboid([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], 0.6, 0.05);
+            let similar = SimilarParams::Translate1D {
+                count,
+                distance: 4.0 / 60.0,
+                dir: [1.0, 0.0, 0.0],
+            };
+            Node::split(deck, Node::similar(post, similar))
+        };
+        let cloud = cloud_of(&row(61));
+        let opts = FitOptions {
+            rounds: 2,
+            ..FitOptions::default()
+        };
+        let mut guess = row(4);
+        let r = fit_to_points(&mut guess, &cloud, &opts).unwrap();
+        assert_eq!(posts(&guess).0, 61, "{r:?}");
     }
 
     /// A model with more components than the surface-point target allows at a fine

@@ -23,7 +23,8 @@ DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "default"
 def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="learned",
                 num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
                 search=True, ground=True, refine_box=True, irregular_faces=128,
-                compare_boxes=True, snap_angle=0.1, refine_length=True, second_fit=False):
+                compare_boxes=True, snap_angle=0.2, refine_length=True, second_fit=False,
+                duplicate_tolerance=0.02):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -47,7 +48,9 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     closer to the cloud kept); decoded translation directions and reflection normals
     within ``snap_angle`` radians of a box axis are turned onto it (0 keeps them);
     ``second_fit=True`` fits the decoded tree a second time with its members' sections grown at
-    most 4 times, searches both and keeps the model closer to the cloud (about 1.6 times the time).
+    most 4 times, searches both and keeps the model closer to the cloud (about 1.6 times the time);
+    decoded leaves repeated at least 4 times in their split group within
+    ``duplicate_tolerance`` (local units) keep one copy before the fit (0 keeps all).
     """
     if model is None and (DEFAULT_MODEL / "manifest.json").is_file():
         model = DEFAULT_MODEL
@@ -55,7 +58,8 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
                            None if model is None else str(Path(model)), views,
                            None if points is None else str(Path(points)), obb, num_points, seed,
                            mask_points, fit, fit_evaluations, tighten, search, ground, refine_box,
-                           irregular_faces, compare_boxes, snap_angle, refine_length, second_fit)
+                           irregular_faces, compare_boxes, snap_angle, refine_length, second_fit,
+                           duplicate_tolerance)
 
 
 __all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]

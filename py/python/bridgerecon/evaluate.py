@@ -8,7 +8,8 @@ model (:class:`TorchHeads`) or a bundle's ONNX files in onnxruntime (:class:`Ort
 ``sample_surface`` and ``chamfer``), all in the bridge-local frame, whose height is 1,
 so the Chamfer reported is Chamfer / bridge height. Like recon, a decoded tree first
 has the translations whose copies would leave the box cut back
-(``rs.tree_clamp_to_box``).
+(``rs.tree_clamp_to_box``), after its repeated leaves are dropped
+(``rs.tree_drop_duplicate_leaves``) and its directions near a box axis turned onto it.
 """
 
 from __future__ import annotations
@@ -201,8 +202,11 @@ def evaluate_samples(
     batch: int = 16,
     surface_points: int = 100000,
     max_components: int = 100000,
+    duplicate_tolerance: float = 0.02,
 ) -> dict[str, Any]:
-    """Decodes every sample and aggregates the issue's metrics (see module docs)."""
+    """Decodes every sample and aggregates the issue's metrics (see module docs);
+    like recon, decoded leaves repeated at least 4 times in their split group within
+    ``duplicate_tolerance`` keep one copy first (0 keeps all)."""
     t0 = time.time()
     per: list[dict[str, Any]] = []
     for s in range(0, len(samples), batch):
@@ -225,9 +229,13 @@ def evaluate_samples(
             if d["root"] is not None:
                 pred = json.dumps(d["root"])
                 try:
-                    # as recon does: directions near a box axis are turned onto it,
-                    # then translations whose copies leave the box are cut
-                    pred, rec["snapped"] = rs.tree_snap_directions(pred, 0.1)
+                    # as recon does: repeated leaves dropped, directions near a box
+                    # axis turned onto it, then translations whose copies leave the
+                    # box cut
+                    pred, rec["duplicates"] = rs.tree_drop_duplicate_leaves(
+                        pred, duplicate_tolerance
+                    )
+                    pred, rec["snapped"] = rs.tree_snap_directions(pred, 0.2)
                     pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
                     rec["clamped"] = len(clamps)
                     cmp = rs.tree_compare(pred, c["tree_json"])
@@ -268,6 +276,9 @@ def evaluate_samples(
         "chamfer_over_height_median": float(np.median(ch)) if ch else None,
         "chamfer_over_height_le_0.01_rate": sum(c <= 0.01 for c in ch) / n,
         "clamped_translations_mean": float(np.mean([r.get("clamped", 0) for r in ok]))
+        if ok
+        else 0.0,
+        "duplicate_leaves_mean": float(np.mean([r.get("duplicates", 0) for r in ok]))
         if ok
         else 0.0,
         "chamfer_floor_mean": float(
