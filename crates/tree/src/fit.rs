@@ -27,8 +27,8 @@
 //! cloud's occupancy repeats; the count or the span kept, the row's middle kept and
 //! the copies moved by fractions of the period); a translation's copy count
 //! (searched over `c ± 1..3` and `0.5c ... 2c`, keeping the step — copies added or
-//! removed at the end or, translate-1D, at the start, and a translate-1D row also
-//! grown or cut to where the cloud in its cross-section ends — or the span), its
+//! removed at the end, and a translate-1D row also grown or cut, at either end, to
+//! where the cloud in its cross-section ends — or the span), its
 //! step, sag and direction (a step set by a period stays, with its span and
 //! direction); a
 //! reflection's plane offset; an irregular shape's position and size per axis.
@@ -43,6 +43,9 @@ use bridgerecon_geom::{section_frame, PointIndex, RadiusIndex};
 use rayon::prelude::*;
 use std::sync::Arc;
 use std::sync::Mutex;
+
+/// The period and fill moves read at most this many cloud points (evenly thinned).
+const SLAB_POINTS: usize = 200_000;
 
 /// Options of [`fit_to_points`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -1332,6 +1335,10 @@ fn fit_scoped(
     let stride = points.len().div_ceil(opts.cloud_points.max(1)).max(1);
     let cloud: Vec<[f64; 3]> = points.iter().step_by(stride).copied().collect();
     let index = Cloud::new(&cloud)?;
+    // the points the period and fill moves read (evenly thinned: a 5M-point cloud's
+    // slabs cost seconds a round, and 200k resolve a period of a few cells)
+    let slab_stride = points.len().div_ceil(SLAB_POINTS).max(1);
+    let slab_cloud: Vec<[f64; 3]> = points.iter().step_by(slab_stride).copied().collect();
     let given = root.clone();
     if let Some((lo, hi)) = &opts.bounds {
         let mut clamped = root.clone();
@@ -1502,7 +1509,7 @@ fn fit_scoped(
                         .iter()
                         .filter(|p| under(&p.path, prefix))
                         .flat_map(|p| p.points.iter());
-                    let found = Slab::new(points, e, region).and_then(|s| period(&s, step));
+                    let found = Slab::new(&slab_cloud, e, region).and_then(|s| period(&s, step));
                     // a period within 3 % of the decoded step along it: the step
                     // moves refine that
                     let near = |p: f64| e == u && (p / step - 1.0).abs() < 0.03;
@@ -1565,9 +1572,12 @@ fn fit_scoped(
                 // keeping the step, copies are added or removed at the end, or at
                 // the start (the subtree moves by the steps added, a translate-1D's)
                 let c = p.copies();
+                // (the whole range at the start too doubled the most expensive
+                // evaluations, a deck row's, and the 5M-point benchmark's fit took 9 s
+                // more; the fills below reach the start)
                 let mut tries: Vec<(u32, bool)> = count_candidates(c)
                     .into_iter()
-                    .flat_map(|n| [(n, false), (n, true)])
+                    .map(|n| (n, false))
                     .collect();
                 match (param, &*p) {
                     (Param::Count, SimilarParams::Translate1D { distance, dir, .. }) => {
@@ -1586,7 +1596,8 @@ fn fit_scoped(
                                 (a.min(dot(u, *p)), b.max(dot(u, *p)))
                             });
                         let step = *distance;
-                        if let Some((t0, t1)) = Slab::new(points, u, own()).and_then(|s| s.extent())
+                        if let Some((t0, t1)) =
+                            Slab::new(&slab_cloud, u, own()).and_then(|s| s.extent())
                         {
                             if r0.is_finite() && step > 1e-9 && n > crate::MIN_DIR_NORM {
                                 let fits = |x: f64| (x / step).floor();
