@@ -206,7 +206,7 @@ enum Param {
     Height,
     Radius,
     /// A translate-1D's step set to a period of the cloud along its direction
-    /// ([`periods`]), with its count kept or its span, and its subtree moved by
+    /// (`period::period`), with its count kept or its span, and its subtree moved by
     /// fractions of the period (the copies' phase).
     Period,
     /// A translation's copy count keeping the step / keeping the span.
@@ -1335,8 +1335,8 @@ fn fit_scoped(
     let stride = points.len().div_ceil(opts.cloud_points.max(1)).max(1);
     let cloud: Vec<[f64; 3]> = points.iter().step_by(stride).copied().collect();
     let index = Cloud::new(&cloud)?;
-    // the points the period and fill moves read (evenly thinned: a 5M-point cloud's
-    // slabs cost seconds a round, and 200k resolve a period of a few cells)
+    // the points the period and fill moves read (evenly thinned, so their work stays
+    // bounded on a cloud of millions; 200k still resolve a period of a few cells)
     let slab_stride = points.len().div_ceil(SLAB_POINTS).max(1);
     let slab_cloud: Vec<[f64; 3]> = points.iter().step_by(slab_stride).copied().collect();
     let given = root.clone();
