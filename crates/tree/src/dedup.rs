@@ -8,8 +8,9 @@ use crate::node::{Node, Shape};
 
 /// A leaf repeated at least this many times in its group (itself included) is a
 /// runaway chain: its repeats go. Fewer stay — a decoded `split(X, X)` is common
-/// (one repeat in 15 of the 20 synthetic test bridges' trees) and the fit moves
-/// the two apart; dropping it cost bridge 5 a third of its closeness.
+/// (one repeat in 13 of the 15 untruncated synthetic test bridges' trees) and the
+/// fit moves the two apart; dropping it took bridge 5 from 0.0246 to 0.0364
+/// Chamfer / height.
 pub const DUPLICATE_MIN_RUN: usize = 4;
 
 /// Removes the repeats of every cuboid or cylinder leaf that appears at least
@@ -44,10 +45,12 @@ pub fn drop_duplicate_leaves(root: &mut Node, tol: f64) -> usize {
     let gone: Vec<bool> = (0..leaves.len())
         .map(|i| rep[i] != i && size[rep[i]] >= DUPLICATE_MIN_RUN)
         .collect();
-    // pass 2: the same walk, removing them
+    // pass 2: the same walk, rebuilding the tree without them
     let mut at = 0;
     let mut removed = 0;
-    prune(root, &gone, &mut at, &mut removed);
+    if let Some(kept) = prune(root.clone(), &gone, &mut at, &mut removed) {
+        *root = kept;
+    }
     removed
 }
 
@@ -67,55 +70,28 @@ fn collect<'a>(n: &'a Node, group: usize, next: &mut usize, out: &mut Vec<(usize
     }
 }
 
-/// `true` when all of `n` goes (its parent then drops it); `at` counts the leaves
-/// passed in pre-order.
-fn prune(n: &mut Node, drop: &[bool], at: &mut usize, removed: &mut usize) -> bool {
+/// `n` without the leaves flagged in `gone` (`at` counts the leaves passed in
+/// pre-order); `None` when all of it goes. A split left with one child is that child.
+fn prune(n: Node, gone: &[bool], at: &mut usize, removed: &mut usize) -> Option<Node> {
     match n {
-        Node::Shape(_) => {
-            let gone = drop.get(*at).copied().unwrap_or(false);
+        Node::Shape(l) => {
+            let drop = gone.get(*at).copied().unwrap_or(false);
             *at += 1;
-            *removed += usize::from(gone);
-            gone
+            *removed += usize::from(drop);
+            (!drop).then_some(Node::Shape(l))
         }
-        Node::Similar(c, _) => {
-            // a group's first leaf always stays, so a similar node's child does
-            prune(c, drop, at, removed);
-            false
-        }
+        // a group's first leaf always stays, so a similar node's child does
+        Node::Similar(c, p) => prune(*c, gone, at, removed).map(|c| Node::similar(c, p)),
         Node::Split(a, b) => {
-            let gone_a = prune(a, drop, at, removed);
-            let gone_b = prune(b, drop, at, removed);
-            match (gone_a, gone_b) {
-                (true, true) => true,
-                (true, false) => {
-                    let keep = std::mem::replace(&mut **b, placeholder());
-                    *n = keep;
-                    false
-                }
-                (false, true) => {
-                    let keep = std::mem::replace(&mut **a, placeholder());
-                    *n = keep;
-                    false
-                }
-                (false, false) => false,
+            let a = prune(*a, gone, at, removed);
+            let b = prune(*b, gone, at, removed);
+            match (a, b) {
+                (Some(a), Some(b)) => Some(Node::split(a, b)),
+                (Some(x), None) | (None, Some(x)) => Some(x),
+                (None, None) => None,
             }
         }
     }
-}
-
-fn placeholder() -> Node {
-    Node::Split(
-        Box::new(Node::shape(Shape::Cylinder(bridgerecon_geom::Cylinder {
-            a: [0.0; 3],
-            b: [0.0; 3],
-            r: 0.0,
-        }))),
-        Box::new(Node::shape(Shape::Cylinder(bridgerecon_geom::Cylinder {
-            a: [0.0; 3],
-            b: [0.0; 3],
-            r: 0.0,
-        }))),
-    )
 }
 
 fn same(x: &Shape, y: &Shape, tol: f64) -> bool {
