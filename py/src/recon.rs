@@ -87,9 +87,11 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// (0 keeps them); `second_fit=True` fits the decoded tree a second time with its
 /// sections grown at most 4 times, searches both and keeps the model closer to the
 /// cloud; decoded leaves repeated at least 4 times in their split group within
-/// `duplicate_tolerance` (local units) keep one copy before the fit (0 keeps all).
+/// `duplicate_tolerance` (local units) keep one copy before the fit (0 keeps all);
+/// `fill=False` adds no cuboids for the groups of points the model leaves
+/// unexplained.
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -114,6 +116,7 @@ fn reconstruct<'py>(
     refine_length: bool,
     second_fit: bool,
     duplicate_tolerance: f64,
+    fill: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -137,6 +140,7 @@ fn reconstruct<'py>(
             .map(evaluations),
         tighten_box: if tighten { d.tighten_box } else { None },
         search: if search { d.search } else { None },
+        fill: if fill { d.fill } else { None },
         ground: if ground { d.ground } else { None },
         refine_box: if refine_box { d.refine_box } else { None },
         refine_length: if refine_length { d.refine_length } else { None },

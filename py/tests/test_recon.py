@@ -122,9 +122,17 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
     # the kept box's fit went on from its screening fit; the search starts from there
     assert rep["fit"]["cost_after"] <= kept["cost"] + 1e-12
     assert rep["search"]["cost_before"] == rep["fit"]["cost_after"]
+    # then a cuboid for each group of points the model leaves unexplained, kept only
+    # where it brings the model closer (D falls); fill=False adds none
+    fl = rep["fill"]
+    assert fl["components_before"] == rep["search"]["components_after"]
+    assert fl["components_after"] == rep["counts"]["components"]
+    assert fl["components_after"] - fl["components_before"] == sum(p["accepted"] for p in fl["parts"])
+    assert all(p["plain"] < fl["plain_before"] for p in fl["parts"] if p["accepted"])
     one = br.reconstruct(str(workspace), str(tmp_path / "one"), model=str(bundle), obb="classical",
-                         compare_boxes=False, refine_length=False)
+                         compare_boxes=False, refine_length=False, fill=False)
     assert [c["refined"] for c in one["box_candidates"]] == [True]
+    assert one["fill"] is None
     assert one["obb"] == refined[0]["obb"]
     # grown along the bridge (by default): the same box, longer by what the report
     # says and moved along its axis by half the difference of the two ends
@@ -149,8 +157,8 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
                            tighten=False, refine_box=False, refine_length=False)
     assert loose["obb_estimated"] is None and np.allclose(loose["obb"], est, rtol=0, atol=1e-9)
     assert [s["stage"] for s in rep["stages"]] == [
-        "open", "points", "roi", "views", "encode", "decode", "fit", "search", "assemble",
-        "export"]
+        "open", "points", "roi", "views", "encode", "decode", "fit", "search", "fill",
+        "assemble", "export"]
     on_disk = json.loads((out / "report.json").read_text())
     assert on_disk["counts"] == rep["counts"]
     tree = json.loads((out / "tree.json").read_text())
@@ -203,8 +211,9 @@ def test_fit_brings_the_model_closer_to_the_cloud(bundle, workspace, tmp_path):
     pts = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(float)
     cloud = br.obb_crop(pts, [gt[k] for k in ("tx", "ty", "rz", "dx", "dy", "tz", "dz")])
     raw = br.reconstruct(str(workspace), str(tmp_path / "raw"), model=str(bundle), obb=box, fit=False)
-    fit = br.reconstruct(str(workspace), str(tmp_path / "fit"), model=str(bundle), obb=box, search=False)
-    assert raw["fit"] is None
+    fit = br.reconstruct(str(workspace), str(tmp_path / "fit"), model=str(bundle), obb=box, search=False,
+                         fill=False)
+    assert raw["fit"] is None and raw["fill"] is None
     f = fit["fit"]
     assert f["cost_after"] < f["cost_before"] and f["accepted"] > 0, f
     assert fit["counts"]["components"] == f["components_after"]
@@ -215,7 +224,7 @@ def test_fit_brings_the_model_closer_to_the_cloud(bundle, workspace, tmp_path):
     # one closer to the cloud is the model, and without it there is one fit
     assert fit["second_fit"] is None and raw["second_fit"] is None
     two = br.reconstruct(str(workspace), str(tmp_path / "two"), model=str(bundle), obb=box, search=False,
-                         second_fit=True)
+                         fill=False, second_fit=True)
     sf = two["second_fit"]
     assert sf["kept"] == ("second" if sf["plain_second"] < sf["plain_first"] else "first"), sf
     assert two["fit"]["cost_before"] == f["cost_before"]
@@ -229,8 +238,10 @@ def test_fit_brings_the_model_closer_to_the_cloud(bundle, workspace, tmp_path):
 
 def test_search_keeps_only_what_the_cloud_prefers(bundle, workspace, tmp_path):
     box = str(workspace / "labels" / "obb.json")
-    off = br.reconstruct(str(workspace), str(tmp_path / "off"), model=str(bundle), obb=box, search=False)
-    on = br.reconstruct(str(workspace), str(tmp_path / "on"), model=str(bundle), obb=box)
+    # (the cuboids for unexplained points are off in both: they come after the search)
+    off = br.reconstruct(str(workspace), str(tmp_path / "off"), model=str(bundle), obb=box, search=False,
+                         fill=False)
+    on = br.reconstruct(str(workspace), str(tmp_path / "on"), model=str(bundle), obb=box, fill=False)
     assert off["search"] is None
     s = on["search"]
     # it starts from the fitted tree; every change it keeps lowers the plain distance D

@@ -82,8 +82,8 @@ pub struct ReconstructArgs {
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().max_section_growth)]
     pub fit_max_section_growth: f64,
     /// The fit truncates the model's distances to the cloud at this (local units, 1 =
-    /// the box height) rather than at its τ of 0.03, so members in the air cost their
-    /// distance; 0: at τ.
+    /// the box height) rather than at its final τ of 0.03, so members in the air cost
+    /// their distance (when τ is smaller); 0: at τ.
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().model_truncate)]
     pub fit_model_truncate: f64,
     /// Fit the kept box's decoded tree a second time (the same options but the
@@ -96,11 +96,12 @@ pub struct ReconstructArgs {
     #[arg(long, default_value_t = 4.0)]
     pub second_fit_max_section_growth: f64,
     /// The second fit's model truncation (local units; 0: at τ).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().model_truncate)]
     pub second_fit_model_truncate: f64,
     /// Keep the decoded structure: skip trying the node classifier's runner-up type
     /// where it was unsure (each try decodes that subtree again, fits it and keeps
-    /// it only when the model comes closer to the points). Needs the fit.
+    /// it only when the model comes closer to the points). Needs the fit. The cuboids
+    /// for unexplained points come after it (`--no-fill`).
     #[arg(long)]
     pub no_search: bool,
     /// Alternatives the structure search may try.
@@ -113,6 +114,19 @@ pub struct ReconstructArgs {
     /// least this probability.
     #[arg(long, default_value_t = bridgerecon_tree::SearchOptions::default().min_prob)]
     pub search_min_prob: f32,
+    /// Add nothing for the cloud the model leaves unexplained: skip giving each group
+    /// of points farther than the fit's truncation from the model (at least 0.2 % of
+    /// the cloud, 26-connected cells) a cuboid, fitted and kept only where the model
+    /// comes closer to the points (parts the decoder left out, such as an abutment).
+    #[arg(long)]
+    pub no_fill: bool,
+    /// The most cuboids added for unexplained points.
+    #[arg(long, default_value_t = bridgerecon_tree::FillOptions::default().max_parts)]
+    pub fill_parts: usize,
+    /// The smallest group of unexplained points given a cuboid, as a fraction of the
+    /// fit's cloud.
+    #[arg(long, default_value_t = bridgerecon_tree::FillOptions::default().min_fraction)]
+    pub fill_min_fraction: f64,
     /// Keep every part of the tree: skip removing the parts that explain no points
     /// (a child of a split whose removal brings the model closer to the points).
     #[arg(long)]
@@ -197,6 +211,11 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             prune: !a.no_prune,
             plain_truncate: a.search_truncate,
             prune_support: a.prune_support,
+        }),
+        fill: (!a.no_fill && a.fill_parts > 0).then_some(bridgerecon_tree::FillOptions {
+            max_parts: a.fill_parts,
+            min_fraction: a.fill_min_fraction,
+            ..bridgerecon_tree::FillOptions::default()
         }),
         ground: if a.keep_ground {
             None

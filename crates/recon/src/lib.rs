@@ -64,8 +64,8 @@ use bridgerecon_roi::{
 use bridgerecon_roi::{refine_length, refine_yaw, LengthOptions, LengthRefinement};
 use bridgerecon_tree::decode::{decode, DecodeOptions};
 use bridgerecon_tree::{
-    assemble, AssembleOptions, FitOptions, FitReport, LocalFrame, MeshOptions, SearchOptions,
-    SearchReport, TreeDoc,
+    assemble, AssembleOptions, FillOptions, FillReport, FitOptions, FitReport, LocalFrame,
+    MeshOptions, SearchOptions, SearchReport, TreeDoc,
 };
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -170,6 +170,11 @@ pub struct ReconOptions {
     /// and keep what the cloud prefers ([`bridgerecon_tree::search_structure`]);
     /// `None` (or no fit) keeps the decoded structure.
     pub search: Option<SearchOptions>,
+    /// Last, give the groups of cloud points the model leaves unexplained a cuboid
+    /// each, kept where the model comes closer to the cloud
+    /// ([`bridgerecon_tree::fill_unexplained`]: parts the decoder left out, such as
+    /// an abutment); `None` (or no fit) adds nothing.
+    pub fill: Option<FillOptions>,
     /// Points of the crop taken as ground ([`bridgerecon_roi::ground_mask`]) are left
     /// out of the fit and the search (not out of the encoder's input: the networks
     /// were trained with them); `None` fits to all of them.
@@ -253,6 +258,7 @@ impl Default for ReconOptions {
             max_components: 200_000,
             fit: Some(FitOptions::default()),
             search: Some(SearchOptions::default()),
+            fill: Some(FillOptions::default()),
             ground: Some(GroundOptions::default()),
             tighten_box: Some(0.005),
             refine_box: Some(RefineOptions::default()),
@@ -368,6 +374,9 @@ pub struct ReconReport {
     pub second_fit: Option<SecondFit>,
     /// What the structure search did (`null` when it was off or there was no fit).
     pub search: Option<SearchReport>,
+    /// What the filling of unexplained points did (`null` when it was off or there
+    /// was no fit).
+    pub fill: Option<FillReport>,
     pub stages: Vec<StageTiming>,
     pub total_seconds: f64,
     pub warnings: Vec<String>,
@@ -401,8 +410,9 @@ pub enum Progress<'a> {
 pub const FIT_MAX_COMPONENTS: u64 = 50_000;
 
 /// The stage names, in order.
-pub const STAGES: [&str; 10] = [
-    "open", "points", "roi", "views", "encode", "decode", "fit", "search", "assemble", "export",
+pub const STAGES: [&str; 11] = [
+    "open", "points", "roi", "views", "encode", "decode", "fit", "search", "fill", "assemble",
+    "export",
 ];
 
 /// The files a complete run writes into `out_dir`.
@@ -746,6 +756,7 @@ pub fn reconstruct_with_progress(
     };
     let mut second_fit = None;
     let mut search = None;
+    let mut fill = None;
     if let (Some((local, fo)), Some(f0)) = (&fit_input, &mut fit) {
         let second = match second {
             Some(o2) => {
@@ -799,6 +810,7 @@ pub fn reconstruct_with_progress(
             })
         };
         search = run_search(&mut root, fo, f0);
+        let mut kept_opts = *fo;
         if let Some((mut alt, o2, f2)) = second {
             let s2 = run_search(&mut alt, &o2, &f2);
             // the final plain distance D of each: the search's, else the fit's
@@ -818,6 +830,7 @@ pub fn reconstruct_with_progress(
             let kept_second = d2 < d1;
             if kept_second {
                 root = alt;
+                kept_opts = o2;
                 *f0 = FitReport {
                     cost_before: f0.cost_before,
                     ..f2.clone()
@@ -831,8 +844,15 @@ pub fn reconstruct_with_progress(
                 fit: f2,
             });
         }
+        // the groups of points the model leaves unexplained, a cuboid each (with the
+        // fit options of the kept model's fit)
+        st.start("fill");
+        fill = opts.fill.as_ref().map(|o| {
+            bridgerecon_tree::fill_unexplained(&mut root, local, &kept_opts, f0.spacing, o)
+        });
     } else {
         st.start("search");
+        st.start("fill");
     }
     if let Some(r) = &search {
         for t in r
@@ -906,6 +926,7 @@ pub fn reconstruct_with_progress(
         fit,
         second_fit,
         search,
+        fill,
         box_candidates,
         stages: st.timings.clone(),
         total_seconds: t0.elapsed().as_secs_f64(),

@@ -121,7 +121,19 @@ fn reconstructs_a_tiny_synthetic_workspace() {
         assert_eq!(s.cost_before, f.cost_after);
         assert!(s.plain_after <= s.plain_before, "{s:?}");
         assert_eq!(s.components_before, f.components_after);
-        assert_eq!(s.components_after, r.counts.components);
+        // then the unexplained points' cuboids: from the searched tree, at its D,
+        // each kept part one component more and D lower
+        let fl = r.fill.as_ref().expect("the fill is on by default");
+        assert_eq!(fl.components_before, s.components_after);
+        assert_eq!(fl.plain_before, s.plain_after);
+        let kept = fl.parts.iter().filter(|p| p.accepted).count();
+        assert_eq!(fl.components_after, fl.components_before + kept);
+        assert!(fl.plain_after <= fl.plain_before, "{fl:?}");
+        assert_eq!(fl.components_after, r.counts.components);
+        assert_eq!(
+            rep["fill"]["parts"].as_array().expect("parts").len(),
+            fl.parts.len()
+        );
         assert_eq!(
             rep["search"]["tries"].as_array().expect("tries").len(),
             s.tries.len()

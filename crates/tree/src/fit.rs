@@ -87,7 +87,11 @@ pub struct FitOptions {
     /// is larger (local units; 0: at τ). The cloud's side keeps τ, so stray points
     /// and terrain cost little, but a member's surface in the air costs its whole
     /// distance: truncated at τ, a block 40 m across standing for a truss deck
-    /// costs as little as a near miss.
+    /// costs as little as a near miss. On the 20 synthetic test bridges (the
+    /// shipped networks, tables 52 and 53 of `docs/paper-table.md`) the mean
+    /// Chamfer / height went 0.0313 at τ → 0.0301 at 0.1 (bridge 8: 0.044 → 0.029;
+    /// its blocks 52 m tall standing for the cable fan went); on the first 16, 0.0276
+    /// at 0.2 against 0.0269 at 0.1; on the first 8, 0.0286 at 0.06 against 0.0285 at τ.
     pub model_truncate: f64,
     /// Coordinate-descent rounds (steps halve each round).
     pub rounds: usize,
@@ -117,7 +121,7 @@ pub struct FitOptions {
 impl Default for FitOptions {
     /// 12k cloud points, 10k surface points at a spacing of at most 0.05, 5 rounds
     /// with τ from 0.25 down to 0.03 and steps from 0.08, the model's side a plain
-    /// mean over its points, section sizes unbounded,
+    /// mean over its points truncated at 0.1, section sizes unbounded,
     /// at most 10000 evaluations (15 of the 20 synthetic test bridges converge at
     /// 2500–3900; at 2500 their mean Chamfer / height was 0.0453, at 5000 0.0419 and,
     /// with the box term, 0.0401; the other 5 all came closer at 10000),
@@ -131,7 +135,7 @@ impl Default for FitOptions {
             max_section_growth: f64::INFINITY,
             truncate_start: 0.25,
             truncate: 0.03,
-            model_truncate: 0.0,
+            model_truncate: 0.1,
             rounds: 5,
             step: 0.08,
             max_evaluations: 10_000,
@@ -1186,6 +1190,12 @@ impl CostModel {
 
     pub(crate) fn spacing(&self) -> f64 {
         self.spacing
+    }
+
+    /// The thinned cloud the cost is taken over (the order of
+    /// [`CostModel::cost_and_distances`]'s distances).
+    pub(crate) fn points(&self) -> &[[f64; 3]] {
+        self.cloud.points()
     }
 
     fn fitter(&self) -> Fitter<'_> {

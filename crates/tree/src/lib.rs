@@ -23,6 +23,7 @@ mod component;
 pub mod decode;
 mod dedup;
 mod error;
+mod fill;
 mod fit;
 mod frame;
 mod json;
@@ -49,6 +50,7 @@ pub use clamp::{clamp_to_box, frame_bounds, snap_directions, Clamp};
 pub use component::Component;
 pub use dedup::{drop_duplicate_leaves, DUPLICATE_MIN_RUN};
 pub use error::{Result, TreeError};
+pub use fill::{fill_unexplained, FillOptions, FillPart, FillReport};
 pub use fit::{fit_subtree, fit_to_points, FitOptions, FitReport};
 pub use frame::LocalFrame;
 pub use node::{

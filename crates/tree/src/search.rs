@@ -260,7 +260,7 @@ pub fn search_structure(
 
 /// The plain distance `D`: `J` without the price per component, the model's
 /// distances untruncated, the cloud's truncated at `truncate`.
-fn plain_model(
+pub(crate) fn plain_model(
     points: &[[f64; 3]],
     fit_opts: &FitOptions,
     spacing: f64,

@@ -24,7 +24,7 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
                 num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
                 search=True, ground=True, refine_box=True, irregular_faces=128,
                 compare_boxes=True, snap_angle=0.2, refine_length=True, second_fit=False,
-                duplicate_tolerance=0.02):
+                duplicate_tolerance=0.02, fill=True):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -40,7 +40,8 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     points above the ground and set to their width across); ``refine_length=False``
     keeps its length (not grown along the bridge to where the deck's points end);
     ``search=False`` keeps the decoded structure (no runner-up node types tried where
-    the node classifier was unsure, no parts pruned); ``ground=False`` fits the model
+    the node classifier was unsure, no parts pruned; ``fill=False`` for no parts added);
+    ``ground=False`` fits the model
     to every cropped point, the terrain under the bridge too; ``irregular_faces``
     bounds the triangles of the mesh each irregular shape (a tower) is given from its
     occupancy grid (0 keeps the grids); ``compare_boxes=False`` makes the model for the
@@ -50,7 +51,9 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     ``second_fit=True`` fits the decoded tree a second time with its members' sections grown at
     most 4 times, searches both and keeps the model closer to the cloud (about 1.6 times the time);
     decoded leaves repeated at least 4 times in their split group within
-    ``duplicate_tolerance`` (local units) keep one copy before the fit (0 keeps all).
+    ``duplicate_tolerance`` (local units) keep one copy before the fit (0 keeps all);
+    ``fill=False`` adds no cuboids for the groups of cloud points the model leaves
+    unexplained (parts the decoder left out, such as an abutment).
     """
     if model is None and (DEFAULT_MODEL / "manifest.json").is_file():
         model = DEFAULT_MODEL
@@ -59,7 +62,7 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
                            None if points is None else str(Path(points)), obb, num_points, seed,
                            mask_points, fit, fit_evaluations, tighten, search, ground, refine_box,
                            irregular_faces, compare_boxes, snap_angle, refine_length, second_fit,
-                           duplicate_tolerance)
+                           duplicate_tolerance, fill)
 
 
 __all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]
