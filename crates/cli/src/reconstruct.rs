@@ -215,6 +215,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         fill: (!a.no_fill && a.fill_parts > 0).then_some(bridgerecon_tree::FillOptions {
             max_parts: a.fill_parts,
             min_fraction: a.fill_min_fraction,
+            plain_truncate: a.search_truncate,
             ..bridgerecon_tree::FillOptions::default()
         }),
         ground: if a.keep_ground {

@@ -20,7 +20,7 @@ use crate::node::{Node, Shape};
 use crate::search::plain_model;
 use crate::{component_count, Leaf};
 use bridgerecon_geom::Cuboid;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 /// Options of [`fill_unexplained`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,8 +31,8 @@ pub struct FillOptions {
     pub min_fraction: f64,
     /// Fit evaluations of each new part.
     pub evaluations: usize,
-    /// Truncation of the plain distance `D` (local units), as
-    /// [`crate::SearchOptions::plain_truncate`].
+    /// Truncation of the plain distance `D` (local units): the search's
+    /// [`crate::SearchOptions::plain_truncate`], so the two judge alike.
     pub plain_truncate: f64,
 }
 
@@ -92,26 +92,22 @@ fn groups(pts: &[[f64; 3]], cell: f64) -> Vec<Vec<usize>> {
         let k = [0, 1, 2].map(|j| (p[j] / cell).floor() as i64);
         cells.entry(k).or_default().push(i);
     }
-    let mut seen: BTreeMap<[i64; 3], bool> = cells.keys().map(|k| (*k, false)).collect();
+    let mut left: BTreeSet<[i64; 3]> = cells.keys().copied().collect();
     let mut out = Vec::new();
     for start in cells.keys() {
-        if seen[start] {
+        if !left.remove(start) {
             continue;
         }
         let mut group = Vec::new();
         let mut stack = vec![*start];
-        seen.insert(*start, true);
         while let Some(c) = stack.pop() {
             group.extend_from_slice(&cells[&c]);
             for dx in -1..=1 {
                 for dy in -1..=1 {
                     for dz in -1..=1 {
                         let n = [c[0] + dx, c[1] + dy, c[2] + dz];
-                        if let Some(s) = seen.get_mut(&n) {
-                            if !*s {
-                                *s = true;
-                                stack.push(n);
-                            }
+                        if left.remove(&n) {
+                            stack.push(n);
                         }
                     }
                 }
