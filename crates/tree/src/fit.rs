@@ -92,6 +92,10 @@ pub struct FitOptions {
     /// Chamfer / height went 0.0313 at τ → 0.0301 at 0.1 (bridge 8: 0.044 → 0.029;
     /// its blocks 52 m tall standing for the cable fan went); on the first 16, 0.0276
     /// at 0.2 against 0.0269 at 0.1; on the first 8, 0.0286 at 0.06 against 0.0285 at τ.
+    /// With the cuboids for unexplained points ([`crate::fill_unexplained`]), 0.0283 at
+    /// 0.1 and 0.0275 at 0.15 (tables 55 and 56), but at 0.15 bridge 11 fell behind
+    /// Poisson (0.0284 against 0.0278): per bridge the two are as different as two
+    /// local minima are (bridge 19: 0.040 and 0.021), so 0.1 stays.
     pub model_truncate: f64,
     /// Coordinate-descent rounds (steps halve each round).
     pub rounds: usize,
