@@ -10,10 +10,10 @@
 //! [`FillOptions::min_fraction`] of the cloud, largest first, is given a cuboid
 //! along the box axis it is longest on, spanning the group's 2 %–98 % quantiles per
 //! axis. The cuboids join the tree as `split(decoded, split(p1, split(p2, …)))` (so
-//! the decoded tree's paths all get the one prefix `/0`), only the new one is fitted ([`crate::fit_subtree`], the fit's spacing), and it is kept when both
-//! the fit's cost `J` and the plain distance `D` of the search
-//! ([`crate::plain_distance`]) fall. Deterministic: the groups are ordered by size,
-//! then by their first cell.
+//! the decoded tree's paths all get the one prefix `/0`); only the new one is fitted
+//! ([`crate::fit_subtree`], the fit's spacing), and it is kept when both the fit's
+//! cost `J` and the plain distance `D` of the search ([`crate::plain_distance`])
+//! fall. Deterministic: the groups are ordered by size, then by their first cell.
 
 use crate::fit::{fit_subtree, CostModel, FitOptions};
 use crate::node::{Node, Shape};
