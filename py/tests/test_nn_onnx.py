@@ -138,3 +138,45 @@ def test_probe_encoder_exports_and_runs_in_reconstruct(tmp_path):
     with pytest.raises(Exception, match="probes"):
         rs.reconstruct(str(ws), str(tmp_path / "rec2"), model=str(plain), obb="classical",
                        fit=False, search=False)
+
+
+def test_bundle_takes_the_box_networks_of_another_bundle(bundle, tmp_path):
+    """``bundle --box-from``: retrained tree networks beside an existing bundle's box
+    networks; the box files are copied byte for byte with their manifest entries, the
+    tree networks are the checkpoint's, and a tampered source is refused."""
+    import shutil
+
+    import onnxruntime as ort
+    from bridgerecon.cli import main
+
+    cfg, _, src = bundle
+    torch.manual_seed(5)  # other weights than the source bundle's
+    net = BridgeNet(cfg.model).eval()
+    ck = tmp_path / "best.pt"
+    torch.save({"model": net.state_dict(), "config": cfg.to_dict(), "epoch": 0}, ck)
+    out = tmp_path / "out"
+    assert main(["bundle", "--checkpoint", str(ck), "--box-from", str(src), "--out", str(out)]) == 0
+    man = json.loads((out / "manifest.json").read_text())
+    old = json.loads((src / "manifest.json").read_text())
+    assert set(man["networks"]) == set(NETWORK_NAMES)
+    for n, e in man["networks"].items():
+        assert hashlib.sha256((out / e["file"]).read_bytes()).hexdigest() == e["sha256"]
+    for n in ("obb_bird", "obb_front"):
+        assert (out / f"{n}.onnx").read_bytes() == (src / f"{n}.onnx").read_bytes()
+        assert man["networks"][n] == old["networks"][n]
+    assert man["networks"]["split"]["sha256"] != old["networks"]["split"]["sha256"]
+    assert man["normalisation"]["box_views"] == old["normalisation"]["box_views"]
+    # the tree networks in the bundle are the checkpoint's
+    x = np.random.default_rng(0).normal(size=(2, 128)).astype(np.float32)
+    sess = ort.InferenceSession(str(out / "node_cls.onnx"), providers=["CPUExecutionProvider"])
+    got = sess.run(None, {sess.get_inputs()[0].name: x})[0]
+    with torch.no_grad():
+        want = net.node_cls(torch.from_numpy(x)).numpy()
+    assert np.abs(got - want).max() < 1e-4
+    bad = tmp_path / "bad"
+    shutil.copytree(src, bad)
+    with open(bad / "obb_front.onnx", "ab") as f:
+        f.write(b"\0")
+    with pytest.raises(SystemExit, match="sha256"):
+        main(["bundle", "--checkpoint", str(ck), "--box-from", str(bad), "--out", str(tmp_path / "o2")])
+    assert not (tmp_path / "o2" / "manifest.json").exists()

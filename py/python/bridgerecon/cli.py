@@ -126,10 +126,70 @@ def _bundle(a: argparse.Namespace) -> int:
             "test_count": cfg.box.test_count,
             "epochs": cfg.box.epochs,
         }
-    export_bundle(model.eval(), cfg, a.out, networks=nets, metrics=metrics, training_data=td)
+    if a.box_from and a.box_checkpoint:
+        raise SystemExit("--box-from and --box-checkpoint both give the box networks: pick one")
+    src = _box_networks_of(Path(a.box_from)) if a.box_from else None
+    if src is not None:
+        td = dict(td or {})
+        if src["training_data"] is not None:
+            td["box"] = src["training_data"]
+        if src["metrics"] is not None:
+            metrics["box"] = src["metrics"]
+    man = export_bundle(model.eval(), cfg, a.out, networks=nets, metrics=metrics, training_data=td)
     diffs = check_parity(model, cfg, a.out)
     print(f"onnx parity: max |ort - torch| = {max(diffs.values()):.2e}")
+    if src is not None:
+        _add_box_networks(Path(a.out), man, src)
+        print(f"box networks (obb_bird, obb_front) copied from {a.box_from}")
     return 0
+
+
+def _box_networks_of(bundle: Path) -> dict:
+    """The box networks of an existing bundle: their files (sha256 checked against its
+    manifest), the view normalisation, the box config, training data and metrics."""
+    import hashlib
+
+    mpath = bundle / "manifest.json"
+    if not mpath.exists():
+        raise SystemExit(f"{mpath}: no such file (--box-from wants a model bundle folder)")
+    man = json.loads(mpath.read_text())
+    files = {}
+    for n in ("obb_bird", "obb_front"):
+        e = man.get("networks", {}).get(n)
+        if e is None:
+            raise SystemExit(f"{mpath}: has no {n} network; --box-from needs both box networks")
+        blob = (bundle / e["file"]).read_bytes()
+        if hashlib.sha256(blob).hexdigest() != e["sha256"]:
+            raise SystemExit(f"{bundle / e['file']}: sha256 differs from {mpath}'s; not copied")
+        files[n] = (e, blob)
+    return {
+        "files": files,
+        "box_views": man.get("normalisation", {}).get("box_views"),
+        "box_config": man.get("config", {}).get("box"),
+        "box_inputs": {k: man.get("inputs", {}).get(k) for k in ("bird_size", "bird_channels")},
+        "training_data": man.get("training_data", {}).get("box"),
+        "metrics": man.get("metrics", {}).get("test", {}).get("box"),
+    }
+
+
+def _add_box_networks(out: Path, man: dict, src: dict) -> None:
+    """Writes the box networks of :func:`_box_networks_of` into the bundle ``out`` whose
+    manifest is ``man`` (the files first, the manifest last, through a temporary file)."""
+    for k, v in src["box_inputs"].items():
+        if v is not None and man["inputs"].get(k) != v:
+            raise SystemExit(
+                f"--box-from: its box networks take {k} = {v}, this config {man['inputs'].get(k)}"
+            )
+    for n, (e, blob) in src["files"].items():
+        (out / e["file"]).write_bytes(blob)
+        man["networks"][n] = dict(e)
+    if src["box_views"] is not None:
+        man["normalisation"]["box_views"] = src["box_views"]
+    if src["box_config"] is not None:
+        man["config"]["box"] = src["box_config"]
+    tmp = out / "manifest.json.tmp"
+    tmp.write_text(json.dumps(man, indent=2) + "\n")
+    tmp.replace(out / "manifest.json")
 
 
 def _evaluate(a: argparse.Namespace) -> int:
@@ -212,6 +272,12 @@ def main(argv: list[str] | None = None) -> int:
     bu.add_argument("--box-checkpoint", default=None, help="train-box's box.pt")
     bu.add_argument("--metrics", default=None, help="test_metrics.json of the tree model")
     bu.add_argument("--box-metrics", default=None, help="box_test_metrics.json")
+    bu.add_argument(
+        "--box-from",
+        default=None,
+        help="copy the box networks (and their metrics) from this bundle instead "
+        "(retrained tree networks beside the box networks already shipped)",
+    )
     bu.add_argument("--training-data", default=None, help="JSON for manifest training_data")
     bu.add_argument("--out", required=True)
     bu.set_defaults(fn=_bundle)
