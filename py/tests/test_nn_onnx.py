@@ -79,6 +79,19 @@ def test_evaluate_reports_the_metrics(bundle):
     ):
         assert k in m
     assert m["bridges"] == len(samples)
+    # every bridge under its generator family (read from the generator's parameters)
+    import bridgerecon_rs as rs
+
+    for r in m["per_bridge"]:
+        d = rs.synth_training_sample(r["seed"], size=8, views=(2, 2), points=(8, 8),
+                                     dense_samples=100, tower_resolution=8, preset="train")
+        assert r["family"] == json.loads(d["params_json"])["family"]
+    fams = m["by_family"]
+    assert sum(f["bridges"] for f in fams.values()) == len(samples)
+    for name, f in fams.items():
+        mine = [r for r in m["per_bridge"] if r["family"] == name]
+        assert f["bridges"] == len(mine)
+        assert f["truncated"] == sum(r["truncated"] for r in mine)
 
 
 def test_sha256_mismatch_is_refused(bundle, tmp_path):

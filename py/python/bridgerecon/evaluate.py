@@ -226,6 +226,8 @@ def evaluate_samples(
                 "error": d["error"],
                 "gt_components": c["components"],
             }
+            if "attributes" in c and c["attributes"][0] >= 0:
+                rec["family"] = data.ATTRIBUTES["family"][int(c["attributes"][0])]
             if d["root"] is not None:
                 pred = json.dumps(d["root"])
                 try:
@@ -292,8 +294,33 @@ def evaluate_samples(
         "errors": sum(r["error"] is not None for r in per),
         "box": "box networks are evaluated by bridgerecon.boxes.evaluate_boxes (metrics.box)",
         "seconds": time.time() - t0,
+        "by_family": _by_family(per),
         "per_bridge": per,
     }
+
+
+def _by_family(per: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per generator family (the samples' ``attributes``): bridges, node accuracy,
+    exact structure and count-within-2 % rates, truncated trees; where a model fails."""
+    out: dict[str, dict[str, Any]] = {}
+    for fam in data.ATTRIBUTES["family"]:
+        rs_ = [r for r in per if r.get("family") == fam]
+        if not rs_:
+            continue
+        ok = [r for r in rs_ if r.get("node_type_accuracy") is not None]
+        out[fam] = {
+            "bridges": len(rs_),
+            "node_type_accuracy": float(np.mean([r["node_type_accuracy"] for r in ok]))
+            if ok
+            else 0.0,
+            "exact_structure_rate": sum(r["structure_match"] for r in ok) / len(rs_),
+            "component_count_within_2pct_rate": sum(
+                abs(r["count_rel_error"]) <= 0.02 for r in ok
+            )
+            / len(rs_),
+            "truncated": sum(r["truncated"] for r in rs_),
+        }
+    return out
 
 
 def _test_split(cfg: Config, count: int | None, cache_dir=None) -> list[dict[str, Any]]:
