@@ -67,7 +67,8 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// reconstruct(workspace, out, model=None, views=None, points=None, obb="learned",
 /// num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None,
 /// tighten=True, search=True, ground=True, refine_box=True, irregular_faces=128, compare_boxes=True,
-/// snap_angle=0.2, refine_length=True, second_fit=False, duplicate_tolerance=0.02) -> dict
+/// snap_angle=0.2, refine_length=True, second_fit=False, duplicate_tolerance=0.02, fill=True,
+/// snap_reflect_angle=0.8) -> dict
 ///
 /// Runs the whole pipeline on a COLMAP workspace and writes `out/` (model.glb,
 /// tree.json, components.csv, viewer.html, report.json); returns the report.
@@ -84,14 +85,15 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// (0 keeps the occupancy grids); `compare_boxes=False` makes the model for the
 /// refined box only (not also for the tightened one, keeping the closer model);
 /// decoded directions within `snap_angle` radians of a box axis are turned onto it
-/// (0 keeps them); `second_fit=True` fits the decoded tree a second time with its
+/// (0 keeps them), reflection normals within `snap_reflect_angle` (π/4 or more: every
+/// normal onto its nearest axis); `second_fit=True` fits the decoded tree a second time with its
 /// sections grown at most 4 times, searches both and keeps the model closer to the
 /// cloud; decoded leaves repeated at least 4 times in their split group within
 /// `duplicate_tolerance` (local units) keep one copy before the fit (0 keeps all);
 /// `fill=False` adds no cuboids for the groups of points the model leaves
 /// unexplained.
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true, snap_reflect_angle=0.8))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -117,6 +119,7 @@ fn reconstruct<'py>(
     second_fit: bool,
     duplicate_tolerance: f64,
     fill: bool,
+    snap_reflect_angle: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -146,6 +149,7 @@ fn reconstruct<'py>(
         refine_length: if refine_length { d.refine_length } else { None },
         compare_boxes,
         snap_angle,
+        snap_reflect_angle,
         duplicate_tolerance,
         mesh: (irregular_faces > 0).then_some(bridgerecon_tree::MeshOptions {
             max_faces: irregular_faces,

@@ -303,16 +303,21 @@ fn tree_clamp_to_box<'py>(
     Ok((d.to_json_string(), list.into_any()))
 }
 
-/// tree_snap_directions(doc, max_angle=0.2) -> (str, int)
+/// tree_snap_directions(doc, max_angle=0.2, reflect_angle=None) -> (str, int)
 ///
-/// Turns translation directions and reflection normals within `max_angle` radians
-/// of a frame axis onto it (`tree::snap_directions`, what recon does before clamping);
-/// returns the tree's JSON and how many vectors were turned.
+/// Turns translation directions within `max_angle` radians of a frame axis onto it,
+/// and reflection normals within `reflect_angle` (default: `max_angle`)
+/// (`tree::snap_directions_with`, what recon does before clamping); returns the
+/// tree's JSON and how many vectors were turned.
 #[pyfunction]
-#[pyo3(signature = (doc, max_angle=0.2))]
-fn tree_snap_directions(doc: &Bound<'_, PyAny>, max_angle: f64) -> PyResult<(String, usize)> {
+#[pyo3(signature = (doc, max_angle=0.2, reflect_angle=None))]
+fn tree_snap_directions(
+    doc: &Bound<'_, PyAny>,
+    max_angle: f64,
+    reflect_angle: Option<f64>,
+) -> PyResult<(String, usize)> {
     let mut d = doc_arg(doc, "doc")?;
-    let n = tree::snap_directions(&mut d.root, max_angle);
+    let n = tree::snap_directions_with(&mut d.root, max_angle, reflect_angle.unwrap_or(max_angle));
     Ok((d.to_json_string(), n))
 }
 

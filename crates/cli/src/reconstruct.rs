@@ -157,6 +157,11 @@ pub struct ReconstructArgs {
     /// tree is clamped to the box; 0 keeps them as decoded.
     #[arg(long, default_value_t = ReconOptions::default().snap_angle)]
     pub snap_angle: f64,
+    /// The same for reflection normals alone: a bridge's mirror planes are its box's
+    /// mid-planes or planes across it, so a normal may be turned from further off
+    /// (0.79 = π/4 or more: every normal onto its nearest axis); 0 keeps them.
+    #[arg(long, default_value_t = ReconOptions::default().snap_reflect_angle)]
+    pub snap_reflect_angle: f64,
     /// A decoded leaf repeated at least 4 times in its split group within this (local
     /// units, 1 = the box height: both endpoints, and the section within it or a
     /// quarter) keeps one copy before the fit (a decoder that does not close a chain
@@ -234,6 +239,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         }),
         compare_boxes: !a.one_box,
         snap_angle: a.snap_angle,
+        snap_reflect_angle: a.snap_reflect_angle,
         duplicate_tolerance: a.duplicate_tolerance,
         refine_box: if a.no_refine_box {
             None

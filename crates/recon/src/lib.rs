@@ -199,6 +199,13 @@ pub struct ReconOptions {
     /// radians of a frame axis are turned onto it before the tree is clamped to its
     /// box ([`bridgerecon_tree::snap_directions`]); 0 keeps them as decoded.
     pub snap_angle: f64,
+    /// The same for reflection normals alone ([`bridgerecon_tree::snap_directions_with`]:
+    /// a bridge's mirror planes are its box's mid-planes or planes across it);
+    /// π/4 or more turns every normal onto its nearest axis. The default 0.8 does:
+    /// the shipped networks' mid-span mirror came 0.3–0.47 rad off the box's x axis on
+    /// 6 of the 20 table bridges and took its mirrored half out of the box (table61
+    /// against table60, docs/paper-table.md).
+    pub snap_reflect_angle: f64,
     /// A leaf repeated at least 4 times in its split group within this (local units)
     /// keeps one copy after decoding ([`bridgerecon_tree::drop_duplicate_leaves`]: a
     /// decoder that does not close a chain repeats one member up to its depth limit);
@@ -265,6 +272,7 @@ impl Default for ReconOptions {
             refine_length: Some(LengthOptions::default()),
             mesh: Some(MeshOptions::default()),
             snap_angle: 0.2,
+            snap_reflect_angle: 0.8,
             duplicate_tolerance: 0.02,
             compare_boxes: true,
             screen_evaluations: 1000,
@@ -1120,9 +1128,8 @@ fn run_box(
     let mut root = dec.root;
     counts.duplicate_leaves =
         bridgerecon_tree::drop_duplicate_leaves(&mut root, opts.duplicate_tolerance);
-    if opts.snap_angle > 0.0 {
-        counts.snapped_directions = bridgerecon_tree::snap_directions(&mut root, opts.snap_angle);
-    }
+    counts.snapped_directions =
+        bridgerecon_tree::snap_directions_with(&mut root, opts.snap_angle, opts.snap_reflect_angle);
     let (lo, hi) = bridgerecon_tree::frame_bounds(&frame);
     let clamps = bridgerecon_tree::clamp_to_box(&mut root, lo, hi);
     counts.clamped_translations = clamps.len();

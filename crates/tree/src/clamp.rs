@@ -268,9 +268,21 @@ mod tests {
 /// free 3-vectors: a deck translation 3° off x leaves a 40 m wide box after ~15 copies
 /// of a 1 km deck, and [`clamp_to_box`] then cuts the deck short.
 pub fn snap_directions(root: &mut Node, max_angle: f64) -> usize {
-    let cos = max_angle.cos();
+    snap_directions_with(root, max_angle, max_angle)
+}
+
+/// [`snap_directions`] with its own angle for reflection normals (`reflect_angle`;
+/// translation directions take `translate_angle`). A bridge's mirror planes are its
+/// box's mid-planes or planes across it, so a normal can be turned onto the nearest
+/// axis from further off (π/4 or more: always) than a translation direction, which
+/// a cable fan or an inclined member may truly have.
+pub fn snap_directions_with(root: &mut Node, translate_angle: f64, reflect_angle: f64) -> usize {
     let mut turned = 0;
-    let mut snap = |v: &mut [f64; 3]| {
+    let mut snap = |v: &mut [f64; 3], max_angle: f64| {
+        if max_angle <= 0.0 {
+            return;
+        }
+        let cos = max_angle.min(std::f64::consts::FRAC_PI_2).cos();
         let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
         if !(n > 0.0 && n.is_finite()) {
             return;
@@ -287,7 +299,7 @@ pub fn snap_directions(root: &mut Node, max_angle: f64) -> usize {
             }
         }
     };
-    fn walk(n: &mut Node, f: &mut dyn FnMut(&mut [f64; 3])) {
+    fn walk(n: &mut Node, f: &mut dyn FnMut(&mut [f64; 3], bool)) {
         match n {
             Node::Split(l, r) => {
                 walk(l, f);
@@ -296,18 +308,27 @@ pub fn snap_directions(root: &mut Node, max_angle: f64) -> usize {
             Node::Shape(_) => {}
             Node::Similar(c, p) => {
                 match p {
-                    SimilarParams::Translate1D { dir, .. } => f(dir),
+                    SimilarParams::Translate1D { dir, .. } => f(dir, false),
                     SimilarParams::Translate2D { dir1, dir2, .. } => {
-                        f(dir1);
-                        f(dir2);
+                        f(dir1, false);
+                        f(dir2, false);
                     }
-                    SimilarParams::Reflect { normal, .. } => f(normal),
+                    SimilarParams::Reflect { normal, .. } => f(normal, true),
                 }
                 walk(c, f);
             }
         }
     }
-    walk(root, &mut snap);
+    walk(root, &mut |v, reflect| {
+        snap(
+            v,
+            if reflect {
+                reflect_angle
+            } else {
+                translate_angle
+            },
+        )
+    });
     turned
 }
 
@@ -345,5 +366,47 @@ mod snap_tests {
         assert_eq!(*dir, [0.7, 0.7, 0.0]);
         // already on an axis: nothing to turn
         assert_eq!(snap_directions(&mut root, 0.1), 0);
+    }
+
+    #[test]
+    fn reflection_normals_take_their_own_angle() {
+        let leaf = Node::shape(Shape::Cuboid(Cuboid {
+            a: [0.0, 0.0, 0.0],
+            b: [0.1, 0.0, 0.0],
+            w: 0.1,
+            h: 0.02,
+        }));
+        // both 0.47 rad off x (the mid-span mirror of a decoded tree)
+        let off = [0.673, 0.272, -0.21];
+        let mut root = Node::similar(
+            Node::similar(
+                leaf,
+                SimilarParams::Translate1D {
+                    count: 5,
+                    distance: 0.1,
+                    dir: off,
+                },
+            ),
+            SimilarParams::Reflect {
+                offset: 0.1,
+                normal: off,
+            },
+        );
+        let before = root.clone();
+        assert_eq!(snap_directions_with(&mut root, 0.2, 0.4), 0);
+        assert_eq!(root, before);
+        assert_eq!(snap_directions_with(&mut root, 0.2, 0.8), 1);
+        let Node::Similar(c, SimilarParams::Reflect { normal, offset }) = &root else {
+            panic!()
+        };
+        assert_eq!((*normal, *offset), ([1.0, 0.0, 0.0], 0.1));
+        let Node::Similar(_, SimilarParams::Translate1D { dir, .. }) = c.as_ref() else {
+            panic!()
+        };
+        assert_eq!(*dir, off);
+        // an angle of 0 keeps them as decoded
+        let mut again = before.clone();
+        assert_eq!(snap_directions_with(&mut again, 0.0, 0.0), 0);
+        assert_eq!(again, before);
     }
 }

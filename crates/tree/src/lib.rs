@@ -46,7 +46,7 @@ pub use json::{TreeDoc, FORMAT, VERSION};
 pub use mesh::{mesh_irregulars, MeshOptions, OCCUPANCY_ISO};
 pub use stats::{shape_data_size, TreeStats};
 
-pub use clamp::{clamp_to_box, frame_bounds, snap_directions, Clamp};
+pub use clamp::{clamp_to_box, frame_bounds, snap_directions, snap_directions_with, Clamp};
 pub use component::Component;
 pub use dedup::{drop_duplicate_leaves, DUPLICATE_MIN_RUN};
 pub use error::{Result, TreeError};

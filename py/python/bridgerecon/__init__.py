@@ -24,7 +24,7 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
                 num_points=None, seed=0, mask_points=None, fit=True, fit_evaluations=None, tighten=True,
                 search=True, ground=True, refine_box=True, irregular_faces=128,
                 compare_boxes=True, snap_angle=0.2, refine_length=True, second_fit=False,
-                duplicate_tolerance=0.02, fill=True):
+                duplicate_tolerance=0.02, fill=True, snap_reflect_angle=0.8):
     """Reconstructs a component model from a COLMAP workspace — the same Rust pipeline
     as ``bridgerecon-cli reconstruct``.
 
@@ -47,7 +47,9 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     occupancy grid (0 keeps the grids); ``compare_boxes=False`` makes the model for the
     refined box only (by default the tightened box's model is made too and the one
     closer to the cloud kept); decoded translation directions and reflection normals
-    within ``snap_angle`` radians of a box axis are turned onto it (0 keeps them);
+    within ``snap_angle`` radians of a box axis are turned onto it (0 keeps them), and
+    reflection normals within ``snap_reflect_angle`` (π/4 or more: every normal onto
+    its nearest axis, a bridge's mirror planes being its box's);
     ``second_fit=True`` fits the decoded tree a second time with its members' sections grown at
     most 4 times, searches both and keeps the model closer to the cloud (about 1.6 times the time);
     decoded leaves repeated at least 4 times in their split group within
@@ -62,7 +64,7 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
                            None if points is None else str(Path(points)), obb, num_points, seed,
                            mask_points, fit, fit_evaluations, tighten, search, ground, refine_box,
                            irregular_faces, compare_boxes, snap_angle, refine_length, second_fit,
-                           duplicate_tolerance, fill)
+                           duplicate_tolerance, fill, snap_reflect_angle)
 
 
 __all__ = ["BridgeReconError", "__version__", "convert_colmap", "reconstruct"]

@@ -237,7 +237,7 @@ def evaluate_samples(
                     pred, rec["duplicates"] = rs.tree_drop_duplicate_leaves(
                         pred, duplicate_tolerance
                     )
-                    pred, rec["snapped"] = rs.tree_snap_directions(pred, 0.2)
+                    pred, rec["snapped"] = rs.tree_snap_directions(pred, 0.2, 0.8)
                     pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
                     rec["clamped"] = len(clamps)
                     cmp = rs.tree_compare(pred, c["tree_json"])
