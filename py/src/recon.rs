@@ -85,7 +85,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// (0 keeps the occupancy grids); `compare_boxes=False` makes the model for the
 /// refined box only (not also for the tightened one, keeping the closer model);
 /// decoded directions within `snap_angle` radians of a box axis are turned onto it
-/// (0 keeps them), reflection normals within `snap_reflect_angle` (π/4 or more: every
+/// (0 keeps them), reflection normals within `snap_reflect_angle` (0.96 = acos(1/√3) or more: every
 /// normal onto its nearest axis); `second_fit=True` fits the decoded tree a second time with its
 /// sections grown at most 4 times, searches both and keeps the model closer to the
 /// cloud; decoded leaves repeated at least 4 times in their split group within

@@ -159,7 +159,7 @@ pub struct ReconstructArgs {
     pub snap_angle: f64,
     /// The same for reflection normals alone: a bridge's mirror planes are its box's
     /// mid-planes or planes across it, so a normal may be turned from further off
-    /// (0.79 = π/4 or more: every normal onto its nearest axis); 0 keeps them.
+    /// (0.96 = acos(1/√3) or more: every normal onto its nearest axis); 0 keeps them.
     #[arg(long, default_value_t = ReconOptions::default().snap_reflect_angle)]
     pub snap_reflect_angle: f64,
     /// A decoded leaf repeated at least 4 times in its split group within this (local

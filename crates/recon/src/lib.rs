@@ -201,10 +201,10 @@ pub struct ReconOptions {
     pub snap_angle: f64,
     /// The same for reflection normals alone ([`bridgerecon_tree::snap_directions_with`]:
     /// a bridge's mirror planes are its box's mid-planes or planes across it);
-    /// π/4 or more turns every normal onto its nearest axis. The default 0.8 does:
-    /// the shipped networks' mid-span mirror came 0.3–0.47 rad off the box's x axis on
-    /// 6 of the 20 table bridges and took its mirrored half out of the box (table61
-    /// against table60, docs/paper-table.md).
+    /// 0.96 (acos(1/√3)) or more turns every normal onto its nearest axis. The default
+    /// 0.8: the shipped networks decoded normals more than 0.2 rad off an axis on 18 of
+    /// the 20 table bridges, the mid-span mirror up to 0.47 rad off, which took its
+    /// mirrored half out of the box (table61 against q_cpu6, docs/paper-table.md).
     pub snap_reflect_angle: f64,
     /// A leaf repeated at least 4 times in its split group within this (local units)
     /// keeps one copy after decoding ([`bridgerecon_tree::drop_duplicate_leaves`]: a

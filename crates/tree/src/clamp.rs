@@ -274,8 +274,9 @@ pub fn snap_directions(root: &mut Node, max_angle: f64) -> usize {
 /// [`snap_directions`] with its own angle for reflection normals (`reflect_angle`;
 /// translation directions take `translate_angle`). A bridge's mirror planes are its
 /// box's mid-planes or planes across it, so a normal can be turned onto the nearest
-/// axis from further off (π/4 or more: always) than a translation direction, which
-/// a cable fan or an inclined member may truly have.
+/// axis from further off (0.96 = acos(1/√3) or more: always) than a translation
+/// direction, which a cable fan or an inclined member may truly have. An angle of 0
+/// keeps those vectors as decoded.
 pub fn snap_directions_with(root: &mut Node, translate_angle: f64, reflect_angle: f64) -> usize {
     let mut turned = 0;
     let mut snap = |v: &mut [f64; 3], max_angle: f64| {

@@ -48,7 +48,7 @@ def reconstruct(workspace, out, model=None, *, views=None, points=None, obb="lea
     refined box only (by default the tightened box's model is made too and the one
     closer to the cloud kept); decoded translation directions and reflection normals
     within ``snap_angle`` radians of a box axis are turned onto it (0 keeps them), and
-    reflection normals within ``snap_reflect_angle`` (π/4 or more: every normal onto
+    reflection normals within ``snap_reflect_angle`` (0.96 = acos(1/√3) or more: every normal onto
     its nearest axis, a bridge's mirror planes being its box's);
     ``second_fit=True`` fits the decoded tree a second time with its members' sections grown at
     most 4 times, searches both and keeps the model closer to the cloud (about 1.6 times the time);
