@@ -273,3 +273,26 @@ def test_drop_duplicate_leaves_keeps_one_of_a_repeated_chain():
     # repeats go) and a pair (it stays); 0 keeps all
     assert br.tree_drop_duplicate_leaves(doc, 0.0025)[1] == 3
     assert br.tree_drop_duplicate_leaves(doc, 0.0)[1] == 0
+
+
+def test_snap_directions_gives_reflection_normals_their_own_angle():
+    # a row of beams mirrored about a plane whose decoded normal is 0.47 rad off x,
+    # the row's direction as far off: only the normal turns, at 0.8 rad and not at 0.4
+    beam = {"type": "cuboid", "a": [-1.0, 0.0, 0.0], "b": [-0.9, 0.0, 0.0], "w": 0.02, "h": 0.02}
+    off = [0.673, 0.272, -0.21]
+    row = ["similar", ["shape", beam], {"type": "translate1d", "count": 3, "distance": 0.1, "dir": off}]
+    doc = ["similar", row, {"type": "reflect", "offset": 0.0, "normal": off}]
+    for args in [(0.2,), (0.2, 0.4), (0.0, 0.0)]:
+        out, n = br.tree_snap_directions(doc, *args)
+        assert n == 0 and json.loads(out)["root"] == doc
+    out, n = br.tree_snap_directions(doc, 0.2, 0.8)
+    assert n == 1
+    root = json.loads(out)["root"]
+    assert root[2]["normal"] == [1.0, 0.0, 0.0] and root[1][2]["dir"] == off
+    # mirrored about x = 0: each copy's reflection is the point (-x, y, z)
+    comps = br.tree_assemble(out)
+    ends = {tuple(np.round(c["world_vec"][:6], 9)) for c in comps}
+    assert len(comps) == 6
+    for e in ends:
+        m = (-e[0], e[1], e[2], -e[3], e[4], e[5])
+        assert tuple(np.round(m, 9)) in ends
