@@ -283,7 +283,7 @@ pub fn snap_directions_with(root: &mut Node, translate_angle: f64, reflect_angle
         if max_angle <= 0.0 {
             return;
         }
-        let cos = max_angle.min(std::f64::consts::FRAC_PI_2).cos();
+        let cos = max_angle.cos();
         let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
         if !(n > 0.0 && n.is_finite()) {
             return;
@@ -338,14 +338,18 @@ mod snap_tests {
     use super::*;
     use bridgerecon_geom::primitives::Cuboid;
 
-    #[test]
-    fn near_axis_directions_turn_onto_it_others_stay() {
-        let leaf = Node::shape(Shape::Cuboid(Cuboid {
+    fn beam() -> Node {
+        Node::shape(Shape::Cuboid(Cuboid {
             a: [0.0, 0.0, 0.0],
             b: [0.1, 0.0, 0.0],
             w: 0.1,
             h: 0.02,
-        }));
+        }))
+    }
+
+    #[test]
+    fn near_axis_directions_turn_onto_it_others_stay() {
+        let leaf = beam();
         let t = |dir| SimilarParams::Translate1D {
             count: 40,
             distance: 0.1,
@@ -371,12 +375,7 @@ mod snap_tests {
 
     #[test]
     fn reflection_normals_take_their_own_angle() {
-        let leaf = Node::shape(Shape::Cuboid(Cuboid {
-            a: [0.0, 0.0, 0.0],
-            b: [0.1, 0.0, 0.0],
-            w: 0.1,
-            h: 0.02,
-        }));
+        let leaf = beam();
         // both 0.47 rad off x (the mid-span mirror of a decoded tree)
         let off = [0.673, 0.272, -0.21];
         let mut root = Node::similar(

@@ -28,6 +28,10 @@ from . import data
 from .config import Config
 from .onnx_export import SIGNATURES
 
+#: The snap angles of recon's repairs after decoding (``ReconOptions::snap_angle`` and
+#: ``snap_reflect_angle``; radians): translation directions, reflection normals.
+SNAP_ANGLE, SNAP_REFLECT_ANGLE = 0.2, 0.8
+
 #: The identity OBB: bridge-local coordinates are the "world" (height dz = 1).
 IDENTITY_OBB = [0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 1.0]
 
@@ -237,7 +241,9 @@ def evaluate_samples(
                     pred, rec["duplicates"] = rs.tree_drop_duplicate_leaves(
                         pred, duplicate_tolerance
                     )
-                    pred, rec["snapped"] = rs.tree_snap_directions(pred, 0.2, 0.8)
+                    pred, rec["snapped"] = rs.tree_snap_directions(
+                        pred, SNAP_ANGLE, SNAP_REFLECT_ANGLE
+                    )
                     pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
                     rec["clamped"] = len(clamps)
                     cmp = rs.tree_compare(pred, c["tree_json"])
