@@ -109,6 +109,50 @@ def test_teacher_forced_loss_equals_hand_computation():
     assert float(loss) == pytest.approx(expect, rel=1e-4)
 
 
+REFLECT = {"type": "reflect", "offset": 0.2, "normal": [1.0, 0.0, 0.0]}
+TREE_WEIGHTED = ["split", ["similar", ["shape", CYL], SIM], ["similar", ["shape", CUBOID], REFLECT]]
+
+
+def test_lsim_weights_relative_counts_reflections_and_directions_by_hand():
+    """loss.count_relative, loss.reflect and loss.direction against Lsim by hand."""
+    cfg = tiny_config()
+    cfg.loss.count_relative, cfg.loss.reflect, cfg.loss.direction = 8.0, 5.0, 3.0
+    torch.manual_seed(4)
+    net = BridgeNet(cfg.model).eval()
+    target = data.flatten_targets(json.dumps(TREE_WEIGHTED), cfg.model.occupancy_resolution)
+    code = torch.randn(1, 128)
+    with torch.no_grad():
+        _, st = tree_loss(net, code, [target], cfg.loss)
+        left, right = net.split(code)
+        p_tr = net.similar(left)[1].double().numpy()[0]
+        p_re = net.similar(right)[1].double().numpy()[0]
+    gt_tr = np.array([1, 0, 0, 4, 0.1, 1, 0, 0] + [0] * 8, dtype=np.float64)
+    gt_re = np.array([0, 0, 1, 0.2, 1, 0, 0] + [0] * 9, dtype=np.float64)
+    e_tr = p_tr[3:] - gt_tr[3:]
+    e_tr[0] = 8.0 * e_tr[0] / 4  # the count's error relative to the true count 4
+    e_tr[1] *= 10.0  # distance
+    e_tr[2:5] *= 3.0  # direction
+    e_re = p_re[3:] - gt_re[3:]
+    e_re[0:4] *= 5.0  # offset, normal
+    l_sim = np.mean(
+        [_ce(p_tr[:3], 0) + np.mean(e_tr**2), _ce(p_re[:3], 2) + np.mean(e_re**2)]
+    )
+    assert st["similars"] == 2
+    assert st["l_sim"] == pytest.approx(l_sim, rel=1e-5)
+    # the defaults are the plain squared errors of the hand computation above
+    cfg.loss.count_relative, cfg.loss.reflect, cfg.loss.direction = 0.0, 1.0, 1.0
+    with torch.no_grad():
+        _, st0 = tree_loss(net, code, [target], cfg.loss)
+    e_tr = p_tr[3:] - gt_tr[3:]
+    e_tr[0] *= cfg.loss.count
+    e_tr[1] *= 10.0
+    e_re = p_re[3:] - gt_re[3:]
+    l_sim0 = np.mean(
+        [_ce(p_tr[:3], 0) + np.mean(e_tr**2), _ce(p_re[:3], 2) + np.mean(e_re**2)]
+    )
+    assert st0["l_sim"] == pytest.approx(l_sim0, rel=1e-5)
+
+
 def _tiny_samples(n, cfg):
     out = [data.make_sample(s, cfg) for s in range(40, 40 + 6 * n)]
     return [s for s in out if s is not None and len(s["tree"]["type"]) <= 30][:n]

@@ -65,6 +65,14 @@ class LossConfig:
     # w of a translation's copy count inside Lsim's (w·(pred − gt))²: counts reach ~140,
     # so at w = 1 their squared errors outweigh every other term (docs in losses.py)
     count: float = 1.0
+    # > 0: a translation's copy count is scored by its relative error instead,
+    # (w·(pred − gt)/gt)² with this w (a count of 27 off by 3 costs what one of 9 off by 1
+    # does, as the component count measures it); 0 keeps the absolute ``count`` weight
+    count_relative: float = 0.0
+    # w of a reflection's offset and normal, and of a translate-1D direction (1: the
+    # paper's plain squared error, which leaves them ~2 % of Lsim beside the counts)
+    reflect: float = 1.0
+    direction: float = 1.0
     # weight of the attribute head's mean cross-entropy (model.attribute_head = 1)
     attributes: float = 0.0
 

@@ -13,8 +13,10 @@ batched call per head (the way ``crates/tree`` decodes):
 * ``Lsim`` = mean over similar nodes of CE(one-hot logits, type) + the mean over the 13
   body entries of (w·(pred − gt))², w = ``loss.count`` for a copy count (counts reach
   ~140: at w = 1 their squared errors outweigh every other term, the cpu config uses
-  0.3), 10 for a translation distance, 1000 for a translate-2D sag (~10⁻⁴, and copy i
-  moves by i² · sag), 1 otherwise.
+  0.3; with ``loss.count_relative`` > 0 the count's error is divided by the true count
+  and weighted by that instead), 10 for a translation distance, 1000 for a translate-2D
+  sag (~10⁻⁴, and copy i moves by i² · sag), ``loss.reflect`` for a reflection's offset
+  and normal, ``loss.direction`` for a translate-1D direction, 1 otherwise.
 """
 
 from __future__ import annotations
@@ -82,17 +84,45 @@ def corner_chamfer(p: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
     return dist.min(dim=2).values.mean(1) + dist.min(dim=1).values.mean(1)
 
 
-def similar_weights(gt: torch.Tensor, count: float = 1.0) -> torch.Tensor:
+def similar_weights(
+    gt: torch.Tensor,
+    count: float = 1.0,
+    reflect: float = 1.0,
+    direction: float = 1.0,
+) -> torch.Tensor:
     """(N, 13) weights of the similar body entries given the true 16-vectors."""
     t = gt[:, :3].argmax(1)
     w = torch.ones(gt.shape[0], 13, dtype=gt.dtype)
     tr = t <= 1
     w[tr, 0] = count  # count
+    w[t == 0, 2:5] = direction  # translate-1D dir
+    w[t == 2, 0:4] = reflect  # offset, normal
     w[tr, 1] = 10.0  # distance / d1
     w[t == 1, 2] = 10.0  # d2
     w[t == 1, 9] = 1000.0  # sag[0] (vec16 index 12)
     w[t == 1, 10] = 1000.0  # sag[1]
     return w
+
+
+def similar_body_error(
+    params: torch.Tensor, gt: torch.Tensor, weights: LossConfig
+) -> torch.Tensor:
+    """(N, 13) weighted errors w·(pred − gt) of the similar body entries (Lsim squares and
+    averages them); with ``weights.count_relative`` > 0 a translation's count error is
+    relative, ``count_relative``·(pred − gt)/gt."""
+    rel = weights.count_relative > 0
+    w = similar_weights(
+        gt,
+        weights.count_relative if rel else weights.count,
+        weights.reflect,
+        weights.direction,
+    )
+    err = params[:, 3:] - gt[:, 3:]
+    if rel:
+        tr = gt[:, :3].argmax(1) <= 1
+        den = torch.where(tr, gt[:, 3].clamp_min(1.0), torch.ones_like(gt[:, 3]))
+        err = torch.cat([err[:, :1] / den[:, None], err[:, 1:]], dim=1)
+    return w * err
 
 
 def attribute_loss(logits: torch.Tensor, targets: torch.Tensor) -> tuple[torch.Tensor, int, int]:
@@ -148,8 +178,8 @@ def tree_loss(
             )
             gt_t = gt[:, :3].argmax(1)
             ce = F.cross_entropy(params[:, :3], gt_t, reduction="sum")
-            w = similar_weights(gt, weights.count)
-            body = ((w * (params[:, 3:] - gt[:, 3:])) ** 2).mean(1).sum()
+            body_err = similar_body_error(params, gt, weights)
+            body = (body_err**2).mean(1).sum()
             sim_sum = sim_sum + ce + body
             n_sim += len(sel)
             correct_sim += int((params[:, :3].argmax(1) == gt_t).sum())

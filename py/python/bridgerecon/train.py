@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from . import data
-from .config import Config
+from .config import Config, config_from_dict
 from .losses import attribute_loss, tree_loss
 from .models import BridgeNet
 
@@ -152,7 +152,8 @@ def train(
         best, best_epoch = ck["best"], ck["best_epoch"]
         torch.set_rng_state(ck["rng"])
         log(f"resumed from {last} at epoch {start}")
-        if ck.get("config", {}).get("loss") != cfg.to_dict()["loss"]:
+        saved = config_from_dict(ck.get("config", {}), str(last)).to_dict()["loss"]
+        if saved != cfg.to_dict()["loss"]:
             # validation losses under other weights are not comparable: best.pt is
             # chosen again from the epochs run with the current loss
             best, best_epoch = math.inf, -1

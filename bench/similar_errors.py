@@ -1,0 +1,186 @@
+"""Teacher-forced errors of the similar head's parameters on the test split.
+
+    .venv/bin/python bench/similar_errors.py runs/cpu6/last.pt --cache runs/cpu6/data \
+        [--count 100] [--json out.json]
+
+Along each test tree's true structure (teacher forcing, as training scores it), every
+similar node's predicted 16-vector against the truth, by type: the type accuracy, each
+body entry's mean and median absolute error, the copy counts' exact rate and median
+relative error (rounded as the decoder rounds them), and the angle between the
+predicted and true translate-1D direction / reflection normal. What the loss weights
+of ``[loss]`` (count, count_relative, reflect, direction) are tuned against.
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
+
+from bridgerecon import data
+from bridgerecon.config import config_from_dict
+from bridgerecon.models import BridgeNet
+
+ENTRIES = {
+    0: ["count", "distance", "dir_x", "dir_y", "dir_z"],
+    1: [
+        "count",
+        "d1",
+        "d2",
+        "dir1_x",
+        "dir1_y",
+        "dir1_z",
+        "dir2_x",
+        "dir2_y",
+        "dir2_z",
+        "sag_0",
+        "sag_1",
+    ],
+    2: ["offset", "normal_x", "normal_y", "normal_z"],
+}
+TYPES = {0: "translate1d", 1: "translate2d", 2: "reflect"}
+
+
+def _child(trees, level, k, j):
+    b, i = level[k]
+    return b, trees[b]["children"][i][j]
+
+
+def similar_pairs(model, samples, batch=8):
+    """{type: [(true 16-vector, predicted 16-vector)]} along the true trees."""
+    rows = {0: [], 1: [], 2: []}
+    with torch.no_grad():
+        for s0 in range(0, len(samples), batch):
+            b = data.collate(samples[s0 : s0 + batch])
+            trees = b["trees"]
+            cur, _ = model.encoder.encode(
+                b["views"], b["points"], b.get("probes"), b.get("profile")
+            )
+            level = [(i, 0) for i in range(len(trees))]
+            while level:
+                types = [int(trees[t]["type"][i]) for t, i in level]
+                codes, nxt = [], []
+                sel = [k for k, t in enumerate(types) if t == 0]
+                if sel:
+                    left, right = model.split(cur[sel])
+                    codes += [left, right]
+                    nxt += [_child(trees, level, k, 0) for k in sel] + [
+                        _child(trees, level, k, 1) for k in sel
+                    ]
+                sel = [k for k, t in enumerate(types) if t == 1]
+                if sel:
+                    c, p = model.similar(cur[sel])
+                    codes.append(c)
+                    nxt += [_child(trees, level, k, 0) for k in sel]
+                    for j, k in enumerate(sel):
+                        gt = np.asarray(
+                            trees[level[k][0]]["similar"][level[k][1]], dtype=np.float64
+                        )
+                        rows[int(gt[:3].argmax())].append((gt, p[j].double().numpy()))
+                level = nxt
+                cur = torch.cat(codes) if codes else cur[:0]
+    return rows
+
+
+def _angle(pred, true):
+    d = pred / np.maximum(np.linalg.norm(pred, axis=1, keepdims=True), 1e-12)
+    return np.arccos(np.clip(np.abs((d * true).sum(1)), 0.0, 1.0))
+
+
+def summarise(rows):
+    out = {}
+    for t, rs_ in rows.items():
+        if not rs_:
+            continue
+        gt = np.stack([r[0] for r in rs_])
+        pr = np.stack([r[1] for r in rs_])
+        rec = {
+            "nodes": len(rs_),
+            "type_accuracy": float(np.mean(pr[:, :3].argmax(1) == t)),
+        }
+        for e, name in enumerate(ENTRIES[t]):
+            err = np.abs(pr[:, 3 + e] - gt[:, 3 + e])
+            rec[name] = {"mae": float(err.mean()), "median": float(np.median(err))}
+        if t <= 1:
+            n = np.maximum(np.round(pr[:, 3]), 1.0)
+            rec["count_exact_rate"] = float(np.mean(n == gt[:, 3]))
+            rec["count_rel_error_median"] = float(
+                np.median(np.abs(n - gt[:, 3]) / gt[:, 3])
+            )
+        if t == 0:
+            ang = _angle(pr[:, 5:8], gt[:, 5:8])
+            rec["dir_angle_median"], rec["dir_angle_p90"] = (
+                float(np.median(ang)),
+                float(np.quantile(ang, 0.9)),
+            )
+        if t == 2:
+            ang = _angle(pr[:, 4:7], gt[:, 4:7])
+            rec["normal_angle_median"] = float(np.median(ang))
+            rec["normal_angle_p90"] = float(np.quantile(ang, 0.9))
+        out[TYPES[t]] = rec
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("checkpoint")
+    ap.add_argument(
+        "--cache", default=None, help="the run's data folder (test.pt cache)"
+    )
+    ap.add_argument(
+        "--count", type=int, default=None, help="test bridges (default: the config's)"
+    )
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args()
+    torch.set_num_threads(1)
+    ck = torch.load(a.checkpoint, weights_only=False)
+    cfg = config_from_dict(ck["config"], a.checkpoint)
+    model = BridgeNet(cfg.model)
+    model.load_state_dict(ck["model"])
+    samples = data.make_split(cfg, "test", a.cache)[: a.count]
+    s = summarise(similar_pairs(model.eval(), samples))
+    s["checkpoint"], s["checkpoint_epoch"], s["bridges"] = (
+        a.checkpoint,
+        ck.get("epoch"),
+        len(samples),
+    )
+    print(
+        "| type | nodes | type acc | count exact | count rel err (median) | angle median / p90 |"
+    )
+    print("|---|---:|---:|---:|---:|---:|")
+    for t in TYPES.values():
+        r = s.get(t)
+        if r is None:
+            continue
+        ang = r.get("dir_angle_median", r.get("normal_angle_median"))
+        p90 = r.get("dir_angle_p90", r.get("normal_angle_p90"))
+        print(
+            f"| {t} | {r['nodes']} | {r['type_accuracy']:.3f} | "
+            + (
+                f"{r['count_exact_rate']:.3f} | {r['count_rel_error_median']:.3f} | "
+                if "count_exact_rate" in r
+                else "– | – | "
+            )
+            + (f"{ang:.3f} / {p90:.3f} |" if ang is not None else "– |")
+        )
+    if "reflect" in s:
+        print(
+            f"reflect offset mae {s['reflect']['offset']['mae']:.4f} (median {s['reflect']['offset']['median']:.4f})"
+        )
+    if "translate1d" in s:
+        print(
+            f"translate1d distance mae {s['translate1d']['distance']['mae']:.4f} (median {s['translate1d']['distance']['median']:.4f})"
+        )
+    if a.json:
+        Path(a.json).write_text(json.dumps(s, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
