@@ -27,6 +27,19 @@ def test_every_shipped_config_loads():
         assert (cfg.loss.cls, cfg.loss.shape, cfg.loss.sim) == (want_cls, 20.0, 5.0)
 
 
+def test_the_fine_tune_config_takes_every_tensor_of_its_start():
+    """cpu-probes-ft fine-tunes cpu-probes' weights (train --init): the same model and
+    data, so --init loads every tensor and the data cache is shared; only the loss
+    weights of the similar head's directions and the schedule differ."""
+    by = {p.stem: load_config(p) for p in CONFIGS}
+    ft, base = by["cpu-probes-ft"], by["cpu-probes"]
+    assert ft.to_dict()["model"] == base.to_dict()["model"]
+    assert ft.to_dict()["data"] == base.to_dict()["data"]
+    assert (ft.loss.reflect, ft.loss.direction) == (5.0, 5.0)
+    assert (base.loss.reflect, base.loss.direction, base.loss.count_relative) == (1.0, 1.0, 0.0)
+    assert ft.train.lr < base.train.lr
+
+
 def test_paper_config_has_the_paper_sizes():
     cfg = load_config(next(p for p in CONFIGS if p.stem == "paper"))
     m = cfg.model

@@ -70,7 +70,8 @@ class LossConfig:
     # does, as the component count measures it); 0 keeps the absolute ``count`` weight
     count_relative: float = 0.0
     # w of a reflection's offset and normal, and of a translate-1D direction (1: the
-    # paper's plain squared error, which leaves them ~2 % of Lsim beside the counts)
+    # paper's plain squared error, which left them 4.7 % of runs/cpu6's test-split Lsim
+    # beside the counts' 65 %)
     reflect: float = 1.0
     direction: float = 1.0
     # weight of the attribute head's mean cross-entropy (model.attribute_head = 1)
