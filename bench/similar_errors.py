@@ -111,6 +111,17 @@ def summarise(rows):
             rec["count_rel_error_median"] = float(
                 np.median(np.abs(n - gt[:, 3]) / gt[:, 3])
             )
+            # the copies' extent, (count - 1) · step (what the cloud shows even where the
+            # copies cannot be counted), against the truth's: median relative error
+            steps = {0: {"distance": 4}, 1: {"d1": 4, "d2": 5}}[t]
+            for name, k in steps.items():
+                true = (gt[:, 3] - 1) * np.abs(gt[:, k])
+                pred = (n - 1) * np.abs(pr[:, k])
+                ok = true > 1e-9
+                rel = np.abs(pred[ok] - true[ok]) / true[ok]
+                rec[f"extent_{name}_rel_error_median"] = (
+                    float(np.median(rel)) if ok.any() else None
+                )
         if t == 0:
             ang = _angle(pr[:, 5:8], gt[:, 5:8])
             rec["dir_angle_median"], rec["dir_angle_p90"] = (
@@ -169,6 +180,13 @@ def main() -> int:
             )
             + (f"{ang:.3f} / {p90:.3f} |" if ang is not None else "– |")
         )
+    for t in ("translate1d", "translate2d"):
+        ext = {k[7:-17]: v for k, v in s.get(t, {}).items() if k.startswith("extent_")}
+        if ext:
+            print(
+                f"{t} extent (count - 1) · step, median relative error: "
+                + ", ".join(f"{k} {v:.3f}" for k, v in ext.items() if v is not None)
+            )
     if "reflect" in s:
         print(
             f"reflect offset mae {s['reflect']['offset']['mae']:.4f} (median {s['reflect']['offset']['median']:.4f})"

@@ -139,6 +139,20 @@ def test_lsim_weights_relative_counts_reflections_and_directions_by_hand():
     )
     assert st["similars"] == 2
     assert st["l_sim"] == pytest.approx(l_sim, rel=1e-5)
+    # loss.extent adds the copies' extent (count - 1)·distance relative to the truth's
+    # (3 · 0.1 = 0.3, above the 0.05 floor) to the translation's sum over 13
+    cfg.loss.extent = 2.0
+    with torch.no_grad():
+        _, st_e = tree_loss(net, code, [target], cfg.loss)
+    e_ext = 2.0 * ((p_tr[3] - 1) * abs(p_tr[4]) - 0.3) / 0.3
+    l_sim_e = np.mean(
+        [
+            _ce(p_tr[:3], 0) + (np.sum(e_tr**2) + e_ext**2) / 13,
+            _ce(p_re[:3], 2) + np.mean(e_re**2),
+        ]
+    )
+    assert st_e["l_sim"] == pytest.approx(l_sim_e, rel=1e-5)
+    cfg.loss.extent = 0.0
     # the defaults are the plain squared errors of the hand computation above
     cfg.loss.count_relative, cfg.loss.reflect, cfg.loss.direction = 0.0, 1.0, 1.0
     with torch.no_grad():

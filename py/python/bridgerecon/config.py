@@ -74,6 +74,9 @@ class LossConfig:
     # beside the counts' 65 %)
     reflect: float = 1.0
     direction: float = 1.0
+    # > 0: also the copies' extent (count − 1)·step of a translation, relative to the
+    # truth's, with this w (what the cloud shows where the copies cannot be counted)
+    extent: float = 0.0
     # weight of the attribute head's mean cross-entropy (model.attribute_head = 1)
     attributes: float = 0.0
 

@@ -16,7 +16,9 @@ batched call per head (the way ``crates/tree`` decodes):
   0.3; with ``loss.count_relative`` > 0 the count's error is divided by the true count
   and weighted by that instead), 10 for a translation distance, 1000 for a translate-2D
   sag (~10⁻⁴, and copy i moves by i² · sag), ``loss.reflect`` for a reflection's offset
-  and normal, ``loss.direction`` for a translate-1D direction, 1 otherwise.
+  and normal, ``loss.direction`` for a translate-1D direction, 1 otherwise; with
+  ``loss.extent`` > 0, plus the relative errors of the copies' extents (count − 1)·step
+  (:func:`similar_body_error`), their squares also over 13.
 """
 
 from __future__ import annotations
@@ -104,12 +106,20 @@ def similar_weights(
     return w
 
 
+#: The floor of a copy extent's denominator (local units, 1 = the box height): a
+#: translation of one copy has none, and the smallest steps are ~0.01.
+EXTENT_FLOOR = 0.05
+
+
 def similar_body_error(
     params: torch.Tensor, gt: torch.Tensor, weights: LossConfig
 ) -> torch.Tensor:
-    """(N, 13) weighted errors w·(pred − gt) of the similar body entries (Lsim squares and
-    averages them); with ``weights.count_relative`` > 0 a translation's count error is
-    relative, ``count_relative``·(pred − gt)/gt."""
+    """(N, 15) weighted errors of the similar body: the 13 entries' w·(pred − gt) (Lsim
+    sums their squares over 13) and two extent entries. With ``weights.count_relative`` >
+    0 a translation's count error is relative, ``count_relative``·(pred − gt)/gt; with
+    ``weights.extent`` > 0 the copies' extent (count − 1)·step of a translation's step
+    (translate-1D: distance; translate-2D: d1 and d2) is scored relative to the truth's,
+    ``extent``·(e_pred − e_gt)/max(e_gt, EXTENT_FLOOR) (zeros otherwise)."""
     rel = weights.count_relative > 0
     w = similar_weights(
         gt,
@@ -122,7 +132,17 @@ def similar_body_error(
         tr = gt[:, :3].argmax(1) <= 1
         den = torch.where(tr, gt[:, 3].clamp_min(1.0), torch.ones_like(gt[:, 3]))
         err = torch.cat([err[:, :1] / den[:, None], err[:, 1:]], dim=1)
-    return w * err
+    ext = err.new_zeros(err.shape[0], 2)
+    if weights.extent > 0:
+        t = gt[:, :3].argmax(1)
+        cols = []
+        for rows, k in ((t <= 1, 4), (t == 1, 5)):  # the 16-vector's d / d1, and d2
+            e_gt = (gt[:, 3] - 1) * gt[:, k].abs()
+            e_pred = (params[:, 3] - 1) * params[:, k].abs()
+            rel = (e_pred - e_gt) / e_gt.clamp_min(EXTENT_FLOOR)
+            cols.append(torch.where(rows, weights.extent * rel, torch.zeros_like(rel)))
+        ext = torch.stack(cols, dim=1)
+    return torch.cat([w * err, ext], dim=1)
 
 
 def attribute_loss(logits: torch.Tensor, targets: torch.Tensor) -> tuple[torch.Tensor, int, int]:
@@ -179,7 +199,7 @@ def tree_loss(
             gt_t = gt[:, :3].argmax(1)
             ce = F.cross_entropy(params[:, :3], gt_t, reduction="sum")
             body_err = similar_body_error(params, gt, weights)
-            body = (body_err**2).mean(1).sum()
+            body = (body_err**2).sum() / 13
             sim_sum = sim_sum + ce + body
             n_sim += len(sel)
             correct_sim += int((params[:, :3].argmax(1) == gt_t).sum())
