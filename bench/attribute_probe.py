@@ -1,0 +1,156 @@
+"""What the encoder's inputs tell of the generator's structural parameters.
+
+    .venv/bin/python bench/attribute_probe.py runs/cpu7a/last.pt --cache runs/cpu6/data
+    .venv/bin/python bench/attribute_probe.py runs/cpu7a/last.pt --cache runs/cpu6/data \
+        --probes-only truss_type [--deck] [--epochs 8]
+
+The first form: the attribute head's accuracy per attribute (data.ATTRIBUTES) on the test
+split, and the family's confusion. The second: a point network trained on the probes alone
+(the train split's cached probes, no views, points or profile) for one attribute, its
+train and test accuracy per epoch: whether the probes carry that attribute at all.
+``--deck`` recentres each slab's up coordinate on its median and stretches it ×8 (the
+probes' up is over the whole box height, where a deck is ~0.07 thick). Seeded.
+"""
+
+import argparse
+import sys
+import time
+from collections import Counter
+from itertools import pairwise
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
+
+from bridgerecon import data
+from bridgerecon.config import config_from_dict
+from bridgerecon.models import ATTRIBUTE_CLASSES, BridgeNet
+
+
+def head_accuracy(model, samples):
+    logits, targets = [], []
+    with torch.no_grad():
+        for i in range(0, len(samples), 16):
+            b = data.collate(samples[i : i + 16])
+            _, lg = model.encoder.encode(
+                b["views"], b["points"], b.get("probes"), b.get("profile")
+            )
+            logits.append(lg.numpy())
+            targets.append(b["attributes"].numpy())
+    p, t = np.concatenate(logits), np.concatenate(targets)
+    k = 0
+    print("| attribute | labelled | accuracy | prior (largest class) |")
+    print("|---|---:|---:|---:|")
+    for a, (name, n) in enumerate(zip(data.ATTRIBUTES, ATTRIBUTE_CLASSES)):
+        lg, y = p[:, k : k + n], t[:, a]
+        k += n
+        ok = y >= 0
+        prior = np.bincount(y[ok], minlength=n).max() / max(ok.sum(), 1)
+        print(
+            f"| {name} | {ok.sum()} | {np.mean(lg[ok].argmax(1) == y[ok]):.3f} | {prior:.3f} |"
+        )
+    fam = data.ATTRIBUTES["family"]
+    conf = Counter(zip(t[:, 0].tolist(), p[:, :4].argmax(1).tolist()))
+    print(
+        "family confusion (true → predicted): "
+        + ", ".join(
+            f"{fam[a]} → {fam[b]}: {c}" for (a, b), c in sorted(conf.items()) if a != b
+        )
+    )
+
+
+def probe_tensors(samples, attr, deck):
+    xs, ys = [], []
+    for s in samples:
+        y = int(s["attributes"][attr])
+        if y < 0:
+            continue
+        p = np.asarray(s["probes"], dtype=np.float32).copy()
+        if deck:
+            z = p[:, :, 2]
+            p[:, :, 2] = np.clip(
+                (z - np.median(z, axis=1, keepdims=True)) * 8.0, -3.0, 3.0
+            )
+        xs.append(p)
+        ys.append(y)
+    return torch.tensor(np.stack(xs)), torch.tensor(ys)
+
+
+class ProbeClassifier(nn.Module):
+    def __init__(self, probes, classes, widths=(64, 128, 256)):
+        super().__init__()
+        layers, w = [], [3, *widths]
+        for a, b in pairwise(w):
+            layers += [nn.Linear(a, b), nn.PReLU()]
+        self.point = nn.Sequential(*layers)
+        self.head = nn.Sequential(
+            nn.Linear(probes * widths[-1], 128), nn.PReLU(), nn.Linear(128, classes)
+        )
+
+    def forward(self, x):
+        return self.head(self.point(x).amax(2).flatten(1))
+
+
+def probes_only(cfg, cache, name, deck, epochs, seed):
+    attr = list(data.ATTRIBUTES).index(name)
+    xtr, ytr = probe_tensors(data.make_split(cfg, "train", cache), attr, deck)
+    xte, yte = probe_tensors(data.make_split(cfg, "test", cache), attr, deck)
+    classes = len(data.ATTRIBUTES[name])
+    prior = np.bincount(ytr.numpy(), minlength=classes).max() / len(ytr)
+    print(
+        f"{name}: {len(ytr)} train / {len(yte)} test labelled; train prior {prior:.3f}"
+    )
+    torch.manual_seed(seed)
+    net = ProbeClassifier(xtr.shape[1], classes)
+    opt = torch.optim.Adam(net.parameters(), 1e-3)
+    t0 = time.time()
+    for ep in range(epochs):
+        net.train()
+        perm = torch.randperm(len(xtr))
+        for i in range(0, len(perm), 32):
+            idx = perm[i : i + 32]
+            loss = F.cross_entropy(net(xtr[idx]), ytr[idx])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        net.eval()
+        with torch.no_grad():
+            acc = (net(xte).argmax(1) == yte).float().mean().item()
+            tacc = (net(xtr[:500]).argmax(1) == ytr[:500]).float().mean().item()
+        print(
+            f"epoch {ep}: test {acc:.3f} train {tacc:.3f} ({time.time() - t0:.0f} s)",
+            flush=True,
+        )
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "checkpoint", help="a tree-training checkpoint (its config and data cache)"
+    )
+    ap.add_argument("--cache", default=None, help="the run's data folder")
+    ap.add_argument("--probes-only", default=None, metavar="ATTRIBUTE")
+    ap.add_argument("--deck", action="store_true")
+    ap.add_argument("--epochs", type=int, default=8)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args()
+    torch.set_num_threads(1)
+    ck = torch.load(a.checkpoint, weights_only=False)
+    cfg = config_from_dict(ck["config"], a.checkpoint)
+    if a.probes_only:
+        probes_only(cfg, a.cache, a.probes_only, a.deck, a.epochs, a.seed)
+        return 0
+    model = BridgeNet(cfg.model)
+    model.load_state_dict(ck["model"])
+    head_accuracy(model.eval(), data.make_split(cfg, "test", a.cache))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
