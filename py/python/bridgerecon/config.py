@@ -75,7 +75,9 @@ class LossConfig:
     reflect: float = 1.0
     direction: float = 1.0
     # > 0: also the copies' extent (count − 1)·step of a translation, relative to the
-    # truth's, with this w (what the cloud shows where the copies cannot be counted)
+    # truth's, with this w (what the cloud shows where the copies cannot be counted);
+    # at 4 and 10 on top of cpu-probes-ft: closer network-only, farther through
+    # reconstruct (docs/paper-table.md)
     extent: float = 0.0
     # weight of the attribute head's mean cross-entropy (model.attribute_head = 1)
     attributes: float = 0.0
