@@ -113,8 +113,9 @@ REFLECT = {"type": "reflect", "offset": 0.2, "normal": [1.0, 0.0, 0.0]}
 TREE_WEIGHTED = ["split", ["similar", ["shape", CYL], SIM], ["similar", ["shape", CUBOID], REFLECT]]
 
 
-def test_lsim_weights_relative_counts_reflections_and_directions_by_hand():
-    """loss.count_relative, loss.reflect and loss.direction against Lsim by hand."""
+def test_lsim_weights_counts_reflections_directions_and_extents_by_hand():
+    """loss.count_relative, loss.reflect, loss.direction and loss.extent against Lsim by
+    hand."""
     cfg = tiny_config()
     cfg.loss.count_relative, cfg.loss.reflect, cfg.loss.direction = 8.0, 5.0, 3.0
     torch.manual_seed(4)

@@ -139,8 +139,8 @@ def similar_body_error(
         for rows, k in ((t <= 1, 4), (t == 1, 5)):  # the 16-vector's d / d1, and d2
             e_gt = (gt[:, 3] - 1) * gt[:, k].abs()
             e_pred = (params[:, 3] - 1) * params[:, k].abs()
-            rel = (e_pred - e_gt) / e_gt.clamp_min(EXTENT_FLOOR)
-            cols.append(torch.where(rows, weights.extent * rel, torch.zeros_like(rel)))
+            e_rel = (e_pred - e_gt) / e_gt.clamp_min(EXTENT_FLOOR)
+            cols.append(torch.where(rows, weights.extent * e_rel, torch.zeros_like(e_rel)))
         ext = torch.stack(cols, dim=1)
     return torch.cat([w * err, ext], dim=1)
 
