@@ -16,7 +16,6 @@ import argparse
 import sys
 import time
 from collections import Counter
-from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
 
 from bridgerecon import data
 from bridgerecon.config import config_from_dict
-from bridgerecon.models import ATTRIBUTE_CLASSES, BridgeNet
+from bridgerecon.models import ATTRIBUTE_CLASSES, BridgeNet, ProbeNet
 
 
 def head_accuracy(model, samples):
@@ -81,18 +80,17 @@ def probe_tensors(samples, attr, deck):
 
 
 class ProbeClassifier(nn.Module):
+    """The encoder's probe network (models.ProbeNet) and an FC head on its features."""
+
     def __init__(self, probes, classes, widths=(64, 128, 256)):
         super().__init__()
-        layers, w = [], [3, *widths]
-        for a, b in pairwise(w):
-            layers += [nn.Linear(a, b), nn.PReLU()]
-        self.point = nn.Sequential(*layers)
+        self.probes = ProbeNet(list(widths), probes)
         self.head = nn.Sequential(
-            nn.Linear(probes * widths[-1], 128), nn.PReLU(), nn.Linear(128, classes)
+            nn.Linear(self.probes.out_dim, 128), nn.PReLU(), nn.Linear(128, classes)
         )
 
     def forward(self, x):
-        return self.head(self.point(x).amax(2).flatten(1))
+        return self.head(self.probes(x))
 
 
 def probes_only(cfg, cache, name, deck, epochs, seed):

@@ -23,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
 
 from bridgerecon import data
 from bridgerecon.config import config_from_dict
+from bridgerecon.losses import tree_loss
 from bridgerecon.models import BridgeNet
 
 ENTRIES = {
@@ -45,44 +46,21 @@ ENTRIES = {
 TYPES = {0: "translate1d", 1: "translate2d", 2: "reflect"}
 
 
-def _child(trees, level, k, j):
-    b, i = level[k]
-    return b, trees[b]["children"][i][j]
-
-
-def similar_pairs(model, samples, batch=8):
-    """{type: [(true 16-vector, predicted 16-vector)]} along the true trees."""
+def similar_pairs(model, cfg, samples, batch=8):
+    """{type: [(true 16-vector, predicted 16-vector)]} along the true trees (the
+    training loss's own teacher-forced walk)."""
     rows = {0: [], 1: [], 2: []}
     with torch.no_grad():
         for s0 in range(0, len(samples), batch):
             b = data.collate(samples[s0 : s0 + batch])
-            trees = b["trees"]
-            cur, _ = model.encoder.encode(
+            codes, _ = model.encoder.encode(
                 b["views"], b["points"], b.get("probes"), b.get("profile")
             )
-            level = [(i, 0) for i in range(len(trees))]
-            while level:
-                types = [int(trees[t]["type"][i]) for t, i in level]
-                codes, nxt = [], []
-                sel = [k for k, t in enumerate(types) if t == 0]
-                if sel:
-                    left, right = model.split(cur[sel])
-                    codes += [left, right]
-                    nxt += [_child(trees, level, k, 0) for k in sel] + [
-                        _child(trees, level, k, 1) for k in sel
-                    ]
-                sel = [k for k, t in enumerate(types) if t == 1]
-                if sel:
-                    c, p = model.similar(cur[sel])
-                    codes.append(c)
-                    nxt += [_child(trees, level, k, 0) for k in sel]
-                    for j, k in enumerate(sel):
-                        gt = np.asarray(
-                            trees[level[k][0]]["similar"][level[k][1]], dtype=np.float64
-                        )
-                        rows[int(gt[:3].argmax())].append((gt, p[j].double().numpy()))
-                level = nxt
-                cur = torch.cat(codes) if codes else cur[:0]
+            sink = []
+            tree_loss(model, codes, b["trees"], cfg.loss, similar_sink=sink)
+            for gt, pred in sink:
+                for g, p in zip(gt.double().numpy(), pred.double().numpy()):
+                    rows[int(g[:3].argmax())].append((g, p))
     return rows
 
 
@@ -155,7 +133,7 @@ def main() -> int:
     model = BridgeNet(cfg.model)
     model.load_state_dict(ck["model"])
     samples = data.make_split(cfg, "test", a.cache)[: a.count]
-    s = summarise(similar_pairs(model.eval(), samples))
+    s = summarise(similar_pairs(model.eval(), cfg, samples))
     s["checkpoint"], s["checkpoint_epoch"], s["bridges"] = (
         a.checkpoint,
         ck.get("epoch"),

@@ -54,12 +54,17 @@ def _chamfer(p, q):
     return d.min(1).mean() + d.min(0).mean()
 
 
+def _net_target_code(cfg, tree, seed):
+    """A seeded tiny network, ``tree``'s flattened targets and one random root code."""
+    torch.manual_seed(seed)
+    net = BridgeNet(cfg.model).eval()
+    target = data.flatten_targets(json.dumps(tree), cfg.model.occupancy_resolution)
+    return net, target, torch.randn(1, 128)
+
+
 def test_teacher_forced_loss_equals_hand_computation():
     cfg = tiny_config()
-    torch.manual_seed(3)
-    net = BridgeNet(cfg.model).eval()
-    target = data.flatten_targets(json.dumps(TREE), cfg.model.occupancy_resolution)
-    code = torch.randn(1, 128)
+    net, target, code = _net_target_code(cfg, TREE, 3)
     with torch.no_grad():
         loss, st = tree_loss(net, code, [target], cfg.loss)
         left, right = net.split(code)
@@ -118,10 +123,7 @@ def test_lsim_weights_counts_reflections_directions_and_extents_by_hand():
     hand."""
     cfg = tiny_config()
     cfg.loss.count_relative, cfg.loss.reflect, cfg.loss.direction = 8.0, 5.0, 3.0
-    torch.manual_seed(4)
-    net = BridgeNet(cfg.model).eval()
-    target = data.flatten_targets(json.dumps(TREE_WEIGHTED), cfg.model.occupancy_resolution)
-    code = torch.randn(1, 128)
+    net, target, code = _net_target_code(cfg, TREE_WEIGHTED, 4)
     with torch.no_grad():
         _, st = tree_loss(net, code, [target], cfg.loss)
         left, right = net.split(code)

@@ -300,36 +300,28 @@ pub fn snap_directions_with(root: &mut Node, translate_angle: f64, reflect_angle
             }
         }
     };
-    fn walk(n: &mut Node, f: &mut dyn FnMut(&mut [f64; 3], bool)) {
+    // (translation, reflection) angles
+    fn walk(n: &mut Node, angles: (f64, f64), f: &mut dyn FnMut(&mut [f64; 3], f64)) {
         match n {
             Node::Split(l, r) => {
-                walk(l, f);
-                walk(r, f);
+                walk(l, angles, f);
+                walk(r, angles, f);
             }
             Node::Shape(_) => {}
             Node::Similar(c, p) => {
                 match p {
-                    SimilarParams::Translate1D { dir, .. } => f(dir, false),
+                    SimilarParams::Translate1D { dir, .. } => f(dir, angles.0),
                     SimilarParams::Translate2D { dir1, dir2, .. } => {
-                        f(dir1, false);
-                        f(dir2, false);
+                        f(dir1, angles.0);
+                        f(dir2, angles.0);
                     }
-                    SimilarParams::Reflect { normal, .. } => f(normal, true),
+                    SimilarParams::Reflect { normal, .. } => f(normal, angles.1),
                 }
-                walk(c, f);
+                walk(c, angles, f);
             }
         }
     }
-    walk(root, &mut |v, reflect| {
-        snap(
-            v,
-            if reflect {
-                reflect_angle
-            } else {
-                translate_angle
-            },
-        )
-    });
+    walk(root, (translate_angle, reflect_angle), &mut snap);
     turned
 }
 

@@ -164,10 +164,16 @@ def attribute_loss(logits: torch.Tensor, targets: torch.Tensor) -> tuple[torch.T
 
 
 def tree_loss(
-    model: BridgeNet, codes: torch.Tensor, trees: list[dict[str, Any]], weights: LossConfig
+    model: BridgeNet,
+    codes: torch.Tensor,
+    trees: list[dict[str, Any]],
+    weights: LossConfig,
+    similar_sink: list[tuple[torch.Tensor, torch.Tensor]] | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """Teacher-forced loss of root ``codes`` (B, 128) along ``trees`` (data.flatten_targets).
-    Returns (L, stats) with the three terms and teacher-forced accuracies."""
+    Returns (L, stats) with the three terms and teacher-forced accuracies. A
+    ``similar_sink`` list gets each level's (true, predicted) similar 16-vectors,
+    detached ((N, 16) each; bench/similar_errors.py)."""
     level = [(b, 0) for b in range(len(trees))]
     cur = codes
     ce_node, n_node, correct_node = codes.new_zeros(()), 0, 0
@@ -196,6 +202,8 @@ def tree_loss(
             gt = torch.from_numpy(
                 np.stack([trees[level[k][0]]["similar"][level[k][1]] for k in sel])
             )
+            if similar_sink is not None:
+                similar_sink.append((gt, params.detach()))
             gt_t = gt[:, :3].argmax(1)
             ce = F.cross_entropy(params[:, :3], gt_t, reduction="sum")
             body_err = similar_body_error(params, gt, weights)
