@@ -36,7 +36,7 @@ def head_accuracy(model, samples):
         for i in range(0, len(samples), 16):
             b = data.collate(samples[i : i + 16])
             _, lg = model.encoder.encode(
-                b["views"], b["points"], b.get("probes"), b.get("profile")
+                b["views"], b["points"], b.get("probes"), b.get("profile"), b.get("strip")
             )
             logits.append(lg.numpy())
             targets.append(b["attributes"].numpy())

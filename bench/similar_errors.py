@@ -54,7 +54,7 @@ def similar_pairs(model, cfg, samples, batch=8):
         for s0 in range(0, len(samples), batch):
             b = data.collate(samples[s0 : s0 + batch])
             codes, _ = model.encoder.encode(
-                b["views"], b["points"], b.get("probes"), b.get("profile")
+                b["views"], b["points"], b.get("probes"), b.get("profile"), b.get("strip")
             )
             sink = []
             tree_loss(model, codes, b["trees"], cfg.loss, similar_sink=sink)

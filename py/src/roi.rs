@@ -341,6 +341,25 @@ fn probe_points<'py>(
     Ok(PyArray1::from_vec(py, out).reshape([k, n, 3])?.into_any())
 }
 
+/// deck_strip(local, obb) -> (96, 512) float32: roi's deck strip — `local` (N, 3) in
+/// the bridge-local normalised frame of `obb`; the points of the deck's band (the
+/// heights that reach along the whole bridge, above the terrain), folded about x = 0
+/// into 512 columns along the half length: 32 rows up the band (channels 0..32), and
+/// 32 across the box for the band's lower half (32..64) and its upper half (64..96),
+/// scaled as the profile.
+#[pyfunction]
+fn deck_strip<'py>(
+    py: Python<'py>,
+    local: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (pts, hx, hy) = local_in_box(local, obb)?;
+    let out = py.detach(|| roi::deck_strip(&pts, hx, hy)).map_err(err)?;
+    Ok(PyArray1::from_vec(py, out)
+        .reshape([roi::STRIP_PLANES * roi::STRIP_ROWS, roi::STRIP_LENGTH])?
+        .into_any())
+}
+
 /// profile_view(local, obb) -> (32, 64) float32: roi's profile — `local` (N, 3) in
 /// the bridge-local normalised frame of `obb`, folded about x = 0 into 64 columns along
 /// the half length, each a 16-cell histogram up (channels 0..16) and across (16..32),
@@ -713,6 +732,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(refine_length, m)?)?;
     m.add_function(wrap_pyfunction!(probe_points, m)?)?;
     m.add_function(wrap_pyfunction!(profile_view, m)?)?;
+    m.add_function(wrap_pyfunction!(deck_strip, m)?)?;
     m.add_function(wrap_pyfunction!(obb_to_local, m)?)?;
     m.add_function(wrap_pyfunction!(obb_to_world, m)?)?;
     m.add_function(wrap_pyfunction!(obb_iou, m)?)?;

@@ -58,7 +58,7 @@ fn array<'py, T: numpy::Element>(
 ///
 /// Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (seed, *, size = 256, views = (4, 8), points = (4000, 8000), dense_samples = 60000, tower_resolution = 32, preset = "train", probe_points = 0))]
+#[pyo3(signature = (seed, *, size = 256, views = (4, 8), points = (4000, 8000), dense_samples = 60000, tower_resolution = 32, preset = "train", probe_points = 0, deck_strip = false))]
 #[allow(clippy::too_many_arguments)]
 fn synth_training_sample<'py>(
     py: Python<'py>,
@@ -70,6 +70,7 @@ fn synth_training_sample<'py>(
     tower_resolution: usize,
     preset: &str,
     probe_points: usize,
+    deck_strip: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = synth::TrainingOptions {
         preset: self::preset(preset)?,
@@ -79,6 +80,7 @@ fn synth_training_sample<'py>(
         dense_samples,
         tower_resolution,
         probe_points,
+        deck_strip,
     };
     let t = py
         .detach(|| synth::training_sample(seed, &opts))
@@ -98,6 +100,10 @@ fn synth_training_sample<'py>(
         d.set_item("probes", array(py, t.probes, &[k, probe_points, 3])?)?;
         let (c, x) = (2 * roi::PROFILE_BINS, roi::PROFILE_BINS_X);
         d.set_item("profile", array(py, t.profile, &[c, x])?)?;
+        if deck_strip {
+            let (c, x) = (roi::STRIP_PLANES * roi::STRIP_ROWS, roi::STRIP_LENGTH);
+            d.set_item("strip", array(py, t.strip, &[c, x])?)?;
+        }
     }
     let v = t.views.len();
     let s = size as usize;
@@ -308,6 +314,7 @@ fn synth_generate_shards(
         dense_samples,
         tower_resolution,
         probe_points: 0,
+        deck_strip: false,
     };
     py.detach(|| synth::generate_shards(&out_dir, count, seed, per_shard, &opts, &|_| {}))
         .map_err(err)

@@ -153,6 +153,54 @@ def test_probe_encoder_exports_and_runs_in_reconstruct(tmp_path):
                        fit=False, search=False)
 
 
+def test_strip_encoder_exports_and_runs_in_reconstruct(tmp_path):
+    """A model with the deck strip (model.deck_strip = 1 beside the probes): its manifest
+    says so, ONNX matches torch with the strip as the encoder's fifth input, a training
+    sample carries it in roi's layout, the Rust pipeline feeds it to the encoder, and a
+    manifest that claims a strip its encoder lacks is refused by name."""
+    import bridgerecon_rs as rs
+
+    cfg = tiny_config()
+    cfg.model.probe_points = 16
+    cfg.model.probe_widths = [8, 16]
+    cfg.model.attribute_head = 1
+    cfg.model.deck_strip = 1
+    torch.manual_seed(2)
+    net = BridgeNet(cfg.model).eval()
+    with torch.no_grad():  # random copy counts would expand past the component limit
+        net.similar.net[-1].weight.zero_()
+    out = tmp_path / "strip"
+    man = export_bundle(net, cfg, out)
+    assert man["inputs"]["deck_strip"] is True
+    diffs = check_parity(net, cfg, out)
+    assert max(diffs.values()) < 1e-4, diffs
+    s = data.make_sample(3, cfg)
+    assert s["strip"].shape == (96, 512) and s["strip"].dtype == np.float32
+    assert 0.0 <= s["strip"].min() and s["strip"].max() == 1.0
+    # the elevation and both plans hold the deck
+    assert all(s["strip"][32 * k : 32 * k + 32].any() for k in range(3))
+    b = data.collate([s])
+    assert b["strip"].shape == (1, 96, 512)
+    with pytest.raises(ValueError, match="strip"):
+        net.encoder(b["views"], b["points"], b["probes"], b["profile"])
+    ws = tmp_path / "ws"
+    rs.synth_write_sample(str(ws), 5, preset="test", image_size=(96, 72), views=4,
+                          dense_samples=20000, sparse_points=1500, tower_resolution=8)
+    rep = rs.reconstruct(str(ws), str(tmp_path / "rec"), model=str(out), obb="classical",
+                         fit=False, search=False, compare_boxes=False)
+    assert rep["counts"]["tree_nodes"] >= 1
+    # the probe bundle without a strip, its manifest claiming one
+    cfg.model.deck_strip = 0
+    plain = tmp_path / "plain"
+    export_bundle(BridgeNet(cfg.model).eval(), cfg, plain)
+    m = json.loads((plain / "manifest.json").read_text())
+    m["inputs"]["deck_strip"] = True
+    (plain / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(Exception, match="strip"):
+        rs.reconstruct(str(ws), str(tmp_path / "rec2"), model=str(plain), obb="classical",
+                       fit=False, search=False)
+
+
 def test_bundle_takes_the_box_networks_of_another_bundle(bundle, tmp_path):
     """``bundle --box-from``: retrained tree networks beside an existing bundle's box
     networks; the box files are copied byte for byte with their manifest entries, the

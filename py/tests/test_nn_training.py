@@ -1,5 +1,6 @@
 """The teacher-forced loss against a hand computation; training steps; train/resume."""
 
+import copy
 import json
 
 import numpy as np
@@ -272,3 +273,42 @@ def test_warm_start_across_a_model_change(tmp_path):
     # trained one epoch on from the warm start, so only compare the untouched box nets
     b = r["model"].state_dict()
     assert torch.equal(a["obb_bird.head.0.weight"], b["obb_bird.head.0.weight"])
+
+
+def test_warm_start_widens_the_attribute_head_for_the_deck_strip():
+    """Adding the deck strip widens the attribute head's first layer: the start's
+    columns are kept and the strip's start at zero, so the warm-started encoder gives
+    the start's codes and attribute logits until training weighs the strip."""
+    from bridgerecon.train import warm_start_tensors
+
+    cfg = tiny_config()
+    cfg.model.probe_points = 8
+    cfg.model.probe_widths = [8, 16]
+    cfg.model.attribute_head = 1
+    torch.manual_seed(0)
+    start = BridgeNet(cfg.model).eval()
+    cfg2 = copy.deepcopy(cfg)
+    cfg2.model.deck_strip = 1
+    net = BridgeNet(cfg2.model).eval()
+    same, grown = warm_start_tensors(net.state_dict(), start.state_dict())
+    assert grown == ["encoder.attributes.0.weight"]
+    assert set(net.state_dict()) - set(same) == {
+        k for k in net.state_dict() if k.startswith("encoder.strip.")
+    }
+    net.load_state_dict(same, strict=False)
+    w = net.encoder.attributes[0].weight
+    n0 = start.encoder.attributes[0].weight.shape[1]
+    assert torch.equal(w[:, :n0], start.encoder.attributes[0].weight)
+    assert not w[:, n0:].any() and w.shape[1] == n0 + net.encoder.strip.out_dim
+    s = data.make_sample(2, cfg2)
+    b = data.collate([s])
+    with torch.no_grad():
+        c0, l0 = start.encoder.encode(b["views"], b["points"], b["probes"], b["profile"])
+        c1, l1 = net.encoder.encode(b["views"], b["points"], b["probes"], b["profile"], b["strip"])
+    assert torch.equal(c0, c1) and torch.allclose(l0, l1, atol=1e-6)
+    # a strip of other contents changes nothing yet either
+    with torch.no_grad():
+        _, l2 = net.encoder.encode(
+            b["views"], b["points"], b["probes"], b["profile"], torch.rand_like(b["strip"])
+        )
+    assert torch.allclose(l0, l2, atol=1e-6)

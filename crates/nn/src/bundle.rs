@@ -17,6 +17,15 @@ pub struct Tensor {
     pub data: Vec<f32>,
 }
 
+/// The encoder's close-up inputs ([`Bundle::encode`]): roi's `close_ups` of the
+/// cloud in the box; empty slices for what the bundle does not take.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CloseInputs<'a> {
+    pub probes: &'a [f32],
+    pub profile: &'a [f32],
+    pub strip: &'a [f32],
+}
+
 impl Tensor {
     /// Checks that `data.len()` is the product of `shape`.
     pub fn new(shape: Vec<usize>, data: Vec<f32>) -> Result<Tensor> {
@@ -341,51 +350,67 @@ impl Bundle {
 
     /// The encoder on one sample: `views` (`V × 2 × S × S`: grey, mask), `points`
     /// (`P × 3`, bridge-local normalised frame) and, when the bundle's
-    /// `inputs.probe_points` is `n > 0`, `probes` (`4 × n × 3`, roi's `probe_points`)
-    /// and `profile` (`32 × 64`, roi's `profile_view`) → the root code (`code_dim`).
-    /// A bundle without probes ignores the last two.
+    /// `inputs.probe_points` is `n > 0`, the close-ups: `probes` (`4 × n × 3`, roi's
+    /// `probe_points`), `profile` (`32 × 64`, roi's `profile_view`) and, with
+    /// `inputs.deck_strip`, `strip` (`96 × 512`, roi's `deck_strip`) → the root code
+    /// (`code_dim`). What the bundle does not take is ignored.
     pub fn encode(
         &self,
         views: &[f32],
         v: usize,
         points: &[f32],
         p: usize,
-        probes: &[f32],
-        profile: &[f32],
+        close: CloseInputs<'_>,
     ) -> Result<Vec<f32>> {
+        use crate::manifest::{
+            NUM_PROBES, PROFILE_CHANNELS, PROFILE_LENGTH, STRIP_CHANNELS, STRIP_LENGTH,
+        };
         let s = self.manifest.inputs.view_size;
         let n = self.manifest.inputs.probe_points;
-        let k = crate::manifest::NUM_PROBES;
+        let k = NUM_PROBES;
         let (vs, ps, shape) = ([1, v, 2, s, s], [1, p, 3], [1, k, n, 3]);
-        let (pc, pl) = (
-            crate::manifest::PROFILE_CHANNELS,
-            crate::manifest::PROFILE_LENGTH,
-        );
-        let prof = [1, pc, pl];
+        let prof = [1, PROFILE_CHANNELS, PROFILE_LENGTH];
+        let strip = [1, STRIP_CHANNELS, STRIP_LENGTH];
         let mut inputs: Vec<(&str, &[usize], &[f32])> =
             vec![("views", &vs, views), ("points", &ps, points)];
+        let check = |name: &str, want: usize, got: usize, what: String| {
+            if want == got {
+                Ok(())
+            } else {
+                Err(NnError::run(
+                    "encoder",
+                    format!(
+                        "the bundle's encoder takes {what} ({want} floats) as {name}, got {got}"
+                    ),
+                ))
+            }
+        };
         if n > 0 {
-            if probes.len() != k * n * 3 {
-                return Err(NnError::run(
-                    "encoder",
-                    format!(
-                        "the bundle's encoder takes {k} probes of {n} points ({} floats), got {}",
-                        k * n * 3,
-                        probes.len()
-                    ),
-                ));
+            check(
+                "probes",
+                k * n * 3,
+                close.probes.len(),
+                format!("{k} probes of {n} points"),
+            )?;
+            let what = format!("a {PROFILE_CHANNELS} x {PROFILE_LENGTH} profile");
+            check(
+                "profile",
+                PROFILE_CHANNELS * PROFILE_LENGTH,
+                close.profile.len(),
+                what,
+            )?;
+            inputs.push(("probes", &shape, close.probes));
+            inputs.push(("profile", &prof, close.profile));
+            if self.manifest.inputs.deck_strip {
+                let what = format!("a {STRIP_CHANNELS} x {STRIP_LENGTH} deck strip");
+                check(
+                    "strip",
+                    STRIP_CHANNELS * STRIP_LENGTH,
+                    close.strip.len(),
+                    what,
+                )?;
+                inputs.push(("strip", &strip, close.strip));
             }
-            if profile.len() != pc * pl {
-                return Err(NnError::run(
-                    "encoder",
-                    format!(
-                        "the bundle's encoder takes a {pc} x {pl} profile, got {} floats",
-                        profile.len()
-                    ),
-                ));
-            }
-            inputs.push(("probes", &shape, probes));
-            inputs.push(("profile", &prof, profile));
         }
         let out = self.net("encoder")?.run(&inputs)?;
         out.get("code")

@@ -18,7 +18,7 @@ mod error;
 pub mod manifest;
 pub mod runtime;
 
-pub use bundle::{Bundle, Net, Tensor, TensorInfo};
+pub use bundle::{Bundle, CloseInputs, Net, Tensor, TensorInfo};
 pub use error::{NnError, Result};
 pub use manifest::{
     network_spec, sha256_file, verify, BundleInputs, Dim, Manifest, NetworkEntry, NetworkSpec,

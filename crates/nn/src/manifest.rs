@@ -34,6 +34,9 @@ pub struct BundleInputs {
     /// `B × 4 × n × 3`); above 0 the encoder also takes `profile` (`B × 32 × 64`, roi's
     /// `profile_view`); 0 (or absent from the manifest): neither.
     pub probe_points: usize,
+    /// With `probe_points > 0`: the encoder also takes `strip` (`B × 96 × 512`, roi's
+    /// `deck_strip`); false (or absent from the manifest): not.
+    pub deck_strip: bool,
 }
 
 /// One entry of `"networks"`.
@@ -89,6 +92,11 @@ pub const NUM_PROBES: usize = 4;
 pub const PROFILE_CHANNELS: usize = 32;
 /// Cells along the bridge of the `profile` input (roi's `PROFILE_BINS_X`).
 pub const PROFILE_LENGTH: usize = 64;
+/// Channels × rows of the encoder's `strip` input (roi's `deck_strip`:
+/// `STRIP_PLANES` × `STRIP_ROWS`).
+pub const STRIP_CHANNELS: usize = 96;
+/// Cells along the bridge of the `strip` input (roi's `STRIP_LENGTH`).
+pub const STRIP_LENGTH: usize = 512;
 
 /// Networks a bundle must have.
 pub const REQUIRED: [&str; 8] = [
@@ -152,6 +160,9 @@ pub fn network_spec(name: &str, i: &BundleInputs) -> Option<NetworkSpec> {
                     if i.probe_points > 0 {
                         v.push(t("probes", &[B, Is(NUM_PROBES), F, Is(3)]));
                         v.push(t("profile", &[B, Is(PROFILE_CHANNELS), Is(PROFILE_LENGTH)]));
+                        if i.deck_strip {
+                            v.push(t("strip", &[B, Is(STRIP_CHANNELS), Is(STRIP_LENGTH)]));
+                        }
                     }
                     v
                 },
@@ -284,7 +295,22 @@ impl Manifest {
                     }
                 },
             },
+            deck_strip: match inp.get("deck_strip") {
+                None => false,
+                Some(v) => v.as_bool().ok_or_else(|| {
+                    err(
+                        "inputs.deck_strip",
+                        format!("expected true or false, got {v}"),
+                    )
+                })?,
+            },
         };
+        if inputs.deck_strip && inputs.probe_points == 0 {
+            return Err(err(
+                "inputs.deck_strip",
+                "a deck strip comes with the probes: inputs.probe_points must be above 0".into(),
+            ));
+        }
         if inputs.occupancy_resolution > 256 {
             return Err(err(
                 "inputs.occupancy_resolution",

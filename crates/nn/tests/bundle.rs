@@ -135,7 +135,13 @@ fn runtime_opens_and_runs_tiny_bundle() {
     }
     let b = Bundle::open(&tiny()).expect("open");
     let code = b
-        .encode(&vec![0.5; 3 * 2 * 16 * 16], 3, &[0.1; 10 * 3], 10, &[], &[])
+        .encode(
+            &vec![0.5; 3 * 2 * 16 * 16],
+            3,
+            &[0.1; 10 * 3],
+            10,
+            Default::default(),
+        )
         .expect("encode");
     assert_eq!(code.len(), 8);
     // batched heads: N = 5 codes
@@ -209,4 +215,20 @@ fn probe_points_are_read_and_checked_against_the_encoder() {
     edit_manifest(d.path(), |v| v["inputs"]["probe_points"] = 8.into());
     let e = Bundle::open(d.path()).expect_err("table").to_string();
     assert!(e.contains("encoder") && e.contains("probes"), "{e}");
+}
+
+#[test]
+fn the_deck_strip_flag_is_read_and_needs_the_probes() {
+    assert!(!verify(&tiny()).expect("verify").inputs.deck_strip);
+    let d = copy_tiny();
+    edit_manifest(d.path(), |v| v["inputs"]["deck_strip"] = "yes".into());
+    let e = verify(d.path()).expect_err("bad").to_string();
+    assert!(
+        e.contains("inputs.deck_strip") && e.contains("true or false"),
+        "{e}"
+    );
+    let d = copy_tiny();
+    edit_manifest(d.path(), |v| v["inputs"]["deck_strip"] = true.into());
+    let e = verify(d.path()).expect_err("no probes").to_string();
+    assert!(e.contains("inputs.probe_points"), "{e}");
 }

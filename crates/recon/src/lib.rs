@@ -1086,19 +1086,25 @@ fn run_box(
             cropped.len()
         ));
     }
-    // the close-ups (roi's probes and profile) of every point in the box
-    let (probes, profile) = if inp.probe_points > 0 {
+    // the close-ups (roi's probes, profile and deck strip) of every point in the box
+    let close = if inp.probe_points > 0 {
         bridgerecon_roi::close_ups(
             &cropped,
             |q| frame.to_local(q),
             [frame.dx, frame.dy, frame.dz],
             inp.probe_points,
+            inp.deck_strip,
             opts.seed,
         )?
     } else {
-        (Vec::new(), Vec::new())
+        bridgerecon_roi::CloseUps::default()
     };
-    let code = bundle.encode(&views, v, &points, p, &probes, &profile)?;
+    let inputs = bridgerecon_nn::CloseInputs {
+        probes: &close.probes,
+        profile: &close.profile,
+        strip: &close.strip,
+    };
+    let code = bundle.encode(&views, v, &points, p, inputs)?;
 
     // 6. decode
     st.start("decode");

@@ -58,7 +58,8 @@ pub use mask::{
 pub use obb::{obb_loss, Obb2, Obb7};
 pub use photo::grey_view;
 pub use probe::{
-    close_ups, probe_points, profile_view, PROBE_POSITIONS, PROFILE_BINS, PROFILE_BINS_X,
+    close_ups, deck_band, deck_strip, probe_points, profile_view, CloseUps, PROBE_POSITIONS,
+    PROFILE_BINS, PROFILE_BINS_X, STRIP_LENGTH, STRIP_PLANES, STRIP_ROWS,
 };
 pub use refine::{
     refine_length, refine_yaw, LengthOptions, LengthRefinement, RefineOptions, Refinement,

@@ -127,8 +127,119 @@ pub fn profile_view(local: &[[f32; 3]], half_x: f64, half_y: f64) -> Result<Vec<
             counts[(nb + iy) * nx + ix] += 1;
         }
     }
+    Ok(scale_cells(&counts, nb * nx))
+}
+
+/// Cells of the deck strip along the half length.
+pub const STRIP_LENGTH: usize = 512;
+/// Rows of each of the deck strip's channels (up the band; across the box).
+pub const STRIP_ROWS: usize = 32;
+/// Channels of the deck strip: the elevation, and the plans of the band's lower and
+/// upper halves.
+pub const STRIP_PLANES: usize = 3;
+/// Cells of the height histogram that finds the deck's band.
+const DECK_LEVEL_BINS: usize = 256;
+
+/// The deck's band in `local` (bridge-local normalised frame, `z` in `[-0.5, 0.5]`):
+/// `(z_lo, z_hi)`. Of [`DECK_LEVEL_BINS`] height cells, each cell's reach along the
+/// bridge is the share of the [`STRIP_LENGTH`] cells along the half length (folded
+/// about `x = 0`) where it holds a point that [`crate::ground_mask`] does not take
+/// for the terrain; the deck's chords, girder, floor beams and bracing run the whole
+/// length, a tower's, a pier's or a cable's points stand at a few places. The band
+/// spans the height cells reaching at least 0.6 of the farthest-reaching one, within
+/// one box width (`2 · half_y`) of it — the bottom and top chords of a truss, a
+/// girder — widened by a tenth of its height and two cells each way. `None` when no
+/// point counts.
+pub fn deck_band(local: &[[f32; 3]], half_x: f64, half_y: f64) -> Option<(f64, f64)> {
+    let l64: Vec<[f64; 3]> = local
+        .iter()
+        .map(|p| [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])])
+        .collect();
+    let ground = crate::ground_mask(&l64, &crate::GroundOptions::default());
+    let (nz, nx) = (DECK_LEVEL_BINS, STRIP_LENGTH);
+    let mut seen = vec![false; nz * nx];
+    for (p, g) in l64.iter().zip(ground) {
+        let (t, u) = (p[2] + 0.5, p[0].abs() / half_x);
+        if g || p[1].abs() > half_y || !(0.0..=1.0).contains(&t) || !(0.0..=1.0).contains(&u) {
+            continue;
+        }
+        let iz = ((t * nz as f64) as usize).min(nz - 1);
+        seen[iz * nx + ((u * nx as f64) as usize).min(nx - 1)] = true;
+    }
+    let reach: Vec<usize> = seen
+        .chunks(nx)
+        .map(|r| r.iter().filter(|&&v| v).count())
+        .collect();
+    let (best, &most) = reach
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))?;
+    if most == 0 {
+        return None;
+    }
+    let cell = 1.0 / nz as f64;
+    let within = ((2.0 * half_y) / cell).ceil() as usize;
+    let lo_i = best.saturating_sub(within);
+    let hi_i = (best + within).min(nz - 1);
+    let keep = |i: &usize| 10 * reach[*i] >= 6 * most;
+    let lo = (lo_i..=hi_i).find(keep).unwrap_or(best);
+    let hi = (lo_i..=hi_i).rev().find(keep).unwrap_or(best);
+    let (z_lo, z_hi) = (lo as f64 * cell - 0.5, (hi + 1) as f64 * cell - 0.5);
+    let pad = 0.1 * (z_hi - z_lo) + 2.0 * cell;
+    Some((z_lo - pad, z_hi + pad))
+}
+
+/// The deck strip: the points of the deck's band ([`deck_band`]), folded about
+/// `x = 0` and binned along the half length into [`STRIP_LENGTH`] columns, in
+/// [`STRIP_PLANES`] channels of [`STRIP_ROWS`] rows: the elevation (rows up the band,
+/// bottom first), the plan of the band's lower half and that of its upper half (rows
+/// across the box, `y = -half_y` first). At 512 columns a panel of a truss deck
+/// (8–16 m over half lengths of 75–1500 m) spans 3–50 columns, and the band's rows
+/// divide the truss depth (6–14 m) in about 25, so the web (a Warren's V, a Pratt's
+/// diagonal and vertical, a K) and the verticals show in the elevation, the bottom and
+/// top lateral bracing in the two plans, and the panels can be counted — where the
+/// profile's 64 columns over the whole height show only where the deck is.
+///
+/// Cells are scaled as the profile's (`min(1, count / (0.25 · mean))` per channel, over
+/// its non-empty cells), so any density gives the same strip. Returns
+/// `STRIP_PLANES · STRIP_ROWS × STRIP_LENGTH` floats, channel-major; zeros for no deck.
+pub fn deck_strip(local: &[[f32; 3]], half_x: f64, half_y: f64) -> Result<Vec<f32>> {
+    if !(half_x.is_finite() && half_y.is_finite() && half_x > 0.0 && half_y > 0.0) {
+        return Err(RoiError::Invalid(format!(
+            "a deck strip needs a box of positive finite half length and width, got {half_x} x {half_y}"
+        )));
+    }
+    let (nx, nr) = (STRIP_LENGTH, STRIP_ROWS);
+    let mut counts = vec![0u32; STRIP_PLANES * nr * nx];
+    if let Some((z_lo, z_hi)) = deck_band(local, half_x, half_y) {
+        let cell = |t: f64, n: usize| -> Option<usize> {
+            (0.0..=1.0)
+                .contains(&t)
+                .then(|| ((t * n as f64) as usize).min(n - 1))
+        };
+        for p in local {
+            let (x, y, z) = (f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            let (Some(ix), Some(iz)) = (
+                cell(x.abs() / half_x, nx),
+                cell((z - z_lo) / (z_hi - z_lo), nr),
+            ) else {
+                continue;
+            };
+            counts[iz * nx + ix] += 1;
+            if let Some(iy) = cell(0.5 * (y / half_y + 1.0), nr) {
+                let plane = if iz < nr / 2 { 1 } else { 2 };
+                counts[(plane * nr + iy) * nx + ix] += 1;
+            }
+        }
+    }
+    Ok(scale_cells(&counts, nr * nx))
+}
+
+/// Each `per`-cell channel of `counts` as `min(1, count / (0.25 · mean))`, `mean` over
+/// the channel's non-empty cells (all zeros for an empty channel).
+fn scale_cells(counts: &[u32], per: usize) -> Vec<f32> {
     let mut out = vec![0.0f32; counts.len()];
-    for (c, o) in counts.chunks(nb * nx).zip(out.chunks_mut(nb * nx)) {
+    for (c, o) in counts.chunks(per).zip(out.chunks_mut(per)) {
         let (sum, n) = c
             .iter()
             .filter(|&&v| v > 0)
@@ -141,20 +252,33 @@ pub fn profile_view(local: &[[f32; 3]], half_x: f64, half_y: f64) -> Result<Vec<
             *x = (f64::from(*v) / scale).min(1.0) as f32;
         }
     }
-    Ok(out)
+    out
+}
+
+/// What [`close_ups`] gives the encoder.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CloseUps {
+    /// [`probe_points`] at [`PROBE_POSITIONS`].
+    pub probes: Vec<f32>,
+    /// [`profile_view`].
+    pub profile: Vec<f32>,
+    /// [`deck_strip`], empty when not asked for.
+    pub strip: Vec<f32>,
 }
 
 /// The encoder's close-ups of world points: each mapped by `to_local` into the
 /// bridge-local normalised frame of a box `dx × dy × dz`, then [`probe_points`] (`n`
-/// per probe at [`PROBE_POSITIONS`], `seed`) and [`profile_view`]. Training samples
-/// (synth) and recon's encode stage both call this, so the inputs are the same bytes.
+/// per probe at [`PROBE_POSITIONS`], `seed`), [`profile_view`] and, with `strip`,
+/// [`deck_strip`]. Training samples (synth) and recon's encode stage both call this,
+/// so the inputs are the same bytes.
 pub fn close_ups(
     points: &[[f64; 3]],
     to_local: impl Fn([f64; 3]) -> [f64; 3],
     [dx, dy, dz]: [f64; 3],
     n: usize,
+    strip: bool,
     seed: u64,
-) -> Result<(Vec<f32>, Vec<f32>)> {
+) -> Result<CloseUps> {
     let local: Vec<[f32; 3]> = points
         .iter()
         .map(|&p| {
@@ -163,10 +287,15 @@ pub fn close_ups(
         })
         .collect();
     let (hx, hy) = (0.5 * dx / dz, 0.5 * dy / dz);
-    Ok((
-        probe_points(&local, hx, hy, &PROBE_POSITIONS, n, seed)?,
-        profile_view(&local, hx, hy)?,
-    ))
+    Ok(CloseUps {
+        probes: probe_points(&local, hx, hy, &PROBE_POSITIONS, n, seed)?,
+        profile: profile_view(&local, hx, hy)?,
+        strip: if strip {
+            deck_strip(&local, hx, hy)?
+        } else {
+            Vec::new()
+        },
+    })
 }
 
 #[cfg(test)]
@@ -251,5 +380,86 @@ mod tests {
         assert_eq!(xs, vec![0.0, 0.5]);
         assert!(probe_points(&local, 0.0, 0.1, &[0.0], 5, 0).is_err());
         assert!(probe_points(&local, 1.0, 0.1, &[1.5], 5, 0).is_err());
+    }
+
+    /// A truss-like deck: a plate of points at z = 0.1 (the bottom chord level) and
+    /// two top chords at z = 0.2, verticals between them every 0.5 along the bridge,
+    /// a tower, and terrain at the bottom of the box that outnumbers the deck.
+    fn decked(copies: usize) -> Vec<[f32; 3]> {
+        let mut local = Vec::new();
+        for _ in 0..copies {
+            for i in 0..=1600 {
+                let x = -4.0 + 0.005 * i as f32;
+                for j in 0..=8 {
+                    local.push([x, -0.19 + 0.0475 * j as f32, 0.1]);
+                }
+                local.push([x, -0.19, 0.2]);
+                local.push([x, 0.19, 0.2]);
+                for j in 0..=20 {
+                    // terrain: more points than the deck
+                    local.push([x, -0.2 + 0.02 * j as f32, -0.5 + 0.001 * (i % 5) as f32]);
+                }
+            }
+            for k in -8..=8 {
+                for j in 1..=99 {
+                    local.push([0.5 * k as f32, 0.19, 0.1 + 0.001 * j as f32]);
+                }
+            }
+            for j in 0..=100 {
+                local.push([1.0, 0.0, -0.5 + 0.01 * j as f32]);
+            }
+        }
+        local
+    }
+
+    #[test]
+    fn the_strip_hugs_the_deck_above_the_terrain_and_resolves_its_verticals() {
+        let local = decked(1);
+        let (lo, hi) = deck_band(&local, 4.0, 0.2).expect("a deck");
+        // the band holds both chord levels and little more (not the tower, nor the terrain)
+        assert!(lo < 0.1 && hi > 0.2 && hi - lo < 0.16, "band {lo} .. {hi}");
+        let s = deck_strip(&local, 4.0, 0.2).expect("ok");
+        let (nx, nr) = (STRIP_LENGTH, STRIP_ROWS);
+        assert_eq!(s.len(), STRIP_PLANES * nr * nx);
+        let at = |plane: usize, r: usize, ix: usize| s[(plane * nr + r) * nx + ix];
+        let row = |z: f64| ((z - lo) / (hi - lo) * nr as f64) as usize;
+        let (bottom, top) = (row(0.1), row(0.2));
+        assert!(top - bottom >= 20, "the chords {bottom}, {top} rows apart");
+        // the chords all along
+        assert!((0..nx).all(|ix| at(0, bottom, ix) > 0.0 && at(0, top, ix) > 0.0));
+        // between them the verticals only in the columns of |x| = 0.5 k (k · 64; x = 4
+        // in the last), the tower's (|x| = 1: 128) among them
+        for r in bottom + 2..top - 1 {
+            for ix in 0..nx {
+                let v = at(0, r, ix) > 0.0;
+                assert_eq!(v, ix % 64 == 0 || ix == nx - 1, "row {r} column {ix}");
+            }
+        }
+        // below the bottom chord only the tower
+        assert!((0..nx).filter(|&ix| at(0, 0, ix) > 0.0).eq([128]));
+        // the plans: the plate's 9 lines across below, the 2 top chords above
+        let lines = |plane: usize| (0..nr).filter(|&r| at(plane, r, 300) > 0.0).count();
+        assert_eq!((lines(1), lines(2)), (9, 2));
+        // any density gives the same strip
+        assert_eq!(deck_strip(&decked(3), 4.0, 0.2).expect("ok"), s);
+        assert!(deck_strip(&local, 4.0, 0.0).is_err());
+        assert!(deck_strip(&[], 4.0, 0.2)
+            .expect("ok")
+            .iter()
+            .all(|&v| v == 0.0));
+        let strip = close_ups(
+            &local
+                .iter()
+                .map(|p| [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])])
+                .collect::<Vec<_>>(),
+            |p| p,
+            [8.0, 0.4, 1.0],
+            16,
+            true,
+            0,
+        )
+        .expect("ok")
+        .strip;
+        assert_eq!(strip, s);
     }
 }

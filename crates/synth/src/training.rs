@@ -39,6 +39,9 @@ pub struct TrainingOptions {
     /// [`bridgerecon_roi::PROBE_POSITIONS`] of the whole crop); above 0 the sample
     /// also has its profile ([`bridgerecon_roi::profile_view`]); 0: neither.
     pub probe_points: usize,
+    /// With `probe_points > 0`: the sample also has its deck strip
+    /// ([`bridgerecon_roi::deck_strip`] of the whole crop).
+    pub deck_strip: bool,
 }
 
 impl Default for TrainingOptions {
@@ -52,6 +55,7 @@ impl Default for TrainingOptions {
             dense_samples: 60_000,
             tower_resolution: 32,
             probe_points: 0,
+            deck_strip: false,
         }
     }
 }
@@ -80,6 +84,9 @@ pub struct TrainingSample {
     /// `2 · PROFILE_BINS × PROFILE_BINS_X` profile cells of the whole crop (empty
     /// when `probe_points` is 0).
     pub profile: Vec<f32>,
+    /// `STRIP_PLANES · STRIP_ROWS × STRIP_LENGTH` deck strip cells of the whole crop (empty unless
+    /// `deck_strip` and `probe_points > 0`).
+    pub strip: Vec<f32>,
     pub views: Vec<TrainingView>,
     /// The tree document (with the OBB) as JSON.
     pub tree_json: String,
@@ -208,17 +215,18 @@ pub(crate) fn training_sample_and_crop(
             points.push([q[0] as f32, q[1] as f32, q[2] as f32]);
         }
     }
-    let (probes, profile) = if opts.probe_points > 0 {
+    let close = if opts.probe_points > 0 {
         bridgerecon_roi::close_ups(
             &crop,
             |p| f.to_local(p),
             [f.dx, f.dy, f.dz],
             opts.probe_points,
+            opts.deck_strip,
             seed,
         )
         .map_err(|e| SynthError::Invalid(format!("training probes: {e}")))?
     } else {
-        (Vec::new(), Vec::new())
+        bridgerecon_roi::CloseUps::default()
     };
     let camera = s
         .reconstruction
@@ -260,8 +268,9 @@ pub(crate) fn training_sample_and_crop(
     let t = TrainingSample {
         seed,
         points,
-        probes,
-        profile,
+        probes: close.probes,
+        profile: close.profile,
+        strip: close.strip,
         views,
         tree_json: doc.to_json_string(),
         obb: f.to_obb7(),
@@ -334,6 +343,7 @@ mod tests {
             dense_samples: 6000,
             tower_resolution: 8,
             probe_points: 32,
+            deck_strip: true,
             ..TrainingOptions::default()
         };
         let (t, crop) = training_sample_and_crop(11, &opts).expect("sample");
@@ -363,12 +373,17 @@ mod tests {
             t.profile,
             bridgerecon_roi::profile_view(&local, hx, hy).expect("profile")
         );
+        assert_eq!(
+            t.strip,
+            bridgerecon_roi::deck_strip(&local, hx, hy).expect("strip")
+        );
+        assert!(t.strip.iter().any(|&v| v > 0.0));
         let none = TrainingOptions {
             probe_points: 0,
             ..opts
         };
         let t0 = training_sample(11, &none).expect("sample");
-        assert!(t0.probes.is_empty() && t0.profile.is_empty());
+        assert!(t0.probes.is_empty() && t0.profile.is_empty() && t0.strip.is_empty());
         assert_eq!(t0.points, t.points);
     }
 }

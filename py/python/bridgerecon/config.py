@@ -32,6 +32,10 @@ class ModelConfig:
     # features concatenated into the fusion; 0: no probes (the encoder's third input)
     probe_points: int = 0
     probe_widths: list[int] = field(default_factory=lambda: [64, 128, 128])
+    # 1 (with probes): the encoder also takes roi's deck strip (the deck band at 512
+    # cells along the half length, elevation and plan), through models.StripNet into
+    # the attribute head beside the other close-ups
+    deck_strip: int = 0
     # 1: the encoder's attribute head predicts the generator's structural parameters
     # (data.ATTRIBUTES; trained with weight loss.attributes) and the fusion sees them
     attribute_head: int = 0

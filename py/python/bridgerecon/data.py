@@ -144,6 +144,7 @@ def make_sample(seed: int, cfg: Config) -> dict[str, Any] | None:
         tower_resolution=m.occupancy_resolution,
         preset=cfg.data.preset,
         probe_points=m.probe_points,
+        deck_strip=bool(m.deck_strip and m.probe_points > 0),
     )
     views = np.stack([d["grey"], d["mask"]], axis=1)  # (V, 2, S, S) uint8
     try:
@@ -163,6 +164,8 @@ def make_sample(seed: int, cfg: Config) -> dict[str, Any] | None:
     if m.probe_points > 0:
         out["probes"] = np.asarray(d["probes"], dtype=np.float32)
         out["profile"] = np.asarray(d["profile"], dtype=np.float32)
+        if "strip" in d:
+            out["strip"] = np.asarray(d["strip"], dtype=np.float32)
     return out
 
 
@@ -182,6 +185,7 @@ def make_split(
             "split": split,
             # absent when 0, so the caches written before probes existed stay valid
             **({"probes+profile": cfg.model.probe_points} if cfg.model.probe_points else {}),
+            **({"deck_strip": 1} if cfg.model.probe_points and cfg.model.deck_strip else {}),
         },
         sort_keys=True,
     )
@@ -217,7 +221,8 @@ def make_split(
 def collate(samples: list[dict[str, Any]]) -> dict[str, Any]:
     """Stacks a batch: ``views`` (B, V, 2, S, S) float32 in [0, 1] (grey/255, mask/255),
     ``points`` (B, P, 3) float32, ``probes`` (B, 4, n, 3) and ``profile`` (B, 32, 64)
-    float32 when the samples have them, ``trees`` the list of target trees."""
+    float32 when the samples have them, ``strip`` (B, 96, 512) too when they have it,
+    ``trees`` the list of target trees."""
     views = torch.from_numpy(np.stack([s["views"] for s in samples])).float() / 255.0
     points = torch.from_numpy(np.stack([s["points"] for s in samples]))
     out = {"views": views, "points": points, "trees": [s["tree"] for s in samples]}
@@ -226,4 +231,6 @@ def collate(samples: list[dict[str, Any]]) -> dict[str, Any]:
     if "probes" in samples[0]:
         out["probes"] = torch.from_numpy(np.stack([s["probes"] for s in samples]))
         out["profile"] = torch.from_numpy(np.stack([s["profile"] for s in samples]))
+    if "strip" in samples[0]:
+        out["strip"] = torch.from_numpy(np.stack([s["strip"] for s in samples]))
     return out

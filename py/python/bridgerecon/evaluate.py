@@ -70,8 +70,8 @@ class OrtHeads:
 
     def __call__(self, name: str, *inputs: np.ndarray) -> tuple[np.ndarray, ...]:
         ins, outs = SIGNATURES[name]
-        if name == "encoder" and len(inputs) == 4:
-            ins = [*ins, "probes", "profile"]
+        if name == "encoder" and len(inputs) > 2:
+            ins = [*ins, "probes", "profile", "strip"][: len(inputs)]
         return tuple(
             self.sessions[name].run(
                 outs, {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in zip(ins, inputs)}
@@ -218,9 +218,11 @@ def evaluate_samples(
         views = np.stack([c["views"] for c in chunk]).astype(np.float32) / 255.0
         points = np.stack([c["points"] for c in chunk]).astype(np.float32)
         probes = (
-            tuple(np.stack([c[k] for c in chunk]).astype(np.float32) for k in ("probes", "profile"))
-            if "probes" in chunk[0]
-            else ()
+            tuple(
+                np.stack([c[k] for c in chunk]).astype(np.float32)
+                for k in ("probes", "profile", "strip")
+                if k in chunk[0]
+            )
         )
         (codes,) = heads("encoder", views, points, *probes)
         for c, d in zip(chunk, decode(heads, codes)):

@@ -15,6 +15,8 @@ Shapes (all float32):
 
 from __future__ import annotations
 
+import itertools
+
 import torch
 from torch import nn
 
@@ -252,9 +254,39 @@ class ProfileNet(nn.Module):
         return self.net(profile)
 
 
+#: The deck strip (roi::deck_strip): 3 planes (the elevation; the plans of the band's
+#: lower and upper halves) × 32 rows × 512 cells along, the encoder's (B, 96, 512).
+STRIP_PLANES, STRIP_CHANNELS, STRIP_LENGTH = 3, 96, 512
+
+
+class StripNet(nn.Module):
+    """The deck strip (B, 96, 512), seen as three 32 × 512 images (elevation, plans) →
+    (B, out): three Conv–PReLU–MaxPool(2) blocks (to 64 × 4 × 64 cells, a truss panel
+    of 3–50 cells still a cell or more), then the mean over all cells (what repeats:
+    a panel's web, per cell, whose rate counts the panels), the maximum, and the mean
+    of 8 stretches along the half length (where along), into one FC–PReLU."""
+
+    def __init__(self, out: int = 256):
+        super().__init__()
+        c = [STRIP_PLANES, 16, 32, 64]
+        layers: list[nn.Module] = []
+        for a, b in itertools.pairwise(c):
+            layers += [nn.Conv2d(a, b, 3, padding=1), nn.PReLU(), nn.MaxPool2d(2)]
+        self.conv = nn.Sequential(*layers)
+        self.along = nn.AvgPool2d((4, 8))  # the 4 × 64 cells after the blocks → 1 × 8
+        self.fc = nn.Sequential(nn.Linear(c[-1] * (2 + 8), out), nn.PReLU())
+        self.out_dim = out
+
+    def forward(self, strip: torch.Tensor) -> torch.Tensor:
+        x = self.conv(strip.reshape(strip.shape[0], STRIP_PLANES, -1, STRIP_LENGTH))
+        feats = [x.mean(dim=(2, 3)), x.amax(dim=(2, 3)), self.along(x).flatten(1)]
+        return self.fc(torch.cat(feats, dim=1))
+
+
 class Encoder(nn.Module):
     """Multi-view CNN + point network (+ the probes' and the profile's networks when
-    ``cfg.probe_points`` > 0: roi's close-ups), fused by two FC layers into the root
+    ``cfg.probe_points`` > 0, and the deck strip's with ``cfg.deck_strip``: roi's
+    close-ups), fused by two FC layers into the root
     code.
 
     With ``cfg.attribute_head`` the features first go through the attribute head
@@ -271,8 +303,11 @@ class Encoder(nn.Module):
         close = cfg.probe_points > 0
         self.probes = ProbeNet(cfg.probe_widths, NUM_PROBES) if close else None
         self.profile = ProfileNet() if close else None
+        self.strip = StripNet() if close and cfg.deck_strip else None
         base = self.mv.out_dim + self.pn.out_dim
         close_dim = self.probes.out_dim + self.profile.out_dim if close else 0
+        if self.strip is not None:
+            close_dim += self.strip.out_dim
         self.attributes = (
             nn.Sequential(
                 nn.Linear(base + close_dim, 128), nn.PReLU(), nn.Linear(128, ATTRIBUTE_LOGITS)
@@ -296,6 +331,7 @@ class Encoder(nn.Module):
         points: torch.Tensor,
         probes: torch.Tensor | None = None,
         profile: torch.Tensor | None = None,
+        strip: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """(root code, attribute logits or None).
 
@@ -313,6 +349,10 @@ class Encoder(nn.Module):
                     "this encoder takes probes (B, 4, n, 3) and profile (B, 32, 64) too"
                 )
             close = [self.probes(probes), self.profile(profile)]
+        if self.strip is not None:
+            if strip is None:
+                raise ValueError("this encoder takes the deck strip (B, 96, 512) too")
+            close.append(self.strip(strip))
         if self.attributes is None:
             return self.fusion(torch.cat(base + close, dim=1)), None
         logits = self.attributes(torch.cat([b.detach() for b in base] + close, dim=1))
@@ -328,8 +368,9 @@ class Encoder(nn.Module):
         points: torch.Tensor,
         probes: torch.Tensor | None = None,
         profile: torch.Tensor | None = None,
+        strip: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        return self.encode(views, points, probes, profile)[0]
+        return self.encode(views, points, probes, profile, strip)[0]
 
 
 class NodeClassifier(nn.Module):

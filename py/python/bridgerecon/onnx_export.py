@@ -18,7 +18,15 @@ import torch
 from torch import nn
 
 from .config import Config
-from .models import NETWORK_NAMES, NUM_PROBES, PROFILE_CHANNELS, PROFILE_LENGTH, BridgeNet
+from .models import (
+    NETWORK_NAMES,
+    NUM_PROBES,
+    PROFILE_CHANNELS,
+    PROFILE_LENGTH,
+    STRIP_CHANNELS,
+    STRIP_LENGTH,
+    BridgeNet,
+)
 
 #: (input names, output names) of each network, as in docs/model-bundle.md.
 SIGNATURES: dict[str, tuple[list[str], list[str]]] = {
@@ -37,10 +45,13 @@ SIGNATURES: dict[str, tuple[list[str], list[str]]] = {
 
 def signature(name: str, cfg: Config) -> tuple[list[str], list[str]]:
     """(input names, output names) of a network of ``cfg``: the encoder of a config
-    with probes (``model.probe_points`` > 0) has the inputs ``probes`` and ``profile``."""
+    with probes (``model.probe_points`` > 0) has the inputs ``probes`` and ``profile``,
+    and ``strip`` after them with ``model.deck_strip``."""
     ins, outs = SIGNATURES[name]
     if name == "encoder" and cfg.model.probe_points > 0:
         ins = [*ins, "probes", "profile"]
+        if cfg.model.deck_strip:
+            ins.append("strip")
     return ins, outs
 
 
@@ -70,6 +81,8 @@ def example_inputs(
                 torch.rand(batch, NUM_PROBES, n, 3, generator=g) * 2 - 1,
                 torch.rand(batch, PROFILE_CHANNELS, PROFILE_LENGTH, generator=g),
             )
+            if m.deck_strip:
+                out += (torch.rand(batch, STRIP_CHANNELS, STRIP_LENGTH, generator=g),)
         return out
     return (torch.randn(batch, m.code_dim, generator=g),)
 
@@ -82,6 +95,8 @@ def _dynamic_axes(name: str, cfg: Config) -> dict[str, dict[int, str]]:
         if "probes" in ins:
             axes["probes"] = {0: "B", 2: "Q"}
             axes["profile"] = {0: "B"}
+        if "strip" in ins:
+            axes["strip"] = {0: "B"}
     elif name in ("obb_bird", "obb_front"):
         axes = {n: {0: "B"} for n in ins + outs}
     return axes
@@ -148,6 +163,7 @@ def export_bundle(
             "code_dim": m.code_dim,
             "occupancy_resolution": m.occupancy_resolution,
             **({"probe_points": m.probe_points} if m.probe_points > 0 else {}),
+            **({"deck_strip": True} if m.probe_points > 0 and m.deck_strip else {}),
         },
         "normalisation": {
             "points": "bridge-local normalised frame (DESIGN.md)",
@@ -156,6 +172,7 @@ def export_bundle(
                 {
                     "probes": "roi probe_points(local points, obb, n, seed) at PROBE_POSITIONS",
                     "profile": "roi profile_view(local points, obb)",
+                    **({"strip": "roi deck_strip(local points, obb)"} if m.deck_strip else {}),
                 }
                 if m.probe_points > 0
                 else {}

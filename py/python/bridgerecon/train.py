@@ -64,7 +64,7 @@ def run_epoch(
         b = data.collate([samples[i] for i in idx])
         with torch.set_grad_enabled(train):
             codes, logits = model.encoder.encode(
-                b["views"], b["points"], b.get("probes"), b.get("profile")
+                b["views"], b["points"], b.get("probes"), b.get("profile"), b.get("strip")
             )
             loss, st = tree_loss(model, codes, b["trees"], cfg.loss)
             if logits is not None and "attributes" in b:
@@ -112,6 +112,32 @@ def plot_curve(history: list[dict[str, Any]], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
+
+
+def warm_start_tensors(
+    own: dict[str, torch.Tensor], start: dict[str, torch.Tensor]
+) -> tuple[dict[str, torch.Tensor], list[str]]:
+    """The tensors of ``start`` (a checkpoint's state dict) a model of state ``own``
+    takes across a model change (e.g. probes or the deck strip added): each of the
+    same name and shape, and each 2-D weight that only gained inputs (a layer whose
+    input got a new feature block appended: the encoder's attribute head with the
+    deck strip), the start's columns first and zeros for the new ones, so the layer
+    computes what it did until training gives the new inputs weight. Returns (the
+    tensors, the names of the widened ones); the rest start fresh."""
+    same: dict[str, torch.Tensor] = {}
+    grown: list[str] = []
+    for k, v in start.items():
+        if k not in own:
+            continue
+        o = own[k]
+        if o.shape == v.shape:
+            same[k] = v
+        elif o.dim() == 2 and v.dim() == 2 and o.shape[0] == v.shape[0] and o.shape[1] > v.shape[1]:
+            w = torch.zeros_like(o)
+            w[:, : v.shape[1]] = v
+            same[k] = w
+            grown.append(k)
+    return same, grown
 
 
 def train(
@@ -164,22 +190,20 @@ def train(
             model.load_state_dict(ik["model"])
             log(f"initialised from {init} (epoch {ik.get('epoch')})")
         else:
-            # a warm start across a model change (e.g. probes added): every tensor of
-            # the same name and shape is taken, the others start fresh
-            own = model.state_dict()
-            same = {
-                k: v for k, v in ik["model"].items() if k in own and own[k].shape == v.shape
-            }
+            same, grown = warm_start_tensors(model.state_dict(), ik["model"])
             if not same:
                 raise ValueError(
                     f"{init}: no tensor of its model has the name and shape of one of "
                     f"{cfg.name!r}'s; nothing to start from"
                 )
+            own = model.state_dict()
             model.load_state_dict(same, strict=False)
             fresh = sorted(k for k in own if k not in same)
             log(
                 f"warm start from {init} (epoch {ik.get('epoch')}): {len(same)} of "
-                f"{len(own)} tensors taken; fresh: {', '.join(fresh)}"
+                f"{len(own)} tensors taken"
+                + (f" ({', '.join(grown)} widened, new inputs at 0)" if grown else "")
+                + f"; fresh: {', '.join(fresh)}"
             )
     for epoch in range(start, cfg.train.epochs):
         last_s = history[-1]["seconds"] if history else 0.0
