@@ -39,7 +39,8 @@ fn array<'py, T: numpy::Element>(
 }
 
 /// synth_training_sample(seed, *, size=256, views=(4, 8), points=(4000, 8000),
-///     dense_samples=60000, tower_resolution=32, preset="train", probe_points=0) -> dict
+///     dense_samples=60000, tower_resolution=32, preset="train", probe_points=0,
+///     deck_strip=False) -> dict
 ///
 /// One training sample in memory (paper §3.1), deterministic in `seed`:
 /// * `points` (N, 3) float32 — the dense cloud cropped by the ground-truth OBB and
@@ -47,14 +48,16 @@ fn array<'py, T: numpy::Element>(
 ///   the bridge, OBB height 1).
 /// * `probes` (K, probe_points, 3) float32 when `probe_points` > 0 — `probe_points`
 ///   of every cropped point at `PROBE_POSITIONS` (K = 4), and `profile` (32, 64)
-///   float32, roi's profile_view of them.
+///   float32, roi's profile_view of them; with `deck_strip` also `strip` (96, 512)
+///   float32, roi's deck_strip of them.
 /// * `grey`, `mask` (V, size, size) uint8 — V in `views` grey renders and their
 ///   re-projected foreground masks (0/255).
 /// * `camera_model` str, `camera_params` (P,) float64 (COLMAP order), `width`,
 ///   `height`; `qvec` (V, 4) `[w, x, y, z]` and `tvec` (V, 3) world-to-camera poses
 ///   in the world frame (metres).
 /// * `obb` (7,) float64 `(tx, ty, rz, dx, dy, tz, dz)`; `tree_json` (the
-///   ground-truth tree document); `params_json`; `components` (int).
+///   ground-truth tree document); `params_json`; `panels_per_half` (int: the copy
+///   count of the tree's panel row); `components` (int).
 ///
 /// Releases the GIL.
 #[pyfunction]
@@ -167,6 +170,7 @@ fn synth_training_sample<'py>(
     d.set_item("obb", array(py, t.obb.to_vec(), &[7])?)?;
     d.set_item("tree_json", t.tree_json)?;
     d.set_item("params_json", t.params_json)?;
+    d.set_item("panels_per_half", t.panels_per_half)?;
     d.set_item("components", t.components)?;
     d.set_item("seed", t.seed)?;
     Ok(d)

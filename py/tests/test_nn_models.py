@@ -40,6 +40,31 @@ def test_the_fine_tune_config_takes_every_tensor_of_its_start():
     assert ft.train.lr < base.train.lr
 
 
+def test_the_strip_and_count_configs_start_from_the_shipped_chain():
+    """cpu-strip-ft adds the deck strip to cpu-probes-ft's model and cpu-counts-ft the
+    copy counts to that: a warm start (train --init) takes every tensor of its start,
+    the grown layers widened, and only the new strip network starts fresh; the data
+    (and so the data cache) stays the same along the chain."""
+    from bridgerecon.models import BridgeNet
+    from bridgerecon.train import warm_start_tensors
+
+    by = {p.stem: load_config(p) for p in CONFIGS}
+    chain = [by["cpu-probes-ft"], by["cpu-strip-ft"], by["cpu-counts-ft"]]
+    nets = [BridgeNet(c.model).state_dict() for c in chain]
+    same, grown = warm_start_tensors(nets[1], nets[0])
+    assert grown == ["encoder.attributes.0.weight"]
+    assert {k for k in nets[1] if k not in same} == {
+        k for k in nets[1] if k.startswith("encoder.strip.")
+    }
+    same, grown = warm_start_tensors(nets[2], nets[1])
+    assert set(same) == set(nets[2])
+    assert sorted(grown) == [
+        "encoder.attributes.2.bias", "encoder.attributes.2.weight", "encoder.fusion.0.weight"
+    ]
+    assert chain[1].to_dict()["data"] == chain[2].to_dict()["data"] == chain[0].to_dict()["data"]
+    assert (chain[1].model.deck_strip, chain[2].model.attribute_counts) == (1, 1)
+
+
 def test_paper_config_has_the_paper_sizes():
     cfg = load_config(next(p for p in CONFIGS if p.stem == "paper"))
     m = cfg.model

@@ -312,3 +312,77 @@ def test_warm_start_widens_the_attribute_head_for_the_deck_strip():
             b["views"], b["points"], b["probes"], b["profile"], torch.rand_like(b["strip"])
         )
     assert torch.allclose(l0, l2, atol=1e-6)
+
+
+def test_count_targets_are_the_generators_counts_and_their_loss_is_by_hand():
+    """data.count_targets reads the tree's panel row and first cable family: their
+    counts are the generator's ``panels_per_half`` and ``cables_per_side`` (the
+    hangers' in a suspension bridge); attribute_loss adds count_weight × each count's mean squared
+    log error over the bridges that have it, beside the classes' cross-entropy."""
+    import torch.nn.functional as F
+
+    from bridgerecon.losses import attribute_loss
+    from bridgerecon.models import ATTRIBUTE_CLASSES, ATTRIBUTE_LOGITS, NUM_COUNTS
+
+    seen = set()
+    for seed in range(8):
+        d = rs.synth_training_sample(seed, size=16, views=(2, 2), points=(16, 16),
+                                     dense_samples=2000, tower_resolution=8)
+        p = json.loads(d["params_json"])
+        c = data.count_targets(d["tree_json"])
+        assert c.shape == (len(data.COUNTS),) == (NUM_COUNTS,)
+        assert np.exp(c[0]) == pytest.approx(d["panels_per_half"], rel=1e-5)
+        if p["family"].startswith("cable_stayed"):
+            assert np.exp(c[1]) == pytest.approx(p["cables_per_side"], rel=1e-5)
+        else:  # the hangers' family
+            assert np.exp(c[1]) >= 2 and np.exp(c[1]) == pytest.approx(round(np.exp(c[1])))
+        seen.add(p["family"].split("_")[0])
+    assert seen == {"cable", "suspension"}, seen
+    g = torch.Generator().manual_seed(0)
+    logits = torch.randn(3, ATTRIBUTE_LOGITS + NUM_COUNTS, generator=g)
+    targets = torch.tensor([[0, 1, 2, 0, 1, 0, 3, 2], [1, 0, -1, -1, -1, -1, 0, -1],
+                            [3, 2, 0, 1, 0, 1, 6, 1]])
+    counts = torch.tensor([[2.0, 3.0], [1.0, float("nan")], [4.0, 2.5]])
+    ce, k = 0.0, 0
+    for a, n in enumerate(ATTRIBUTE_CLASSES):
+        ok = targets[:, a] >= 0
+        ce += float(F.cross_entropy(logits[ok, k : k + n], targets[ok, a]))
+        k += n
+    ce /= len(ATTRIBUTE_CLASSES)
+    e0 = logits[:, k] - counts[:, 0]
+    e1 = logits[[0, 2], k + 1] - counts[[0, 2], 1]
+    want = ce + 0.5 * (float((e0**2).mean()) + float((e1**2).mean()))
+    got, _, _ = attribute_loss(logits, targets, counts, 0.5)
+    assert float(got) == pytest.approx(want, rel=1e-6)
+    # without count columns (or targets) only the classes count
+    assert float(attribute_loss(logits[:, :k], targets, counts)[0]) == pytest.approx(ce, rel=1e-6)
+    assert float(attribute_loss(logits, targets)[0]) == pytest.approx(ce, rel=1e-6)
+
+
+def test_warm_start_adds_the_count_outputs_without_changing_the_code():
+    """From a model without counts to one with them (model.attribute_counts): the
+    head's last layer gains output rows, the fusion input columns, all at zero, so the
+    codes and the old logits are the start's; the new outputs start at log n = 0."""
+    from bridgerecon.train import warm_start_tensors
+
+    cfg = tiny_config()
+    cfg.model.probe_points = 8
+    cfg.model.probe_widths = [8, 16]
+    cfg.model.attribute_head = 1
+    torch.manual_seed(1)
+    start = BridgeNet(cfg.model).eval()
+    cfg2 = copy.deepcopy(cfg)
+    cfg2.model.attribute_counts = 1
+    net = BridgeNet(cfg2.model).eval()
+    same, grown = warm_start_tensors(net.state_dict(), start.state_dict())
+    assert sorted(grown) == [
+        "encoder.attributes.2.bias", "encoder.attributes.2.weight", "encoder.fusion.0.weight"
+    ]
+    assert set(same) == set(net.state_dict())
+    net.load_state_dict(same)
+    b = data.collate([data.make_sample(2, cfg2)])
+    with torch.no_grad():
+        c0, l0 = start.encoder.encode(b["views"], b["points"], b["probes"], b["profile"])
+        c1, l1 = net.encoder.encode(b["views"], b["points"], b["probes"], b["profile"])
+    assert torch.allclose(c0, c1, atol=1e-6)
+    assert torch.allclose(l1[:, : l0.shape[1]], l0, atol=1e-6) and not l1[:, l0.shape[1] :].any()

@@ -168,7 +168,7 @@ struct Layout {
 
 fn layout(p: &BridgeParams) -> Layout {
     let l_half = 0.5 * p.deck_length();
-    let n_panels = (l_half / p.panel_length).round().max(1.0) as u32;
+    let n_panels = p.panels_per_half();
     let zb = p.clearance;
     let zt = zb + p.deck_depth();
     Layout {

@@ -480,6 +480,15 @@ impl BridgeParams {
         }
     }
 
+    /// Deck panels (truss panels or girder segments) in each half of the deck: the
+    /// half deck over the nominal [`BridgeParams::panel_length`], rounded, at least 1
+    /// (the built panel is the half deck over this count).
+    pub fn panels_per_half(&self) -> u32 {
+        (0.5 * self.deck_length() / self.panel_length)
+            .round()
+            .max(1.0) as u32
+    }
+
     /// Tower x positions (metre frame), ascending.
     pub fn tower_x(&self) -> Vec<f64> {
         match self.towers {

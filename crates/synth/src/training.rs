@@ -94,6 +94,9 @@ pub struct TrainingSample {
     pub obb: [f64; 7],
     /// `BridgeParams` as JSON.
     pub params_json: String,
+    /// Deck panels per half deck ([`crate::BridgeParams::panels_per_half`]: the copy
+    /// count of the tree's panel row).
+    pub panels_per_half: u32,
     /// Number of assembled components.
     pub components: usize,
 }
@@ -275,6 +278,7 @@ pub(crate) fn training_sample_and_crop(
         tree_json: doc.to_json_string(),
         obb: f.to_obb7(),
         params_json: serde_json::to_string(&s.bridge.params).unwrap_or_default(),
+        panels_per_half: s.bridge.params.panels_per_half(),
         components: s.components.len(),
     };
     Ok((t, crop))
@@ -378,6 +382,21 @@ mod tests {
             bridgerecon_roi::deck_strip(&local, hx, hy).expect("strip")
         );
         assert!(t.strip.iter().any(|&v| v > 0.0));
+        // panels_per_half is the copy count of the tree's panel row (a translate-1D
+        // along x, the first similar node of the tree in pre-order)
+        fn first_row(n: &bridgerecon_tree::Node) -> Option<u32> {
+            use bridgerecon_tree::{Node, SimilarParams};
+            match n {
+                Node::Similar(c, p) => match p {
+                    SimilarParams::Translate1D { count, .. } => Some(*count),
+                    _ => first_row(c),
+                },
+                Node::Split(a, b) => first_row(a).or_else(|| first_row(b)),
+                Node::Shape(_) => None,
+            }
+        }
+        let doc = bridgerecon_tree::TreeDoc::from_json_str(&t.tree_json).expect("tree");
+        assert_eq!(first_row(&doc.root), Some(t.panels_per_half));
         let none = TrainingOptions {
             probe_points: 0,
             ..opts

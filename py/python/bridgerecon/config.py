@@ -39,6 +39,11 @@ class ModelConfig:
     # 1: the encoder's attribute head predicts the generator's structural parameters
     # (data.ATTRIBUTES; trained with weight loss.attributes) and the fusion sees them
     attribute_head: int = 0
+    # 1 (with the attribute head): the head also regresses the log of the bridge's copy
+    # counts (data.COUNTS: panels per half deck, a cable family's), trained with weight
+    # loss.attributes · loss.attribute_counts, and the fusion sees each as log n / 5
+    # and n / 100 beside the attributes' softmaxes
+    attribute_counts: int = 0
     dropout: float = 0.5
     node_cls_hidden: int = 20
     split_hidden: int = 181
@@ -85,6 +90,9 @@ class LossConfig:
     extent: float = 0.0
     # weight of the attribute head's mean cross-entropy (model.attribute_head = 1)
     attributes: float = 0.0
+    # weight (times ``attributes``) of the squared error of the head's log copy counts
+    # (model.attribute_counts = 1), summed over data.COUNTS
+    attribute_counts: float = 1.0
 
 
 @dataclass

@@ -5,7 +5,9 @@ A *sample* is a dict:
 * ``views`` (V, 2, S, S) uint8 — grey render and re-projected mask (0/255) of each view;
 * ``points`` (P, 3) float32 — bridge-local normalised frame (OBB centre, OBB height 1);
 * ``tree`` — the ground-truth tree in level order (:func:`flatten_targets`);
-* ``obb`` (7,) float64, ``tree_json`` (str), ``components`` (int), ``seed`` (int).
+* ``obb`` (7,) float64, ``tree_json`` (str), ``components`` (int), ``seed`` (int);
+* ``attributes`` (:func:`attribute_targets`), ``counts`` (:func:`count_targets`);
+* with probes: ``probes``, ``profile`` and, with the deck strip, ``strip``.
 
 Splits are disjoint seed ranges (:func:`split_seeds`); the test split is never trained on.
 """
@@ -64,6 +66,32 @@ def attribute_targets(params_json: str) -> np.ndarray:
             v = min(v, classes[-1])
         if v in classes:
             out[k] = classes.index(v)
+    return out
+
+
+#: The copy counts the attribute head regresses (model.attribute_counts): the copies of
+#: the tree's first translate-1D in pre-order (the deck's panel row: synth's
+#: ``panels_per_half``) and of its first translate-2D (a cable family: the cables per
+#: side of a tower and plane, the hangers of a suspension bridge).
+COUNTS = ("panels_per_half", "cable_family")
+
+
+def count_targets(tree_json: str) -> np.ndarray:
+    """(len(COUNTS),) float32 natural logs of a ground-truth tree's copy counts
+    (:data:`COUNTS`); NaN where the tree has no such node."""
+    first: dict[str, int] = {}
+    stack = [json.loads(tree_json)["root"]]
+    while stack:
+        n = stack.pop()
+        if n[0] == "similar":
+            first.setdefault(str(n[2].get("type")), int(n[2].get("count", 0)))
+            stack.append(n[1])
+        elif n[0] == "split":
+            stack += [n[2], n[1]]  # pre-order: the first child first
+    out = np.full(len(COUNTS), np.nan, dtype=np.float32)
+    for k, kind in enumerate(("translate1d", "translate2d")):
+        if first.get(kind, 0) >= 1:
+            out[k] = np.log(first[kind])
     return out
 
 
@@ -160,6 +188,7 @@ def make_sample(seed: int, cfg: Config) -> dict[str, Any] | None:
         "components": int(d["components"]),
         "seed": seed,
         "attributes": attribute_targets(d["params_json"]),
+        "counts": count_targets(d["tree_json"]),
     }
     if m.probe_points > 0:
         out["probes"] = np.asarray(d["probes"], dtype=np.float32)
@@ -193,6 +222,9 @@ def make_split(
     if path is not None and path.exists():
         blob = torch.load(path, weights_only=False)
         if blob.get("key") == key:
+            for sample in blob["samples"]:  # cached before the counts existed
+                if "counts" not in sample:
+                    sample["counts"] = count_targets(sample["tree_json"])
             return blob["samples"]
     it = seeds
     with ThreadPoolExecutor(max_workers=2) as ex:  # the Rust call releases the GIL
@@ -228,6 +260,8 @@ def collate(samples: list[dict[str, Any]]) -> dict[str, Any]:
     out = {"views": views, "points": points, "trees": [s["tree"] for s in samples]}
     if all("attributes" in s for s in samples):
         out["attributes"] = torch.from_numpy(np.stack([s["attributes"] for s in samples]))
+    if all("counts" in s for s in samples):
+        out["counts"] = torch.from_numpy(np.stack([s["counts"] for s in samples]))
     if "probes" in samples[0]:
         out["probes"] = torch.from_numpy(np.stack([s["probes"] for s in samples]))
         out["profile"] = torch.from_numpy(np.stack([s["profile"] for s in samples]))

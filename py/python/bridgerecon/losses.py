@@ -145,11 +145,18 @@ def similar_body_error(
     return torch.cat([w * err, ext], dim=1)
 
 
-def attribute_loss(logits: torch.Tensor, targets: torch.Tensor) -> tuple[torch.Tensor, int, int]:
+def attribute_loss(
+    logits: torch.Tensor,
+    targets: torch.Tensor,
+    counts: torch.Tensor | None = None,
+    count_weight: float = 1.0,
+) -> tuple[torch.Tensor, int, int]:
     """Mean over the attributes (data.ATTRIBUTES) of the cross-entropy of the encoder's
-    attribute ``logits`` (B, 27) against ``targets`` (B, A) (-1: no label); returns
-    (loss, correct, labelled)."""
-    from .models import ATTRIBUTE_CLASSES
+    attribute ``logits`` (B, 27 [+ NUM_COUNTS]) against ``targets`` (B, A) (-1: no
+    label); with count columns and ``counts`` (B, NUM_COUNTS) log targets (NaN: none),
+    plus ``count_weight`` × the sum over the counts of their mean squared log error.
+    Returns (loss, correct, labelled) (correct and labelled: the classes')."""
+    from .models import ATTRIBUTE_CLASSES, ATTRIBUTE_LOGITS
 
     total, correct, labelled, k = logits.new_zeros(()), 0, 0, 0
     for a, n in enumerate(ATTRIBUTE_CLASSES):
@@ -160,7 +167,16 @@ def attribute_loss(logits: torch.Tensor, targets: torch.Tensor) -> tuple[torch.T
             total = total + F.cross_entropy(lg[ok], t[ok])
             correct += int((lg[ok].argmax(1) == t[ok]).sum())
             labelled += int(ok.sum())
-    return total / len(ATTRIBUTE_CLASSES), correct, labelled
+    total = total / len(ATTRIBUTE_CLASSES)
+    extra = logits.shape[1] - ATTRIBUTE_LOGITS
+    if extra > 0 and counts is not None:
+        for c in range(extra):
+            t = counts[:, c]
+            ok = torch.isfinite(t)
+            if ok.any():
+                d = logits[ok, ATTRIBUTE_LOGITS + c] - t[ok]
+                total = total + count_weight * (d * d).mean()
+    return total, correct, labelled
 
 
 def tree_loss(

@@ -225,6 +225,17 @@ class ProbeNet(nn.Module):
 ATTRIBUTE_CLASSES = [4, 3, 3, 3, 2, 2, 7, 3]
 ATTRIBUTE_LOGITS = sum(ATTRIBUTE_CLASSES)
 
+#: Copy counts the attribute head regresses (data.COUNTS), as log n, after the logits.
+NUM_COUNTS = 2
+
+
+def count_features(log_n: torch.Tensor) -> torch.Tensor:
+    """What the fusion sees of the head's log copy counts (B, NUM_COUNTS): log n / 5
+    and n / 100 (n up to ~200), (B, 2 · NUM_COUNTS)."""
+    n = torch.exp(log_n.clamp(max=7.0))
+    return torch.cat([log_n / 5.0, n / 100.0], dim=1)
+
+
 #: Slabs per sample (roi::PROBE_POSITIONS).
 NUM_PROBES = 4
 #: The profile (roi::profile_view): 2 × 16 channels (up, across) × 64 cells along.
@@ -308,15 +319,20 @@ class Encoder(nn.Module):
         close_dim = self.probes.out_dim + self.profile.out_dim if close else 0
         if self.strip is not None:
             close_dim += self.strip.out_dim
+        self.counts = NUM_COUNTS if cfg.attribute_head and cfg.attribute_counts else 0
         self.attributes = (
             nn.Sequential(
-                nn.Linear(base + close_dim, 128), nn.PReLU(), nn.Linear(128, ATTRIBUTE_LOGITS)
+                nn.Linear(base + close_dim, 128),
+                nn.PReLU(),
+                nn.Linear(128, ATTRIBUTE_LOGITS + self.counts),
             )
             if cfg.attribute_head
             else None
         )
         # with the attribute head the close-ups reach the fusion through it only
-        fused = base + (ATTRIBUTE_LOGITS if cfg.attribute_head else close_dim)
+        fused = base + (
+            ATTRIBUTE_LOGITS + 2 * self.counts if cfg.attribute_head else close_dim
+        )
         self.fusion = nn.Sequential(
             nn.Linear(fused, cfg.fusion_hidden),
             nn.Dropout(cfg.dropout),
@@ -360,6 +376,8 @@ class Encoder(nn.Module):
         for n in ATTRIBUTE_CLASSES:
             probs.append(torch.softmax(logits[:, k : k + n].detach(), dim=1))
             k += n
+        if self.counts:
+            probs.append(count_features(logits[:, k : k + self.counts].detach()))
         return self.fusion(torch.cat(base + probs, dim=1)), logits
 
     def forward(

@@ -68,7 +68,9 @@ def run_epoch(
             )
             loss, st = tree_loss(model, codes, b["trees"], cfg.loss)
             if logits is not None and "attributes" in b:
-                la, ok, lab = attribute_loss(logits, b["attributes"])
+                la, ok, lab = attribute_loss(
+                    logits, b["attributes"], b.get("counts"), cfg.loss.attribute_counts
+                )
                 loss = loss + cfg.loss.attributes * la
                 st["l_attr"] = float(la.detach())
                 st["attr_correct"], st["attr_labelled"] = ok, lab
@@ -119,11 +121,13 @@ def warm_start_tensors(
 ) -> tuple[dict[str, torch.Tensor], list[str]]:
     """The tensors of ``start`` (a checkpoint's state dict) a model of state ``own``
     takes across a model change (e.g. probes or the deck strip added): each of the
-    same name and shape, and each 2-D weight that only gained inputs (a layer whose
-    input got a new feature block appended: the encoder's attribute head with the
-    deck strip), the start's columns first and zeros for the new ones, so the layer
-    computes what it did until training gives the new inputs weight. Returns (the
-    tensors, the names of the widened ones); the rest start fresh."""
+    same name and shape, and each 2-D weight or bias that only grew (a layer
+    whose input got a new feature block appended — the encoder's attribute head with
+    the deck strip, the fusion with the count features — or that got new outputs
+    after its old ones — the head with the counts), the start's entries first and
+    zeros for the new ones, so the old outputs are what they were and the new inputs
+    unheard until training weighs them. Returns (the tensors, the names of the widened
+    ones); the rest start fresh."""
     same: dict[str, torch.Tensor] = {}
     grown: list[str] = []
     for k, v in start.items():
@@ -132,9 +136,11 @@ def warm_start_tensors(
         o = own[k]
         if o.shape == v.shape:
             same[k] = v
-        elif o.dim() == 2 and v.dim() == 2 and o.shape[0] == v.shape[0] and o.shape[1] > v.shape[1]:
+        elif o.dim() == v.dim() and (o.dim() == 2 or k.endswith(".bias")) and all(
+            a >= b for a, b in zip(o.shape, v.shape, strict=True)
+        ):
             w = torch.zeros_like(o)
-            w[:, : v.shape[1]] = v
+            w[tuple(slice(0, n) for n in v.shape)] = v
             same[k] = w
             grown.append(k)
     return same, grown
