@@ -320,7 +320,6 @@ def test_count_targets_are_the_generators_counts_and_their_loss_is_by_hand():
     hangers' in a suspension bridge); attribute_loss adds count_weight × each count's mean squared
     log error over the bridges that have it, beside the classes' cross-entropy."""
     import torch.nn.functional as F
-
     from bridgerecon.losses import attribute_loss
     from bridgerecon.models import ATTRIBUTE_CLASSES, ATTRIBUTE_LOGITS, NUM_COUNTS
 
