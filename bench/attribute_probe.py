@@ -5,7 +5,8 @@
         --probes-only truss_type [--deck] [--epochs 8]
 
 The first form: the attribute head's accuracy per attribute (data.ATTRIBUTES) on the test
-split, and the family's confusion. The second: a point network trained on the probes alone
+split, and the family's confusion; with the head's copy counts (model.attribute_counts),
+their exact rate, share within 2 % and median relative error (data.COUNTS). The second: a point network trained on the probes alone
 (the train split's cached probes, no views, points or profile) for one attribute, its
 train and test accuracy per epoch: whether the probes carry that attribute at all.
 ``--deck`` recentres each slab's up coordinate on its median and stretches it ×8 (the
@@ -31,7 +32,7 @@ from bridgerecon.models import ATTRIBUTE_CLASSES, BridgeNet, ProbeNet
 
 
 def head_accuracy(model, samples):
-    logits, targets = [], []
+    logits, targets, counts = [], [], []
     with torch.no_grad():
         for i in range(0, len(samples), 16):
             b = data.collate(samples[i : i + 16])
@@ -40,6 +41,7 @@ def head_accuracy(model, samples):
             )
             logits.append(lg.numpy())
             targets.append(b["attributes"].numpy())
+            counts.append(b["counts"].numpy())
     p, t = np.concatenate(logits), np.concatenate(targets)
     k = 0
     print("| attribute | labelled | accuracy | prior (largest class) |")
@@ -52,6 +54,18 @@ def head_accuracy(model, samples):
         print(
             f"| {name} | {ok.sum()} | {np.mean(lg[ok].argmax(1) == y[ok]):.3f} | {prior:.3f} |"
         )
+    if p.shape[1] > k:  # the head's copy counts (model.attribute_counts)
+        c = np.concatenate(counts)
+        print("| count | labelled | exact (rounded) | within 2 % | median relative error |")
+        print("|---|---:|---:|---:|---:|")
+        for j, name in enumerate(data.COUNTS):
+            ok = np.isfinite(c[:, j])
+            pred, true = np.round(np.exp(p[ok, k + j])), np.round(np.exp(c[ok, j]))
+            rel = np.abs(pred - true) / true
+            print(
+                f"| {name} | {ok.sum()} | {np.mean(pred == true):.3f} | "
+                f"{np.mean(rel <= 0.02):.3f} | {np.median(rel):.3f} |"
+            )
     fam = data.ATTRIBUTES["family"]
     conf = Counter(zip(t[:, 0].tolist(), p[:, :4].argmax(1).tolist()))
     print(
