@@ -42,7 +42,8 @@ def test_the_fine_tune_config_takes_every_tensor_of_its_start():
 
 def test_the_strip_and_count_configs_start_from_the_shipped_chain():
     """cpu-strip-ft adds the deck strip to cpu-probes-ft's model and cpu-counts-ft the
-    copy counts to that: a warm start (train --init) takes every tensor of its start,
+    copy counts to that (or to cpu-probes-ft at once): a warm start (train --init) takes
+    every tensor of its start,
     the grown layers widened, and only the new strip network starts fresh; the data
     (and so the data cache) stays the same along the chain."""
     from bridgerecon.models import BridgeNet
@@ -61,6 +62,17 @@ def test_the_strip_and_count_configs_start_from_the_shipped_chain():
     assert sorted(grown) == [
         "encoder.attributes.2.bias", "encoder.attributes.2.weight", "encoder.fusion.0.weight"
     ]
+    # or in one step from the shipped model (train --init models/default)
+    same, grown = warm_start_tensors(nets[2], nets[0])
+    assert sorted(grown) == [
+        "encoder.attributes.0.weight",
+        "encoder.attributes.2.bias",
+        "encoder.attributes.2.weight",
+        "encoder.fusion.0.weight",
+    ]
+    assert {k for k in nets[2] if k not in same} == {
+        k for k in nets[2] if k.startswith("encoder.strip.")
+    }
     assert chain[1].to_dict()["data"] == chain[2].to_dict()["data"] == chain[0].to_dict()["data"]
     assert (chain[1].model.deck_strip, chain[2].model.attribute_counts) == (1, 1)
 

@@ -241,3 +241,69 @@ def test_bundle_takes_the_box_networks_of_another_bundle(bundle, tmp_path):
     with pytest.raises(SystemExit, match="sha256"):
         main(["bundle", "--checkpoint", str(ck), "--box-from", str(bad), "--out", str(tmp_path / "o2")])
     assert not (tmp_path / "o2" / "manifest.json").exists()
+
+
+def test_a_bundle_reads_back_into_the_weights_it_was_exported_from(tmp_path):
+    """load_bundle: the tree networks of a bundle (probes, strip and the attribute head
+    with counts: every kind of layer the exporter folds, transposes or renames; the
+    fresh PReLU slopes, all 0.25, share one initializer through Identity nodes) come
+    back from the ONNX files alone as the very tensors that were exported, and the read-back
+    model matches onnxruntime; the checkpoint command writes them for train --init."""
+    from bridgerecon import cli
+    from bridgerecon.onnx_export import load_bundle
+
+    cfg = tiny_config()
+    cfg.model.probe_points = 16
+    cfg.model.probe_widths = [8, 16]
+    cfg.model.attribute_head = 1
+    cfg.model.deck_strip = 1
+    cfg.model.attribute_counts = 1
+    torch.manual_seed(3)
+    net = BridgeNet(cfg.model).eval()
+    out = tmp_path / "b"
+    export_bundle(net, cfg, out)
+    got, gcfg, diffs = load_bundle(out)
+    assert gcfg.to_dict() == cfg.to_dict()
+    assert max(diffs.values()) < 1e-4 and len(diffs) == 11  # every tree output
+    want = net.state_dict()
+    for k, v in got.state_dict().items():
+        if not k.startswith("obb_"):
+            assert torch.equal(v, want[k]), k
+    ck = tmp_path / "x" / "model.pt"
+    assert cli.main(["checkpoint", "--bundle", str(out), "--out", str(ck)]) == 0
+    saved = torch.load(ck, weights_only=False)
+    assert saved["config"] == cfg.to_dict()
+    assert torch.equal(saved["model"]["encoder.strip.fc.0.weight"], want["encoder.strip.fc.0.weight"])
+    assert not (tmp_path / "x" / "model.pt.tmp").exists()
+
+
+def test_a_bundle_of_another_graph_is_refused_by_name(bundle, tmp_path):
+    """A manifest whose config is not the one its ONNX files were exported with (here a
+    wider split head claimed): load_bundle says which file and does not guess."""
+    from bridgerecon.onnx_export import load_bundle
+
+    _, _, out = bundle
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    for f in out.iterdir():
+        (bad / f.name).write_bytes(f.read_bytes())
+    m = json.loads((bad / "manifest.json").read_text())
+    m["config"]["model"]["split_hidden"] = 40
+    (bad / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(ValueError, match=r"split\.onnx"):
+        load_bundle(bad)
+    with pytest.raises(ValueError, match="manifest.json: no such file"):
+        load_bundle(tmp_path / "nowhere")
+
+
+def test_the_shipped_bundle_reads_back_within_the_parity_tolerance():
+    """models/default, which ships no torch weights, reads back into torch: every tree
+    output within 1e-4 of onnxruntime on random inputs (the fine-tuning start)."""
+    from pathlib import Path
+
+    from bridgerecon.onnx_export import load_bundle
+
+    shipped = Path(__file__).resolve().parents[2] / "models" / "default"
+    _, cfg, diffs = load_bundle(shipped)
+    assert cfg.name == json.loads((shipped / "manifest.json").read_text())["config"]["name"]
+    assert len(diffs) == 11 and max(diffs.values()) < 1e-4, diffs

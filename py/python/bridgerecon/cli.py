@@ -1,10 +1,11 @@
-"""``bridgerecon`` command line: ``train``, ``evaluate``, ``export``.
+"""``bridgerecon`` command line: ``train``, ``evaluate``, ``export``, ``checkpoint``.
 
     python -m bridgerecon.cli train --config py/configs/cpu.toml --out runs/cpu \
         [--max-minutes 35] [--bundle models/default]
     python -m bridgerecon.cli evaluate --model models/default [--data py/configs/cpu.toml]
         [--count 100] [--json out.json]
     python -m bridgerecon.cli export --checkpoint runs/cpu/best.pt --out models/x
+    python -m bridgerecon.cli checkpoint --bundle models/default --out runs/default.pt
 """
 
 from __future__ import annotations
@@ -206,6 +207,30 @@ def _evaluate(a: argparse.Namespace) -> int:
     return 0
 
 
+def _checkpoint(a: argparse.Namespace) -> int:
+    """A bundle's tree networks read back from ONNX into a torch checkpoint."""
+    import torch
+
+    from .onnx_export import load_bundle
+
+    try:
+        model, cfg, diffs = load_bundle(a.bundle)
+    except ValueError as err:
+        raise SystemExit(f"error: {err}") from None
+    out = Path(a.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    ck = {"model": model.state_dict(), "config": cfg.to_dict(), "epoch": None}
+    ck["bundle"] = str(a.bundle)  # the box networks in it are fresh: bundle --box-from
+    tmp = out.with_name(out.name + ".tmp")
+    torch.save(ck, tmp)
+    tmp.replace(out)
+    print(
+        f"{out}: the tree networks of {a.bundle} (onnx parity "
+        f"max |ort - torch| = {max(diffs.values()):.2e})"
+    )
+    return 0
+
+
 def _export(a: argparse.Namespace) -> int:
     import torch
 
@@ -248,8 +273,9 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument(
         "--init",
         default=None,
-        help="start a new run from these weights (a best.pt / last.pt); of another model "
-        "config, the tensors of the same name and shape (a warm start)",
+        help="start a new run from these weights (a best.pt / last.pt, or a bundle folder "
+        "such as models/default, read back from its ONNX files); of another model config, "
+        "the tensors of the same name and shape (a warm start)",
     )
     t.add_argument("--no-progress", action="store_true")
     t.set_defaults(fn=_train)
@@ -281,6 +307,14 @@ def main(argv: list[str] | None = None) -> int:
     bu.add_argument("--training-data", default=None, help="JSON for manifest training_data")
     bu.add_argument("--out", required=True)
     bu.set_defaults(fn=_bundle)
+    c = sub.add_parser(
+        "checkpoint",
+        help="read a bundle's tree networks back from ONNX into a torch checkpoint "
+        "(to fine-tune or evaluate a shipped model: train --init, eval_checkpoint)",
+    )
+    c.add_argument("--bundle", required=True, help="bundle folder (models/<name>)")
+    c.add_argument("--out", required=True, help="checkpoint file to write (e.g. runs/x/model.pt)")
+    c.set_defaults(fn=_checkpoint)
     x = sub.add_parser("export", help="export a checkpoint to a bundle")
     x.add_argument("--checkpoint", required=True)
     x.add_argument("--out", required=True)

@@ -204,16 +204,23 @@ def export_bundle(
 
 
 def check_parity(
-    model: BridgeNet, cfg: Config, bundle: str | Path, seed: int = 1
+    model: BridgeNet,
+    cfg: Config,
+    bundle: str | Path,
+    seed: int = 1,
+    networks: list[str] | None = None,
 ) -> dict[str, float]:
     """Max |onnxruntime − torch| per network and output on fresh random inputs (a batch
-    of 3; for the encoder also a different V and P than exported with)."""
+    of 3; for the encoder also a different V and P than exported with); of every
+    network of the bundle, or of ``networks``."""
     import onnxruntime as ort
 
     bundle = Path(bundle)
     man = json.loads((bundle / "manifest.json").read_text())
     diffs: dict[str, float] = {}
     for n, e in man["networks"].items():
+        if networks is not None and n not in networks:
+            continue
         sess = ort.InferenceSession(str(bundle / e["file"]), providers=["CPUExecutionProvider"])
         net = getattr(model, n).eval()
         cases = [example_inputs(n, cfg, batch=3, seed=seed)]
@@ -240,3 +247,118 @@ def check_parity(
                 d = float(np.max(np.abs(r.numpy() - g))) if g.size else 0.0
                 diffs[f"{n}.{o}"] = max(diffs.get(f"{n}.{o}", 0.0), d)
     return diffs
+
+
+def _graph_ops(model: Any) -> list[Any]:
+    """The nodes of an ONNX graph but its Identity nodes (the exporter adds those where
+    two parameters hold equal values and it keeps one initializer for both)."""
+    return [x for x in model.graph.node if x.op_type != "Identity"]
+
+
+def _float_tensors(model: Any) -> dict[tuple[int, int] | str, np.ndarray]:
+    """The float tensors the nodes of an ONNX graph read, keyed by (node index, input
+    slot) among :func:`_graph_ops`: initializers (through any Identity node) and
+    Constant nodes' values."""
+    from onnx import numpy_helper
+
+    g = model.graph
+    inits = {t.name: t for t in g.initializer}
+    alias = {x.output[0]: x.input[0] for x in g.node if x.op_type == "Identity"}
+    out: dict[tuple[int, int] | str, np.ndarray] = {}
+    for i, node in enumerate(_graph_ops(model)):
+        if node.op_type == "Constant":
+            for att in node.attribute:
+                if att.name == "value":
+                    a = numpy_helper.to_array(att.t)
+                    if a.dtype.kind == "f":
+                        out[f"const:{i}"] = a
+        for j, name in enumerate(node.input):
+            while name in alias:
+                name = alias[name]
+            if name in inits:
+                a = numpy_helper.to_array(inits[name])
+                if a.dtype.kind == "f":
+                    out[(i, j)] = a
+    return out
+
+
+def load_bundle(
+    bundle: str | Path, networks: list[str] | None = None, tol: float = 1e-4
+) -> tuple[BridgeNet, Config, dict[str, float]]:
+    """The torch model of a bundle's networks, read back from its ONNX files, so a
+    shipped bundle (which carries no torch checkpoint) can be fine-tuned or evaluated
+    in torch. ``networks`` defaults to the tree networks (the box networks are copied
+    between bundles as files: ``bundle --box-from``).
+
+    The ONNX exporter renames and transposes weights it folds (a Linear over points
+    becomes a MatMul with the weight transposed), so the correspondence is found, not
+    assumed: this code's model of the manifest's config, its parameters filled with
+    distinct random values, is exported the same way, and each parameter is located
+    among that export's tensors (as stored, reshaped, or transposed); the bundle's
+    tensor at the same place of the same graph is the parameter's value. Returns
+    (model, config, the max |onnxruntime − torch| of each output by ``check_parity``);
+    raises ``ValueError`` naming the network and parameter when a graph differs from
+    this code's or a parameter is not found, and when the parity is over ``tol``."""
+    import tempfile
+
+    import onnx
+
+    from .config import config_from_dict
+
+    bundle = Path(bundle)
+    mpath = bundle / "manifest.json"
+    if not mpath.exists():
+        raise ValueError(f"{mpath}: no such file (a model bundle folder has a manifest.json)")
+    man = json.loads(mpath.read_text())
+    cfg = config_from_dict(man.get("config", {}), str(mpath))
+    model = BridgeNet(cfg.model).eval()
+    names = networks if networks is not None else NETWORK_NAMES[2:]
+    g = torch.Generator().manual_seed(0)
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in names:
+            e = man.get("networks", {}).get(n)
+            if e is None:
+                raise ValueError(f"{mpath}: has no network {n!r}")
+            path = bundle / e["file"]
+            if sha256(path) != e["sha256"]:
+                raise ValueError(f"{path}: sha256 differs from {mpath}'s")
+            net = getattr(model, n)
+            params = dict(net.named_parameters())
+            with torch.no_grad():
+                for p in params.values():
+                    p.copy_(torch.randn(p.shape, generator=g))
+            probe = Path(tmp) / f"{n}.onnx"
+            export_network(net, n, cfg, probe)
+            ours, theirs = onnx.load(str(probe)), onnx.load(str(path))
+            ops = [x.op_type for x in _graph_ops(ours)]
+            if ops != [x.op_type for x in _graph_ops(theirs)]:
+                raise ValueError(
+                    f"{path}: its graph ({len(_graph_ops(theirs))} nodes) is not the one this "
+                    f"code exports for {n} of the manifest's config ({len(ops)} nodes): "
+                    "exported by another version of the model code or of torch"
+                )
+            mine, got = _float_tensors(ours), _float_tensors(theirs)
+            state: dict[str, torch.Tensor] = {}
+            for pname, p in params.items():
+                v = p.detach().numpy()
+                for key, a in mine.items():
+                    if a.size != v.size or key not in got or got[key].shape != a.shape:
+                        continue
+                    if np.array_equal(a.reshape(v.shape), v):
+                        state[pname] = torch.from_numpy(got[key].reshape(v.shape).copy())
+                        break
+                    if a.ndim == 2 and v.ndim == 2 and np.array_equal(a.T, v):
+                        state[pname] = torch.from_numpy(got[key].T.copy())
+                        break
+                else:
+                    raise ValueError(f"{path}: parameter {n}.{pname} is not among its tensors")
+            # buffers (SimilarHead.scale) are this code's constants, not trained: they
+            # keep their values, and the parity check below would see one that differs
+            net.load_state_dict(state, strict=False)
+    diffs = check_parity(model, cfg, bundle, networks=names)
+    worst = max(diffs, key=diffs.get)
+    if diffs[worst] > tol:
+        raise ValueError(
+            f"{bundle}: read back, {worst} differs from onnxruntime by {diffs[worst]:.2e}"
+        )
+    return model, cfg, diffs

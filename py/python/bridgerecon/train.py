@@ -156,7 +156,8 @@ def train(
     log=print,
 ) -> dict[str, Any]:
     """Trains (or resumes) into ``out``; returns {"model", "history", "best_epoch"}.
-    ``init`` (a ``best.pt``/``last.pt``) starts a fresh run from those weights
+    ``init`` (a ``best.pt``/``last.pt``, or a bundle folder: ``onnx_export.load_bundle``)
+    starts a fresh run from those weights
     (fine-tuning); when its model config differs, the tensors of the same name and
     shape are taken and the rest start fresh (a warm start); a run that resumes from
     ``out/last.pt`` ignores it."""
@@ -191,7 +192,13 @@ def train(
             best, best_epoch = math.inf, -1
             log("the loss weights differ from the checkpoint's: best.pt is chosen afresh")
     elif init is not None:
-        ik = torch.load(init, weights_only=False)
+        if Path(init).is_dir():  # a bundle: its tree networks read back from ONNX
+            from .onnx_export import load_bundle
+
+            bm, bc, _ = load_bundle(init)
+            ik = {"model": bm.state_dict(), "config": bc.to_dict(), "epoch": None}
+        else:
+            ik = torch.load(init, weights_only=False)
         if ik.get("config", {}).get("model") == cfg.to_dict()["model"]:
             model.load_state_dict(ik["model"])
             log(f"initialised from {init} (epoch {ik.get('epoch')})")
