@@ -16,7 +16,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
 
 from bridgerecon.config import config_from_dict
-from bridgerecon.evaluate import evaluate_torch
+from bridgerecon.evaluate import COUNT_MODES, evaluate_torch
 from bridgerecon.models import BridgeNet
 
 
@@ -27,13 +27,20 @@ def main() -> int:
     ap.add_argument("--cache", default=None, help="the run's data folder (test.pt cache)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument(
+        "--count-mode",
+        default="none",
+        choices=COUNT_MODES,
+        help="what decoding does with the encoder's copy counts (evaluate.COUNT_MODES)",
+    )
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     ck = torch.load(a.checkpoint, weights_only=False)
     cfg = config_from_dict(ck["config"], a.checkpoint)
     model = BridgeNet(cfg.model)
     model.load_state_dict(ck["model"])
-    m = evaluate_torch(model.eval(), cfg, count=a.count, cache_dir=a.cache)
+    m = evaluate_torch(model.eval(), cfg, count=a.count, cache_dir=a.cache, count_mode=a.count_mode)
+    m["count_mode"] = a.count_mode
     m.pop("per_bridge", None)
     m["checkpoint_epoch"] = ck.get("epoch")
     text = json.dumps(m, indent=1)

@@ -385,3 +385,56 @@ def test_warm_start_adds_the_count_outputs_without_changing_the_code():
         c1, l1 = net.encoder.encode(b["views"], b["points"], b["probes"], b["profile"])
     assert torch.allclose(c0, c1, atol=1e-6)
     assert torch.allclose(l1[:, : l0.shape[1]], l0, atol=1e-6) and not l1[:, l0.shape[1] :].any()
+
+
+class _HandHeads:
+    """Heads of a hand-made decoder: code[0] is the node type (0 split, 1 similar, 2
+    cuboid), a split's children are two translate-1D nodes (the first with 5 copies
+    0.1 apart, the second 7 copies 0.2 apart), each over one cuboid."""
+
+    def __call__(self, name, code):
+        b = code.shape[0]
+        if name == "node_cls":
+            logits = np.zeros((b, 3), np.float32)
+            logits[np.arange(b), code[:, 0].astype(int)] = 1.0
+            return (logits,)
+        if name == "split":
+            left, right = np.zeros_like(code), np.zeros_like(code)
+            left[:, 0], right[:, 0], right[:, 1] = 1, 1, 1
+            return left, right
+        if name == "similar":
+            child = np.zeros_like(code)
+            child[:, 0] = 2
+            p = np.zeros((b, 16), np.float32)
+            p[:, 0] = 1
+            p[:, 3] = np.where(code[:, 1] > 0, 7, 5)
+            p[:, 4] = np.where(code[:, 1] > 0, 0.2, 0.1)
+            p[:, 5] = 1
+            return child, p
+        if name == "shape_cls":
+            return (np.tile(np.float32([1, 0, 0]), (b, 1)),)
+        if name == "cuboid":
+            return (np.tile(np.float32([0, 0, 0, 0.1, 0.1, 0.1, 0, 0]), (b, 1)),)
+        raise AssertionError(name)
+
+
+def test_decoding_places_the_heads_copy_counts_in_pre_order():
+    """decode with the encoder's log copy counts: the first translate-1D node in
+    pre-order (the split's first child) gets round(exp(log n)) copies, its spacing kept
+    ("spacing") or its span ("span": 0.1 · 4 / 7 for 8 copies); the second keeps the
+    decoder's 7; "none" keeps both."""
+    from bridgerecon.evaluate import decode
+
+    codes = np.zeros((1, 128), np.float32)
+    counts = np.float32([[np.log(8.2), np.log(3.0)]])
+
+    def rows(mode):
+        root = decode(_HandHeads(), codes, counts=counts, count_mode=mode)[0]["root"]
+        assert root[0] == "split"
+        return [(n[2]["count"], n[2]["distance"]) for n in root[1:]]
+
+    assert rows("none") == [(5, pytest.approx(0.1)), (7, pytest.approx(0.2))]
+    assert rows("spacing") == [(8, pytest.approx(0.1)), (7, pytest.approx(0.2))]
+    assert rows("span") == [(8, pytest.approx(0.1 * 4 / 7)), (7, pytest.approx(0.2))]
+    with pytest.raises(ValueError, match="count_mode"):
+        decode(_HandHeads(), codes, counts=counts, count_mode="mean")

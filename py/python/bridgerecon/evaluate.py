@@ -43,10 +43,13 @@ class TorchHeads:
         self.model = model.eval()
 
     def __call__(self, name: str, *inputs: np.ndarray) -> tuple[np.ndarray, ...]:
+        xs = [torch.from_numpy(np.ascontiguousarray(x)) for x in inputs]
         with torch.no_grad():
-            out = getattr(self.model, name)(
-                *[torch.from_numpy(np.ascontiguousarray(x)) for x in inputs]
-            )
+            enc = self.model.encoder
+            if name == "encoder" and enc.counts:  # (code, the head's log copy counts)
+                code, logits = enc.encode(*xs)
+                return code.numpy(), logits[:, -enc.counts :].numpy()
+            out = getattr(self.model, name)(*xs)
         out = out if isinstance(out, tuple) else (out,)
         return tuple(o.numpy() for o in out)
 
@@ -110,12 +113,42 @@ def _similar_dict(p: np.ndarray) -> dict[str, Any]:
     return rs.similar_from_vec16(p)
 
 
+#: What decoding does with the encoder's copy counts (``model.attribute_counts``): "none"
+#: ignores them; "spacing" gives the first translate-1D and translate-2D node in
+#: pre-order (the panel row, the first cable family: data.count_targets) the head's
+#: count, keeping the decoded spacing; "span" keeps the decoded span instead (the
+#: spacing scaled by (n - 1) / (n' - 1)).
+COUNT_MODES = ("none", "spacing", "span")
+
+
+def _with_count(p: np.ndarray, log_n: float, mode: str) -> np.ndarray:
+    """A decoded similar vector with its count set to round(exp(log_n)) (``mode``)."""
+    p = np.asarray(p, dtype=np.float64).copy()
+    old = float(np.clip(np.round(p[3]), 1, 10000))
+    new = float(np.clip(np.round(np.exp(min(log_n, 9.0))), 1, 10000))
+    if mode == "span" and old > 1 and new > 1:
+        k = 2 if int(np.argmax(p[:3])) == 1 else 1  # d1, d2 of a translate-2D
+        p[4 : 4 + k] *= (old - 1) / (new - 1)
+    p[3] = new
+    return p
+
+
 def decode(
-    heads, codes: np.ndarray, *, max_depth: int = 160, max_nodes: int = 4000
+    heads,
+    codes: np.ndarray,
+    *,
+    max_depth: int = 160,
+    max_nodes: int = 4000,
+    counts: np.ndarray | None = None,
+    count_mode: str = "spacing",
 ) -> list[dict[str, Any]]:
     """Decodes root codes (B, 128) into trees. Returns per bridge ``{"root": tree JSON
     root (Python objects), "truncated": bool, "error": str | None}``; at the depth or
-    node limit the remaining nodes are decoded as shapes and the tree is flagged."""
+    node limit the remaining nodes are decoded as shapes and the tree is flagged.
+    ``counts`` (B, 2), the encoder's log copy counts, replace the decoded counts of the
+    first translate-1D and translate-2D node of each tree (:data:`COUNT_MODES`)."""
+    if count_mode not in COUNT_MODES:
+        raise ValueError(f"count_mode must be one of {COUNT_MODES}, got {count_mode!r}")
     b_count = codes.shape[0]
     nodes: list[list[dict[str, Any]]] = [[] for _ in range(b_count)]
     truncated = [False] * b_count
@@ -172,18 +205,30 @@ def decode(
         cur = np.concatenate(nxt_codes) if nxt_codes else cur[:0]
         depth += 1
 
-    def build(ns: list[dict[str, Any]], i: int) -> Any:
+    def build(ns: list[dict[str, Any]], i: int, given: dict[int, float]) -> Any:
+        """The tree at node i, in pre-order (a similar node's parameters before its
+        child's); ``given`` maps a translation type to the count still to be placed."""
         n = ns[i]
         if n["type"] == "split":
-            return ["split", build(ns, n["children"][0]), build(ns, n["children"][1])]
+            left = build(ns, n["children"][0], given)
+            return ["split", left, build(ns, n["children"][1], given)]
         if n["type"] == "similar":
-            return ["similar", build(ns, n["children"][0]), _similar_dict(n["params"])]
+            p = n["params"]
+            kind = int(np.argmax(p[:3]))
+            if kind in given:
+                p = _with_count(p, given.pop(kind), count_mode)
+            p = _similar_dict(p)
+            return ["similar", build(ns, n["children"][0], given), p]
         return ["shape", _shape_dict(n["kind"], n["vec"], n["occ"])]
 
     out = []
     for b in range(b_count):
+        given = {}
+        if counts is not None and count_mode != "none":
+            given = {k: float(counts[b, k]) for k in range(min(counts.shape[1], 2))}
         try:
-            out.append({"root": build(nodes[b], 0), "truncated": truncated[b], "error": None})
+            root = build(nodes[b], 0, given)
+            out.append({"root": root, "truncated": truncated[b], "error": None})
         except (
             rs.BridgeReconError,
             ValueError,
@@ -207,10 +252,13 @@ def evaluate_samples(
     surface_points: int = 100000,
     max_components: int = 100000,
     duplicate_tolerance: float = 0.02,
+    count_mode: str = "none",
 ) -> dict[str, Any]:
     """Decodes every sample and aggregates the issue's metrics (see module docs);
     like recon, decoded leaves repeated at least 4 times in their split group within
-    ``duplicate_tolerance`` keep one copy first (0 keeps all)."""
+    ``duplicate_tolerance`` keep one copy first (0 keeps all). With an encoder that
+    also gives copy counts, ``count_mode`` says what decoding does with them
+    (:data:`COUNT_MODES`)."""
     t0 = time.time()
     per: list[dict[str, Any]] = []
     for s in range(0, len(samples), batch):
@@ -224,8 +272,11 @@ def evaluate_samples(
                 if k in chunk[0]
             )
         )
-        (codes,) = heads("encoder", views, points, *probes)
-        for c, d in zip(chunk, decode(heads, codes)):
+        codes, *head_counts = heads("encoder", views, points, *probes)
+        trees = decode(
+            heads, codes, counts=head_counts[0] if head_counts else None, count_mode=count_mode
+        )
+        for c, d in zip(chunk, trees):
             rec: dict[str, Any] = {
                 "seed": c["seed"],
                 "truncated": d["truncated"],
@@ -338,14 +389,14 @@ def _test_split(cfg: Config, count: int | None, cache_dir=None) -> list[dict[str
 
 
 def evaluate_torch(
-    model, cfg: Config, *, count: int | None = None, cache_dir=None
+    model, cfg: Config, *, count: int | None = None, cache_dir=None, count_mode: str = "none"
 ) -> dict[str, Any]:
     """Test-split metrics of a torch model: free decoding (:func:`evaluate_samples`) plus
     the teacher-forced loss and node accuracy along the true trees."""
     from .train import run_epoch
 
     samples = _test_split(cfg, count, cache_dir)
-    m = evaluate_samples(TorchHeads(model), samples)
+    m = evaluate_samples(TorchHeads(model), samples, count_mode=count_mode)
     tf = run_epoch(model, samples, cfg, None, list(range(len(samples))))
     m["teacher_forced"] = tf
     return m
