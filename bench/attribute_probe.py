@@ -3,12 +3,15 @@
     .venv/bin/python bench/attribute_probe.py runs/cpu7a/last.pt --cache runs/cpu6/data
     .venv/bin/python bench/attribute_probe.py runs/cpu7a/last.pt --cache runs/cpu6/data \
         --probes-only truss_type [--deck] [--epochs 8]
+    .venv/bin/python bench/attribute_probe.py runs/cpu10/last.pt --cache runs/cpu10/data \
+        --strip-only truss_type [--epochs 8]
 
 The first form: the attribute head's accuracy per attribute (data.ATTRIBUTES) on the test
 split, and the family's confusion; with the head's copy counts (model.attribute_counts),
 their exact rate, share within 2 % and median relative error (data.COUNTS). The second: a point network trained on the probes alone
 (the train split's cached probes, no views, points or profile) for one attribute, its
-train and test accuracy per epoch: whether the probes carry that attribute at all.
+train and test accuracy per epoch: whether the probes carry that attribute at all;
+``--strip-only`` the same with the deck strip (models.StripNet) alone.
 ``--deck`` recentres each slab's up coordinate on its median and stretches it ×8 (the
 probes' up is over the whole box height, where a deck is ~0.07 thick). Seeded.
 """
@@ -28,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
 
 from bridgerecon import data
 from bridgerecon.config import config_from_dict
-from bridgerecon.models import ATTRIBUTE_CLASSES, BridgeNet, ProbeNet
+from bridgerecon.models import ATTRIBUTE_CLASSES, BridgeNet, ProbeNet, StripNet
 
 
 def head_accuracy(model, samples):
@@ -107,17 +110,45 @@ class ProbeClassifier(nn.Module):
         return self.head(self.probes(x))
 
 
-def probes_only(cfg, cache, name, deck, epochs, seed):
+def strip_tensors(samples, attr):
+    xs, ys = [], []
+    for s in samples:
+        y = int(s["attributes"][attr])
+        if y >= 0:
+            xs.append(np.asarray(s["strip"], dtype=np.float32))
+            ys.append(y)
+    return torch.tensor(np.stack(xs)), torch.tensor(ys)
+
+
+class StripClassifier(nn.Module):
+    """The encoder's deck-strip network (models.StripNet) and an FC head."""
+
+    def __init__(self, classes):
+        super().__init__()
+        self.strip = StripNet()
+        self.head = nn.Sequential(
+            nn.Linear(self.strip.out_dim, 128), nn.PReLU(), nn.Linear(128, classes)
+        )
+
+    def forward(self, x):
+        return self.head(self.strip(x))
+
+
+def probes_only(cfg, cache, name, deck, epochs, seed, strip=False):
     attr = list(data.ATTRIBUTES).index(name)
-    xtr, ytr = probe_tensors(data.make_split(cfg, "train", cache), attr, deck)
-    xte, yte = probe_tensors(data.make_split(cfg, "test", cache), attr, deck)
+    if strip:
+        xtr, ytr = strip_tensors(data.make_split(cfg, "train", cache), attr)
+        xte, yte = strip_tensors(data.make_split(cfg, "test", cache), attr)
+    else:
+        xtr, ytr = probe_tensors(data.make_split(cfg, "train", cache), attr, deck)
+        xte, yte = probe_tensors(data.make_split(cfg, "test", cache), attr, deck)
     classes = len(data.ATTRIBUTES[name])
     prior = np.bincount(ytr.numpy(), minlength=classes).max() / len(ytr)
     print(
         f"{name}: {len(ytr)} train / {len(yte)} test labelled; train prior {prior:.3f}"
     )
     torch.manual_seed(seed)
-    net = ProbeClassifier(xtr.shape[1], classes)
+    net = StripClassifier(classes) if strip else ProbeClassifier(xtr.shape[1], classes)
     opt = torch.optim.Adam(net.parameters(), 1e-3)
     t0 = time.time()
     for ep in range(epochs):
@@ -148,6 +179,7 @@ def main() -> int:
     )
     ap.add_argument("--cache", default=None, help="the run's data folder")
     ap.add_argument("--probes-only", default=None, metavar="ATTRIBUTE")
+    ap.add_argument("--strip-only", default=None, metavar="ATTRIBUTE")
     ap.add_argument("--deck", action="store_true")
     ap.add_argument("--epochs", type=int, default=8)
     ap.add_argument("--seed", type=int, default=0)
@@ -155,8 +187,9 @@ def main() -> int:
     torch.set_num_threads(1)
     ck = torch.load(a.checkpoint, weights_only=False)
     cfg = config_from_dict(ck["config"], a.checkpoint)
-    if a.probes_only:
-        probes_only(cfg, a.cache, a.probes_only, a.deck, a.epochs, a.seed)
+    if a.probes_only or a.strip_only:
+        name = a.strip_only or a.probes_only
+        probes_only(cfg, a.cache, name, a.deck, a.epochs, a.seed, strip=bool(a.strip_only))
         return 0
     model = BridgeNet(cfg.model)
     model.load_state_dict(ck["model"])

@@ -438,3 +438,30 @@ def test_decoding_places_the_heads_copy_counts_in_pre_order():
     assert rows("span") == [(8, pytest.approx(0.1 * 4 / 7)), (7, pytest.approx(0.2))]
     with pytest.raises(ValueError, match="count_mode"):
         decode(_HandHeads(), codes, counts=counts, count_mode="mean")
+
+
+def test_the_attribute_path_gets_its_own_rate():
+    """train.attribute_lr: Adam's second group holds exactly the attribute head's and
+    the close-ups' parameters, at that rate; the tree networks keep train.lr; 0 (the
+    default) keeps one group."""
+    from bridgerecon.train import param_groups
+
+    cfg = tiny_config()
+    cfg.model.probe_points = 16
+    cfg.model.probe_widths = [8, 16]
+    cfg.model.attribute_head = 1
+    net = BridgeNet(cfg.model)
+    assert len(param_groups(net, cfg)) == 1
+    cfg.train.attribute_lr = 1e-2
+    groups = param_groups(net, cfg)
+    names = {id(p): n for n, p in net.named_parameters()}
+    second = {names[id(p)] for p in groups[1]["params"]}
+    assert groups[1]["lr"] == 1e-2 and "lr" not in groups[0]
+    assert second == {
+        n for n in names.values() if n.startswith(("encoder.attributes.", "encoder.probes.",
+                                                    "encoder.profile."))
+    }
+    tree = {id(p) for p in net.tree_parameters()}
+    assert {id(p) for g in groups for p in g["params"]} == tree
+    opt = torch.optim.Adam(groups, lr=cfg.train.lr)
+    assert [g["lr"] for g in opt.param_groups] == [cfg.train.lr, 1e-2]

@@ -120,6 +120,10 @@ class TrainConfig:
     seed: int = 0
     threads: int = 2
     checkpoint_every: int = 1
+    #: The attribute path's rate (the attribute head and the close-ups' networks
+    #: behind it, trained by the attribute loss alone), decaying by the same factor;
+    #: 0: ``lr`` like the rest.
+    attribute_lr: float = 0.0
 
 
 @dataclass

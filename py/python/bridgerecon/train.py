@@ -36,6 +36,30 @@ def lr_gamma(cfg: Config) -> float:
     return (t.lr_final / t.lr) ** (1.0 / max(t.epochs - 1, 1))
 
 
+#: The encoder's attribute path: the attribute head and the close-ups' networks, which
+#: only the attribute loss trains (models.Encoder.encode).
+ATTRIBUTE_PATH = ("attributes", "probes", "profile", "strip")
+
+
+def param_groups(model: BridgeNet, cfg: Config) -> list[dict[str, Any]]:
+    """Adam's parameter groups: the tree networks at ``train.lr``, and with
+    ``train.attribute_lr`` > 0 the attribute path (:data:`ATTRIBUTE_PATH`) of a model
+    with the attribute head at that rate."""
+    params = list(model.tree_parameters())
+    if not (cfg.train.attribute_lr > 0 and model.encoder.attributes is not None):
+        return [{"params": params}]
+    path = {
+        id(p)
+        for n in ATTRIBUTE_PATH
+        if getattr(model.encoder, n) is not None
+        for p in getattr(model.encoder, n).parameters()
+    }
+    return [
+        {"params": [p for p in params if id(p) not in path]},
+        {"params": [p for p in params if id(p) in path], "lr": cfg.train.attribute_lr},
+    ]
+
+
 def run_epoch(
     model: BridgeNet,
     samples: list[dict[str, Any]],
@@ -170,7 +194,7 @@ def train(
     va = data.make_split(cfg, "val", out / "data", progress=progress)
     log(f"data: {len(tr)} train, {len(va)} val samples ({time.time() - t0:.1f} s)")
     model = BridgeNet(cfg.model)
-    opt = torch.optim.Adam(model.tree_parameters(), lr=cfg.train.lr, betas=(0.9, 0.999))
+    opt = torch.optim.Adam(param_groups(model, cfg), lr=cfg.train.lr, betas=(0.9, 0.999))
     sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma=lr_gamma(cfg))
     history: list[dict[str, Any]] = []
     start, best = 0, math.inf
