@@ -38,7 +38,8 @@
 //!    Stages 4–7 run once per box: for the refined box, and, when the refinement
 //!    turned it and [`ReconOptions::compare_boxes`] is set, for the tightened box
 //!    too, each fit then with [`ReconOptions::screen_evaluations`] only; the box
-//!    whose model is closer to the cloud (plain distance) is kept, its fit goes on
+//!    whose model is closer to the cloud (plain distance, on both boxes' fit clouds
+//!    together) is kept, its fit goes on
 //!    with the rest of the budget, and only it is searched (report:
 //!    `box_candidates`; a stage's timing is the sum over the boxes).
 //! 9. **assemble** — irregular shapes meshed ([`ReconOptions::mesh`]), similar
@@ -214,8 +215,9 @@ pub struct ReconOptions {
     /// When the refinement changed the box, run stages 4–7 (views to fit) for the
     /// tightened box too and keep the box whose fitted model has the lower plain
     /// distance to the cloud ([`bridgerecon_tree::plain_distance`]; the fit's cost
-    /// without a search): the decoded structure changes with the box, and the cloud
-    /// can tell which is right. Only the kept box is searched.
+    /// without a search), both boxes' fit clouds together (a box is not judged on its
+    /// own crop alone): the decoded structure changes with the box, and the cloud can
+    /// tell which is right. Only the kept box is searched.
     pub compare_boxes: bool,
     /// With several boxes, each box's fit first runs at most this many evaluations;
     /// the kept box's fit then goes on with the rest of [`FitOptions::max_evaluations`].
@@ -290,7 +292,8 @@ pub struct BoxCandidate {
     /// `"refined"`, `"tightened"` or `"given"`.
     pub kind: &'static str,
     /// The plain distance `D` ([`bridgerecon_tree::plain_distance`]; the fit's `J`
-    /// without a search) and the fit's `J` after the box's fit (with several boxes,
+    /// without a search; with several boxes on all their fit clouds together, in the
+    /// first box's units) and the fit's `J` after the box's fit (with several boxes,
     /// the screening fit of [`ReconOptions::screen_evaluations`]); `null` without a
     /// fit. The lowest `plain` is kept.
     pub plain: Option<f64>,
@@ -697,6 +700,9 @@ pub fn reconstruct_with_progress(
         c.cropped_points = cropped.len();
         runs.push(run_box(&ctx, &mut st, obb, cropped, c, screen)?);
     }
+    if runs.len() > 1 {
+        judge_on_one_cloud(&mut runs, opts);
+    }
     let score = |r: &BoxRun| r.judge.filter(|j| j.is_finite()).unwrap_or(f64::INFINITY);
     let chosen = runs
         .iter()
@@ -958,6 +964,73 @@ struct Context<'a> {
 }
 
 /// One box's run of the views, encode, decode and fit stages.
+/// The boxes' models judged on one cloud: every box's fit cloud (ground out, thinned)
+/// taken together in the world, then into each box's frame, where the model's plain
+/// distance `D` to it is scaled to the first box's units. Each box judged on its own
+/// crop lets a box that is too narrow crop away the members it misses (its cloud
+/// then has less to explain): on the 20 table bridges the networks of cpu-attr-ft kept
+/// the tightened box where the refined one was right on 2, and on the demo bridge. A
+/// run without a fit or a search keeps its own judge.
+fn judge_on_one_cloud(runs: &mut [BoxRun], opts: &ReconOptions) {
+    let Some(so) = opts.search.as_ref() else {
+        return;
+    };
+    let models: Vec<Judged<'_>> = runs
+        .iter()
+        .filter_map(|r| match (&r.fit_input, &r.fit) {
+            (Some((local, fo)), Some(fr)) => Some(Judged {
+                root: &r.root,
+                frame: &r.frame,
+                cloud: local,
+                fit: fo,
+                spacing: fr.spacing,
+            }),
+            _ => None,
+        })
+        .collect();
+    if models.len() < 2 {
+        return;
+    }
+    let judges = plain_on_one_cloud(&models, so.plain_truncate);
+    let fitted = runs
+        .iter_mut()
+        .filter(|r| r.fit_input.is_some() && r.fit.is_some());
+    for (r, d) in fitted.zip(judges) {
+        if d.is_some() {
+            r.judge = d;
+        }
+    }
+}
+
+/// A box's fitted model, what [`plain_on_one_cloud`] judges.
+struct Judged<'a> {
+    root: &'a bridgerecon_tree::Node,
+    frame: &'a LocalFrame,
+    /// The box's fit cloud, in its frame.
+    cloud: &'a [[f64; 3]],
+    fit: &'a FitOptions,
+    spacing: f64,
+}
+
+/// Each model's plain distance `D` to all the models' clouds together (in the world,
+/// then in the model's frame), in the first model's units; `None` where a tree does
+/// not assemble.
+fn plain_on_one_cloud(models: &[Judged<'_>], truncate: f64) -> Vec<Option<f64>> {
+    let common: Vec<[f64; 3]> = models
+        .iter()
+        .flat_map(|m| m.cloud.iter().map(|&q| m.frame.to_world(q)))
+        .collect();
+    let unit = models.first().map_or(1.0, |m| m.frame.scale());
+    models
+        .iter()
+        .map(|m| {
+            let local: Vec<[f64; 3]> = common.par_iter().map(|&p| m.frame.to_local(p)).collect();
+            bridgerecon_tree::plain_distance(m.root, &local, m.fit, m.spacing, truncate)
+                .map(|d| d * m.frame.scale() / unit)
+        })
+        .collect()
+}
+
 struct BoxRun {
     obb7: [f64; 7],
     frame: LocalFrame,
@@ -1333,4 +1406,64 @@ fn commit(tmp: tempfile::TempDir, out_dir: &Path) -> Result<()> {
         std::fs::rename(tmp.path().join(name), &to).map_err(|e| err(&to, e))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bridgerecon_geom::Cuboid;
+    use bridgerecon_tree::Node;
+
+    /// A deck 2 × 1 (local = world): the wide box's model covers it but for a rim
+    /// 0.02 wide, the narrow box's model (half the width) covers its own crop exactly.
+    /// Each on its own crop, the narrow box looks closer; on both crops together, the
+    /// members it crops away count and the wide box is closer.
+    #[test]
+    fn boxes_are_judged_on_one_cloud_not_each_on_its_own_crop() {
+        let deck = |w: f64| {
+            Node::shape(Cuboid {
+                a: [-1.0, 0.0, 0.0],
+                b: [1.0, 0.0, 0.0],
+                w,
+                h: 0.02,
+            })
+        };
+        let mut all = Vec::new();
+        for i in 0..=100 {
+            for j in 0..=50 {
+                all.push([-1.0 + 0.02 * f64::from(i), -0.5 + 0.02 * f64::from(j), 0.0]);
+            }
+        }
+        let narrow: Vec<[f64; 3]> = all.iter().copied().filter(|p| p[1].abs() <= 0.25).collect();
+        let (wide_tree, narrow_tree) = (deck(0.96), deck(0.5));
+        let fo = FitOptions::default();
+        let frame = |dy: f64| {
+            LocalFrame::from_obb7([0.0, 0.0, 0.0, 2.0, dy, 0.0, 1.0]).expect("a valid box")
+        };
+        let (fw, fnw) = (frame(1.0), frame(0.5));
+        let (spacing, truncate) = (0.02, 0.25);
+        let own = |t: &Node, c: &[[f64; 3]]| {
+            bridgerecon_tree::plain_distance(t, c, &fo, spacing, truncate).expect("a cuboid")
+        };
+        assert!(own(&narrow_tree, &narrow) < own(&wide_tree, &all));
+        let models = [
+            Judged {
+                root: &wide_tree,
+                frame: &fw,
+                cloud: &all,
+                fit: &fo,
+                spacing,
+            },
+            Judged {
+                root: &narrow_tree,
+                frame: &fnw,
+                cloud: &narrow,
+                fit: &fo,
+                spacing,
+            },
+        ];
+        let d = plain_on_one_cloud(&models, truncate);
+        let (dw, dn) = (d[0].expect("assembles"), d[1].expect("assembles"));
+        assert!(dw < dn, "wide {dw}, narrow {dn}");
+    }
 }
