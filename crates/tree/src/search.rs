@@ -278,9 +278,9 @@ pub(crate) fn plain_model(
 /// The plain distance `D` of [`SearchOptions::plain_truncate`] between the tree and
 /// the cloud (the fit's thinning, `spacing` from its [`FitReport`]), the judge the
 /// search keeps changes by; `None` when the tree does not assemble. Trees fitted to
-/// the same cloud compare by it; so, roughly, do trees fitted to crops of different
-/// boxes in their own frames (on the 20 test bridges it ordered two boxes' models as
-/// their Chamfer to the ground truth did on 18).
+/// the same cloud compare by it. Trees fitted to crops of different boxes compare by
+/// it on the crops together (recon's box judge): each on its own crop, a box too
+/// narrow looks closer for the members it crops away.
 pub fn plain_distance(
     root: &Node,
     points: &[[f64; 3]],
