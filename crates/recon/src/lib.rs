@@ -988,9 +988,6 @@ fn judge_on_one_cloud(runs: &mut [BoxRun], opts: &ReconOptions) {
             _ => None,
         })
         .collect();
-    if models.len() < 2 {
-        return;
-    }
     let judges = plain_on_one_cloud(&models, so.plain_truncate);
     let fitted = runs
         .iter_mut()
@@ -1045,7 +1042,8 @@ struct BoxRun {
     fit_input: Option<(Vec<[f64; 3]>, FitOptions)>,
     fit: Option<FitReport>,
     /// The plain distance `D` after the fit (the fit's cost without a search), lower
-    /// is better; `None` without a fit.
+    /// is better; `None` without a fit. With several boxes the fit's cost here, `D`
+    /// on all their clouds together once every box has run ([`judge_on_one_cloud`]).
     judge: Option<f64>,
     counts: Counts,
     warnings: Vec<String>,
@@ -1283,11 +1281,13 @@ fn run_box(
         }
         None => None,
     };
-    // what the boxes are compared by: the plain distance D, else the fit's cost
+    // what the boxes are compared by: the plain distance D, else the fit's cost (with
+    // several boxes, D is taken on their clouds together: judge_on_one_cloud)
     let judge = match (&fit_input, &fit) {
         (Some((local, fo)), Some(fr)) => opts
             .search
             .as_ref()
+            .filter(|_| screen.is_none())
             .and_then(|so| {
                 bridgerecon_tree::plain_distance(&root, local, fo, fr.spacing, so.plain_truncate)
             })
