@@ -5,13 +5,16 @@
         --probes-only truss_type [--deck] [--epochs 8]
     .venv/bin/python bench/attribute_probe.py runs/cpu10/last.pt --cache runs/cpu10/data \
         --strip-only truss_type [--epochs 8]
+    .venv/bin/python bench/attribute_probe.py runs/cpu10/last.pt --cache runs/cpu10/data \
+        --strip-spectrum
 
 The first form: the attribute head's accuracy per attribute (data.ATTRIBUTES) on the test
 split, and the family's confusion; with the head's copy counts (model.attribute_counts),
 their exact rate, share within 2 % and median relative error (data.COUNTS). The second: a point network trained on the probes alone
 (the train split's cached probes, no views, points or profile) for one attribute, its
 train and test accuracy per epoch: whether the probes carry that attribute at all;
-``--strip-only`` the same with the deck strip (models.StripNet) alone.
+``--strip-only`` the same with the deck strip (models.StripNet) alone;
+``--strip-spectrum`` the panel count read off the strip by its strongest frequency.
 ``--deck`` recentres each slab's up coordinate on its median and stretches it ×8 (the
 probes' up is over the whole box height, where a deck is ~0.07 thick). Seeded.
 """
@@ -170,6 +173,38 @@ def probes_only(cfg, cache, name, deck, epochs, seed, strip=False):
         )
 
 
+def strip_spectrum(samples):
+    """The panel count read off the deck strip without learning: per plane (elevation,
+    lower plan, upper plan), the column sums along the half length less their mean,
+    the strongest frequency of their real FFT from 3 cycles up, as cycles per half
+    length, against the tree's panels per half (data.COUNTS), by family."""
+    fam = data.ATTRIBUTES["family"]
+    rows: dict[tuple[int, int], list[tuple[float, float]]] = {}
+    for s in samples:
+        c = np.asarray(s["counts"], dtype=np.float64)
+        if not np.isfinite(c[0]):
+            continue
+        true = float(np.round(np.exp(c[0])))
+        st = np.asarray(s["strip"], dtype=np.float64).reshape(3, -1, s["strip"].shape[-1])
+        for plane in range(3):
+            col = st[plane].sum(0)
+            sp = np.abs(np.fft.rfft(col - col.mean()))
+            sp[:3] = 0.0
+            rows.setdefault((int(s["attributes"][0]), plane), []).append(
+                (float(np.argmax(sp)), true)
+            )
+    print("| family | plane | bridges | exact | within 2 % | median relative error |")
+    print("|---|---|---:|---:|---:|---:|")
+    for (f, plane), v in sorted(rows.items()):
+        pred, true = np.array(v).T
+        rel = np.abs(pred - true) / true
+        name = ("elevation", "lower plan", "upper plan")[plane]
+        print(
+            f"| {fam[f] if f >= 0 else '?'} | {name} | {len(v)} | {np.mean(pred == true):.3f} | "
+            f"{np.mean(rel <= 0.02):.3f} | {np.median(rel):.3f} |"
+        )
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -180,6 +215,11 @@ def main() -> int:
     ap.add_argument("--cache", default=None, help="the run's data folder")
     ap.add_argument("--probes-only", default=None, metavar="ATTRIBUTE")
     ap.add_argument("--strip-only", default=None, metavar="ATTRIBUTE")
+    ap.add_argument(
+        "--strip-spectrum",
+        action="store_true",
+        help="the panel count as the deck strip's strongest frequency, by family",
+    )
     ap.add_argument("--deck", action="store_true")
     ap.add_argument("--epochs", type=int, default=8)
     ap.add_argument("--seed", type=int, default=0)
@@ -187,6 +227,9 @@ def main() -> int:
     torch.set_num_threads(1)
     ck = torch.load(a.checkpoint, weights_only=False)
     cfg = config_from_dict(ck["config"], a.checkpoint)
+    if a.strip_spectrum:
+        strip_spectrum(data.make_split(cfg, "test", a.cache))
+        return 0
     if a.probes_only or a.strip_only:
         name = a.strip_only or a.probes_only
         probes_only(cfg, a.cache, name, a.deck, a.epochs, a.seed, strip=bool(a.strip_only))
