@@ -171,3 +171,30 @@ def test_cylinder_is_its_square_cuboid():
     c = shape_corners(1, v)[0].numpy()
     np.testing.assert_allclose(np.sort(np.abs(c[:, 1])), 0.1)
     np.testing.assert_allclose(np.sort(np.abs(c[:, 2])), 0.1)
+
+
+def test_the_strip_spectrum_is_numpys_dft_and_the_spectrum_config_warm_starts():
+    """StripNet's spectrum (model.strip_spectrum) is numpy's real FFT of each plane's
+    column sums less their mean, at 1-255 cycles, scaled to mean 1; cpu-spectrum-ft
+    warm-starts from cpu-attr-ft with the head's first layer widened and only the
+    spectrum's FC fresh."""
+    import numpy as np
+    import torch
+    from bridgerecon.models import BridgeNet, StripNet
+    from bridgerecon.train import warm_start_tensors
+
+    net = StripNet(spectrum=True)
+    x = torch.rand(2, 96, 512, generator=torch.Generator().manual_seed(0))
+    col = x.reshape(2, 3, 32, 512).sum(2).numpy().astype(np.float64)
+    ref = np.abs(np.fft.rfft(col - col.mean(2, keepdims=True), axis=2))[..., 1:256]
+    ref /= ref.mean(2, keepdims=True)
+    got = net.spectrum_of(x).detach().numpy()
+    assert got.shape == (2, 3, 255) and np.abs(got - ref).max() < 1e-4
+    assert net(x).shape == (2, 256 + 64) and net.out_dim == 320
+    by = {p.stem: load_config(p) for p in CONFIGS}
+    old, new = (BridgeNet(by[n].model).state_dict() for n in ("cpu-attr-ft", "cpu-spectrum-ft"))
+    same, grown = warm_start_tensors(new, old)
+    assert grown == ["encoder.attributes.0.weight"]
+    assert {k for k in new if k not in same} == {
+        k for k in new if k.startswith("encoder.strip.spectrum.")
+    }

@@ -244,8 +244,8 @@ def test_bundle_takes_the_box_networks_of_another_bundle(bundle, tmp_path):
 
 
 def test_a_bundle_reads_back_into_the_weights_it_was_exported_from(tmp_path):
-    """load_bundle: the tree networks of a bundle (probes, strip and the attribute head
-    with counts: every kind of layer the exporter folds, transposes or renames; the
+    """load_bundle: the tree networks of a bundle (probes, strip with its spectrum and
+    the attribute head with counts: every kind of layer the exporter folds, transposes or renames; the
     fresh PReLU slopes, all 0.25, share one initializer through Identity nodes) come
     back from the ONNX files alone as the very tensors that were exported, and the read-back
     model matches onnxruntime; the checkpoint command writes them for train --init."""
@@ -258,6 +258,7 @@ def test_a_bundle_reads_back_into_the_weights_it_was_exported_from(tmp_path):
     cfg.model.attribute_head = 1
     cfg.model.deck_strip = 1
     cfg.model.attribute_counts = 1
+    cfg.model.strip_spectrum = 1
     torch.manual_seed(3)
     net = BridgeNet(cfg.model).eval()
     out = tmp_path / "b"

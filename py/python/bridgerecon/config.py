@@ -36,6 +36,11 @@ class ModelConfig:
     # cells along the half length, elevation and plan), through models.StripNet into
     # the attribute head beside the other close-ups
     deck_strip: int = 0
+    # 1 (with the deck strip): StripNet also reads the strip's spectrum along the half
+    # length (per plane, the magnitudes of its column sums' DFT at 1-255 cycles, each
+    # plane's scaled to mean 1) through an FC-PReLU of 64: the panel count is a
+    # frequency (bench/attribute_probe.py --strip-spectrum)
+    strip_spectrum: int = 0
     # 1: the encoder's attribute head predicts the generator's structural parameters
     # (data.ATTRIBUTES; trained with weight loss.attributes) and the fusion sees them
     attribute_head: int = 0

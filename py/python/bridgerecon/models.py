@@ -16,6 +16,7 @@ Shapes (all float32):
 from __future__ import annotations
 
 import itertools
+import math
 
 import torch
 from torch import nn
@@ -270,6 +271,10 @@ class ProfileNet(nn.Module):
 STRIP_PLANES, STRIP_CHANNELS, STRIP_LENGTH = 3, 96, 512
 
 
+#: The spectrum branch's features (StripNet with ``model.strip_spectrum``).
+SPECTRUM_FEATURES = 64
+
+
 class StripNet(nn.Module):
     """The deck strip (B, 96, 512), seen as three 32 × 512 images (elevation, plans) →
     (B, out): three Conv–PReLU–MaxPool(2) blocks (to 64 × 4 × 64 cells, a truss panel
@@ -277,7 +282,7 @@ class StripNet(nn.Module):
     a panel's web, per cell, whose rate counts the panels), the maximum, and the mean
     of 8 stretches along the half length (where along), into one FC–PReLU."""
 
-    def __init__(self, out: int = 256):
+    def __init__(self, out: int = 256, spectrum: bool = False):
         super().__init__()
         c = [STRIP_PLANES, 16, 32, 64]
         layers: list[nn.Module] = []
@@ -287,11 +292,36 @@ class StripNet(nn.Module):
         self.along = nn.AvgPool2d((4, 8))  # the 4 × 64 cells after the blocks → 1 × 8
         self.fc = nn.Sequential(nn.Linear(c[-1] * (2 + 8), out), nn.PReLU())
         self.out_dim = out
+        self.spectrum = None
+        if spectrum:
+            # the DFT at 1 .. L/2 - 1 cycles as one fixed (L, 2K) matrix: cos | sin
+            t = torch.arange(STRIP_LENGTH, dtype=torch.float64)
+            k = torch.arange(1, STRIP_LENGTH // 2, dtype=torch.float64)
+            ang = 2 * math.pi * t[:, None] * k[None, :] / STRIP_LENGTH
+            basis = torch.cat([torch.cos(ang), torch.sin(ang)], dim=1).float()
+            self.register_buffer("basis", basis, persistent=False)
+            self.spectrum = nn.Sequential(
+                nn.Linear(STRIP_PLANES * len(k), SPECTRUM_FEATURES), nn.PReLU()
+            )
+            self.out_dim += SPECTRUM_FEATURES
+
+    def spectrum_of(self, strip: torch.Tensor) -> torch.Tensor:
+        """(B, 96, 512) → (B, 3, 255): per plane, the DFT magnitudes of the column sums
+        less their mean at 1 .. 255 cycles per half length, scaled to mean 1."""
+        col = strip.reshape(strip.shape[0], STRIP_PLANES, -1, STRIP_LENGTH).sum(dim=2)
+        col = col - col.mean(dim=2, keepdim=True)
+        z = col @ self.basis
+        n = z.shape[-1] // 2
+        mag = torch.sqrt(z[..., :n] ** 2 + z[..., n:] ** 2 + 1e-12)
+        return mag / (mag.mean(dim=2, keepdim=True) + 1e-6)
 
     def forward(self, strip: torch.Tensor) -> torch.Tensor:
         x = self.conv(strip.reshape(strip.shape[0], STRIP_PLANES, -1, STRIP_LENGTH))
         feats = [x.mean(dim=(2, 3)), x.amax(dim=(2, 3)), self.along(x).flatten(1)]
-        return self.fc(torch.cat(feats, dim=1))
+        out = self.fc(torch.cat(feats, dim=1))
+        if self.spectrum is None:
+            return out
+        return torch.cat([out, self.spectrum(self.spectrum_of(strip).flatten(1))], dim=1)
 
 
 class Encoder(nn.Module):
@@ -314,7 +344,9 @@ class Encoder(nn.Module):
         close = cfg.probe_points > 0
         self.probes = ProbeNet(cfg.probe_widths, NUM_PROBES) if close else None
         self.profile = ProfileNet() if close else None
-        self.strip = StripNet() if close and cfg.deck_strip else None
+        self.strip = (
+            StripNet(spectrum=bool(cfg.strip_spectrum)) if close and cfg.deck_strip else None
+        )
         base = self.mv.out_dim + self.pn.out_dim
         close_dim = self.probes.out_dim + self.profile.out_dim if close else 0
         if self.strip is not None:
