@@ -975,26 +975,27 @@ fn judge_on_one_cloud(runs: &mut [BoxRun], opts: &ReconOptions) {
     let Some(so) = opts.search.as_ref() else {
         return;
     };
-    let models: Vec<Judged<'_>> = runs
+    let (at, models): (Vec<usize>, Vec<Judged<'_>>) = runs
         .iter()
-        .filter_map(|r| match (&r.fit_input, &r.fit) {
-            (Some((local, fo)), Some(fr)) => Some(Judged {
-                root: &r.root,
-                frame: &r.frame,
-                cloud: local,
-                fit: fo,
-                spacing: fr.spacing,
-            }),
+        .enumerate()
+        .filter_map(|(i, r)| match (&r.fit_input, &r.fit) {
+            (Some((local, fo)), Some(fr)) => Some((
+                i,
+                Judged {
+                    root: &r.root,
+                    frame: &r.frame,
+                    cloud: local,
+                    fit: fo,
+                    spacing: fr.spacing,
+                },
+            )),
             _ => None,
         })
-        .collect();
+        .unzip();
     let judges = plain_on_one_cloud(&models, so.plain_truncate);
-    let fitted = runs
-        .iter_mut()
-        .filter(|r| r.fit_input.is_some() && r.fit.is_some());
-    for (r, d) in fitted.zip(judges) {
+    for (i, d) in at.into_iter().zip(judges) {
         if d.is_some() {
-            r.judge = d;
+            runs[i].judge = d;
         }
     }
 }

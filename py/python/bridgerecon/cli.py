@@ -211,16 +211,14 @@ def _checkpoint(a: argparse.Namespace) -> int:
     """A bundle's tree networks read back from ONNX into a torch checkpoint."""
     import torch
 
-    from .onnx_export import load_bundle
+    from .onnx_export import bundle_checkpoint
 
     try:
-        model, cfg, diffs = load_bundle(a.bundle)
+        ck, diffs = bundle_checkpoint(a.bundle)
     except ValueError as err:
         raise SystemExit(f"error: {err}") from None
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    ck = {"model": model.state_dict(), "config": cfg.to_dict(), "epoch": None}
-    ck["bundle"] = str(a.bundle)  # the box networks in it are fresh: bundle --box-from
     tmp = out.with_name(out.name + ".tmp")
     torch.save(ck, tmp)
     tmp.replace(out)

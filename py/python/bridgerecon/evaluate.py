@@ -140,7 +140,7 @@ def decode(
     max_depth: int = 160,
     max_nodes: int = 4000,
     counts: np.ndarray | None = None,
-    count_mode: str = "spacing",
+    count_mode: str = "none",
 ) -> list[dict[str, Any]]:
     """Decodes root codes (B, 128) into trees. Returns per bridge ``{"root": tree JSON
     root (Python objects), "truncated": bool, "error": str | None}``; at the depth or

@@ -362,3 +362,13 @@ def load_bundle(
             f"{bundle}: read back, {worst} differs from onnxruntime by {diffs[worst]:.2e}"
         )
     return model, cfg, diffs
+
+
+def bundle_checkpoint(bundle: str | Path) -> tuple[dict[str, Any], dict[str, float]]:
+    """:func:`load_bundle` as a training checkpoint (``model``, ``config``, ``epoch``
+    None, ``bundle``; the box networks in it are fresh: ``bundle --box-from`` copies a
+    bundle's) and the parity it was read back with."""
+    model, cfg, diffs = load_bundle(bundle)
+    ck = {"model": model.state_dict(), "config": cfg.to_dict(), "epoch": None}
+    ck["bundle"] = str(bundle)
+    return ck, diffs

@@ -217,10 +217,9 @@ def train(
             log("the loss weights differ from the checkpoint's: best.pt is chosen afresh")
     elif init is not None:
         if Path(init).is_dir():  # a bundle: its tree networks read back from ONNX
-            from .onnx_export import load_bundle
+            from .onnx_export import bundle_checkpoint
 
-            bm, bc, _ = load_bundle(init)
-            ik = {"model": bm.state_dict(), "config": bc.to_dict(), "epoch": None}
+            ik = bundle_checkpoint(init)[0]
         else:
             ik = torch.load(init, weights_only=False)
         if ik.get("config", {}).get("model") == cfg.to_dict()["model"]:
