@@ -308,6 +308,41 @@ fn refine_length<'py>(
     Ok(Some(d))
 }
 
+/// `obb` with its top set to the highest column top of `points` (world metres, the
+/// whole cloud) over its footprint: `along` × `across` columns, each column's top its
+/// `k`-th highest point between the box's bottom and `reach` box heights above its
+/// top. Returns {"obb", "top_before", "top_after", "columns"}, or None when no column
+/// holds `k` points or the options are not usable.
+#[pyfunction]
+#[pyo3(signature = (points, obb, along=64, across=8, k=4, reach=0.5))]
+fn refine_top<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+    along: usize,
+    across: usize,
+    k: usize,
+    reach: f64,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let pts = points_arg(points, "points")?;
+    let b = obb7_arg(obb)?;
+    let opts = roi::TopOptions {
+        along,
+        across,
+        k,
+        reach,
+    };
+    let Some(r) = py.detach(|| roi::refine_top(&b, &pts, &opts)) else {
+        return Ok(None);
+    };
+    let d = PyDict::new(py);
+    d.set_item("obb", r.obb.to_array().to_vec())?;
+    d.set_item("top_before", r.top_before)?;
+    d.set_item("top_after", r.top_after)?;
+    d.set_item("columns", r.columns)?;
+    Ok(Some(d))
+}
+
 /// `local` (N, 3) as f32 and the box's half length and half width in local units
 /// (`dx / 2dz`, `dy / 2dz`): the arguments of roi's close-ups.
 fn local_in_box(local: &Bound<'_, PyAny>, obb: Vec<f64>) -> PyResult<(Vec<[f32; 3]>, f64, f64)> {
@@ -730,6 +765,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(ground_mask, m)?)?;
     m.add_function(wrap_pyfunction!(refine_box, m)?)?;
     m.add_function(wrap_pyfunction!(refine_length, m)?)?;
+    m.add_function(wrap_pyfunction!(refine_top, m)?)?;
     m.add_function(wrap_pyfunction!(probe_points, m)?)?;
     m.add_function(wrap_pyfunction!(profile_view, m)?)?;
     m.add_function(wrap_pyfunction!(deck_strip, m)?)?;

@@ -94,8 +94,8 @@ def test_bundle_checks_name_the_mismatch(bundle, tmp_path):
 def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
     out = tmp_path / "out"
     rep = br.reconstruct(str(workspace), str(out), model=str(bundle), obb="classical",
-                         refine_length=False)
-    assert rep["obb_length"] is None
+                         refine_length=False, refine_top=False)
+    assert rep["obb_length"] is None and rep["obb_top"] is None
     for f in OUTPUTS:
         assert (out / f).stat().st_size > 0, f
     assert rep["counts"]["views"] == 3
@@ -130,14 +130,14 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
     assert fl["components_after"] - fl["components_before"] == sum(p["accepted"] for p in fl["parts"])
     assert all(p["plain"] < fl["plain_before"] for p in fl["parts"] if p["accepted"])
     one = br.reconstruct(str(workspace), str(tmp_path / "one"), model=str(bundle), obb="classical",
-                         compare_boxes=False, refine_length=False, fill=False)
+                         compare_boxes=False, refine_length=False, fill=False, refine_top=False)
     assert [c["refined"] for c in one["box_candidates"]] == [True]
     assert one["fill"] is None
     assert one["obb"] == refined[0]["obb"]
     # grown along the bridge (by default): the same box, longer by what the report
     # says and moved along its axis by half the difference of the two ends
     long = br.reconstruct(str(workspace), str(tmp_path / "long"), model=str(bundle), obb="classical",
-                          compare_boxes=False)
+                          compare_boxes=False, refine_top=False)
     gr = long["obb_length"]
     b0, b1 = one["obb"], long["obb"]
     if gr is None:
@@ -150,11 +150,11 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
         assert b1[1] == pytest.approx(b0[1] + np.sin(b0[2]) * shift, abs=1e-6)
         assert [b1[k] for k in (2, 4, 5, 6)] == [b0[k] for k in (2, 4, 5, 6)]
     stiff = br.reconstruct(str(workspace), str(tmp_path / "stiff"), model=str(bundle), obb="classical",
-                           refine_box=False, refine_length=False)
+                           refine_box=False, refine_length=False, refine_top=False)
     assert stiff["obb_refinement"] is None and stiff["obb_estimated"] == est
     assert stiff["obb"][2] == est[2] and all(stiff["obb"][k] <= est[k] + 1e-9 for k in (3, 4, 6))
     loose = br.reconstruct(str(workspace), str(tmp_path / "loose"), model=str(bundle), obb="classical",
-                           tighten=False, refine_box=False, refine_length=False)
+                           tighten=False, refine_box=False, refine_length=False, refine_top=False)
     assert loose["obb_estimated"] is None and np.allclose(loose["obb"], est, rtol=0, atol=1e-9)
     assert [s["stage"] for s in rep["stages"]] == [
         "open", "points", "roi", "views", "encode", "decode", "fit", "search", "fill",
@@ -342,6 +342,52 @@ def test_refine_length_grows_a_short_box_to_the_deck_ends(workspace):
     assert sum(br.refine_length(pts, box)["grown"]) < 0.03 * box[3]
     assert br.refine_length(pts, box, max_grow=0.0)["grown"] == [0.0, 0.0]
     assert br.refine_length(pts, box, band=0.0) is None
+
+
+def test_refine_top_finds_the_towers_top_that_the_height_quantile_cuts(workspace, bundle, tmp_path):
+    # synth's labels/obb.json (the members' bounding box) is the reference: the box
+    # tightened to the 0.5 % / 99.5 % height quantiles of its points ends below the
+    # towers' top; the highest column of points puts it back within 2 % of the height
+    from plyfile import PlyData
+
+    v = PlyData.read(str(workspace / "dense" / "fused.ply"))["vertex"]
+    pts = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(float)
+    gt = json.loads((workspace / "labels" / "obb.json").read_text())
+    box = [gt[k] for k in ("tx", "ty", "rz", "dx", "dy", "tz", "dz")]
+    top = box[5] + 0.5 * box[6]
+    for cut in (0.1, 0.2):
+        low = list(box)
+        low[6] = (1.0 - cut) * box[6]
+        low[5] = box[5] - 0.5 * cut * box[6]
+        r = br.refine_top(pts, low)
+        assert r is not None and r["top_before"] == pytest.approx(top - cut * box[6])
+        assert abs(r["top_after"] - top) < 0.02 * box[6], (cut, r["top_after"], top)
+        got = r["obb"]
+        assert got[5] - 0.5 * got[6] == pytest.approx(low[5] - 0.5 * low[6], abs=1e-9)
+        assert got[:5] == low[:5]
+        assert br.refine_top(pts, low) == r
+    # the true box's top stays within 2 %; no reach above a low box keeps it low;
+    # bad options give None
+    assert abs(br.refine_top(pts, box)["top_after"] - top) < 0.02 * box[6]
+    low = list(box)
+    low[6], low[5] = 0.5 * box[6], box[5] - 0.25 * box[6]
+    assert br.refine_top(pts, low, reach=0.0)["top_after"] <= low[5] + 0.5 * low[6] + 1e-9
+    assert br.refine_top(pts, box, k=0) is None
+    assert br.refine_top(pts[:0], box) is None
+    # in reconstruct (by default) the box's top is the column top of the box it follows
+    one = br.reconstruct(str(workspace), str(tmp_path / "one"), model=str(bundle), obb="classical",
+                         compare_boxes=False, fit=False, refine_top=False)
+    up = br.reconstruct(str(workspace), str(tmp_path / "up"), model=str(bundle), obb="classical",
+                        compare_boxes=False, fit=False)
+    t = up["obb_top"]
+    b0, b1 = one["obb"], up["obb"]
+    if t is None:
+        assert b1 == b0
+    else:
+        assert t["top_before"] == pytest.approx(b0[5] + 0.5 * b0[6], abs=1e-9)
+        assert b1[5] + 0.5 * b1[6] == pytest.approx(t["top_after"], abs=1e-9)
+        assert b1[5] - 0.5 * b1[6] == pytest.approx(b0[5] - 0.5 * b0[6], abs=1e-9)
+        assert b1[:5] == b0[:5]
 
 
 def test_irregular_shapes_are_small_meshes(tmp_path):

@@ -56,6 +56,12 @@ pub struct ReconstructArgs {
     /// the abutments out of the crop).
     #[arg(long)]
     pub no_refine_length: bool,
+    /// Keep the estimated box's top at the 99.5 % quantile of the heights inside it:
+    /// skip setting it to the highest column of points over its footprint (each
+    /// column's 4th highest point; a tower's top holds too few points for the
+    /// quantile).
+    #[arg(long)]
+    pub no_refine_top: bool,
     /// Make the model for the refined box only: skip also running views → search for
     /// the tightened box and keeping the model closer to the cloud (about halves the
     /// time of those stages when the refinement turned the box).
@@ -251,6 +257,11 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         } else {
             ReconOptions::default().refine_length
         },
+        refine_top: if a.no_refine_top {
+            None
+        } else {
+            ReconOptions::default().refine_top
+        },
         ..ReconOptions::default()
     };
     let mut bar = None;
@@ -289,6 +300,12 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         println!(
             "  box grown along the bridge by {:.1} m and {:.1} m to the deck's ends",
             l.grown[0], l.grown[1]
+        );
+    }
+    if let Some(t) = &report.obb_top {
+        println!(
+            "  box top set from {:.1} m to {:.1} m (the highest column of points)",
+            t.top_before, t.top_after
         );
     }
     println!(

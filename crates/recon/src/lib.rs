@@ -14,8 +14,9 @@
 //!    ([`ReconOptions::tighten_box`]), and its yaw and width refined on the points
 //!    above the ground ([`bridgerecon_roi::refine_yaw`], [`ReconOptions::refine_box`]),
 //!    and its length grown to where the deck's points end
-//!    ([`bridgerecon_roi::refine_length`], [`ReconOptions::refine_length`]);
-//!    the bridge-local normalised frame.
+//!    ([`bridgerecon_roi::refine_length`], [`ReconOptions::refine_length`]), and its
+//!    top set to the highest column of points ([`bridgerecon_roi::refine_top`],
+//!    [`ReconOptions::refine_top`]); the bridge-local normalised frame.
 //! 4. **views** — the cropped points rasterised into every registered photograph at
 //!    the bundle's view size `S` as binary foreground masks, 0 or 1 (roi's
 //!    [`occupancy_masks`], the function synth's training samples are made with, so
@@ -62,7 +63,10 @@ use bridgerecon_roi::{
     estimate_roi, occupancy_masks, BoxEstimator, CameraView, ClassicalEstimator, EmptyViewPolicy,
     GroundOptions, Obb2, RasterOptions, RefineOptions, Refinement, RoiConfig,
 };
-use bridgerecon_roi::{refine_length, refine_yaw, LengthOptions, LengthRefinement};
+use bridgerecon_roi::{
+    refine_length, refine_top, refine_yaw, LengthOptions, LengthRefinement, TopOptions,
+    TopRefinement,
+};
 use bridgerecon_tree::decode::{decode, DecodeOptions};
 use bridgerecon_tree::{
     assemble, AssembleOptions, FillOptions, FillReport, FitOptions, FitReport, LocalFrame,
@@ -192,6 +196,10 @@ pub struct ReconOptions {
     /// ([`bridgerecon_roi::refine_length`]: the box networks' boxes are often short,
     /// which cuts the abutments out of the crop); `None` keeps the length.
     pub refine_length: Option<LengthOptions>,
+    /// Then set an estimated box's top to the highest column of points over its
+    /// footprint ([`bridgerecon_roi::refine_top`]: the height quantile of the
+    /// tightening cuts the towers' tops, which hold few points); `None` keeps it.
+    pub refine_top: Option<TopOptions>,
     /// Irregular shapes are given a simplified marching-cubes mesh of their grid
     /// before assembly ([`bridgerecon_tree::mesh_irregulars`]: the tree, the model
     /// and the data size carry the mesh); `None` keeps them as grids.
@@ -272,6 +280,7 @@ impl Default for ReconOptions {
             tighten_box: Some(0.005),
             refine_box: Some(RefineOptions::default()),
             refine_length: Some(LengthOptions::default()),
+            refine_top: Some(TopOptions::default()),
             mesh: Some(MeshOptions::default()),
             snap_angle: 0.2,
             snap_reflect_angle: 0.8,
@@ -371,6 +380,8 @@ pub struct ReconReport {
     /// What the length refinement did to the refined box, the first of
     /// `box_candidates` (`null`: not run, no deck found or nothing grown).
     pub obb_length: Option<LengthRefinement>,
+    /// What [`ReconOptions::refine_top`] did to the (first) box.
+    pub obb_top: Option<TopRefinement>,
     /// The boxes stages 4–7 ran for and how their models compared (one when only
     /// one box was tried).
     pub box_candidates: Vec<BoxCandidate>,
@@ -626,6 +637,27 @@ pub fn reconstruct_with_progress(
         }
         if let Some((b, c)) = unrefined.as_mut() {
             if let Some((r, cropped)) = grow(b) {
+                *b = r.obb;
+                *c = cropped;
+            }
+        }
+    }
+    // then its top raised (or lowered) to the highest column of points (each box)
+    let mut obb_top = None;
+    if let (Some(t), true) = (&opts.refine_top, estimated) {
+        let raise = |b: &bridgerecon_roi::Obb7| {
+            let r = refine_top(b, &positions, t).filter(|r| r.top_after != r.top_before)?;
+            let cropped = r.obb.crop(&positions);
+            (!cropped.is_empty()).then_some((r, cropped))
+        };
+        if let Some((r, cropped)) = raise(&roi.obb) {
+            obb_estimated.get_or_insert(roi.obb.to_array());
+            roi.obb = r.obb;
+            roi.cropped = cropped;
+            obb_top = Some(r);
+        }
+        if let Some((b, c)) = unrefined.as_mut() {
+            if let Some((r, cropped)) = raise(b) {
                 *b = r.obb;
                 *c = cropped;
             }
@@ -936,6 +968,7 @@ pub fn reconstruct_with_progress(
         obb_estimated,
         obb_refinement,
         obb_length,
+        obb_top,
         truncated,
         fit,
         second_fit,
