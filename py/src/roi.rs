@@ -314,7 +314,7 @@ fn refine_length<'py>(
 /// top. Returns {"obb", "top_before", "top_after", "columns"}, or None when no column
 /// holds `k` points or the options are not usable.
 #[pyfunction]
-#[pyo3(signature = (points, obb, along=64, across=8, k=4, reach=0.5))]
+#[pyo3(signature = (points, obb, along=64, across=8, k=4, reach=2.0))]
 fn refine_top<'py>(
     py: Python<'py>,
     points: &Bound<'py, PyAny>,

@@ -2,6 +2,7 @@
 
 import hashlib
 import json
+import re
 
 import numpy as np
 import pytest
@@ -308,3 +309,51 @@ def test_the_shipped_bundle_reads_back_within_the_parity_tolerance():
     _, cfg, diffs = load_bundle(shipped)
     assert cfg.name == json.loads((shipped / "manifest.json").read_text())["config"]["name"]
     assert len(diffs) == 11 and max(diffs.values()) < 1e-4, diffs
+
+
+def test_a_node_classifier_that_reads_the_root_code_exports_and_runs_in_reconstruct(tmp_path):
+    """model.node_cls_root: node_cls reads the tree's root code beside the node's. Its
+    manifest says so, ONNX matches torch with "root" as node_cls's second input,
+    onnxruntime decodes the trees torch does (and the root code changes them), the Rust
+    pipeline feeds the root code, and a manifest that hides the input is refused by
+    name."""
+    import bridgerecon_rs as rs
+
+    cfg = tiny_config()
+    cfg.model.node_cls_root = 1
+    torch.manual_seed(4)
+    net = BridgeNet(cfg.model).eval()
+    with torch.no_grad():  # random copy counts would expand past the component limit
+        net.similar.net[-1].weight.zero_()
+    out = tmp_path / "root"
+    man = export_bundle(net, cfg, out)
+    assert man["inputs"]["node_cls_root"] is True
+    diffs = check_parity(net, cfg, out)
+    assert max(diffs.values()) < 1e-4, diffs
+    codes = np.random.default_rng(1).normal(size=(4, 128)).astype(np.float32)
+    a = decode(TorchHeads(net), codes, max_depth=12)
+    b = decode(OrtHeads(out), codes, max_depth=12)
+    # the same trees (numbers apart: onnxruntime's float sums differ in the last bits)
+    def shape_of(t):
+        return re.sub(r"-?\d+\.\d+(e-?\d+)?", "x", json.dumps(t["root"]))
+
+    assert [shape_of(x) for x in a] == [shape_of(y) for y in b]
+    # the classifier's verdict on the same node codes moves with the root codes
+    node = torch.from_numpy(np.repeat(codes[:1], 64, 0))
+    roots = torch.from_numpy(np.random.default_rng(2).normal(size=(64, 128)).astype(np.float32) * 4)
+    with torch.no_grad():
+        assert len(set(net.node_cls(node, roots).argmax(1).tolist())) > 1
+        with pytest.raises(ValueError, match="root code"):
+            net.node_cls(node)
+    ws = tmp_path / "ws"
+    rs.synth_write_sample(str(ws), 5, preset="test", image_size=(96, 72), views=4,
+                          dense_samples=20000, sparse_points=1500, tower_resolution=8)
+    rep = rs.reconstruct(str(ws), str(tmp_path / "rec"), model=str(out), obb="classical",
+                         fit=False, search=False, compare_boxes=False)
+    assert rep["counts"]["tree_nodes"] >= 1
+    m = json.loads((out / "manifest.json").read_text())
+    del m["inputs"]["node_cls_root"]
+    (out / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(Exception, match="root"):
+        rs.reconstruct(str(ws), str(tmp_path / "rec2"), model=str(out), obb="classical",
+                       fit=False, search=False)

@@ -465,3 +465,28 @@ def test_the_attribute_path_gets_its_own_rate():
     assert {id(p) for g in groups for p in g["params"]} == tree
     opt = torch.optim.Adam(groups, lr=cfg.train.lr)
     assert [g["lr"] for g in opt.param_groups] == [cfg.train.lr, 1e-2]
+
+
+def test_train_only_updates_the_named_networks_and_keeps_the_rest_as_at_inference(tmp_path):
+    """train.only = ["node_cls"] (a root-reading classifier fitted onto shipped
+    networks): after training, node_cls's weights moved, every other tensor (batch norm
+    statistics included) is bit-identical to the start; an unknown name is refused."""
+    from bridgerecon.train import param_groups
+
+    cfg = tiny_config()
+    cfg.model.node_cls_root = 1
+    cfg.data.train_count, cfg.data.val_count = 4, 2
+    cfg.train.epochs, cfg.train.batch_size, cfg.train.lr = 2, 2, 1e-2
+    cfg.train.only = ["node_cls"]
+    torch.manual_seed(0)
+    start = BridgeNet(cfg.model).state_dict()
+    init = tmp_path / "init.pt"
+    torch.save({"model": start, "config": cfg.to_dict(), "epoch": 0}, init)
+    res = train(cfg, tmp_path / "run", progress=False, init=init, log=lambda *_: None)
+    end = res["model"].state_dict()
+    moved = sorted({k.split(".")[0] for k in start if not torch.equal(start[k], end[k])})
+    assert moved == ["node_cls"]
+    bad = copy.deepcopy(cfg)
+    bad.train.only = ["node_cls", "decoder"]
+    with pytest.raises(ValueError, match="decoder"):
+        param_groups(BridgeNet(bad.model), bad)

@@ -118,7 +118,11 @@ def test_reconstruct_writes_every_file(bundle, workspace, tmp_path):
     if ref["yaw_change"] != 0.0:
         assert len(cands) == 2 and cands[1]["obb"][2] == est[2]
     (kept,) = [c for c in cands if c["chosen"]]
-    assert rep["obb"] == kept["obb"] and kept["plain"] == min(c["plain"] for c in cands)
+    assert kept["plain"] == min(c["plain"] for c in cands)
+    # the report's box (and tree.json's frame) is the refined one, whichever model
+    # was kept (a tightened box's model is expressed in the refined box's frame)
+    tree_obb = json.loads((out / "tree.json").read_text())["obb"]
+    assert rep["obb"] == cands[0]["obb"] == [tree_obb[k] for k in ("tx", "ty", "rz", "dx", "dy", "tz", "dz")]
     # the kept box's fit went on from its screening fit; the search starts from there
     assert rep["fit"]["cost_after"] <= kept["cost"] + 1e-12
     assert rep["search"]["cost_before"] == rep["fit"]["cost_after"]

@@ -58,8 +58,8 @@ pub struct ReconstructArgs {
     pub no_refine_length: bool,
     /// Keep the estimated box's top at the 99.5 % quantile of the heights inside it:
     /// skip setting it to the highest column of points over its footprint (each
-    /// column's 4th highest point; a tower's top holds too few points for the
-    /// quantile).
+    /// column's 4th highest point, up to two box heights above; a tower's top holds
+    /// too few points for the quantile).
     #[arg(long)]
     pub no_refine_top: bool,
     /// Make the model for the refined box only: skip also running views → search for

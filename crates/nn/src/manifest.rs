@@ -37,6 +37,9 @@ pub struct BundleInputs {
     /// With `probe_points > 0`: the encoder also takes `strip` (`B × 96 × 512`, roi's
     /// `deck_strip`); false (or absent from the manifest): not.
     pub deck_strip: bool,
+    /// `node_cls` also takes `root` (`B × code_dim`: the tree's root code, the same for
+    /// every node of a tree) beside `code`; false (or absent from the manifest): not.
+    pub node_cls_root: bool,
 }
 
 /// One entry of `"networks"`.
@@ -170,7 +173,13 @@ pub fn network_spec(name: &str, i: &BundleInputs) -> Option<NetworkSpec> {
                 false,
             ),
         ),
-        "node_cls" => ("node_cls", head(vec![t("logits", &[B, Is(3)])])),
+        "node_cls" => {
+            let mut inputs = code();
+            if i.node_cls_root {
+                inputs.push(t("root", &[B, d]));
+            }
+            ("node_cls", (inputs, vec![t("logits", &[B, Is(3)])], true))
+        }
         "split" => ("split", head(vec![t("left", &[B, d]), t("right", &[B, d])])),
         "similar" => (
             "similar",
@@ -300,6 +309,15 @@ impl Manifest {
                 Some(v) => v.as_bool().ok_or_else(|| {
                     err(
                         "inputs.deck_strip",
+                        format!("expected true or false, got {v}"),
+                    )
+                })?,
+            },
+            node_cls_root: match inp.get("node_cls_root") {
+                None => false,
+                Some(v) => v.as_bool().ok_or_else(|| {
+                    err(
+                        "inputs.node_cls_root",
                         format!("expected true or false, got {v}"),
                     )
                 })?,

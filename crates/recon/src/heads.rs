@@ -5,9 +5,12 @@ use bridgerecon_nn::{Bundle, NnError};
 use bridgerecon_roi::{BirdInput, BoxEstimator, FrontInput, Obb2, RoiError, View};
 use bridgerecon_tree::decode::{HeadError, HeadRunner, IrregularOutput};
 
-/// The decoder heads of a bundle.
+/// The decoder heads of a bundle, for the tree of one root code.
 pub struct BundleHeads<'a> {
     pub bundle: &'a Bundle,
+    /// The tree's root code: a bundle whose `node_cls` also reads it
+    /// (`inputs.node_cls_root`) gets it beside every node's code.
+    pub root: &'a [f32],
 }
 
 fn rows<const K: usize>(t: &bridgerecon_nn::Tensor) -> Vec<[f32; K]> {
@@ -52,7 +55,25 @@ impl HeadRunner for BundleHeads<'_> {
         self.bundle.inputs().code_dim
     }
     fn node_cls(&mut self, codes: &[f32]) -> Result<Vec<[f32; 3]>, HeadError> {
-        let m = self.run("node_cls", codes)?;
+        let m = if self.bundle.inputs().node_cls_root {
+            let d = self.bundle.inputs().code_dim;
+            if self.root.len() != d || d == 0 || !codes.len().is_multiple_of(d) {
+                return Err(format!(
+                    "node_cls: a root code of {d} values and node codes in rows of {d} \
+                     wanted, got {} and {}",
+                    self.root.len(),
+                    codes.len()
+                )
+                .into());
+            }
+            let n = codes.len() / d;
+            let roots = self.root.repeat(n);
+            self.bundle
+                .net("node_cls")?
+                .run(&[("code", &[n, d], codes), ("root", &[n, d], &roots)])?
+        } else {
+            self.run("node_cls", codes)?
+        };
         Ok(rows::<3>(out(&m, "node_cls", "logits")?))
     }
     fn split(&mut self, codes: &[f32]) -> Result<(Vec<f32>, Vec<f32>), HeadError> {

@@ -430,17 +430,19 @@ pub struct TopOptions {
 }
 
 impl Default for TopOptions {
-    /// 64 × 8 columns, the 4th highest point, up to half a box height above. On the
-    /// 17 of the 20 synthetic test bridges measured, the refined boxes' tops were
-    /// 0.5–15.5 m below the true top (the 99.5 % height quantile cuts the towers'
-    /// tops, which hold few points); the columns' put them 0.1–0.3 m above it, and
-    /// the boxes' mean IoU with the ground truth went from 0.896 to 0.920.
+    /// 64 × 8 columns, the 4th highest point, up to two box heights above. On the 20
+    /// synthetic test bridges (seed 0) the refined boxes' tops were 0.5–15.7 m below
+    /// the true top (the 99.5 % height quantile cuts the towers' tops, which hold few
+    /// points); the columns put them 0.1–0.3 m above it, and the boxes' mean IoU with
+    /// the ground truth went from 0.889 to 0.913. On 20 more (seed 1) a tower rose 105
+    /// m above a 159 m box: a reach of half a box height gave 0.837, one 0.846, two
+    /// 0.857 (from 0.806), the same on seed 0 at each.
     fn default() -> Self {
         TopOptions {
             along: 64,
             across: 8,
             k: 4,
-            reach: 0.5,
+            reach: 2.0,
         }
     }
 }

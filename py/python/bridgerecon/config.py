@@ -51,6 +51,12 @@ class ModelConfig:
     attribute_counts: int = 0
     dropout: float = 0.5
     node_cls_hidden: int = 20
+    # 1: the node classifier also sees the tree's root code beside the node's own
+    # (the ONNX node_cls takes "root"): with the shipped networks' teacher-forced codes
+    # frozen, a fresh classifier reached test node accuracy 0.961 on the node codes
+    # alone and 0.976 with the root code too (bench/node_probe.py: what the deep nodes
+    # miss is still in the root)
+    node_cls_root: int = 0
     split_hidden: int = 181
     similar_hidden: int = 136
     shape_cls_hidden: int = 20
@@ -129,6 +135,13 @@ class TrainConfig:
     #: behind it, trained by the attribute loss alone), decaying by the same factor;
     #: 0: ``lr`` like the rest.
     attribute_lr: float = 0.0
+    #: Only these networks (models.NETWORK_NAMES) are trained, the rest kept as they
+    #: are (in eval mode: batch norm statistics and dropout as at inference); empty:
+    #: all tree networks.
+    only: list[str] = field(default_factory=list)
+    #: These networks start fresh (their own initialisation) in a run from ``--init``,
+    #: not from the start's tensors (nor widened from them).
+    fresh: list[str] = field(default_factory=list)
 
 
 @dataclass

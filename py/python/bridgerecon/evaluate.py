@@ -41,6 +41,7 @@ class TorchHeads:
 
     def __init__(self, model):
         self.model = model.eval()
+        self.node_cls_root = bool(model.node_cls.root)
 
     def __call__(self, name: str, *inputs: np.ndarray) -> tuple[np.ndarray, ...]:
         xs = [torch.from_numpy(np.ascontiguousarray(x)) for x in inputs]
@@ -70,11 +71,15 @@ class OrtHeads:
             if sha256(f) != e["sha256"]:
                 raise ValueError(f"{f}: sha256 differs from {self.dir / 'manifest.json'}")
             self.sessions[n] = ort.InferenceSession(str(f), providers=["CPUExecutionProvider"])
+        # a node classifier that also reads the root code (model.node_cls_root)
+        self.node_cls_root = len(self.sessions["node_cls"].get_inputs()) == 2
 
     def __call__(self, name: str, *inputs: np.ndarray) -> tuple[np.ndarray, ...]:
         ins, outs = SIGNATURES[name]
         if name == "encoder" and len(inputs) > 2:
             ins = [*ins, "probes", "profile", "strip"][: len(inputs)]
+        if name == "node_cls" and len(inputs) == 2:
+            ins = [*ins, "root"]
         return tuple(
             self.sessions[name].run(
                 outs, {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in zip(ins, inputs)}
@@ -159,7 +164,10 @@ def decode(
     cur = codes.astype(np.float32)
     depth = 0
     while frontier:
-        (logits,) = heads("node_cls", cur)
+        roots = (codes[[b for b, _ in frontier]].astype(np.float32),) if getattr(
+            heads, "node_cls_root", False
+        ) else ()
+        (logits,) = heads("node_cls", cur, *roots)
         types = logits.argmax(1)
         for k, (b, i) in enumerate(frontier):
             if types[k] != 2 and (depth + 1 >= max_depth or len(nodes[b]) + 2 > max_nodes):

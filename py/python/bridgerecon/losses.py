@@ -198,7 +198,8 @@ def tree_loss(
     sim_sum, n_sim, correct_sim = codes.new_zeros(()), 0, 0
     while level:
         types = torch.tensor([int(trees[b]["type"][i]) for b, i in level])
-        logits = model.node_cls(cur)
+        roots = codes[torch.tensor([b for b, _ in level])] if model.node_cls.root else None
+        logits = model.node_cls(cur, roots)
         ce_node = ce_node + F.cross_entropy(logits, types, reduction="sum")
         n_node += len(level)
         correct_node += int((logits.argmax(1) == types).sum())

@@ -424,11 +424,19 @@ class Encoder(nn.Module):
 
 
 class NodeClassifier(nn.Module):
-    def __init__(self, d: int, hidden: int):
-        super().__init__()
-        self.net = mlp([d, hidden, 3])
+    """Code → 3 logits; with ``root`` > 0 the tree's root code (``root`` floats) is
+    read beside the node's (``model.node_cls_root``)."""
 
-    def forward(self, code: torch.Tensor) -> torch.Tensor:
+    def __init__(self, d: int, hidden: int, root: int = 0):
+        super().__init__()
+        self.root = root
+        self.net = mlp([d + root, hidden, 3])
+
+    def forward(self, code: torch.Tensor, root: torch.Tensor | None = None) -> torch.Tensor:
+        if self.root:
+            if root is None:
+                raise ValueError("this node classifier also reads the root code")
+            code = torch.cat([code, root], 1)
         return self.net(code)
 
 
@@ -505,7 +513,7 @@ class BridgeNet(nn.Module):
         self.obb_bird = BirdBoxNet(*box, **flags)
         self.obb_front = FrontBoxNet(*box, **flags)
         self.encoder = Encoder(cfg)
-        self.node_cls = NodeClassifier(d, cfg.node_cls_hidden)
+        self.node_cls = NodeClassifier(d, cfg.node_cls_hidden, d if cfg.node_cls_root else 0)
         self.split = SplitHead(d, cfg.split_hidden)
         self.similar = SimilarHead(d, cfg.similar_hidden)
         self.shape_cls = ShapeClassifier(d, cfg.shape_cls_hidden)

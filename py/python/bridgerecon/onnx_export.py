@@ -52,6 +52,8 @@ def signature(name: str, cfg: Config) -> tuple[list[str], list[str]]:
         ins = [*ins, "probes", "profile"]
         if cfg.model.deck_strip:
             ins.append("strip")
+    if name == "node_cls" and cfg.model.node_cls_root:
+        ins = [*ins, "root"]
     return ins, outs
 
 
@@ -84,6 +86,11 @@ def example_inputs(
             if m.deck_strip:
                 out += (torch.rand(batch, STRIP_CHANNELS, STRIP_LENGTH, generator=g),)
         return out
+    if name == "node_cls" and m.node_cls_root:
+        return (
+            torch.randn(batch, m.code_dim, generator=g),
+            torch.randn(batch, m.code_dim, generator=g),
+        )
     return (torch.randn(batch, m.code_dim, generator=g),)
 
 
@@ -164,6 +171,7 @@ def export_bundle(
             "occupancy_resolution": m.occupancy_resolution,
             **({"probe_points": m.probe_points} if m.probe_points > 0 else {}),
             **({"deck_strip": True} if m.probe_points > 0 and m.deck_strip else {}),
+            **({"node_cls_root": True} if m.node_cls_root else {}),
         },
         "normalisation": {
             "points": "bridge-local normalised frame (DESIGN.md)",

@@ -21,7 +21,7 @@ import torch
 from . import data
 from .config import Config, config_from_dict
 from .losses import attribute_loss, tree_loss
-from .models import BridgeNet
+from .models import NETWORK_NAMES, BridgeNet
 
 
 def seed_everything(seed: int) -> None:
@@ -46,6 +46,14 @@ def param_groups(model: BridgeNet, cfg: Config) -> list[dict[str, Any]]:
     ``train.attribute_lr`` > 0 the attribute path (:data:`ATTRIBUTE_PATH`) of a model
     with the attribute head at that rate."""
     params = list(model.tree_parameters())
+    if cfg.train.only:
+        unknown = sorted(set(cfg.train.only) - set(NETWORK_NAMES[2:]))
+        if unknown:
+            raise ValueError(
+                f"train.only: {unknown} are not tree networks ({', '.join(NETWORK_NAMES[2:])})"
+            )
+        keep = {id(p) for n in cfg.train.only for p in getattr(model, n).parameters()}
+        params = [p for p in params if id(p) in keep]
     if not (cfg.train.attribute_lr > 0 and model.encoder.attributes is not None):
         return [{"params": params}]
     path = {
@@ -73,6 +81,10 @@ def run_epoch(
     returns sample-weighted means of the loss terms and teacher-forced accuracies."""
     train = opt is not None
     model.train(train)
+    if train and cfg.train.only:  # the networks kept as they are run as at inference
+        for n in NETWORK_NAMES[2:]:
+            if n not in cfg.train.only:
+                getattr(model, n).eval()
     bs = cfg.train.batch_size
     batches = [order[i : i + bs] for i in range(0, len(order), bs)]
     it = batches
@@ -194,6 +206,10 @@ def train(
     va = data.make_split(cfg, "val", out / "data", progress=progress)
     log(f"data: {len(tr)} train, {len(va)} val samples ({time.time() - t0:.1f} s)")
     model = BridgeNet(cfg.model)
+    if cfg.train.only:  # the rest need no gradients (nor their backward pass)
+        for n in NETWORK_NAMES:
+            if n not in cfg.train.only:
+                getattr(model, n).requires_grad_(False)
     opt = torch.optim.Adam(param_groups(model, cfg), lr=cfg.train.lr, betas=(0.9, 0.999))
     sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma=lr_gamma(cfg))
     history: list[dict[str, Any]] = []
@@ -222,7 +238,10 @@ def train(
             ik = bundle_checkpoint(init)[0]
         else:
             ik = torch.load(init, weights_only=False)
-        if ik.get("config", {}).get("model") == cfg.to_dict()["model"]:
+        fresh = tuple(f"{n}." for n in cfg.train.fresh)
+        if fresh:
+            ik = {**ik, "model": {k: v for k, v in ik["model"].items() if not k.startswith(fresh)}}
+        if ik.get("config", {}).get("model") == cfg.to_dict()["model"] and not fresh:
             model.load_state_dict(ik["model"])
             log(f"initialised from {init} (epoch {ik.get('epoch')})")
         else:
