@@ -8,7 +8,7 @@ the same codes. ``--with-root`` also gives the probe the tree's root code (is wh
 deep nodes miss still in the root?).
 
     .venv/bin/python bench/node_probe.py runs/cpu11/last.pt --cache runs/cpu11/data \
-        [--hidden 128] [--with-root] [--train-count 1000]
+        [--hidden 128] [--with-root] [--train-count 1000] [--layers 1] [--raw]
 """
 
 import argparse
@@ -71,6 +71,8 @@ def main() -> int:
     ap.add_argument("--train-count", type=int, default=1000, help="training bridges whose codes train the probe")
     ap.add_argument("--epochs", type=int, default=30)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--layers", type=int, default=2, help="hidden layers of the probe (1: as models.NodeClassifier)")
+    ap.add_argument("--raw", action="store_true", help="no standardisation of the codes (as the model reads them)")
     a = ap.parse_args()
     torch.manual_seed(a.seed)
     torch.set_num_threads(2)
@@ -87,11 +89,13 @@ def main() -> int:
     x = torch.cat([xc, xr], 1) if a.with_root else xc
     t = torch.cat([tc, tr], 1) if a.with_root else tc
     mu, sd = x.mean(0), x.std(0) + 1e-6
-    probe = torch.nn.Sequential(
-        torch.nn.Linear(x.shape[1], a.hidden), torch.nn.ReLU(),
-        torch.nn.Linear(a.hidden, a.hidden), torch.nn.ReLU(),
-        torch.nn.Linear(a.hidden, 3),
-    )
+    if a.raw:
+        mu, sd = torch.zeros_like(mu), torch.ones_like(sd)
+    layers, width = [], x.shape[1]
+    for _ in range(a.layers):
+        layers += [torch.nn.Linear(width, a.hidden), torch.nn.ReLU()]
+        width = a.hidden
+    probe = torch.nn.Sequential(*layers, torch.nn.Linear(width, 3))
     opt = torch.optim.Adam(probe.parameters(), 1e-3)
     n = len(x)
     for ep in range(a.epochs):

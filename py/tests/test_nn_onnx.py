@@ -312,7 +312,8 @@ def test_the_shipped_bundle_reads_back_within_the_parity_tolerance():
 
 
 def test_a_node_classifier_that_reads_the_root_code_exports_and_runs_in_reconstruct(tmp_path):
-    """model.node_cls_root: node_cls reads the tree's root code beside the node's. Its
+    """model.node_cls_root: node_cls reads the tree's root code beside the node's (and
+    with model.node_cls_norm, both through a batch norm first). Its
     manifest says so, ONNX matches torch with "root" as node_cls's second input,
     onnxruntime decodes the trees torch does (and the root code changes them), the Rust
     pipeline feeds the root code, and a manifest that hides the input is refused by
@@ -321,10 +322,14 @@ def test_a_node_classifier_that_reads_the_root_code_exports_and_runs_in_reconstr
 
     cfg = tiny_config()
     cfg.model.node_cls_root = 1
+    cfg.model.node_cls_norm = 1  # its input standardised by a batch norm
     torch.manual_seed(4)
     net = BridgeNet(cfg.model).eval()
     with torch.no_grad():  # random copy counts would expand past the component limit
         net.similar.net[-1].weight.zero_()
+        # running statistics unlike the identity
+        net.node_cls.norm.running_mean.uniform_(-0.5, 0.5)
+        net.node_cls.norm.running_var.uniform_(0.5, 2.0)
     out = tmp_path / "root"
     man = export_bundle(net, cfg, out)
     assert man["inputs"]["node_cls_root"] is True

@@ -475,6 +475,7 @@ def test_train_only_updates_the_named_networks_and_keeps_the_rest_as_at_inferenc
 
     cfg = tiny_config()
     cfg.model.node_cls_root = 1
+    cfg.model.node_cls_norm = 1  # (deep levels of one node use the running statistics)
     cfg.data.train_count, cfg.data.val_count = 4, 2
     cfg.train.epochs, cfg.train.batch_size, cfg.train.lr = 2, 2, 1e-2
     cfg.train.only = ["node_cls"]
@@ -490,3 +491,16 @@ def test_train_only_updates_the_named_networks_and_keeps_the_rest_as_at_inferenc
     bad.train.only = ["node_cls", "decoder"]
     with pytest.raises(ValueError, match="decoder"):
         param_groups(BridgeNet(bad.model), bad)
+    # train.fresh: the named network starts from its own initialisation, not the start's
+    # (a start unlike any initialisation: every float tensor shifted by 0.5)
+    shifted = {k: v + 0.5 if v.is_floating_point() else v for k, v in start.items()}
+    torch.save({"model": shifted, "config": cfg.to_dict(), "epoch": 0}, init)
+    cfg.train.epochs = 0
+    cfg.train.fresh = ["node_cls"]
+    res = train(cfg, tmp_path / "fresh", progress=False, init=init, log=lambda *_: None)
+    got = res["model"].state_dict()
+    assert torch.equal(got["node_cls.net.0.weight"], start["node_cls.net.0.weight"])
+    assert torch.equal(got["split.net.0.weight"], shifted["split.net.0.weight"])
+    cfg.train.fresh = ["nodecls"]
+    with pytest.raises(ValueError, match="nodecls"):
+        train(cfg, tmp_path / "typo", progress=False, init=init, log=lambda *_: None)

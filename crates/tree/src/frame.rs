@@ -236,7 +236,8 @@ mod tests {
 
     #[test]
     fn a_reframed_tree_assembles_to_the_same_members_in_the_world() {
-        let from = LocalFrame::from_obb7([10.0, -4.0, 0.31, 400.0, 30.0, 60.0, 120.0]).expect("from");
+        let from =
+            LocalFrame::from_obb7([10.0, -4.0, 0.31, 400.0, 30.0, 60.0, 120.0]).expect("from");
         let to = LocalFrame::from_obb7([12.5, -3.0, 0.29, 380.0, 26.0, 58.0, 131.0]).expect("to");
         let t = tree();
         let a = assemble(&t, &from, &AssembleOptions::default()).expect("a");

@@ -57,6 +57,10 @@ class ModelConfig:
     # alone and 0.976 with the root code too (bench/node_probe.py: what the deep nodes
     # miss is still in the root)
     node_cls_root: int = 0
+    # 1: the node classifier's input goes through a batch norm first (a fixed
+    # standardisation at inference): bench/node_probe.py's one-layer classifier of 256
+    # on the root and node codes reached 0.972 standardised, 0.9645 on the raw codes
+    node_cls_norm: int = 0
     split_hidden: int = 181
     similar_hidden: int = 136
     shape_cls_hidden: int = 20

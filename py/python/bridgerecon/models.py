@@ -20,6 +20,7 @@ import math
 
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 from .config import ModelConfig
 
@@ -427,9 +428,13 @@ class NodeClassifier(nn.Module):
     """Code → 3 logits; with ``root`` > 0 the tree's root code (``root`` floats) is
     read beside the node's (``model.node_cls_root``)."""
 
-    def __init__(self, d: int, hidden: int, root: int = 0):
+    def __init__(self, d: int, hidden: int, root: int = 0, norm: bool = False):
         super().__init__()
         self.root = root
+        # a fixed standardisation of the input: a batch norm kept in eval mode (its
+        # statistics set from the training codes, train.standardise_node_inputs; a
+        # batch is one tree level, whose statistics are not the codes')
+        self.norm = nn.BatchNorm1d(d + root) if norm else None
         self.net = mlp([d + root, hidden, 3])
 
     def forward(self, code: torch.Tensor, root: torch.Tensor | None = None) -> torch.Tensor:
@@ -437,6 +442,11 @@ class NodeClassifier(nn.Module):
             if root is None:
                 raise ValueError("this node classifier also reads the root code")
             code = torch.cat([code, root], 1)
+        if self.norm is not None:
+            b = self.norm
+            code = F.batch_norm(
+                code, b.running_mean, b.running_var, b.weight, b.bias, False, 0.0, b.eps
+            )
         return self.net(code)
 
 
@@ -513,7 +523,9 @@ class BridgeNet(nn.Module):
         self.obb_bird = BirdBoxNet(*box, **flags)
         self.obb_front = FrontBoxNet(*box, **flags)
         self.encoder = Encoder(cfg)
-        self.node_cls = NodeClassifier(d, cfg.node_cls_hidden, d if cfg.node_cls_root else 0)
+        self.node_cls = NodeClassifier(
+            d, cfg.node_cls_hidden, d if cfg.node_cls_root else 0, bool(cfg.node_cls_norm)
+        )
         self.split = SplitHead(d, cfg.split_hidden)
         self.similar = SimilarHead(d, cfg.similar_hidden)
         self.shape_cls = ShapeClassifier(d, cfg.shape_cls_hidden)

@@ -68,6 +68,31 @@ def param_groups(model: BridgeNet, cfg: Config) -> list[dict[str, Any]]:
     ]
 
 
+@torch.no_grad()
+def standardise_node_inputs(
+    model: BridgeNet, samples: list[dict[str, Any]], cfg: Config, count: int = 256
+) -> int:
+    """Sets the node classifier's input standardisation (``model.node_cls_norm``: its
+    batch norm's running mean and variance) to the mean and variance of its inputs on
+    the true trees of the first ``count`` samples (teacher forcing, eval mode). Returns
+    the number of node inputs read."""
+    norm = model.node_cls.norm
+    seen: list[torch.Tensor] = []
+    hook = model.node_cls.register_forward_pre_hook(
+        lambda _m, args: seen.append(
+            torch.cat([args[0], args[1]], 1) if model.node_cls.root else args[0]
+        )
+    )
+    try:
+        run_epoch(model, samples[:count], cfg, None, list(range(min(count, len(samples)))))
+    finally:
+        hook.remove()
+    x = torch.cat(seen)
+    norm.running_mean.copy_(x.mean(0))
+    norm.running_var.copy_(x.var(0))
+    return len(x)
+
+
 def run_epoch(
     model: BridgeNet,
     samples: list[dict[str, Any]],
@@ -216,6 +241,7 @@ def train(
     start, best = 0, math.inf
     best_epoch = -1
     last = out / "last.pt"
+    norm_given = False  # the node classifier's input standardisation came from --init
     if last.exists():
         ck = torch.load(last, weights_only=False)
         model.load_state_dict(ck["model"])
@@ -238,6 +264,9 @@ def train(
             ik = bundle_checkpoint(init)[0]
         else:
             ik = torch.load(init, weights_only=False)
+        unknown = sorted(set(cfg.train.fresh) - set(NETWORK_NAMES))
+        if unknown:
+            raise ValueError(f"train.fresh: {unknown} are not networks ({', '.join(NETWORK_NAMES)})")
         fresh = tuple(f"{n}." for n in cfg.train.fresh)
         if fresh:
             ik = {**ik, "model": {k: v for k, v in ik["model"].items() if not k.startswith(fresh)}}
@@ -260,6 +289,10 @@ def train(
                 + (f" ({', '.join(grown)} widened, new inputs at 0)" if grown else "")
                 + f"; fresh: {', '.join(fresh)}"
             )
+        norm_given = "node_cls.norm.running_mean" in ik["model"]
+    if start == 0 and model.node_cls.norm is not None and not norm_given:
+        n = standardise_node_inputs(model, tr, cfg)
+        log(f"node classifier inputs standardised on {n} node codes of the first training bridges")
     for epoch in range(start, cfg.train.epochs):
         last_s = history[-1]["seconds"] if history else 0.0
         if max_minutes is not None and (time.time() - t0 + last_s) / 60 > max_minutes:
