@@ -246,7 +246,8 @@ def test_bundle_takes_the_box_networks_of_another_bundle(bundle, tmp_path):
 
 def test_a_bundle_reads_back_into_the_weights_it_was_exported_from(tmp_path):
     """load_bundle: the tree networks of a bundle (probes, strip with its spectrum and
-    the attribute head with counts: every kind of layer the exporter folds, transposes or renames; the
+    the attribute head with counts, a node classifier reading the root code through a
+    standardisation: every kind of layer the exporter folds, transposes or renames; the
     fresh PReLU slopes, all 0.25, share one initializer through Identity nodes) come
     back from the ONNX files alone as the very tensors that were exported, and the read-back
     model matches onnxruntime; the checkpoint command writes them for train --init."""
@@ -260,8 +261,13 @@ def test_a_bundle_reads_back_into_the_weights_it_was_exported_from(tmp_path):
     cfg.model.deck_strip = 1
     cfg.model.attribute_counts = 1
     cfg.model.strip_spectrum = 1
+    cfg.model.node_cls_root = 1
+    cfg.model.node_cls_norm = 1
     torch.manual_seed(3)
     net = BridgeNet(cfg.model).eval()
+    with torch.no_grad():  # a standardisation unlike the identity
+        net.node_cls.norm.running_mean.uniform_(-0.5, 0.5)
+        net.node_cls.norm.running_var.uniform_(0.5, 2.0)
     out = tmp_path / "b"
     export_bundle(net, cfg, out)
     got, gcfg, diffs = load_bundle(out)

@@ -331,10 +331,15 @@ def load_bundle(
             if sha256(path) != e["sha256"]:
                 raise ValueError(f"{path}: sha256 differs from {mpath}'s")
             net = getattr(model, n)
-            params = dict(net.named_parameters())
+            # the trained tensors: the parameters and the batch norms' statistics (the
+            # node classifier's input standardisation, model.node_cls_norm)
+            params = dict(net.named_parameters()) | {
+                k: b for k, b in net.named_buffers() if k.endswith(("running_mean", "running_var"))
+            }
             with torch.no_grad():
-                for p in params.values():
-                    p.copy_(torch.randn(p.shape, generator=g))
+                for k, p in params.items():
+                    r = torch.randn(p.shape, generator=g)
+                    p.copy_(r.abs() + 0.5 if k.endswith("running_var") else r)
             probe = Path(tmp) / f"{n}.onnx"
             export_network(net, n, cfg, probe)
             ours, theirs = onnx.load(str(probe)), onnx.load(str(path))
@@ -360,8 +365,9 @@ def load_bundle(
                         break
                 else:
                     raise ValueError(f"{path}: parameter {n}.{pname} is not among its tensors")
-            # buffers (SimilarHead.scale) are this code's constants, not trained: they
-            # keep their values, and the parity check below would see one that differs
+            # the other buffers (SimilarHead.scale) are this code's constants, not
+            # trained: they keep their values, and the parity check below would see one
+            # that differs
             net.load_state_dict(state, strict=False)
     diffs = check_parity(model, cfg, bundle, networks=names)
     worst = max(diffs, key=diffs.get)
