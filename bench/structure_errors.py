@@ -17,7 +17,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
@@ -25,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
 import bridgerecon_rs as rs
 from bridgerecon import data
 from bridgerecon.config import config_from_dict
-from bridgerecon.evaluate import TorchHeads, _test_split, decode
+from bridgerecon.evaluate import TorchHeads, _test_split, decode, encoder_inputs
 from bridgerecon.models import BridgeNet
 
 
@@ -69,14 +68,7 @@ def main() -> int:
     per = []
     for s in range(0, len(samples), 16):
         chunk = samples[s : s + 16]
-        views = np.stack([c["views"] for c in chunk]).astype(np.float32) / 255.0
-        points = np.stack([c["points"] for c in chunk]).astype(np.float32)
-        close = tuple(
-            np.stack([c[k] for c in chunk]).astype(np.float32)
-            for k in ("probes", "profile", "strip")
-            if k in chunk[0]
-        )
-        codes, *_ = heads("encoder", views, points, *close)
+        codes, *_ = heads("encoder", *encoder_inputs(chunk))
         for c, d in zip(chunk, decode(heads, codes)):
             fam = data.ATTRIBUTES["family"][int(c["attributes"][0])] if "attributes" in c else "?"
             gt = rs.tree_from_json(c["tree_json"])["root"]

@@ -252,6 +252,19 @@ def _surface(tree: Any, n: int, seed: int, tmp: Path) -> np.ndarray:
     return rs.sample_surface(v, f.astype(np.int64), n, seed)
 
 
+def encoder_inputs(chunk: list[dict[str, Any]]) -> tuple[np.ndarray, ...]:
+    """The encoder's inputs for a chunk of samples, float32: views (grey and mask /255),
+    points, and the close-ups (probes, profile, strip) the samples have."""
+    views = np.stack([c["views"] for c in chunk]).astype(np.float32) / 255.0
+    points = np.stack([c["points"] for c in chunk]).astype(np.float32)
+    close = tuple(
+        np.stack([c[k] for c in chunk]).astype(np.float32)
+        for k in ("probes", "profile", "strip")
+        if k in chunk[0]
+    )
+    return (views, points, *close)
+
+
 def evaluate_samples(
     heads,
     samples: list[dict[str, Any]],
@@ -271,16 +284,7 @@ def evaluate_samples(
     per: list[dict[str, Any]] = []
     for s in range(0, len(samples), batch):
         chunk = samples[s : s + batch]
-        views = np.stack([c["views"] for c in chunk]).astype(np.float32) / 255.0
-        points = np.stack([c["points"] for c in chunk]).astype(np.float32)
-        probes = (
-            tuple(
-                np.stack([c[k] for c in chunk]).astype(np.float32)
-                for k in ("probes", "profile", "strip")
-                if k in chunk[0]
-            )
-        )
-        codes, *head_counts = heads("encoder", views, points, *probes)
+        codes, *head_counts = heads("encoder", *encoder_inputs(chunk))
         trees = decode(
             heads, codes, counts=head_counts[0] if head_counts else None, count_mode=count_mode
         )
