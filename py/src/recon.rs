@@ -93,7 +93,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// `fill=False` adds no cuboids for the groups of points the model leaves
 /// unexplained.
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true, snap_reflect_angle=0.8, refine_top=true))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true, snap_reflect_angle=0.8, refine_top=true, refine_axis=true))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -121,6 +121,7 @@ fn reconstruct<'py>(
     fill: bool,
     snap_reflect_angle: f64,
     refine_top: bool,
+    refine_axis: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -149,6 +150,7 @@ fn reconstruct<'py>(
         refine_box: if refine_box { d.refine_box } else { None },
         refine_length: if refine_length { d.refine_length } else { None },
         refine_top: if refine_top { d.refine_top } else { None },
+        refine_axis: if refine_axis { d.refine_axis } else { None },
         compare_boxes,
         snap_angle,
         snap_reflect_angle,

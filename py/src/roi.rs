@@ -308,6 +308,39 @@ fn refine_length<'py>(
     Ok(Some(d))
 }
 
+/// `obb` turned onto the long axis of the points above the ground (world metres, the
+/// whole cloud; those in the square of side max(dx, dy) about the box's centre) when
+/// that axis lies more than `min_angle` radians off the box's length and their
+/// variance ratio along / across it is at least `min_ratio`, about its centre (its
+/// extents and heights kept). Returns {"obb", "yaw_change", "ratio",
+/// "points"}, or None when the box is not turned.
+#[pyfunction]
+#[pyo3(signature = (points, obb, min_angle=std::f64::consts::FRAC_PI_4, min_ratio=1.5))]
+fn refine_axis<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+    min_angle: f64,
+    min_ratio: f64,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let pts = points_arg(points, "points")?;
+    let b = obb7_arg(obb)?;
+    let opts = roi::AxisOptions {
+        min_angle,
+        min_ratio,
+        ..roi::AxisOptions::default()
+    };
+    let Some(r) = py.detach(|| roi::refine_axis(&b, &pts, &opts)) else {
+        return Ok(None);
+    };
+    let d = PyDict::new(py);
+    d.set_item("obb", r.obb.to_array().to_vec())?;
+    d.set_item("yaw_change", r.yaw_change)?;
+    d.set_item("ratio", r.ratio)?;
+    d.set_item("points", r.points)?;
+    Ok(Some(d))
+}
+
 /// `obb` with its top set to the highest column top of `points` (world metres, the
 /// whole cloud) over its footprint: `along` × `across` columns, each column's top its
 /// `k`-th highest point between the box's bottom and `reach` box heights above its
@@ -766,6 +799,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(refine_box, m)?)?;
     m.add_function(wrap_pyfunction!(refine_length, m)?)?;
     m.add_function(wrap_pyfunction!(refine_top, m)?)?;
+    m.add_function(wrap_pyfunction!(refine_axis, m)?)?;
     m.add_function(wrap_pyfunction!(probe_points, m)?)?;
     m.add_function(wrap_pyfunction!(profile_view, m)?)?;
     m.add_function(wrap_pyfunction!(deck_strip, m)?)?;

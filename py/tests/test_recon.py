@@ -394,6 +394,40 @@ def test_refine_top_finds_the_towers_top_that_the_height_quantile_cuts(workspace
         assert b1[:5] == b0[:5]
 
 
+def test_refine_axis_turns_a_box_across_the_bridge_back_onto_it(workspace, bundle, tmp_path):
+    # synth's labels/obb.json is the reference: the true box turned by 90° about its
+    # centre (a box network's short-wide-bridge mistake) is given a quarter turn back
+    # onto the bridge's length by the long axis of the points above the ground, its
+    # extents and heights kept; the true box itself is left alone
+    from plyfile import PlyData
+
+    v = PlyData.read(str(workspace / "dense" / "fused.ply"))["vertex"]
+    pts = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(float)
+    gt = json.loads((workspace / "labels" / "obb.json").read_text())
+    box = [gt[k] for k in ("tx", "ty", "rz", "dx", "dy", "tz", "dz")]
+    assert br.refine_axis(pts, box) is None
+    across = list(box)
+    across[2] = box[2] + 0.5 * np.pi + 0.03
+    r = br.refine_axis(pts, across)
+    assert r is not None and r["ratio"] >= 1.5 and r["points"] > 16
+    # a quarter turn, the estimate's 0.03 rad left for the yaw refinement
+    assert abs(r["yaw_change"]) == pytest.approx(0.5 * np.pi)
+    off = (r["obb"][2] - box[2] + 0.5 * np.pi) % np.pi - 0.5 * np.pi
+    assert off == pytest.approx(0.03, abs=1e-9), off
+    assert [r["obb"][i] for i in (0, 1, 3, 4, 5, 6)] == [across[i] for i in (0, 1, 3, 4, 5, 6)]
+    assert br.refine_axis(pts, r["obb"]) is None
+    # a bar no cloud clears, and no points: not turned
+    assert br.refine_axis(pts, across, min_ratio=1e9) is None
+    assert br.refine_axis(pts[:0], across) is None
+    # reconstruct reports it (the classical box lies along the bridge: not turned)
+    rep = br.reconstruct(str(workspace), str(tmp_path / "a"), model=str(bundle), obb="classical",
+                         compare_boxes=False, fit=False)
+    off = br.reconstruct(str(workspace), str(tmp_path / "b"), model=str(bundle), obb="classical",
+                         compare_boxes=False, fit=False, refine_axis=False)
+    assert "obb_axis" in rep and rep["obb_axis"] is None and off["obb_axis"] is None
+    assert rep["obb"] == off["obb"]
+
+
 def test_irregular_shapes_are_small_meshes(tmp_path):
     # the shipped model decodes a tower on this bridge; trimesh reads the model back
     trimesh = pytest.importorskip("trimesh")

@@ -56,6 +56,11 @@ pub struct ReconstructArgs {
     /// the abutments out of the crop).
     #[arg(long)]
     pub no_refine_length: bool,
+    /// Keep the estimated box's axis: skip turning a box that lies across the long
+    /// axis of the points above the ground onto it (a box network can take a
+    /// short, wide bridge's width for its length).
+    #[arg(long)]
+    pub no_refine_axis: bool,
     /// Keep the estimated box's top at the 99.5 % quantile of the heights inside it:
     /// skip setting it to the highest column of points over its footprint (each
     /// column's 4th highest point, up to two box heights above; a tower's top holds
@@ -257,6 +262,11 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         } else {
             ReconOptions::default().refine_length
         },
+        refine_axis: if a.no_refine_axis {
+            None
+        } else {
+            ReconOptions::default().refine_axis
+        },
         refine_top: if a.no_refine_top {
             None
         } else {
@@ -296,6 +306,12 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         report.obb_source,
         report.obb.map(|v| (v * 1000.0).round() / 1000.0)
     );
+    if let Some(t) = &report.obb_axis {
+        println!(
+            "  box turned by {:.2} rad onto the long axis of the points above the ground",
+            t.yaw_change
+        );
+    }
     if let Some(l) = &report.obb_length {
         println!(
             "  box grown along the bridge by {:.1} m and {:.1} m to the deck's ends",

@@ -9,7 +9,9 @@
 //!    (PLY/LAS/LAZ), else the sparse points with a warning.
 //! 3. **roi** — sphere filter, bird and front views, the 7-DoF box (the bundle's box
 //!    networks, or roi's classical estimator when the bundle has none or
-//!    [`ObbMode::Classical`] is asked for), crop; an estimated box is then shrunk to
+//!    [`ObbMode::Classical`] is asked for), crop; an estimated box that lies across
+//!    the long axis of the points above the ground is turned onto it
+//!    ([`bridgerecon_roi::refine_axis`], [`ReconOptions::refine_axis`]), then shrunk to
 //!    the 0.5 % / 99.5 % quantiles of the cropped points along its axes
 //!    ([`ReconOptions::tighten_box`]), and its yaw and width refined on the points
 //!    above the ground ([`bridgerecon_roi::refine_yaw`], [`ReconOptions::refine_box`]),
@@ -64,8 +66,8 @@ use bridgerecon_roi::{
     GroundOptions, Obb2, RasterOptions, RefineOptions, Refinement, RoiConfig,
 };
 use bridgerecon_roi::{
-    refine_length, refine_top, refine_yaw, LengthOptions, LengthRefinement, TopOptions,
-    TopRefinement,
+    refine_axis, refine_length, refine_top, refine_yaw, AxisOptions, AxisRefinement, LengthOptions,
+    LengthRefinement, TopOptions, TopRefinement,
 };
 use bridgerecon_tree::decode::{decode, DecodeOptions};
 use bridgerecon_tree::{
@@ -184,6 +186,12 @@ pub struct ReconOptions {
     /// out of the fit and the search (not out of the encoder's input: the networks
     /// were trained with them); `None` fits to all of them.
     pub ground: Option<GroundOptions>,
+    /// First turn an estimated box (learned or classical, not a given one) that lies
+    /// across the long axis of the points above the ground a quarter turn onto it
+    /// ([`bridgerecon_roi::refine_axis`]: a box network can take a short, wide
+    /// bridge's width for its length, 90° beyond what the yaw refinement searches);
+    /// `None` keeps the estimate's axis.
+    pub refine_axis: Option<AxisOptions>,
     /// Shrink an estimated box (learned or classical, not a given one) to the `q`
     /// and `1 − q` quantiles of the cropped points along its axes
     /// ([`bridgerecon_roi::Obb7::tighten`]); `None` keeps the estimate.
@@ -277,6 +285,7 @@ impl Default for ReconOptions {
             search: Some(SearchOptions::default()),
             fill: Some(FillOptions::default()),
             ground: Some(GroundOptions::default()),
+            refine_axis: Some(AxisOptions::default()),
             tighten_box: Some(0.005),
             refine_box: Some(RefineOptions::default()),
             refine_length: Some(LengthOptions::default()),
@@ -377,8 +386,11 @@ pub struct ReconReport {
     /// is expressed in this box's frame ([`bridgerecon_tree::reframe`]: the same
     /// members in the world).
     pub obb: [f64; 7],
-    /// The estimator's box before it was shrunk to the points (`null`: not shrunk).
+    /// The estimator's box before it was turned or shrunk to the points (`null`:
+    /// neither).
     pub obb_estimated: Option<[f64; 7]>,
+    /// What [`ReconOptions::refine_axis`] did (`null`: not run or not turned).
+    pub obb_axis: Option<AxisRefinement>,
     /// What the yaw refinement did (`null`: not run).
     pub obb_refinement: Option<Refinement>,
     /// What the length refinement did to the refined box, the first of
@@ -600,11 +612,29 @@ pub fn reconstruct_with_progress(
     // an estimated box (learned or classical) is shrunk to the points inside it
     let mut obb_estimated = None;
     let estimated = !matches!(mode, ObbMode::Given(_));
+    // turned onto the cloud's long axis when it lies across it
+    let mut obb_axis = None;
+    if let (Some(a), true) = (&opts.refine_axis, estimated) {
+        if let Some(r) = refine_axis(&roi.obb, &positions, a) {
+            let cropped = r.obb.crop(&positions);
+            if !cropped.is_empty() {
+                warnings.push(format!(
+                    "the estimated box lay across the long axis of the points above the ground \
+                     (variance ratio {:.1}): turned by {:.2} rad",
+                    r.ratio, r.yaw_change
+                ));
+                obb_estimated = Some(roi.obb.to_array());
+                roi.obb = r.obb;
+                roi.cropped = cropped;
+                obb_axis = Some(r);
+            }
+        }
+    }
     if let (Some(q), true) = (opts.tighten_box, estimated) {
         if let Some(t) = roi.obb.tighten(&roi.cropped, q) {
             let cropped = t.crop(&roi.cropped);
             if !cropped.is_empty() {
-                obb_estimated = Some(roi.obb.to_array());
+                obb_estimated.get_or_insert(roi.obb.to_array());
                 roi.obb = t;
                 roi.cropped = cropped;
             }
@@ -983,6 +1013,7 @@ pub fn reconstruct_with_progress(
         view_names,
         counts,
         obb_estimated,
+        obb_axis,
         obb_refinement,
         obb_length,
         obb_top,

@@ -62,8 +62,8 @@ pub use probe::{
     PROFILE_BINS, PROFILE_BINS_X, STRIP_LENGTH, STRIP_PLANES, STRIP_ROWS,
 };
 pub use refine::{
-    refine_length, refine_top, refine_yaw, LengthOptions, LengthRefinement, RefineOptions,
-    Refinement, TopOptions, TopRefinement,
+    refine_axis, refine_length, refine_top, refine_yaw, AxisOptions, AxisRefinement, LengthOptions,
+    LengthRefinement, RefineOptions, Refinement, TopOptions, TopRefinement,
 };
 pub use sphere::{sphere_filter, Sphere};
 pub use view::{bird_view, front_view, RasterOptions, View, ViewMap};

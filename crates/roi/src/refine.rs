@@ -33,7 +33,7 @@
 //! across, a deck only its own width. The box only grows.
 
 use crate::ground::{ground_mask, GroundOptions};
-use crate::obb::{quantile_range, Obb7};
+use crate::obb::{quantile_range, wrap_half_pi, Obb7};
 use rayon::prelude::*;
 
 /// Settings of [`refine_yaw`].
@@ -525,6 +525,130 @@ pub fn refine_top(b: &Obb7, points: &[[f64; 3]], opts: &TopOptions) -> Option<To
     })
 }
 
+/// Settings of [`refine_axis`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisOptions {
+    /// The box is turned when the long axis of the points above the ground lies
+    /// more than this many radians off the box's length …
+    pub min_angle: f64,
+    /// … and they spread at least this many times more along it than across it
+    /// (the ratio of the two variances).
+    pub min_ratio: f64,
+    /// What is ground (in the normalised frame of the searched square).
+    pub ground: GroundOptions,
+}
+
+impl Default for AxisOptions {
+    /// More than π/4 off and a variance ratio of at least 1.5. On 40 synthetic bridges (seeds 0 and 1 of the test preset) the long
+    /// axis of the points above the ground lay within 0.36 rad of the true length
+    /// on every one, with ratios 1.9–13.0; the one box the networks gave 90° off
+    /// (184 m long, 51 m wide: ratio 2.3, 1.55 rad off) was turned.
+    fn default() -> Self {
+        AxisOptions {
+            min_angle: std::f64::consts::FRAC_PI_4,
+            min_ratio: 1.5,
+            ground: GroundOptions::default(),
+        }
+    }
+}
+
+/// What [`refine_axis`] changed.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct AxisRefinement {
+    pub obb: Obb7,
+    /// The yaw change, radians (±π/2).
+    pub yaw_change: f64,
+    /// The variance ratio of the points above the ground, along their long axis
+    /// against across it.
+    pub ratio: f64,
+    /// Points above the ground that decided it.
+    pub points: usize,
+}
+
+/// `b` turned onto the long axis of the points above the ground when it lies
+/// across it: a box network that takes a short, wide bridge's width for its length
+/// gives a box 90° off, beyond what [`refine_yaw`] searches (on one of 40 synthetic
+/// test bridges: box IoU 0.16). The points (world metres, the whole cloud) in the
+/// square of side `max(dx, dy)` about the box's centre, its heights, less the ground
+/// ([`crate::ground_mask`]), give the long axis (the principal axis of their `x, y`);
+/// when it lies more than [`AxisOptions::min_angle`] off the box's length and the
+/// variance ratio is at least [`AxisOptions::min_ratio`], the box is given a quarter
+/// turn towards it about its centre, its extents and heights kept (the axis tells
+/// that the box lies across, not the yaw to the hundredth: [`refine_yaw`] finds that): the networks' 90° error is in the
+/// yaw (the box of a 184 m × 51 m bridge: 242 m × 52 m across it), and the extents
+/// of the points above the ground include the banks the ground mask does not take
+/// (243 m × 240 m there); the tightening and the refinements that follow size it. `None` when the box is not turned: the axis agrees, the points do not
+/// tell (fewer than 16, a ratio below the bar), the options are not usable or the
+/// result is not a valid box. Deterministic.
+pub fn refine_axis(b: &Obb7, points: &[[f64; 3]], opts: &AxisOptions) -> Option<AxisRefinement> {
+    let usable = opts.min_angle.is_finite()
+        && (0.0..=std::f64::consts::FRAC_PI_2).contains(&opts.min_angle)
+        && opts.min_ratio.is_finite()
+        && opts.min_ratio >= 1.0;
+    if !usable || b.validate().is_err() {
+        return None;
+    }
+    let side = b.dx.max(b.dy);
+    let square = Obb7 {
+        dx: side,
+        dy: side,
+        ..*b
+    };
+    let around = square.crop(points);
+    let local = square.points_to_local(&around);
+    let ground = ground_mask(&local, &opts.ground);
+    // above the ground, box-centred metres in the box's yaw
+    let xy: Vec<[f64; 2]> = local
+        .iter()
+        .zip(&ground)
+        .filter(|(_, g)| !**g)
+        .map(|(l, _)| [l[0] * b.dz, l[1] * b.dz])
+        .collect();
+    let n = xy.len();
+    if n < 16 {
+        return None;
+    }
+    let m = xy
+        .iter()
+        .fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
+    let m = [m[0] / n as f64, m[1] / n as f64];
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for p in &xy {
+        let (x, y) = (p[0] - m[0], p[1] - m[1]);
+        sxx += x * x;
+        syy += y * y;
+        sxy += x * y;
+    }
+    // the principal axes of the 2 × 2 covariance
+    let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let half = 0.5 * (sxx + syy);
+    let r = (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
+    let (major, minor) = (half + r, half - r);
+    let ratio = if minor > 0.0 {
+        major / minor
+    } else {
+        f64::INFINITY
+    };
+    if theta.abs() <= opts.min_angle || ratio < opts.min_ratio {
+        return None;
+    }
+    // a quarter turn: the axis of the points above the ground tells that the box lies
+    // across the bridge, not the yaw to the hundredth (cables, banks and towers pull it
+    // up to 0.36 rad off the length), which refine_yaw finds from there
+    let turn = std::f64::consts::FRAC_PI_2.copysign(theta);
+    let out = Obb7 {
+        rz: wrap_half_pi(b.rz + turn),
+        ..*b
+    };
+    out.validate().ok()?;
+    Some(AxisRefinement {
+        obb: out,
+        yaw_change: turn,
+        ratio,
+        points: n,
+    })
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
@@ -553,6 +677,131 @@ mod tests {
             }
         }
         pts
+    }
+
+    /// A short, wide bridge: a deck 184 m × 20 m at z 50–52 on a yaw of 0.3, a
+    /// tower of 30 m × 4 m across it at each quarter (up to z 80), terrain at z 0
+    /// over a 320 m square.
+    fn short_scene() -> Vec<[f64; 3]> {
+        let (s, c) = 0.3f64.sin_cos();
+        let mut pts = Vec::new();
+        let mut put = |x: f64, y: f64, z: f64| pts.push([c * x - s * y, s * x + c * y, z]);
+        for i in 0..736 {
+            for j in 0..9 {
+                put(
+                    -92.0 + 184.0 * (i as f64 + 0.5) / 736.0,
+                    -10.0 + 2.5 * j as f64,
+                    52.0,
+                );
+            }
+        }
+        for x in [-46.0, 46.0] {
+            for k in 0..80 {
+                for j in 0..13 {
+                    put(x, -15.0 + 2.5 * j as f64, 80.0 * k as f64 / 80.0);
+                }
+            }
+        }
+        for i in 0..80 {
+            for j in 0..80 {
+                put(-160.0 + 4.0 * i as f64, -160.0 + 4.0 * j as f64, 0.0);
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn a_box_across_the_bridge_turns_onto_its_length() {
+        let pts = short_scene();
+        // what the networks gave a 184 m × 51 m bridge: its width taken for the length
+        let b = Obb7 {
+            tx: 2.0,
+            ty: -3.0,
+            rz: wrap_half_pi(0.3 + std::f64::consts::FRAC_PI_2 + 0.02),
+            dx: 238.0,
+            dy: 75.0,
+            tz: 40.0,
+            dz: 82.0,
+        };
+        let r = refine_axis(&b, &pts, &AxisOptions::default()).unwrap();
+        // a quarter turn, which leaves the estimate's 0.02 rad for refine_yaw
+        assert!(
+            (wrap_half_pi(r.obb.rz - 0.3) - 0.02).abs() < 1e-9,
+            "yaw {}",
+            r.obb.rz
+        );
+        assert_eq!(r.yaw_change.abs(), std::f64::consts::FRAC_PI_2);
+        // turned about its centre, its extents and heights kept
+        assert_eq!(
+            (r.obb.tx, r.obb.ty, r.obb.dx, r.obb.dy, r.obb.tz, r.obb.dz),
+            (b.tx, b.ty, b.dx, b.dy, b.tz, b.dz)
+        );
+        // which the tightening and the yaw refinement then bring to the bridge
+        let inside = r.obb.crop(&pts);
+        let t = r.obb.tighten(&inside, 0.005).unwrap();
+        let f = refine_yaw(&t, &pts, &RefineOptions::default()).unwrap();
+        assert!(
+            wrap_half_pi(f.obb.rz - 0.3).abs() < 0.002,
+            "yaw {}",
+            f.obb.rz
+        );
+        // (the terrain, which spans the whole box, holds the length: the deck in it)
+        assert!(f.obb.dx > 184.0 && f.obb.dx <= b.dx, "length {}", f.obb.dx);
+        // (the towers are the widest part above the ground)
+        assert!((f.obb.dy - 30.0).abs() < 2.0, "width {}", f.obb.dy);
+        assert!(r.ratio > 10.0, "ratio {}", r.ratio);
+        // and the turned box is one refine_axis keeps
+        assert!(refine_axis(&r.obb, &pts, &AxisOptions::default()).is_none());
+    }
+
+    #[test]
+    fn a_box_along_the_bridge_or_a_cloud_without_an_axis_is_not_turned() {
+        let pts = short_scene();
+        let along = Obb7 {
+            tx: 0.0,
+            ty: 0.0,
+            rz: 0.3 + 0.3,
+            dx: 200.0,
+            dy: 60.0,
+            tz: 40.0,
+            dz: 82.0,
+        };
+        // 0.3 rad off: refine_yaw's business, not a turn
+        assert!(refine_axis(&along, &pts, &AxisOptions::default()).is_none());
+        // a square platform has no long axis: not turned at the default bar, nor at
+        // any bar for the towers (92 m apart along the bridge, 30 m wide: a variance
+        // ratio of about 28) above 28
+        let platform: Vec<[f64; 3]> = (0..900)
+            .map(|k| {
+                [
+                    -30.0 + 2.0 * (k % 30) as f64,
+                    -30.0 + 2.0 * (k / 30) as f64,
+                    40.0,
+                ]
+            })
+            .chain(pts.iter().filter(|p| p[2] < 1.0).copied())
+            .collect();
+        let across = Obb7 {
+            rz: 0.3 + std::f64::consts::FRAC_PI_2,
+            ..along
+        };
+        assert!(refine_axis(&across, &platform, &AxisOptions::default()).is_none());
+        let towers: Vec<[f64; 3]> = pts.iter().filter(|p| p[2] > 53.0).copied().collect();
+        let strict = AxisOptions {
+            min_ratio: 30.0,
+            ..AxisOptions::default()
+        };
+        assert!(refine_axis(&across, &towers, &strict).is_none());
+        assert!(refine_axis(&across, &towers, &AxisOptions::default()).is_some());
+        // unusable options, an invalid box, no points
+        let bad = AxisOptions {
+            min_ratio: 0.5,
+            ..AxisOptions::default()
+        };
+        assert!(refine_axis(&across, &pts, &bad).is_none());
+        let flat = Obb7 { dz: 0.0, ..across };
+        assert!(refine_axis(&flat, &pts, &AxisOptions::default()).is_none());
+        assert!(refine_axis(&across, &[], &AxisOptions::default()).is_none());
     }
 
     #[test]
