@@ -36,6 +36,20 @@ use crate::ground::{ground_mask, GroundOptions};
 use crate::obb::{quantile_range, wrap_half_pi, Obb7};
 use rayon::prelude::*;
 
+/// The `x, y` of the points of `points` (world metres) in `region` that are not
+/// ground ([`ground_mask`] in the region's normalised frame): box-centred metres in
+/// the region's yaw.
+fn above_ground_xy(region: &Obb7, points: &[[f64; 3]], ground: &GroundOptions) -> Vec<[f64; 2]> {
+    let local = region.points_to_local(&region.crop(points));
+    let mask = ground_mask(&local, ground);
+    local
+        .iter()
+        .zip(&mask)
+        .filter(|(_, g)| !**g)
+        .map(|(l, _)| [l[0] * region.dz, l[1] * region.dz])
+        .collect()
+}
+
 /// Settings of [`refine_yaw`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefineOptions {
@@ -121,16 +135,7 @@ pub fn refine_yaw(b: &Obb7, points: &[[f64; 3]], opts: &RefineOptions) -> Option
         dy: 2.0 * (half_w + sweep),
         ..*b
     };
-    let around = region.crop(points);
-    let local = region.points_to_local(&around);
-    let ground = ground_mask(&local, &opts.ground);
-    // above the ground, box-centred metres in the box's yaw
-    let xy: Vec<[f64; 2]> = local
-        .iter()
-        .zip(&ground)
-        .filter(|(_, g)| !**g)
-        .map(|(l, _)| [l[0] * b.dz, l[1] * b.dz])
-        .collect();
+    let xy = above_ground_xy(&region, points, &opts.ground);
     let steps = (opts.range / opts.step).floor() as i64;
     let half_x = 0.5 * b.dx;
     // offsets by |d|, negative first: the first strict maximum wins
@@ -594,16 +599,7 @@ pub fn refine_axis(b: &Obb7, points: &[[f64; 3]], opts: &AxisOptions) -> Option<
         dy: side,
         ..*b
     };
-    let around = square.crop(points);
-    let local = square.points_to_local(&around);
-    let ground = ground_mask(&local, &opts.ground);
-    // above the ground, box-centred metres in the box's yaw
-    let xy: Vec<[f64; 2]> = local
-        .iter()
-        .zip(&ground)
-        .filter(|(_, g)| !**g)
-        .map(|(l, _)| [l[0] * b.dz, l[1] * b.dz])
-        .collect();
+    let xy = above_ground_xy(&square, points, &opts.ground);
     let n = xy.len();
     if n < 16 {
         return None;
