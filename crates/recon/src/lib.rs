@@ -10,7 +10,7 @@
 //! 3. **roi** — sphere filter, bird and front views, the 7-DoF box (the bundle's box
 //!    networks, or roi's classical estimator when the bundle has none or
 //!    [`ObbMode::Classical`] is asked for), crop; an estimated box that lies across
-//!    the long axis of the points above the ground is turned onto it
+//!    the long axis of the points above the ground is given a quarter turn onto it
 //!    ([`bridgerecon_roi::refine_axis`], [`ReconOptions::refine_axis`]), then shrunk to
 //!    the 0.5 % / 99.5 % quantiles of the cropped points along its axes
 //!    ([`ReconOptions::tighten_box`]), and its yaw and width refined on the points
@@ -186,7 +186,7 @@ pub struct ReconOptions {
     /// out of the fit and the search (not out of the encoder's input: the networks
     /// were trained with them); `None` fits to all of them.
     pub ground: Option<GroundOptions>,
-    /// First turn an estimated box (learned or classical, not a given one) that lies
+    /// First give an estimated box (learned or classical, not a given one) that lies
     /// across the long axis of the points above the ground a quarter turn onto it
     /// ([`bridgerecon_roi::refine_axis`]: a box network can take a short, wide
     /// bridge's width for its length, 90° beyond what the yaw refinement searches);
