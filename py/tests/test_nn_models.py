@@ -26,7 +26,7 @@ def test_every_shipped_config_loads():
         # the fine-tunes of every tree network together with the root-reading
         # classifier (runs/cpu16, cpu17: shipped) further
         raised = {"cpu-root-norm-all-ft": 20.0, "cpu-root-norm-all-ft2": 20.0,
-                  "cpu-root-norm-all-ft3": 40.0}
+                  "cpu-root-norm-all-ft3": 40.0, "cpu-root-norm-all-ft4": 20.0}
         want_cls = raised.get(p.stem, 10.0 if p.stem.startswith("cpu") else 1.0)
         assert (cfg.loss.cls, cfg.loss.shape, cfg.loss.sim) == (want_cls, 20.0, 5.0)
 
