@@ -422,10 +422,10 @@ def test_refine_axis_turns_a_box_across_the_bridge_back_onto_it(workspace, bundl
     # reconstruct reports it (the classical box lies along the bridge: not turned)
     rep = br.reconstruct(str(workspace), str(tmp_path / "a"), model=str(bundle), obb="classical",
                          compare_boxes=False, fit=False)
-    off = br.reconstruct(str(workspace), str(tmp_path / "b"), model=str(bundle), obb="classical",
-                         compare_boxes=False, fit=False, refine_axis=False)
-    assert "obb_axis" in rep and rep["obb_axis"] is None and off["obb_axis"] is None
-    assert rep["obb"] == off["obb"]
+    unturned = br.reconstruct(str(workspace), str(tmp_path / "b"), model=str(bundle),
+                              obb="classical", compare_boxes=False, fit=False, refine_axis=False)
+    assert "obb_axis" in rep and rep["obb_axis"] is None and unturned["obb_axis"] is None
+    assert rep["obb"] == unturned["obb"]
 
 
 def test_irregular_shapes_are_small_meshes(tmp_path):
