@@ -27,6 +27,21 @@ def bundle(tmp_path_factory):
     return cfg, net, out
 
 
+
+def _reconstruct_tiny(bundle, tmp_path):
+    """A small synthetic workspace (test bridge 5) reconstructed with `bundle` (the
+    classical box, no fit or search): Rust runs the bundle's networks and decodes a
+    tree. Returns the workspace."""
+    import bridgerecon_rs as rs
+
+    ws = tmp_path / "ws"
+    rs.synth_write_sample(str(ws), 5, preset="test", image_size=(96, 72), views=4,
+                          dense_samples=20000, sparse_points=1500, tower_resolution=8)
+    rep = rs.reconstruct(str(ws), str(tmp_path / "rec"), model=str(bundle), obb="classical",
+                         fit=False, search=False, compare_boxes=False)
+    assert rep["counts"]["tree_nodes"] >= 1
+    return ws
+
 def test_manifest_follows_the_contract(bundle):
     _, _, out = bundle
     man = json.loads((out / "manifest.json").read_text())
@@ -137,12 +152,7 @@ def test_probe_encoder_exports_and_runs_in_reconstruct(tmp_path):
     b = data.collate([s])
     with pytest.raises(ValueError, match="probes"):
         net.encoder(b["views"], b["points"])
-    ws = tmp_path / "ws"
-    rs.synth_write_sample(str(ws), 5, preset="test", image_size=(96, 72), views=4,
-                          dense_samples=20000, sparse_points=1500, tower_resolution=8)
-    rep = rs.reconstruct(str(ws), str(tmp_path / "rec"), model=str(out), obb="classical",
-                         fit=False, search=False, compare_boxes=False)
-    assert rep["counts"]["tree_nodes"] >= 1
+    ws = _reconstruct_tiny(out, tmp_path)
     # a bundle that says it takes probes but whose encoder does not is refused by name
     plain = tmp_path / "plain"
     export_bundle(BridgeNet(tiny_config().model).eval(), tiny_config(), plain)
@@ -184,12 +194,7 @@ def test_strip_encoder_exports_and_runs_in_reconstruct(tmp_path):
     assert b["strip"].shape == (1, 96, 512)
     with pytest.raises(ValueError, match="strip"):
         net.encoder(b["views"], b["points"], b["probes"], b["profile"])
-    ws = tmp_path / "ws"
-    rs.synth_write_sample(str(ws), 5, preset="test", image_size=(96, 72), views=4,
-                          dense_samples=20000, sparse_points=1500, tower_resolution=8)
-    rep = rs.reconstruct(str(ws), str(tmp_path / "rec"), model=str(out), obb="classical",
-                         fit=False, search=False, compare_boxes=False)
-    assert rep["counts"]["tree_nodes"] >= 1
+    ws = _reconstruct_tiny(out, tmp_path)
     # the probe bundle without a strip, its manifest claiming one
     cfg.model.deck_strip = 0
     plain = tmp_path / "plain"
@@ -356,12 +361,7 @@ def test_a_node_classifier_that_reads_the_root_code_exports_and_runs_in_reconstr
         assert len(set(net.node_cls(node, roots).argmax(1).tolist())) > 1
         with pytest.raises(ValueError, match="root code"):
             net.node_cls(node)
-    ws = tmp_path / "ws"
-    rs.synth_write_sample(str(ws), 5, preset="test", image_size=(96, 72), views=4,
-                          dense_samples=20000, sparse_points=1500, tower_resolution=8)
-    rep = rs.reconstruct(str(ws), str(tmp_path / "rec"), model=str(out), obb="classical",
-                         fit=False, search=False, compare_boxes=False)
-    assert rep["counts"]["tree_nodes"] >= 1
+    ws = _reconstruct_tiny(out, tmp_path)
     m = json.loads((out / "manifest.json").read_text())
     del m["inputs"]["node_cls_root"]
     (out / "manifest.json").write_text(json.dumps(m))

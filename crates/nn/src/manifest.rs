@@ -284,6 +284,18 @@ impl Manifest {
                 )),
             }
         };
+        // an optional true / false (absent: false)
+        let flag = |k: &str| -> Result<bool> {
+            match inp.get(k) {
+                None => Ok(false),
+                Some(v) => v.as_bool().ok_or_else(|| {
+                    err(
+                        &format!("inputs.{k}"),
+                        format!("expected true or false, got {v}"),
+                    )
+                }),
+            }
+        };
         let inputs = BundleInputs {
             view_size: size("view_size")?,
             num_views: size("num_views")?,
@@ -304,24 +316,8 @@ impl Manifest {
                     }
                 },
             },
-            deck_strip: match inp.get("deck_strip") {
-                None => false,
-                Some(v) => v.as_bool().ok_or_else(|| {
-                    err(
-                        "inputs.deck_strip",
-                        format!("expected true or false, got {v}"),
-                    )
-                })?,
-            },
-            node_cls_root: match inp.get("node_cls_root") {
-                None => false,
-                Some(v) => v.as_bool().ok_or_else(|| {
-                    err(
-                        "inputs.node_cls_root",
-                        format!("expected true or false, got {v}"),
-                    )
-                })?,
-            },
+            deck_strip: flag("deck_strip")?,
+            node_cls_root: flag("node_cls_root")?,
         };
         if inputs.deck_strip && inputs.probe_points == 0 {
             return Err(err(
