@@ -33,14 +33,27 @@ def main() -> int:
         choices=COUNT_MODES,
         help="what decoding does with the encoder's copy counts (evaluate.COUNT_MODES)",
     )
+    ap.add_argument(
+        "--no-deck-panels",
+        action="store_true",
+        help="keep the decoded panel row (no panel count and length from the deck strip)",
+    )
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     ck = torch.load(a.checkpoint, weights_only=False)
     cfg = config_from_dict(ck["config"], a.checkpoint)
     model = BridgeNet(cfg.model)
     model.load_state_dict(ck["model"])
-    m = evaluate_torch(model.eval(), cfg, count=a.count, cache_dir=a.cache, count_mode=a.count_mode)
+    m = evaluate_torch(
+        model.eval(),
+        cfg,
+        count=a.count,
+        cache_dir=a.cache,
+        count_mode=a.count_mode,
+        deck_panels=not a.no_deck_panels,
+    )
     m["count_mode"] = a.count_mode
+    m["deck_panels"] = not a.no_deck_panels
     m.pop("per_bridge", None)
     m["checkpoint_epoch"] = ck.get("epoch")
     text = json.dumps(m, indent=1)

@@ -73,6 +73,8 @@ def main():
     ap.add_argument("--cli", default=str(CLI), help="the bridgerecon-cli binary (default: target/release)")
     ap.add_argument("--no-true-box", action="store_true",
                     help="skip the diagnostic row that reconstructs with the true box (halves the time)")
+    ap.add_argument("--true-box-only", action="store_true",
+                    help="only the diagnostic row with the true box (e.g. to measure what a given box changes)")
     ap.add_argument("--bridges", default=None,
                     help="only these bridges of the set, e.g. \"0,6,19\" (indices; default: all --count)")
     ap.add_argument("--reconstruct-args", default="", help="extra reconstruct arguments, e.g. \"--no-fit\"")
@@ -113,7 +115,9 @@ def main():
                               gst["data_size"]))
         if a.model:
             runs = [("bridgerecon", []), ("bridgerecon (true box)", ["--obb", str(labels / "obb.json")])]
-            for name, extra in runs[:1] if a.no_true_box else runs:
+            if a.no_true_box and a.true_box_only:
+                ap.error("--no-true-box and --true-box-only exclude each other")
+            for name, extra in runs[:1] if a.no_true_box else runs[1:] if a.true_box_only else runs:
                 rec = out / "recon" / f"sample_{i:06d}{'_truebox' if extra else ''}"
                 p = subprocess.run([cli, "reconstruct", str(ws), "--out", str(rec), "--model", a.model, *extra,
                                     *a.reconstruct_args.split()],

@@ -91,9 +91,11 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// cloud; decoded leaves repeated at least 4 times in their split group within
 /// `duplicate_tolerance` (local units) keep one copy before the fit (0 keeps all);
 /// `fill=False` adds no cuboids for the groups of points the model leaves
-/// unexplained.
+/// unexplained; with a given box the decoded panel row gets the count and length the
+/// deck strip shows (`tree_set_deck_panels`; `deck_panels=False` keeps it),
+/// `deck_panels_estimated=True` does that with an estimated box too.
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true, snap_reflect_angle=0.8, refine_top=true, refine_axis=true))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true, snap_reflect_angle=0.8, refine_top=true, refine_axis=true, deck_panels=true, deck_panels_estimated=false))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -122,6 +124,8 @@ fn reconstruct<'py>(
     snap_reflect_angle: f64,
     refine_top: bool,
     refine_axis: bool,
+    deck_panels: bool,
+    deck_panels_estimated: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -151,6 +155,8 @@ fn reconstruct<'py>(
         refine_length: if refine_length { d.refine_length } else { None },
         refine_top: if refine_top { d.refine_top } else { None },
         refine_axis: if refine_axis { d.refine_axis } else { None },
+        deck_panels: if deck_panels { d.deck_panels } else { None },
+        deck_panels_estimated,
         compare_boxes,
         snap_angle,
         snap_reflect_angle,
@@ -165,6 +171,74 @@ fn reconstruct<'py>(
         .detach(|| bridgerecon_recon::reconstruct(&workspace, &out, &opts))
         .map_err(recon_err)?;
     json_to_py(py, &report.to_json_string())
+}
+
+/// tree_set_deck_panels(doc, strip, obb, end="box") -> (str, dict | None)
+///
+/// What recon does after snapping the decoded directions
+/// (`recon::set_deck_panels`): the tree's panel row (the first translate-1D along
+/// the box) given the panel count and length shown by `strip` (the deck strip of
+/// the box `obb`, tx ty rz dx dy tz dz in metres: `deck_strip(local, obb)`, a
+/// training sample's `strip`), its original stretched to the new length. `end`:
+/// where the deck's end is taken from, `"box"` (a known box: recon with a given box,
+/// the evaluation's samples) or `"strip"` (an estimated box: the last panel seen;
+/// `roi::EndFrom`). Returns
+/// the tree's JSON and `{"path", "count": [decoded, set], "distance": [decoded,
+/// set], "period_m", "confidence", "half_deck_m", "end"}`, or `None` (the tree
+/// unchanged) when the strip shows no panels or the tree has no such row.
+#[pyfunction]
+#[pyo3(signature = (doc, strip, obb, end = "box"))]
+fn tree_set_deck_panels<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    strip: Vec<f32>,
+    obb: Vec<f64>,
+    end: &str,
+) -> PyResult<(String, Bound<'py, PyAny>)> {
+    let end_from = match end {
+        "box" => bridgerecon_roi::EndFrom::Box,
+        "strip" => bridgerecon_roi::EndFrom::Strip,
+        _ => {
+            return Err(errors::invalid(format!(
+                "end: expected \"box\" or \"strip\", got {end:?}"
+            )))
+        }
+    };
+    let mut d = crate::tree::doc_arg(doc, "doc")?;
+    let o: [f64; 7] = obb
+        .as_slice()
+        .try_into()
+        .map_err(|_| errors::invalid(format!("obb: expected 7 numbers, got {}", obb.len())))?;
+    let frame =
+        bridgerecon_tree::LocalFrame::from_obb7(o).map_err(|e| errors::invalid(e.to_string()))?;
+    let change = py
+        .detach(|| {
+            bridgerecon_recon::set_deck_panels(
+                &mut d.root,
+                &strip,
+                &frame,
+                &bridgerecon_roi::DeckPanelOptions {
+                    end_from,
+                    ..bridgerecon_roi::DeckPanelOptions::default()
+                },
+            )
+        })
+        .map_err(recon_err)?;
+    let info = match change {
+        Some(c) => {
+            let e = PyDict::new(py);
+            e.set_item("path", &c.path)?;
+            e.set_item("count", c.count.to_vec())?;
+            e.set_item("distance", c.distance.to_vec())?;
+            e.set_item("period_m", c.period_m)?;
+            e.set_item("confidence", c.confidence)?;
+            e.set_item("half_deck_m", c.half_deck_m)?;
+            e.set_item("end", c.end)?;
+            e.into_any()
+        }
+        None => py.None().into_bound(py),
+    };
+    Ok((d.to_json_string(), info))
 }
 
 /// model_verify(bundle) -> dict: checks manifest.json (format, version, inputs,
@@ -219,6 +293,7 @@ fn model_run<'py>(
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reconstruct, m)?)?;
     m.add_function(wrap_pyfunction!(model_verify, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_set_deck_panels, m)?)?;
     m.add_function(wrap_pyfunction!(model_run, m)?)?;
     Ok(())
 }

@@ -42,7 +42,7 @@ fn json_text(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<String> {
     }
 }
 
-fn doc_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<TreeDoc> {
+pub(crate) fn doc_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<TreeDoc> {
     let s = json_text(obj, what)?;
     obj.py()
         .detach(|| TreeDoc::from_json_str(&s))

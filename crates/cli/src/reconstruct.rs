@@ -61,6 +61,18 @@ pub struct ReconstructArgs {
     /// short, wide bridge's width for its length).
     #[arg(long)]
     pub no_refine_axis: bool,
+    /// Keep the decoder's panel row with a given box (--obb FILE) too: by default it
+    /// gets the panel count and length that the deck's strip of points shows (a
+    /// period along the half deck, in phase at mid-span, the deck ending 6 m inside
+    /// a cable-stayed bridge's box, 42 m inside a suspension bridge's;
+    /// `report.json`: `deck_panels`).
+    #[arg(long)]
+    pub no_deck_panels: bool,
+    /// Set the panel row from the deck's strip with an estimated box too (learned or
+    /// classical), the deck ending where its panels are last seen (off by default:
+    /// no closer on the 20 table bridges).
+    #[arg(long, conflicts_with = "no_deck_panels")]
+    pub deck_panels_estimated: bool,
     /// Keep the estimated box's top at the 99.5 % quantile of the heights inside it:
     /// skip setting it to the highest column of points over its footprint (each
     /// column's 4th highest point, up to two box heights above; a tower's top holds
@@ -267,6 +279,12 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         } else {
             ReconOptions::default().refine_axis
         },
+        deck_panels: if a.no_deck_panels {
+            None
+        } else {
+            ReconOptions::default().deck_panels
+        },
+        deck_panels_estimated: a.deck_panels_estimated,
         refine_top: if a.no_refine_top {
             None
         } else {

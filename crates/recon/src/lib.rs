@@ -66,8 +66,8 @@ use bridgerecon_roi::{
     GroundOptions, Obb2, RasterOptions, RefineOptions, Refinement, RoiConfig,
 };
 use bridgerecon_roi::{
-    refine_axis, refine_length, refine_top, refine_yaw, AxisOptions, AxisRefinement, LengthOptions,
-    LengthRefinement, TopOptions, TopRefinement,
+    refine_axis, refine_length, refine_top, refine_yaw, AxisOptions, AxisRefinement,
+    DeckPanelOptions, EndFrom, LengthOptions, LengthRefinement, TopOptions, TopRefinement,
 };
 use bridgerecon_tree::decode::{decode, DecodeOptions};
 use bridgerecon_tree::{
@@ -228,6 +228,21 @@ pub struct ReconOptions {
     /// decoder that does not close a chain repeats one member up to its depth limit);
     /// 0 keeps all.
     pub duplicate_tolerance: f64,
+    /// After the directions are snapped, the decoded panel row gets the panel count
+    /// and length the deck strip shows ([`set_deck_panels`]: the decoder's count is
+    /// within 2 % of the truth on about a tenth of the synthetic test bridges, its
+    /// extent a median 16 % off), with a given box ([`ObbMode::Given`]: the deck ends
+    /// a set distance inside it, [`EndFrom::Box`]); `None` keeps the decoded row.
+    /// With an estimated box only when [`ReconOptions::deck_panels_estimated`].
+    pub deck_panels: Option<DeckPanelOptions>,
+    /// [`ReconOptions::deck_panels`] for an estimated box too, the deck ending where
+    /// its panels are last seen on the strip ([`EndFrom::Strip`]: an estimated box's
+    /// end can be tens of metres off the deck's). Off by default: on the 20 table
+    /// bridges it found the panel length on 18 and the count within 2 panels on 19,
+    /// but the fit's count moves then take the rows elsewhere, and the models came out
+    /// no closer (3.471 m / 0.0216 against 3.399 m / 0.0209, closer on 9;
+    /// docs/paper-table.md).
+    pub deck_panels_estimated: bool,
     /// When the refinement changed the box, run stages 4–7 (views to fit) for the
     /// tightened box too and keep the box whose fitted model has the lower plain
     /// distance to the cloud ([`bridgerecon_tree::plain_distance`]; the fit's cost
@@ -294,6 +309,8 @@ impl Default for ReconOptions {
             snap_angle: 0.2,
             snap_reflect_angle: 0.8,
             duplicate_tolerance: 0.02,
+            deck_panels: Some(DeckPanelOptions::default()),
+            deck_panels_estimated: false,
             compare_boxes: true,
             screen_evaluations: 1000,
             second_fit: None,
@@ -406,6 +423,9 @@ pub struct ReconReport {
     pub counts: Counts,
     /// The tree hit a decoder limit.
     pub truncated: bool,
+    /// What [`ReconOptions::deck_panels`] did to the kept box's decoded tree (`null`:
+    /// off, no panels on the strip or no panel row in the tree).
+    pub deck_panels: Option<DeckPanelChange>,
     /// What the fit to the cloud did (`null` when it was off).
     pub fit: Option<FitReport>,
     /// What the second fit did and which was kept (`null`: no second fit).
@@ -803,6 +823,7 @@ pub fn reconstruct_with_progress(
         fit_input,
         mut fit,
         counts: c,
+        deck_panels,
         warnings: w,
         view_names,
         ..
@@ -1018,6 +1039,7 @@ pub fn reconstruct_with_progress(
         obb_length,
         obb_top,
         truncated,
+        deck_panels,
         fit,
         second_fit,
         search,
@@ -1128,6 +1150,7 @@ struct BoxRun {
     /// on all their clouds together once every box has run ([`judge_on_one_cloud`]).
     judge: Option<f64>,
     counts: Counts,
+    deck_panels: Option<DeckPanelChange>,
     warnings: Vec<String>,
     view_names: Vec<String>,
 }
@@ -1292,6 +1315,33 @@ fn run_box(
         bridgerecon_tree::drop_duplicate_leaves(&mut root, opts.duplicate_tolerance);
     counts.snapped_directions =
         bridgerecon_tree::snap_directions_with(&mut root, opts.snap_angle, opts.snap_reflect_angle);
+    // a given box is the bridge's; an estimated one's end can be tens of metres off
+    // the deck's, where the deck ends where its panels are last seen
+    let end_from = match opts.obb {
+        ObbMode::Given(_) => Some(EndFrom::Box),
+        _ if opts.deck_panels_estimated => Some(EndFrom::Strip),
+        _ => None,
+    };
+    let deck_panels = match (&opts.deck_panels, end_from) {
+        (Some(dp), Some(end_from)) => {
+            let strip = if close.strip.is_empty() {
+                let local: Vec<[f32; 3]> = cropped
+                    .iter()
+                    .map(|&q| frame.to_local(q).map(|x| x as f32))
+                    .collect();
+                bridgerecon_roi::deck_strip(
+                    &local,
+                    0.5 * frame.dx / frame.dz,
+                    0.5 * frame.dy / frame.dz,
+                )?
+            } else {
+                close.strip.clone()
+            };
+            let dp = DeckPanelOptions { end_from, ..*dp };
+            set_deck_panels(&mut root, &strip, &frame, &dp)?
+        }
+        _ => None,
+    };
     let (lo, hi) = bridgerecon_tree::frame_bounds(&frame);
     let clamps = bridgerecon_tree::clamp_to_box(&mut root, lo, hi);
     counts.clamped_translations = clamps.len();
@@ -1392,9 +1442,62 @@ fn run_box(
         fit,
         judge,
         counts,
+        deck_panels,
         warnings,
         view_names,
     })
+}
+
+/// What [`set_deck_panels`] did.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DeckPanelChange {
+    /// The panel row's tree path ([`bridgerecon_tree::deck_row`]).
+    pub path: String,
+    /// Its copy count as decoded and as set.
+    pub count: [u32; 2],
+    /// Its step as decoded and as set (local units).
+    pub distance: [f64; 2],
+    /// The strip's panel length, metres.
+    pub period_m: f64,
+    /// The period's strength ([`bridgerecon_roi::DeckPanels::confidence`]).
+    pub confidence: f64,
+    /// The half deck the count fills, metres.
+    pub half_deck_m: f64,
+    /// How the deck's end was placed: `"cable_stayed"`, `"suspension"` or
+    /// `"uncovered"` ([`bridgerecon_roi::DeckEnd`]).
+    pub end: &'static str,
+}
+
+/// The decoded tree's panel row ([`bridgerecon_tree::deck_row`], in the local frame of
+/// `frame`) given the count and length of the panels on the deck strip `strip`
+/// ([`bridgerecon_roi::deck_panels`], the strip of the same box), its original
+/// stretched to the new length ([`bridgerecon_tree::set_row`]). `None` (the tree
+/// unchanged) when the strip shows no panels or the tree has no such row. Recon's
+/// decode stage and the Python evaluation (`bridgerecon_rs.tree_set_deck_panels`)
+/// both call this.
+pub fn set_deck_panels(
+    root: &mut bridgerecon_tree::Node,
+    strip: &[f32],
+    frame: &LocalFrame,
+    opts: &DeckPanelOptions,
+) -> Result<Option<DeckPanelChange>> {
+    let Some(found) = bridgerecon_roi::deck_panels(strip, 0.5 * frame.dx, opts)? else {
+        return Ok(None);
+    };
+    let Some(path) = bridgerecon_tree::deck_row(root) else {
+        return Ok(None);
+    };
+    let change = bridgerecon_tree::set_row(root, &path, found.count, found.period_m / frame.dz)
+        .map_err(|e| ReconError::Invalid(format!("setting the deck's panel row: {e}")))?;
+    Ok(Some(DeckPanelChange {
+        path,
+        count: change.count,
+        distance: change.distance,
+        period_m: found.period_m,
+        confidence: found.confidence,
+        half_deck_m: found.half_deck_m,
+        end: found.end.name(),
+    }))
 }
 
 /// Reads a photograph as grey `S × S` in `[0, 1]` (triangle filter), with a warning

@@ -18,6 +18,7 @@
 //! * [`refine`] — the box's yaw and width refined on the points above the ground
 //!   ([`refine_yaw`]), and its length grown to where the deck ends
 //!   ([`refine_length`]).
+//! * [`deck`] — the deck's panels counted on its strip ([`deck_panels`]).
 //! * [`photo`] — the grey channel: a photograph resampled to the network size
 //!   ([`grey_view`]), the same call for training renders and real photographs.
 //!
@@ -34,6 +35,7 @@
 //! let _ = ClassicalEstimator::default();
 //! ```
 
+pub mod deck;
 pub mod error;
 pub mod estimate;
 pub mod ground;
@@ -45,6 +47,7 @@ pub mod refine;
 pub mod sphere;
 pub mod view;
 
+pub use deck::{deck_panels, DeckEnd, DeckPanelOptions, DeckPanels, EndFrom};
 pub use error::{Result, RoiError};
 pub use estimate::{
     estimate_roi, footprint_classical, height_classical, BirdInput, BoxEstimator,

@@ -30,6 +30,7 @@ mod json;
 mod mesh;
 mod node;
 mod period;
+mod row;
 mod search;
 mod stats;
 mod validate;
@@ -57,6 +58,7 @@ pub use node::{
     Affine, ComponentKind, Irregular, Leaf, Node, NodeType, Shape, SimilarParams, SimilarType,
     MAX_COPIES, MIN_DIR_NORM,
 };
+pub use row::{deck_row, set_row, RowChange};
 pub use search::{plain_distance, search_structure, SearchOptions, SearchReport, SearchTry};
 
 /// Tree-path syntax (see the crate docs): the root is `"/"`, children of a split are

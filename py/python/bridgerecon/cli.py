@@ -199,7 +199,7 @@ def _evaluate(a: argparse.Namespace) -> int:
 
     man = json.loads((Path(a.model) / "manifest.json").read_text())
     cfg = load_config(a.data) if a.data else config_from_dict(man["config"], "manifest")
-    metrics = evaluate_bundle(a.model, cfg, count=a.count)
+    metrics = evaluate_bundle(a.model, cfg, count=a.count, deck_panels=not a.no_deck_panels)
     text = json.dumps(metrics, indent=1)
     print(text)
     if a.json:
@@ -286,6 +286,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     e.add_argument("--count", type=int, default=None)
     e.add_argument("--json", default=None)
+    e.add_argument(
+        "--no-deck-panels",
+        action="store_true",
+        help="keep the decoded panel row (recon's --no-deck-panels): no panel count and "
+        "length from the deck strip",
+    )
     e.set_defaults(fn=_evaluate)
     tb = sub.add_parser("train-box", help="train the box networks (obb_bird, obb_front)")
     tb.add_argument("--config", required=True)

@@ -274,12 +274,15 @@ def evaluate_samples(
     max_components: int = 100000,
     duplicate_tolerance: float = 0.02,
     count_mode: str = "none",
+    deck_panels: bool = True,
 ) -> dict[str, Any]:
     """Decodes every sample and aggregates the issue's metrics (see module docs);
     like recon, decoded leaves repeated at least 4 times in their split group within
     ``duplicate_tolerance`` keep one copy first (0 keeps all). With an encoder that
     also gives copy counts, ``count_mode`` says what decoding does with them
-    (:data:`COUNT_MODES`)."""
+    (:data:`COUNT_MODES`). With ``deck_panels`` (recon's default), a sample with a deck
+    strip has its panel row set to the panels the strip shows after the directions
+    are snapped (``bridgerecon_rs.tree_set_deck_panels``), as recon does."""
     t0 = time.time()
     per: list[dict[str, Any]] = []
     for s in range(0, len(samples), batch):
@@ -309,6 +312,11 @@ def evaluate_samples(
                     pred, rec["snapped"] = rs.tree_snap_directions(
                         pred, SNAP_ANGLE, SNAP_REFLECT_ANGLE
                     )
+                    strip = c.get("strip")
+                    if deck_panels and strip is not None and np.size(strip):
+                        pred, rec["deck_panels"] = rs.tree_set_deck_panels(
+                            pred, np.asarray(strip, dtype=np.float32).ravel().tolist(), c["obb"]
+                        )
                     pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
                     rec["clamped"] = len(clamps)
                     cmp = rs.tree_compare(pred, c["tree_json"])
@@ -359,6 +367,7 @@ def evaluate_samples(
         )
         if ch
         else None,
+        "deck_panels_set": sum(r.get("deck_panels") is not None for r in per),
         "surface_points": surface_points,
         "data_size_mean": float(np.mean([r["data_size"] for r in ok])) if ok else None,
         "truncated": sum(r["truncated"] for r in per),
@@ -401,19 +410,29 @@ def _test_split(cfg: Config, count: int | None, cache_dir=None) -> list[dict[str
 
 
 def evaluate_torch(
-    model, cfg: Config, *, count: int | None = None, cache_dir=None, count_mode: str = "none"
+    model,
+    cfg: Config,
+    *,
+    count: int | None = None,
+    cache_dir=None,
+    count_mode: str = "none",
+    deck_panels: bool = True,
 ) -> dict[str, Any]:
     """Test-split metrics of a torch model: free decoding (:func:`evaluate_samples`) plus
     the teacher-forced loss and node accuracy along the true trees."""
     from .train import run_epoch
 
     samples = _test_split(cfg, count, cache_dir)
-    m = evaluate_samples(TorchHeads(model), samples, count_mode=count_mode)
+    m = evaluate_samples(
+        TorchHeads(model), samples, count_mode=count_mode, deck_panels=deck_panels
+    )
     tf = run_epoch(model, samples, cfg, None, list(range(len(samples))))
     m["teacher_forced"] = tf
     return m
 
 
-def evaluate_bundle(bundle: str | Path, cfg: Config, *, count: int | None = None) -> dict[str, Any]:
+def evaluate_bundle(
+    bundle: str | Path, cfg: Config, *, count: int | None = None, deck_panels: bool = True
+) -> dict[str, Any]:
     """Test-split metrics of a bundle, run in onnxruntime."""
-    return evaluate_samples(OrtHeads(bundle), _test_split(cfg, count))
+    return evaluate_samples(OrtHeads(bundle), _test_split(cfg, count), deck_panels=deck_panels)

@@ -1,0 +1,101 @@
+"""The deck's panel row set from its strip (tree_set_deck_panels, what recon and the
+evaluation do after decoding), against the generator's own panel count."""
+
+import json
+
+import bridgerecon_rs as rs
+import numpy as np
+import pytest
+
+SAMPLE = {
+    "size": 16,
+    "views": (2, 2),
+    "points": (16, 16),
+    "dense_samples": 300000,
+    "tower_resolution": 8,
+    "probe_points": 16,
+    "deck_strip": True,
+}
+
+
+def _row(root, path):
+    node = root
+    for step in path.strip("/").split("/"):
+        node = node[1] if step in ("0", "s") else node[2]
+    return node
+
+
+# seed 1: a cable-stayed truss deck of 102 panels a side, 3: 25 panels; 0: a suspension
+# box girder of 82 segments (the deck ending 42 m inside the box)
+@pytest.mark.parametrize("seed", [1, 3, 0])
+def test_a_miscounted_panel_row_gets_the_generators_count_back(seed):
+    d = rs.synth_training_sample(seed, **SAMPLE)
+    truth = json.loads(d["tree_json"])
+    strip = d["strip"].ravel().tolist()
+    # the true tree with its panel row miscounted, as a decoder does
+    doc = json.loads(d["tree_json"])
+    _, info = rs.tree_set_deck_panels(doc, strip, d["obb"].tolist())
+    assert info is not None
+    row = _row(doc["root"], info["path"])
+    assert row[0] == "similar" and row[2]["type"] == "translate1d"
+    assert row[2]["count"] == d["panels_per_half"]
+    row[2]["count"] = d["panels_per_half"] + 7
+
+    out, info = rs.tree_set_deck_panels(doc, strip, d["obb"].tolist())
+    assert info["count"] == [d["panels_per_half"] + 7, d["panels_per_half"]]
+    true_step = _row(truth["root"], info["path"])[2]["distance"]
+    assert info["distance"][1] == pytest.approx(true_step, rel=5e-3)
+    assert info["period_m"] == pytest.approx(true_step * truth["obb"]["dz"], rel=5e-3)
+    assert info["end"] in ("cable_stayed", "suspension", "uncovered")
+    # the whole model: every component back, each member within 1 % of the box
+    # height of its true place
+    cmp = rs.tree_compare(out, d["tree_json"])
+    assert cmp["pred_components"] == d["components"]
+    assert cmp["structure_match"]
+    assert rs.tree_stats(out)["components"] == d["components"]
+    got = {(c["path"], tuple(c["copy"])): c for c in rs.tree_assemble(out, merge_tolerance=0)}
+    want = rs.tree_assemble(d["tree_json"], merge_tolerance=0)
+    assert len(got) == len(want)
+    worst = 0.0
+    for c in want:
+        g = got[(c["path"], tuple(c["copy"]))]
+        if c["kind"] != "irregular":
+            worst = max(worst, float(np.abs(g["local_vec"][:6] - c["local_vec"][:6]).max()))
+    assert worst < 0.01
+
+
+def test_no_panels_or_no_row_leaves_the_tree_and_bad_input_is_named():
+    d = rs.synth_training_sample(3, **SAMPLE)
+    obb = d["obb"].tolist()
+    n = d["strip"].size
+    # an empty strip shows no panels
+    same, info = rs.tree_set_deck_panels(d["tree_json"], [0.0] * n, obb)
+    assert info is None
+    assert json.loads(same) == json.loads(d["tree_json"])
+    # a tree without a row along the bridge
+    tower = {
+        "format": "bridgerecon-tree",
+        "version": 1,
+        "root": ["shape", {"type": "cylinder", "a": [0, 0, -0.5], "b": [0, 0, 0.5], "r": 0.1}],
+    }
+    same, info = rs.tree_set_deck_panels(tower, d["strip"].ravel().tolist(), obb)
+    assert info is None and json.loads(same)["root"] == tower["root"]
+    with pytest.raises(rs.InvalidInputError, match="deck strip has 96 x 512 cells, got 10"):
+        rs.tree_set_deck_panels(d["tree_json"], [0.0] * 10, obb)
+    with pytest.raises(rs.InvalidInputError, match="obb: expected 7 numbers, got 3"):
+        rs.tree_set_deck_panels(d["tree_json"], d["strip"].ravel().tolist(), [1.0, 2.0, 3.0])
+
+
+# seeds 0 and 3: clouds that cover the deck to its end, where the last panel seen is
+# the deck's last (samples whose cloud misses the ends need the box: end="box")
+@pytest.mark.parametrize("seed", [0, 3])
+def test_the_last_panel_seen_ends_a_covered_deck(seed):
+    d = rs.synth_training_sample(seed, **SAMPLE)
+    _, info = rs.tree_set_deck_panels(
+        d["tree_json"], d["strip"].ravel().tolist(), d["obb"].tolist(), end="strip"
+    )
+    assert info["end"] == "seen"
+    assert info["count"] == [d["panels_per_half"], d["panels_per_half"]]
+    assert info["half_deck_m"] == pytest.approx(info["count"][1] * info["period_m"])
+    with pytest.raises(rs.InvalidInputError, match='end: expected "box" or "strip"'):
+        rs.tree_set_deck_panels(d["tree_json"], d["strip"].ravel().tolist(), d["obb"].tolist(), end="x")
