@@ -238,7 +238,7 @@ pub struct ReconOptions {
     /// [`ReconOptions::deck_panels`] for an estimated box too, the deck ending where
     /// its panels are last seen on the strip ([`EndFrom::Strip`]: an estimated box's
     /// end can be tens of metres off the deck's). Off by default: on the 20 table
-    /// bridges it found the panel length on 18 and the count within 2 panels on 19,
+    /// bridges it found the panel length on 16 and the count within 2 panels on 17,
     /// but the fit's count moves then take the rows elsewhere, and the models came out
     /// no closer (3.471 m / 0.0216 against 3.399 m / 0.0209, closer on 9;
     /// docs/paper-table.md).

@@ -52,8 +52,8 @@ pub enum EndFrom {
     /// The strip: the last panel that still matches the panels nearer the middle,
     /// for an estimated box, whose end can be tens of metres off the deck's (on the
     /// 20 table bridges' photogrammetric clouds in their refined boxes, the box's
-    /// inset gave the right count on 6, the last panel seen on 11 and within 2
-    /// panels on all but one). The box's rule where no panel matches.
+    /// inset gave the right count on 6 and within 2 panels on 16, the last panel
+    /// seen on 9 and 17). The box's rule where no panel matches.
     Strip,
 }
 
@@ -158,21 +158,27 @@ pub fn deck_panels(
             g.into_iter().map(|x| x / norm).collect()
         })
         .collect();
-    let score = |period: f64| -> f64 {
-        let mut s = 0.0;
-        for k in 1..=opts.harmonics.max(1) {
-            let w = std::f64::consts::TAU * k as f64 / period;
-            for g in &signal {
+    // the planes' summed DFT magnitude at `freq` cycles per cell, phase-locked at the
+    // middle (cell centres at c + 0.5)
+    let amplitude = |freq: f64| -> f64 {
+        let w = std::f64::consts::TAU * freq;
+        signal
+            .iter()
+            .map(|g| {
                 let (mut re, mut im) = (0.0, 0.0);
                 for (c, x) in g.iter().enumerate() {
                     let (sn, cs) = (w * (c as f64 + 0.5)).sin_cos();
                     re += x * cs;
                     im -= x * sn;
                 }
-                s += (re * re + im * im).sqrt() / k as f64;
-            }
-        }
-        s
+                (re * re + im * im).sqrt()
+            })
+            .sum::<f64>()
+    };
+    let score = |period: f64| -> f64 {
+        (1..=opts.harmonics.max(1))
+            .map(|k| amplitude(k as f64 / period) / k as f64)
+            .sum()
     };
     const STEPS: usize = 3000;
     let (p_lo, p_hi) = ((lo / cell_m).max(2.5), hi / cell_m);
@@ -220,21 +226,6 @@ pub fn deck_panels(
     // panel too: the doubled period is the panel when the strip holds its odd
     // harmonics (3 / (2P) against 1 / P: a median 0.09 where P is the panel, 0.84
     // where 2P is, 0.21 and 0.57 at the 95th and 5th percentiles; training split)
-    let amplitude = |freq: f64| -> f64 {
-        let w = std::f64::consts::TAU * freq;
-        signal
-            .iter()
-            .map(|g| {
-                let (mut re, mut im) = (0.0, 0.0);
-                for (c, x) in g.iter().enumerate() {
-                    let (sn, cs) = (w * (c as f64 + 0.5)).sin_cos();
-                    re += x * cs;
-                    im -= x * sn;
-                }
-                (re * re + im * im).sqrt()
-            })
-            .sum()
-    };
     let period = if 2.0 * period <= p_hi && amplitude(1.5 / period) >= 0.4 * amplitude(1.0 / period)
     {
         2.0 * period
