@@ -1315,8 +1315,9 @@ fn run_box(
         bridgerecon_tree::drop_duplicate_leaves(&mut root, opts.duplicate_tolerance);
     counts.snapped_directions =
         bridgerecon_tree::snap_directions_with(&mut root, opts.snap_angle, opts.snap_reflect_angle);
-    // a given box is the bridge's; an estimated one's end can be tens of metres off
-    // the deck's, where the deck ends where its panels are last seen
+    // a given box is the bridge's: the deck ends a set distance inside it; an
+    // estimated box's end can be tens of metres off the deck's, so there (when asked
+    // for) the deck ends where its panels are last seen
     let end_from = match opts.obb {
         ObbMode::Given(_) => Some(EndFrom::Box),
         _ if opts.deck_panels_estimated => Some(EndFrom::Strip),
@@ -1463,8 +1464,9 @@ pub struct DeckPanelChange {
     pub confidence: f64,
     /// The half deck the count fills, metres.
     pub half_deck_m: f64,
-    /// How the deck's end was placed: `"cable_stayed"`, `"suspension"` or
-    /// `"uncovered"` ([`bridgerecon_roi::DeckEnd`]).
+    /// How the deck's end was placed: `"cable_stayed"`, `"suspension"`,
+    /// `"uncovered"` (inside the box) or `"seen"` (the last panel seen;
+    /// [`bridgerecon_roi::DeckEnd`]).
     pub end: &'static str,
 }
 

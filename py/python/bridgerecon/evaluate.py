@@ -280,9 +280,10 @@ def evaluate_samples(
     like recon, decoded leaves repeated at least 4 times in their split group within
     ``duplicate_tolerance`` keep one copy first (0 keeps all). With an encoder that
     also gives copy counts, ``count_mode`` says what decoding does with them
-    (:data:`COUNT_MODES`). With ``deck_panels`` (recon's default), a sample with a deck
-    strip has its panel row set to the panels the strip shows after the directions
-    are snapped (``bridgerecon_rs.tree_set_deck_panels``), as recon does."""
+    (:data:`COUNT_MODES`). With ``deck_panels``, a sample with a deck strip has its
+    panel row set to the panels the strip shows after the directions are snapped
+    (``bridgerecon_rs.tree_set_deck_panels``, the deck ending inside the sample's
+    box), as recon does with a given box: a sample's box is the true one."""
     t0 = time.time()
     per: list[dict[str, Any]] = []
     for s in range(0, len(samples), batch):
