@@ -274,10 +274,11 @@ fn similar_to_vec16<'py>(params: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAr
 
 /// tree_clamp_to_box(doc, obb) -> (str, list[dict])
 ///
-/// Cuts translations whose copies would leave the box `obb` (tx ty rz dx dy tz dz;
+/// Keeps translations whose copies would leave the box `obb` inside (tx ty rz dx dy tz dz;
 /// only dx, dy, dz matter: the tree is in the box's local frame) with recon's margin
-/// (`tree::frame_bounds`); returns the clamped tree's JSON and
-/// `[{"path", "from", "to"}]`.
+/// (`tree::frame_bounds`): a translate-1D's count cut, a translate-2D's steps scaled
+/// (`tree::clamp_to_box`); returns the clamped tree's JSON and
+/// `[{"path", "from", "to", "step_scale"}]`.
 #[pyfunction]
 fn tree_clamp_to_box<'py>(
     py: Python<'py>,
@@ -298,6 +299,7 @@ fn tree_clamp_to_box<'py>(
         e.set_item("path", &x.path)?;
         e.set_item("from", x.from)?;
         e.set_item("to", x.to)?;
+        e.set_item("step_scale", x.step_scale)?;
         list.append(e)?;
     }
     Ok((d.to_json_string(), list.into_any()))

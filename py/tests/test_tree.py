@@ -245,13 +245,29 @@ def test_clamp_to_box_cuts_runaway_translations():
     # box 2.0 long, 1.0 wide and high in the local frame (dx/dz = 2): bounds ±(1.05·1 + 0.02)
     obb = [0.0, 0.0, 0.0, 200.0, 100.0, 0.0, 100.0]
     out, clamps = br.tree_clamp_to_box(doc, obb)
-    assert clamps == [{"path": "/", "from": 140, "to": 20}]
+    assert clamps == [{"path": "/", "from": 140, "to": 20, "step_scale": 1.0}]
     comps = br.tree_assemble(out)
     assert len(comps) == 20
     again, none = br.tree_clamp_to_box(out, obb)
     assert none == [] and json.loads(again) == json.loads(out)
     with pytest.raises(br.InvalidInputError, match="7 numbers"):
         br.tree_clamp_to_box(doc, obb[:6])
+
+
+def test_clamp_to_box_draws_a_fan_together_instead():
+    # a fan of 15 cables whose tower ends climb 0.03 a copy from z = 0.41: above the
+    # bounds (1.05 * 0.5 + 0.02 = 0.545) from copy 5 on
+    cable = {"type": "cylinder", "a": [0.02, 0.0, 0.41], "b": [0.22, 0.0, -0.18], "r": 0.002}
+    fan = {"type": "translate2d", "count": 15, "d1": 0.03, "d2": 0.13,
+           "dir1": [0.0, 0.0, 1.0], "dir2": [1.0, 0.0, 0.0]}
+    obb = [0.0, 0.0, 0.0, 400.0, 40.0, 0.0, 100.0]
+    out, clamps = br.tree_clamp_to_box(["similar", ["shape", cable], fan], obb)
+    assert clamps == [{"path": "/", "from": 15, "to": 15, "step_scale": pytest.approx(4 / 14)}]
+    comps = br.tree_assemble(out)
+    assert len(comps) == 15
+    tops = sorted(c["local"]["a"][2] for c in comps)
+    assert tops[0] == pytest.approx(0.41) and tops[-1] == pytest.approx(0.41 + 4 * 0.03)
+    assert max(c["local"]["b"][0] for c in comps) == pytest.approx(0.22 + 4 * 0.13)
 
 
 def test_drop_duplicate_leaves_keeps_one_of_a_repeated_chain():

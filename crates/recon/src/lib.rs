@@ -1347,12 +1347,18 @@ fn run_box(
     let clamps = bridgerecon_tree::clamp_to_box(&mut root, lo, hi);
     counts.clamped_translations = clamps.len();
     for c in clamps.iter().take(10) {
-        warnings.push(format!(
-            "{}: copy count {} cut to {}: the later copies would leave the box",
-            bridgerecon_tree::decode::short_path(&c.path),
-            c.from,
-            c.to
-        ));
+        let at = bridgerecon_tree::decode::short_path(&c.path);
+        warnings.push(if c.step_scale < 1.0 {
+            format!(
+                "{at}: the steps of its {} copies scaled by {:.3}: the later copies would leave the box",
+                c.from, c.step_scale
+            )
+        } else {
+            format!(
+                "{at}: copy count {} cut to {}: the later copies would leave the box",
+                c.from, c.to
+            )
+        });
     }
 
     // 7. fit: the decoder's structure, the cloud's numbers
