@@ -1610,6 +1610,83 @@ mod tests {
     use bridgerecon_geom::Cuboid;
     use bridgerecon_tree::Node;
 
+    /// A 1200 m box 100 m high whose deck strip shows 45 panels of 13.2 m from
+    /// mid-span (a post at each node, chords along), the deck ending 6 m inside the
+    /// box: the decoded row of 30 panels of 0.1 box heights becomes 45 of 0.132, its
+    /// panel member stretched to the new step.
+    #[test]
+    fn the_decoded_panel_row_takes_the_strips_panels_in_local_units() {
+        use bridgerecon_roi::{STRIP_LENGTH, STRIP_PLANES, STRIP_ROWS};
+        let (nx, nr) = (STRIP_LENGTH, STRIP_ROWS);
+        let mut strip = vec![0.0f32; STRIP_PLANES * nr * nx];
+        let end = 594.0 / 600.0 * nx as f64;
+        let p = end / 45.0;
+        for c in 0..nx {
+            let x = c as f64 + 0.5;
+            if x >= end {
+                continue;
+            }
+            for plane in 0..STRIP_PLANES {
+                strip[(plane * nr) * nx + c] = 1.0;
+                strip[(plane * nr + nr - 1) * nx + c] = 1.0;
+            }
+            if (x / p).fract() < 1.0 / p {
+                for r in 0..nr {
+                    strip[r * nx + c] = 1.0;
+                }
+            }
+            let r = (((x / p).fract() * nr as f64) as usize).min(nr - 1);
+            strip[r * nx + c] = 1.0;
+        }
+        let frame =
+            LocalFrame::from_obb7([0.0, 0.0, 0.0, 1200.0, 40.0, 0.0, 100.0]).expect("frame");
+        let panel = Node::shape(Cuboid {
+            a: [0.0, 0.1, -0.2],
+            b: [0.1, 0.1, -0.2],
+            w: 0.01,
+            h: 0.01,
+        });
+        let row = bridgerecon_tree::SimilarParams::Translate1D {
+            count: 30,
+            distance: 0.1,
+            dir: [1.0, 0.0, 0.0],
+        };
+        let mut root = Node::split(
+            Node::similar(panel, row),
+            Node::shape(Cuboid {
+                a: [3.0, 0.0, -0.5],
+                b: [3.0, 0.0, 0.3],
+                w: 0.1,
+                h: 0.1,
+            }),
+        );
+        let got = set_deck_panels(&mut root, &strip, &frame, &DeckPanelOptions::default())
+            .expect("ok")
+            .expect("panels");
+        assert_eq!(got.path, "/0");
+        assert_eq!(got.count, [30, 45]);
+        assert!((got.period_m - 13.2).abs() < 0.05, "{got:?}");
+        assert!((got.distance[1] - got.period_m / 100.0).abs() < 1e-12);
+        let Some(Node::Similar(child, _)) = root.at("/0") else {
+            panic!("no row")
+        };
+        let Node::Shape(leaf) = child.as_ref() else {
+            panic!("no panel")
+        };
+        let (a, b) = leaf.shape.endpoints();
+        assert!(a[0].abs() < 1e-12 && (b[0] - got.distance[1]).abs() < 1e-12);
+        // an empty strip leaves the tree alone
+        let before = root.clone();
+        let none = set_deck_panels(
+            &mut root,
+            &vec![0.0; strip.len()],
+            &frame,
+            &DeckPanelOptions::default(),
+        );
+        assert!(none.expect("ok").is_none());
+        assert_eq!(root, before);
+    }
+
     /// A deck 2 × 1 (local = world): the wide box's model covers it but for a rim
     /// 0.02 wide, the narrow box's model (half the width) covers its own crop exactly.
     /// Each on its own crop, the narrow box looks closer; on both crops together, the
