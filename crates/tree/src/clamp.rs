@@ -139,9 +139,9 @@ fn visit(n: &mut Node, at: &str, lo: &[f64; 3], hi: &[f64; 3], out: &mut Vec<Cla
         },
         Node::Similar(c, p) => {
             let child = visit(c, &path::child(at, "s"), lo, hi, out);
-            let params = *p;
-            let moved = |i: u32| {
-                crate::assemble::translation_moves(&params, i).map_or(child, |(va, vb)| Ends {
+            // copy i's ends under `params`
+            let moved = |params: &SimilarParams, i: u32| {
+                crate::assemble::translation_moves(params, i).map_or(child, |(va, vb)| Ends {
                     a: child.a.shift(va),
                     b: child.b.shift(vb),
                 })
@@ -163,18 +163,13 @@ fn visit(n: &mut Node, at: &str, lo: &[f64; 3], hi: &[f64; 3], out: &mut Vec<Cla
                     // an original already outside is left alone
                     let check = child.inside(lo, hi);
                     let n = p.copies();
+                    // the ends of the first k copies
                     let span = |params: &SimilarParams, k: u32| {
-                        (1..k).fold(child, |all, i| {
-                            all.union(crate::assemble::translation_moves(params, i).map_or(
-                                child,
-                                |(va, vb)| Ends {
-                                    a: child.a.shift(va),
-                                    b: child.b.shift(vb),
-                                },
-                            ))
-                        })
+                        (1..k).fold(child, |all, i| all.union(moved(params, i)))
                     };
-                    let Some(i) = (1..n).find(|&i| check && !moved(i).inside(lo, hi)) else {
+                    let first = *p;
+                    let Some(i) = (1..n).find(|&i| check && !moved(&first, i).inside(lo, hi))
+                    else {
                         return span(p, n);
                     };
                     match p {
