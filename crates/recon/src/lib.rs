@@ -230,7 +230,7 @@ pub struct ReconOptions {
     pub duplicate_tolerance: f64,
     /// After the directions are snapped, the decoded panel row gets the panel count
     /// and length the deck strip shows ([`set_deck_panels`]: the decoder's count is
-    /// within 2 % of the truth on about a tenth of the synthetic test bridges, its
+    /// within 2 % of the truth on 5 of the 100 synthetic test bridges, its
     /// extent a median 16 % off), with a given box ([`ObbMode::Given`]: the deck ends
     /// a set distance inside it, [`EndFrom::Box`]); `None` keeps the decoded row.
     /// With an estimated box only when [`ReconOptions::deck_panels_estimated`].

@@ -14,8 +14,8 @@
 //! on, its panels go on matching the panel seen nearer the middle; where it has
 //! ended, what is left (cables, an anchorage) does not.
 //!
-//! The learned decoder's panel row is within 2 % of the true count on about a tenth
-//! of the synthetic test bridges and its extent a median 16 % off; this count, with
+//! The learned decoder's panel row is within 2 % of the true count on 5 of the 100
+//! synthetic test bridges and its extent a median 16 % off; this count, with
 //! the test split's boxes, is exact on all 38 cable-stayed and 11 suspension truss
 //! decks, on 28 of 39 cable-stayed and 8 of 12 suspension box girders
 //! (`bench/deck_panels.py runs/cpu11/data/test.pt`).
