@@ -10,7 +10,7 @@ use bridgerecon_nn::{Bundle, NnError};
 use bridgerecon_recon::{ObbMode, ReconError, ReconOptions};
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 use std::path::PathBuf;
 
 use crate::errors;
@@ -184,8 +184,11 @@ fn reconstruct<'py>(
 /// the evaluation's samples) or `"strip"` (an estimated box: the last panel seen;
 /// `roi::EndFrom`). Returns
 /// the tree's JSON and `{"path", "count": [decoded, set], "distance": [decoded,
-/// set], "period_m", "confidence", "half_deck_m", "end"}`, or `None` (the tree
-/// unchanged) when the strip shows no panels or the tree has no such row.
+/// set], "period_m", "confidence", "half_deck_m", "end", "hangers"}` (`hangers`: a
+/// suspension bridge's hanger and main-cable rows set to hang at every panel node up
+/// to the tower, `recon::set_hangers`: `{"path", "count", "tower_m", "tower_from"}`
+/// each), or `None` (the tree unchanged) when the strip shows no panels or the tree
+/// has no such row.
 #[pyfunction]
 #[pyo3(signature = (doc, strip, obb, end = "box"))]
 fn tree_set_deck_panels<'py>(
@@ -234,6 +237,16 @@ fn tree_set_deck_panels<'py>(
             e.set_item("confidence", c.confidence)?;
             e.set_item("half_deck_m", c.half_deck_m)?;
             e.set_item("end", c.end)?;
+            let hangers = PyList::empty(py);
+            for h in &c.hangers {
+                let d = PyDict::new(py);
+                d.set_item("path", &h.path)?;
+                d.set_item("count", h.count.to_vec())?;
+                d.set_item("tower_m", h.tower_m)?;
+                d.set_item("tower_from", h.tower_from)?;
+                hangers.append(d)?;
+            }
+            e.set_item("hangers", hangers)?;
             e.into_any()
         }
         None => py.None().into_bound(py),

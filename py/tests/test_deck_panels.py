@@ -99,3 +99,57 @@ def test_the_last_panel_seen_ends_a_covered_deck(seed):
     assert info["half_deck_m"] == pytest.approx(info["count"][1] * info["period_m"])
     with pytest.raises(rs.InvalidInputError, match='end: expected "box" or "strip"'):
         rs.tree_set_deck_panels(d["tree_json"], d["strip"].ravel().tolist(), d["obb"].tolist(), end="x")
+
+
+def _fans(node, path="", out=None):
+    """Every translate-2D of a tree (its path and parameters), in pre-order."""
+    out = [] if out is None else out
+    if node[0] == "split":
+        _fans(node[1], path + "/0", out)
+        _fans(node[2], path + "/1", out)
+    elif node[0] == "similar":
+        if node[2]["type"] == "translate2d":
+            out.append((path or "/", node[2]))
+        _fans(node[1], path + "/s", out)
+    return out
+
+
+# seed 0: a suspension box girder (82 segments a side, hangers at every panel node of
+# the main span); seed 19: a suspension truss
+@pytest.mark.parametrize("seed", [0, 19])
+def test_miscounted_hangers_hang_from_every_panel_node_again(seed):
+    d = rs.synth_training_sample(seed, **SAMPLE)
+    truth = json.loads(d["tree_json"])
+    rows = _fans(truth["root"])
+    assert len(rows) == 2, "the hanger and main-cable segment rows"
+    # the hanger and segment rows miscounted and too long a step, as a decoder does
+    # (their sag with the square of the step: the same parabola)
+    doc = json.loads(d["tree_json"])
+    for path, _ in rows:
+        p = _row(doc["root"], path)[2] if path != "/" else doc["root"][2]
+        p["count"] += 6
+        p["d1"] *= 1.3
+        p["d2"] *= 1.3
+        p["sag"] = [s * 1.69 for s in p["sag"]]
+    out, info = rs.tree_set_deck_panels(doc, d["strip"].ravel().tolist(), d["obb"].tolist())
+    assert info["count"][0] == info["count"][1] == d["panels_per_half"]
+    hung = {h["path"]: h for h in info["hangers"]}
+    assert sorted(hung) == sorted(p for p, _ in rows)
+    for path, p in rows:
+        assert hung[path]["count"] == [p["count"] + 6, p["count"]]
+        # the tower where the generator put it (the decoded one here is the true one:
+        # "tree" where this sample's strip does not show it crossing)
+        assert hung[path]["tower_from"] in ("strip", "tree")
+        span = json.loads(d["params_json"])["main_span"]
+        assert hung[path]["tower_m"] == pytest.approx(0.5 * span, abs=3.0)
+    # every component back, each member within 1 % of the box height of its place
+    cmp = rs.tree_compare(out, d["tree_json"])
+    assert cmp["structure_match"] and cmp["pred_components"] == d["components"]
+    got = {(c["path"], tuple(c["copy"])): c for c in rs.tree_assemble(out, merge_tolerance=0)}
+    want = rs.tree_assemble(d["tree_json"], merge_tolerance=0)
+    worst = max(
+        float(np.abs(got[(c["path"], tuple(c["copy"]))]["local_vec"][:6] - c["local_vec"][:6]).max())
+        for c in want
+        if c["kind"] != "irregular"
+    )
+    assert worst < 0.01

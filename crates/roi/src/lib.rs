@@ -47,7 +47,7 @@ pub mod refine;
 pub mod sphere;
 pub mod view;
 
-pub use deck::{deck_panels, DeckEnd, DeckPanelOptions, DeckPanels, EndFrom};
+pub use deck::{deck_panels, tower_crossing, DeckEnd, DeckPanelOptions, DeckPanels, EndFrom};
 pub use error::{Result, RoiError};
 pub use estimate::{
     estimate_roi, footprint_classical, height_classical, BirdInput, BoxEstimator,

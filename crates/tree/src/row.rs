@@ -190,6 +190,130 @@ fn stretch(n: &mut Node, m: &Affine, u: [f64; 3], s: f64) {
     }
 }
 
+/// A translate-2D both of whose endpoints step along the box's length: a suspension
+/// bridge's hangers or main-cable segments (DESIGN.md), found by [`deck_fans`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeckFan {
+    /// The node's tree path.
+    pub path: String,
+    /// Its copy count.
+    pub count: u32,
+    /// How far along the length its original reaches: the greatest `x` of its
+    /// members' endpoints (an irregular's placed box corners), local units.
+    pub first_x: f64,
+}
+
+/// The translate-2D nodes, in pre-order, whose two directions are both within 0.2 rad
+/// of the box's length axis (hangers and main-cable segments; a cable-stayed fan's
+/// tower anchors move up its tower, so it is not one), with copies that move along
+/// `+x`.
+pub fn deck_fans(root: &Node) -> Vec<DeckFan> {
+    fn along(d: [f64; 3]) -> bool {
+        let len = norm(d);
+        len > 0.0 && d[0].abs() / len >= 0.2f64.cos()
+    }
+    fn go(n: &Node, at: &str, out: &mut Vec<DeckFan>) {
+        match n {
+            Node::Split(l, r) => {
+                go(l, &path::child(at, "0"), out);
+                go(r, &path::child(at, "1"), out);
+            }
+            Node::Similar(child, sp) => {
+                if let SimilarParams::Translate2D {
+                    count,
+                    d1,
+                    d2,
+                    dir1,
+                    dir2,
+                    ..
+                } = sp
+                {
+                    if along(*dir1) && along(*dir2) && d1 * dir1[0] > 0.0 && d2 * dir2[0] > 0.0 {
+                        if let Some(x) = lowest_along(child, [-1.0, 0.0, 0.0]) {
+                            out.push(DeckFan {
+                                path: at.to_string(),
+                                count: *count,
+                                first_x: -x,
+                            });
+                        }
+                    }
+                }
+                go(child, &path::child(at, "s"), out);
+            }
+            Node::Shape(_) => {}
+        }
+    }
+    let mut out = Vec::new();
+    go(root, path::ROOT, &mut out);
+    out
+}
+
+/// What [`set_fan_step`] changed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FanChange {
+    /// The node's tree path.
+    pub path: String,
+    /// Copy count before and after.
+    pub count: [u32; 2],
+    /// The two endpoints' steps (`d1`, `d2`) before and after, local units.
+    pub steps: [[f64; 2]; 2],
+}
+
+/// Gives the translate-2D at `path` `count` copies whose two endpoints each advance
+/// `step` along the box's length per copy: `d_k` scaled by `s_k = step / (d_k · |u_k.x|)`
+/// (`u_k` the unit direction), its sag by `s_k²`, so that each endpoint keeps the
+/// curve it was decoded on, sampled at the new step (as [`crate::clamp_to_box`]
+/// draws a fan together). The original is not moved. Errors when `path` names no
+/// translate-2D, a direction has no part along the length, or on a count of 0 or a
+/// step that is not positive and finite.
+pub fn set_fan_step(root: &mut Node, at: &str, count: u32, step: f64) -> Result<FanChange> {
+    if count == 0 || !(step.is_finite() && step > 0.0) {
+        return Err(TreeError::invalid(
+            at,
+            format!("a fan needs at least 1 copy and a positive step, got {count} and {step}"),
+        ));
+    }
+    let node = root
+        .at_mut(at)
+        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
+    let Node::Similar(
+        _,
+        SimilarParams::Translate2D {
+            count: c,
+            d1,
+            d2,
+            dir1,
+            dir2,
+            sag,
+        },
+    ) = node
+    else {
+        return Err(TreeError::invalid(at, "not a translate-2D node"));
+    };
+    let scale = |d: f64, dir: [f64; 3]| -> Option<f64> {
+        let len = norm(dir);
+        let along = d * dir[0].abs() / len.max(f64::MIN_POSITIVE);
+        (len > 0.0 && along.is_finite() && along > 0.0).then(|| step / along)
+    };
+    let (Some(s1), Some(s2)) = (scale(*d1, *dir1), scale(*d2, *dir2)) else {
+        return Err(TreeError::invalid(
+            at,
+            "an endpoint of the fan does not step along the box's length",
+        ));
+    };
+    let change = FanChange {
+        path: at.to_string(),
+        count: [*c, count],
+        steps: [[*d1, *d2], [*d1 * s1, *d2 * s2]],
+    };
+    *c = count;
+    *d1 *= s1;
+    *d2 *= s2;
+    sag[0] *= s1 * s1;
+    sag[1] *= s2 * s2;
+    Ok(change)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -279,5 +403,90 @@ mod tests {
         assert!(set_row(&mut t, "/0/s", 0, 0.5).is_err());
         assert!(set_row(&mut t, "/0/s", 3, f64::NAN).is_err());
         assert_eq!(t, deck(), "nothing changed");
+    }
+
+    /// A hanger family (top endpoint on a rising, sagging curve; deck endpoint along
+    /// the deck) beside a cable-stayed fan (tower anchors up the tower).
+    fn hangers_and_fan() -> Node {
+        let hangers = Node::similar(
+            Node::shape(bridgerecon_geom::Cylinder {
+                a: [0.1, 0.0, 0.3],
+                b: [0.1, 0.0, -0.2],
+                r: 0.01,
+            }),
+            SimilarParams::Translate2D {
+                count: 5,
+                d1: 0.12,
+                d2: 0.11,
+                dir1: [1.0, 0.0, 0.05],
+                dir2: [1.0, 0.0, 0.0],
+                sag: [0.001, 0.0],
+            },
+        );
+        let fan = Node::similar(
+            Node::shape(bridgerecon_geom::Cylinder {
+                a: [2.0, 0.0, 0.4],
+                b: [1.5, 0.0, -0.2],
+                r: 0.01,
+            }),
+            SimilarParams::Translate2D {
+                count: 9,
+                d1: 0.02,
+                d2: 0.1,
+                dir1: [0.0, 0.0, 1.0],
+                dir2: [-1.0, 0.0, 0.0],
+                sag: [0.0, 0.0],
+            },
+        );
+        Node::split(hangers, fan)
+    }
+
+    #[test]
+    fn hangers_set_to_a_step_keep_their_curve() {
+        let mut t = hangers_and_fan();
+        let fans = deck_fans(&t);
+        assert_eq!(fans.len(), 1, "the cable-stayed fan is not a deck fan");
+        assert_eq!(fans[0].path, "/0");
+        assert_eq!(fans[0].count, 5);
+        assert!((fans[0].first_x - 0.1).abs() < 1e-12);
+        let ch = set_fan_step(&mut t, "/0", 8, 0.1).expect("set");
+        assert_eq!(ch.count, [5, 8]);
+        let u1 = 1.0 / (1.0f64 + 0.05 * 0.05).sqrt();
+        assert!((ch.steps[1][0] - 0.1 / u1).abs() < 1e-12 && (ch.steps[1][1] - 0.1).abs() < 1e-12);
+        let cyl: Vec<_> = assemble(&t, &LocalFrame::IDENTITY, &AssembleOptions::exact())
+            .expect("assemble")
+            .into_iter()
+            .filter_map(|c| match c.local {
+                Shape::Cylinder(q) if q.b[2] == -0.2 && q.a[0] < 1.5 => Some(q),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(cyl.len(), 8);
+        for (i, c) in cyl.iter().enumerate() {
+            let x = 0.1 + 0.1 * i as f64;
+            // both endpoints at the new step along the deck
+            assert!(
+                (c.a[0] - x).abs() < 1e-12 && (c.b[0] - x).abs() < 1e-12,
+                "{c:?}"
+            );
+            // the top on the curve it was decoded on: copy t of the old step at x
+            let tt = (x - 0.1) / (0.12 * u1);
+            let z = 0.3 + tt * 0.12 * 0.05 * u1 + tt * tt * 0.001;
+            assert!((c.a[2] - z).abs() < 1e-12, "{i}: {} against {z}", c.a[2]);
+        }
+        // the fan beside it is unchanged
+        assert_eq!(t.at("/1"), hangers_and_fan().at("/1"));
+    }
+
+    #[test]
+    fn a_fan_step_on_the_wrong_node_or_a_bad_count_is_an_error() {
+        let mut t = hangers_and_fan();
+        assert!(set_fan_step(&mut t, "/0/s", 3, 0.1).is_err(), "a shape");
+        assert!(set_fan_step(&mut t, "/2", 3, 0.1).is_err(), "no node");
+        assert!(set_fan_step(&mut t, "/0", 0, 0.1).is_err());
+        assert!(set_fan_step(&mut t, "/0", 3, -0.1).is_err());
+        // the cable-stayed fan's tower anchors do not step along the length
+        assert!(set_fan_step(&mut t, "/1", 3, 0.1).is_err());
+        assert_eq!(t, hangers_and_fan(), "nothing changed");
     }
 }
