@@ -254,6 +254,59 @@ fn tree_set_deck_panels<'py>(
     Ok((d.to_json_string(), info))
 }
 
+/// tree_set_cable_fans(doc, cables, cables_base, strip, obb) -> (str, list[dict])
+///
+/// What recon does after the deck's panels (`recon::set_cable_fans`): each
+/// cable-stayed fan of the tree (a translate-2D whose deck anchors step along the
+/// box and whose tower anchors do not) given the count, first anchor and step of the
+/// deck anchors that the points above the deck show. `cables` is
+/// `deck_cables`' (2, 12, 2048) counts of the box `obb` (tx ty rz dx dy tz dz in
+/// metres), `cables_base` their base height (a training sample's `cables` and
+/// `cables_base`), `strip` its deck strip (places the towers; empty: the decoded
+/// ones). Returns the tree's JSON and one `{"path", "count": [decoded, set],
+/// "first_m", "step_m": [decoded, set], "anchors_m"}` per fan changed
+/// (`anchors_m`: the anchors seen, metres from the middle, from the tower out).
+#[pyfunction]
+fn tree_set_cable_fans<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    cables: Vec<f32>,
+    cables_base: f64,
+    strip: Vec<f32>,
+    obb: Vec<f64>,
+) -> PyResult<(String, Bound<'py, PyAny>)> {
+    let mut d = crate::tree::doc_arg(doc, "doc")?;
+    let o: [f64; 7] = obb
+        .as_slice()
+        .try_into()
+        .map_err(|_| errors::invalid(format!("obb: expected 7 numbers, got {}", obb.len())))?;
+    let frame =
+        bridgerecon_tree::LocalFrame::from_obb7(o).map_err(|e| errors::invalid(e.to_string()))?;
+    if !cables_base.is_finite() {
+        return Err(errors::invalid(format!(
+            "cables_base: expected a finite height, got {cables_base}"
+        )));
+    }
+    let c = bridgerecon_roi::DeckCables {
+        base_z: cables_base,
+        cells: cables,
+    };
+    let changes = py
+        .detach(|| bridgerecon_recon::set_cable_fans(&mut d.root, &c, &strip, &frame))
+        .map_err(recon_err)?;
+    let out = PyList::empty(py);
+    for ch in &changes {
+        let e = PyDict::new(py);
+        e.set_item("path", &ch.path)?;
+        e.set_item("count", ch.count.to_vec())?;
+        e.set_item("first_m", ch.first_m.to_vec())?;
+        e.set_item("step_m", ch.step_m.to_vec())?;
+        e.set_item("anchors_m", ch.anchors_m.clone())?;
+        out.append(e)?;
+    }
+    Ok((d.to_json_string(), out.into_any()))
+}
+
 /// model_verify(bundle) -> dict: checks manifest.json (format, version, inputs,
 /// networks) and every file's SHA-256 without loading ONNX Runtime; returns the
 /// manifest.
@@ -307,6 +360,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reconstruct, m)?)?;
     m.add_function(wrap_pyfunction!(model_verify, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_deck_panels, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_set_cable_fans, m)?)?;
     m.add_function(wrap_pyfunction!(model_run, m)?)?;
     Ok(())
 }

@@ -40,7 +40,7 @@ fn array<'py, T: numpy::Element>(
 
 /// synth_training_sample(seed, *, size=256, views=(4, 8), points=(4000, 8000),
 ///     dense_samples=60000, tower_resolution=32, preset="train", probe_points=0,
-///     deck_strip=False) -> dict
+///     deck_strip=False, deck_cables=False) -> dict
 ///
 /// One training sample in memory (paper §3.1), deterministic in `seed`:
 /// * `points` (N, 3) float32 — the dense cloud cropped by the ground-truth OBB and
@@ -50,6 +50,10 @@ fn array<'py, T: numpy::Element>(
 ///   of every cropped point at `PROBE_POSITIONS` (K = 4), and `profile` (32, 64)
 ///   float32, roi's profile_view of them; with `deck_strip` also `strip` (96, 512)
 ///   float32, roi's deck_strip of them.
+/// * with `deck_cables`: `cables` (2, 12, 2048) float32, roi's deck_cables of every
+///   cropped point (point counts above the deck: centre and side planes, metre rows
+///   upwards, columns along the folded half length), and `cables_base` (float: the
+///   local height its rows start at).
 /// * `grey`, `mask` (V, size, size) uint8 — V in `views` grey renders and their
 ///   re-projected foreground masks (0/255).
 /// * `camera_model` str, `camera_params` (P,) float64 (COLMAP order), `width`,
@@ -61,7 +65,7 @@ fn array<'py, T: numpy::Element>(
 ///
 /// Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (seed, *, size = 256, views = (4, 8), points = (4000, 8000), dense_samples = 60000, tower_resolution = 32, preset = "train", probe_points = 0, deck_strip = false))]
+#[pyo3(signature = (seed, *, size = 256, views = (4, 8), points = (4000, 8000), dense_samples = 60000, tower_resolution = 32, preset = "train", probe_points = 0, deck_strip = false, deck_cables = false))]
 #[allow(clippy::too_many_arguments)]
 fn synth_training_sample<'py>(
     py: Python<'py>,
@@ -74,6 +78,7 @@ fn synth_training_sample<'py>(
     preset: &str,
     probe_points: usize,
     deck_strip: bool,
+    deck_cables: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = synth::TrainingOptions {
         preset: self::preset(preset)?,
@@ -84,6 +89,7 @@ fn synth_training_sample<'py>(
         tower_resolution,
         probe_points,
         deck_strip,
+        deck_cables,
     };
     let t = py
         .detach(|| synth::training_sample(seed, &opts))
@@ -107,6 +113,11 @@ fn synth_training_sample<'py>(
             let (c, x) = (roi::STRIP_PLANES * roi::STRIP_ROWS, roi::STRIP_LENGTH);
             d.set_item("strip", array(py, t.strip, &[c, x])?)?;
         }
+    }
+    if deck_cables {
+        let (c, r, x) = (roi::CABLE_PLANES, roi::CABLE_ROWS, roi::CABLE_LENGTH);
+        d.set_item("cables", array(py, t.cables.cells, &[c, r, x])?)?;
+        d.set_item("cables_base", t.cables.base_z)?;
     }
     let v = t.views.len();
     let s = size as usize;
@@ -319,6 +330,7 @@ fn synth_generate_shards(
         tower_resolution,
         probe_points: 0,
         deck_strip: false,
+        deck_cables: false,
     };
     py.detach(|| synth::generate_shards(&out_dir, count, seed, per_shard, &opts, &|_| {}))
         .map_err(err)

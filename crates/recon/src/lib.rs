@@ -1538,7 +1538,7 @@ pub fn set_hangers(
         let near_m = decoded * frame.dz;
         let (tower, from) =
             match bridgerecon_roi::tower_crossing(strip, 0.5 * frame.dx, near_m, 0.2 * near_m)? {
-                Some(x) => (x / frame.dz, "strip"),
+                Some(t) => (t.centre_m / frame.dz, "strip"),
                 None => (decoded, "tree"),
             };
         // the nodes i·panel short of tower − panel / 2, from the row's first
@@ -1596,6 +1596,109 @@ pub fn set_deck_panels(
         end: found.end.name(),
         hangers,
     }))
+}
+
+/// What [`set_cable_fans`] did to one fan.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CableFanChange {
+    /// The fan's tree path ([`bridgerecon_tree::cable_fans`]).
+    pub path: String,
+    /// Its copy count as decoded and as set.
+    pub count: [u32; 2],
+    /// Its first deck anchor's `x`, metres from the middle, as decoded and as set.
+    pub first_m: [f64; 2],
+    /// The step between its deck anchors, metres, as decoded and as set.
+    pub step_m: [f64; 2],
+    /// The anchors that showed in the cloud ([`bridgerecon_roi::CableAnchors`]),
+    /// metres from the middle, from the tower outwards.
+    pub anchors_m: Vec<f64>,
+}
+
+/// Each cable-stayed fan of the decoded tree ([`bridgerecon_tree::cable_fans`], in
+/// the local frame of `frame`) given the deck anchors that the points above the deck
+/// show ([`bridgerecon_roi::cable_anchors`] on `cables`, [`bridgerecon_roi::deck_cables`]
+/// of the same box): its count, first deck anchor and step along the deck, the tower
+/// anchors' first and last kept ([`bridgerecon_tree::set_cable_fan`]). A fan's
+/// anchors are looked for from 3 m off its tower's face (where the strip shows the
+/// tower crossing the deck, [`bridgerecon_roi::tower_crossing`], near the decoded
+/// one) to
+/// 15 % of its decoded reach beyond its decoded last anchor, in its plane (the
+/// centre or the sides). A fan where fewer than 3 anchors show is left alone.
+pub fn set_cable_fans(
+    root: &mut bridgerecon_tree::Node,
+    cables: &bridgerecon_roi::DeckCables,
+    strip: &[f32],
+    frame: &LocalFrame,
+) -> Result<Vec<CableFanChange>> {
+    let fans = bridgerecon_tree::cable_fans(root);
+    let (half, dz) = (0.5 * frame.dx / frame.dz, frame.dz);
+    let half_y = 0.5 * frame.dy / frame.dz;
+    let mut out = Vec::new();
+    for fan in fans {
+        let sgn = if fan.deck_x[0] < 0.0 { -1.0 } else { 1.0 };
+        let (mut tx, d0, d1) = (sgn * fan.tower_x, sgn * fan.deck_x[0], sgn * fan.deck_x[1]);
+        let outwards = if (d1 - d0).abs() > 1e-9 {
+            (d1 - d0).signum()
+        } else {
+            (d0 - tx).signum()
+        };
+        if !strip.is_empty() && tx >= 0.0 {
+            let near_m = tx * dz;
+            let window = (0.2 * near_m).max(0.05 * 0.5 * frame.dx);
+            // the cables anchor on the tower's face towards the fan
+            if let Some(t) = bridgerecon_roi::tower_crossing(strip, 0.5 * frame.dx, near_m, window)?
+            {
+                let face = if outwards > 0.0 {
+                    t.faces_m[1]
+                } else {
+                    t.faces_m[0]
+                };
+                tx = face / dz;
+            }
+        }
+        let near = tx + outwards * 3.0 / dz;
+        let far = d1 + outwards * 0.15 * (d1 - d0).abs();
+        let range = [near.min(far).max(0.0), near.max(far).min(half)];
+        let q = bridgerecon_roi::FanQuery {
+            tower_x: tx,
+            tower_z: fan.tower_z,
+            deck_x: [d0, d1],
+            anchor_z: fan.deck_z,
+            range,
+            centre: fan.deck_y.abs() < 0.25 * half_y,
+        };
+        let Some(found) = bridgerecon_roi::cable_anchors(
+            cables,
+            half,
+            dz,
+            &q,
+            &bridgerecon_roi::CableOptions::default(),
+        )?
+        else {
+            continue;
+        };
+        let decoded_step = if fan.count > 1 {
+            (d1 - d0).abs() / f64::from(fan.count - 1)
+        } else {
+            0.0
+        };
+        let ch = bridgerecon_tree::set_cable_fan(
+            root,
+            &fan.path,
+            found.count,
+            sgn * found.first,
+            found.step,
+        )
+        .map_err(|e| ReconError::Invalid(format!("setting a cable fan: {e}")))?;
+        out.push(CableFanChange {
+            path: fan.path,
+            count: ch.count,
+            first_m: [d0 * dz, found.first * dz],
+            step_m: [decoded_step * dz, found.step * dz],
+            anchors_m: found.anchors.iter().map(|a| a * dz).collect(),
+        });
+    }
+    Ok(out)
 }
 
 /// Reads a photograph as grey `S × S` in `[0, 1]` (triangle filter), with a warning

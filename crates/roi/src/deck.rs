@@ -342,20 +342,29 @@ fn panel_matches(strip: &[f32], period: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Where a tower crosses a deck ([`tower_crossing`]), metres from the middle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TowerCrossing {
+    /// The mean position of the filled columns.
+    pub centre_m: f64,
+    /// The outer edges of the first and last filled columns: the tower's faces.
+    pub faces_m: [f64; 2],
+}
+
 /// Where a tower crosses the deck near `near_m` (metres from the middle along the
-/// half length): the mean position of the strip's columns within `window_m` of it
-/// whose elevation is filled through the deck's band (a cell of at least 0.3 in 95 %
-/// of its rows: a tower's legs or shaft pass through the band from the ground to
-/// above the deck, where a deck fills only its own depth and a cable or hanger a few
-/// cells). `None` when no column there is filled. The decoded tree's tower is a
-/// median 0.9 panels from the true one on the 23 suspension bridges of the
-/// synthetic test split, this within 0.5 panels of it on 22.
+/// half length): the strip's columns within `window_m` of it whose elevation is
+/// filled through the deck's band (a cell of at least 0.3 in 95 % of its rows: a
+/// tower's legs or shaft pass through the band from the ground to above the deck,
+/// where a deck fills only its own depth and a cable or hanger a few cells). `None`
+/// when no column there is filled. The decoded tree's tower is a median 0.9 panels
+/// from the true one on the 23 suspension bridges of the synthetic test split, this
+/// within 0.5 panels of it on 22.
 pub fn tower_crossing(
     strip: &[f32],
     half_x_m: f64,
     near_m: f64,
     window_m: f64,
-) -> Result<Option<f64>> {
+) -> Result<Option<TowerCrossing>> {
     let nx = STRIP_LENGTH;
     if strip.len() != STRIP_PLANES * STRIP_ROWS * nx {
         return Err(RoiError::Invalid(format!(
@@ -377,6 +386,7 @@ pub fn tower_crossing(
     let cell_m = half_x_m / nx as f64;
     let need = (0.95 * STRIP_ROWS as f64).ceil() as usize;
     let (mut sum, mut n) = (0.0, 0usize);
+    let mut faces = [f64::INFINITY, f64::NEG_INFINITY];
     for c in 0..nx {
         let x = (c as f64 + 0.5) * cell_m;
         if (x - near_m).abs() > window_m {
@@ -388,9 +398,16 @@ pub fn tower_crossing(
         if filled >= need {
             sum += x;
             n += 1;
+            faces = [
+                faces[0].min(x - 0.5 * cell_m),
+                faces[1].max(x + 0.5 * cell_m),
+            ];
         }
     }
-    Ok((n > 0).then(|| sum / n as f64))
+    Ok((n > 0).then(|| TowerCrossing {
+        centre_m: sum / n as f64,
+        faces_m: faces,
+    }))
 }
 
 #[cfg(test)]
@@ -509,7 +526,11 @@ mod tests {
         let t = tower_crossing(&s, half, 280.0, 40.0)
             .expect("strip")
             .expect("a tower");
-        assert!((t - 300.0).abs() < cell, "{t}");
+        assert!((t.centre_m - 300.0).abs() < cell, "{t:?}");
+        assert!(
+            (t.faces_m[0] - 297.0).abs() < cell && (t.faces_m[1] - 303.0).abs() < cell,
+            "{t:?}"
+        );
         // out of the window, or no tower at all: none
         assert_eq!(tower_crossing(&s, half, 200.0, 40.0).expect("strip"), None);
         assert!(tower_crossing(&s[1..], half, 300.0, 40.0).is_err());

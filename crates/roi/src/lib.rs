@@ -19,6 +19,8 @@
 //!   ([`refine_yaw`]), and its length grown to where the deck ends
 //!   ([`refine_length`]).
 //! * [`deck`] — the deck's panels counted on its strip ([`deck_panels`]).
+//! * [`cables`] — a cable-stayed fan's deck anchors in the points above the deck
+//!   ([`deck_cables`], [`cable_anchors`]).
 //! * [`photo`] — the grey channel: a photograph resampled to the network size
 //!   ([`grey_view`]), the same call for training renders and real photographs.
 //!
@@ -35,6 +37,7 @@
 //! let _ = ClassicalEstimator::default();
 //! ```
 
+pub mod cables;
 pub mod deck;
 pub mod error;
 pub mod estimate;
@@ -47,7 +50,13 @@ pub mod refine;
 pub mod sphere;
 pub mod view;
 
-pub use deck::{deck_panels, tower_crossing, DeckEnd, DeckPanelOptions, DeckPanels, EndFrom};
+pub use cables::{
+    cable_anchors, deck_cables, CableAnchors, CableOptions, DeckCables, FanQuery, CABLE_LENGTH,
+    CABLE_PLANES, CABLE_ROWS, CABLE_ROW_M,
+};
+pub use deck::{
+    deck_panels, tower_crossing, DeckEnd, DeckPanelOptions, DeckPanels, EndFrom, TowerCrossing,
+};
 pub use error::{Result, RoiError};
 pub use estimate::{
     estimate_roi, footprint_classical, height_classical, BirdInput, BoxEstimator,

@@ -42,6 +42,10 @@ pub struct TrainingOptions {
     /// With `probe_points > 0`: the sample also has its deck strip
     /// ([`bridgerecon_roi::deck_strip`] of the whole crop).
     pub deck_strip: bool,
+    /// The sample also has the points above its deck
+    /// ([`bridgerecon_roi::deck_cables`] of the whole crop), for the cable fans'
+    /// anchors ([`bridgerecon_roi::cable_anchors`]).
+    pub deck_cables: bool,
 }
 
 impl Default for TrainingOptions {
@@ -56,6 +60,7 @@ impl Default for TrainingOptions {
             tower_resolution: 32,
             probe_points: 0,
             deck_strip: false,
+            deck_cables: false,
         }
     }
 }
@@ -87,6 +92,8 @@ pub struct TrainingSample {
     /// `STRIP_PLANES · STRIP_ROWS × STRIP_LENGTH` deck strip cells of the whole crop (empty unless
     /// `deck_strip` and `probe_points > 0`).
     pub strip: Vec<f32>,
+    /// The points above the deck (empty cells unless `deck_cables`).
+    pub cables: bridgerecon_roi::DeckCables,
     pub views: Vec<TrainingView>,
     /// The tree document (with the OBB) as JSON.
     pub tree_json: String,
@@ -266,6 +273,17 @@ pub(crate) fn training_sample_and_crop(
             image,
         })
         .collect();
+    let cables = if opts.deck_cables {
+        let local: Vec<[f32; 3]> = crop
+            .iter()
+            .map(|&p| f.to_local(p).map(|x| x as f32))
+            .collect();
+        let [_, _, _, dx, dy, _, dz] = f.to_obb7();
+        bridgerecon_roi::deck_cables(&local, 0.5 * dx / dz, 0.5 * dy / dz, dz)
+            .map_err(|e| SynthError::Invalid(format!("training cables: {e}")))?
+    } else {
+        bridgerecon_roi::DeckCables::default()
+    };
     let mut doc = TreeDoc::new(s.bridge.tree.clone());
     doc.obb = Some(f);
     let t = TrainingSample {
@@ -274,6 +292,7 @@ pub(crate) fn training_sample_and_crop(
         probes: close.probes,
         profile: close.profile,
         strip: close.strip,
+        cables,
         views,
         tree_json: doc.to_json_string(),
         obb: f.to_obb7(),
@@ -348,6 +367,7 @@ mod tests {
             tower_resolution: 8,
             probe_points: 32,
             deck_strip: true,
+            deck_cables: false,
             ..TrainingOptions::default()
         };
         let (t, crop) = training_sample_and_crop(11, &opts).expect("sample");

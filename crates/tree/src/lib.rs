@@ -58,7 +58,10 @@ pub use node::{
     Affine, ComponentKind, Irregular, Leaf, Node, NodeType, Shape, SimilarParams, SimilarType,
     MAX_COPIES, MIN_DIR_NORM,
 };
-pub use row::{deck_fans, deck_row, set_fan_step, set_row, DeckFan, FanChange, RowChange};
+pub use row::{
+    cable_fans, deck_fans, deck_row, set_cable_fan, set_fan_step, set_row, CableFan, DeckFan,
+    FanChange, RowChange,
+};
 pub use search::{plain_distance, search_structure, SearchOptions, SearchReport, SearchTry};
 
 /// Tree-path syntax (see the crate docs): the root is `"/"`, children of a split are

@@ -314,6 +314,202 @@ pub fn set_fan_step(root: &mut Node, at: &str, count: u32, step: f64) -> Result<
     Ok(change)
 }
 
+/// A cable-stayed fan of the tree ([`cable_fans`]): a translate-2D whose one endpoint
+/// (the deck anchor) steps along the box's length and whose other (the tower
+/// anchor) does not, over a member leaf. Local units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CableFan {
+    /// The node's tree path.
+    pub path: String,
+    /// Its copy count.
+    pub count: u32,
+    /// The tower anchors' `x` (the first copy's).
+    pub tower_x: f64,
+    /// The first and last copies' tower anchor heights.
+    pub tower_z: [f64; 2],
+    /// The first and last copies' deck anchor `x`.
+    pub deck_x: [f64; 2],
+    /// The first deck anchor's height.
+    pub deck_z: f64,
+    /// The first deck anchor's `y`.
+    pub deck_y: f64,
+}
+
+/// Which endpoint of a fan's leaf steps along the length: `Some(true)` for the
+/// second (`b`, moved by `d2`), `Some(false)` for the first; `None` when neither or
+/// both do, or the child is not a member.
+fn deck_end(child: &Node, dir1: [f64; 3], dir2: [f64; 3]) -> Option<bool> {
+    let along = |d: [f64; 3]| {
+        let len = norm(d);
+        len > 0.0 && d[0].abs() / len >= 0.2f64.cos()
+    };
+    let Node::Shape(leaf) = child else {
+        return None;
+    };
+    if matches!(leaf.shape, Shape::Irregular(_)) {
+        return None;
+    }
+    match (along(dir1), along(dir2)) {
+        (false, true) => Some(true),
+        (true, false) => Some(false),
+        _ => None,
+    }
+}
+
+/// The cable-stayed fans of the tree, in pre-order: translate-2D nodes over a member
+/// (cylinder or cuboid) one of whose endpoints steps within 0.2 rad of the box's
+/// length and the other not (a suspension bridge's hangers step along it at both
+/// ends: [`deck_fans`]).
+pub fn cable_fans(root: &Node) -> Vec<CableFan> {
+    fn go(n: &Node, at: &str, out: &mut Vec<CableFan>) {
+        match n {
+            Node::Split(l, r) => {
+                go(l, &path::child(at, "0"), out);
+                go(r, &path::child(at, "1"), out);
+            }
+            Node::Similar(child, sp) => {
+                if let SimilarParams::Translate2D {
+                    count,
+                    d1,
+                    d2,
+                    dir1,
+                    dir2,
+                    sag,
+                } = sp
+                {
+                    if let (Some(b_is_deck), Node::Shape(leaf)) =
+                        (deck_end(child, *dir1, *dir2), child.as_ref())
+                    {
+                        let (a, b) = leaf.shape.endpoints();
+                        let (tower, deck) = if b_is_deck { (a, b) } else { (b, a) };
+                        let (dt, ut, st, dd, ud) = if b_is_deck {
+                            (*d1, *dir1, sag[0], *d2, *dir2)
+                        } else {
+                            (*d2, *dir2, sag[1], *d1, *dir1)
+                        };
+                        let last = f64::from(count.saturating_sub(1));
+                        let (lt, ld) = (
+                            norm(ut).max(f64::MIN_POSITIVE),
+                            norm(ud).max(f64::MIN_POSITIVE),
+                        );
+                        out.push(CableFan {
+                            path: at.to_string(),
+                            count: *count,
+                            tower_x: tower[0],
+                            tower_z: [
+                                tower[2],
+                                tower[2] + last * dt * ut[2] / lt + last * last * st,
+                            ],
+                            deck_x: [deck[0], deck[0] + last * dd * ud[0] / ld],
+                            deck_z: deck[2],
+                            deck_y: deck[1],
+                        });
+                    }
+                }
+                go(child, &path::child(at, "s"), out);
+            }
+            Node::Shape(_) => {}
+        }
+    }
+    let mut out = Vec::new();
+    go(root, path::ROOT, &mut out);
+    out
+}
+
+/// Gives the cable fan at `path` ([`cable_fans`]) `count` copies whose deck anchors
+/// start at `first_x` and advance `step` (positive, away from where they advanced
+/// before) along the box's length: the leaf's deck endpoint moved along `x` to
+/// `first_x`, the deck step scaled to advance `step` (its sag by the square), and
+/// the tower step scaled by `(old count − 1) / (count − 1)` (its sag by the square)
+/// so that the first and last tower anchors stay. Errors when `path` names no cable
+/// fan, or on a count of 0, a step that is not positive and finite or a `first_x`
+/// that is not finite.
+pub fn set_cable_fan(
+    root: &mut Node,
+    at: &str,
+    count: u32,
+    first_x: f64,
+    step: f64,
+) -> Result<FanChange> {
+    if count == 0 || !(step.is_finite() && step > 0.0) || !first_x.is_finite() {
+        return Err(TreeError::invalid(
+            at,
+            format!("a fan needs at least 1 copy, a positive step and a finite start, got {count}, {step} and {first_x}"),
+        ));
+    }
+    let node = root
+        .at_mut(at)
+        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
+    let Node::Similar(
+        child,
+        SimilarParams::Translate2D {
+            count: c,
+            d1,
+            d2,
+            dir1,
+            dir2,
+            sag,
+        },
+    ) = node
+    else {
+        return Err(TreeError::invalid(at, "not a translate-2D node"));
+    };
+    let Some(b_is_deck) = deck_end(child, *dir1, *dir2) else {
+        return Err(TreeError::invalid(
+            at,
+            "not a cable fan: no endpoint, or both, step along the box's length",
+        ));
+    };
+    let Node::Shape(leaf) = child.as_mut() else {
+        return Err(TreeError::invalid(at, "a fan over no member"));
+    };
+    let (dd, ud, k_deck) = if b_is_deck {
+        (*d2, *dir2, 1)
+    } else {
+        (*d1, *dir1, 0)
+    };
+    let along = dd * ud[0].abs() / norm(ud);
+    if !(along.is_finite() && along > 0.0) {
+        return Err(TreeError::invalid(
+            at,
+            "the fan's deck anchors do not advance",
+        ));
+    }
+    let s_deck = step / along;
+    let s_tower = if count > 1 && *c > 1 {
+        f64::from(*c - 1) / f64::from(count - 1)
+    } else {
+        1.0
+    };
+    let (before, old_count) = ([*d1, *d2], *c);
+    match &mut leaf.shape {
+        Shape::Cylinder(m) => {
+            let e = if b_is_deck { &mut m.b } else { &mut m.a };
+            e[0] = first_x;
+        }
+        Shape::Cuboid(m) => {
+            let e = if b_is_deck { &mut m.b } else { &mut m.a };
+            e[0] = first_x;
+        }
+        Shape::Irregular(_) => unreachable!("deck_end refuses irregular leaves"),
+    }
+    let (s1, s2) = if k_deck == 1 {
+        (s_tower, s_deck)
+    } else {
+        (s_deck, s_tower)
+    };
+    *c = count;
+    *d1 *= s1;
+    *d2 *= s2;
+    sag[0] *= s1 * s1;
+    sag[1] *= s2 * s2;
+    Ok(FanChange {
+        path: at.to_string(),
+        count: [old_count, count],
+        steps: [before, [*d1, *d2]],
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,413 @@
+//! A cable-stayed fan's deck anchors found in the cloud above the deck, without
+//! learning.
+//!
+//! Above a deck's band ([`crate::deck_band`]) only cables, hangers and towers rise.
+//! [`deck_cables`] bins the points of the first [`CABLE_ROWS`] metres above the band
+//! along the folded half length, in two planes across it (the centre plane and the
+//! sides). A stay cable runs straight from its tower anchor to its deck anchor, so a
+//! point of it at height `z` lies on the line from the tower's top anchor to its deck
+//! anchor, shifted by the spread of the tower anchors; [`cable_anchors`] projects each
+//! cell from a fan's tower top onto the deck anchors' level, where each cable's points
+//! gather at its anchor, and reads the anchors as the peaks of that projection along
+//! the fan's range.
+//!
+//! The decoded fans' copy counts are right on 5 of 94 fans of the 61 exact-structure
+//! cable-stayed trees of the synthetic test split (`bench/eval_checkpoint.py`).
+
+use crate::probe::deck_band;
+use crate::{Result, RoiError};
+
+/// Rows of [`deck_cables`]: metres above the deck's band.
+pub const CABLE_ROWS: usize = 12;
+/// Columns of [`deck_cables`] along the folded half length (0.07–0.7 m for half
+/// lengths of 150–1500 m).
+pub const CABLE_LENGTH: usize = 2048;
+/// Planes of [`deck_cables`]: the centre (`|y| < half_y / 4`), the sides.
+pub const CABLE_PLANES: usize = 2;
+/// The height of a [`deck_cables`] row, metres.
+pub const CABLE_ROW_M: f64 = 1.0;
+
+/// The points above a deck ([`deck_cables`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct DeckCables {
+    /// The local height the rows start at (the top of the deck's band); 0 with no deck.
+    pub base_z: f64,
+    /// `CABLE_PLANES · CABLE_ROWS × CABLE_LENGTH` point counts, plane-major, rows
+    /// upwards; all zeros for no deck.
+    pub cells: Vec<f32>,
+}
+
+/// The points of `local` (the bridge-local normalised frame of a box `2·half_x` long,
+/// `2·half_y` wide and `dz_m` metres high: local unit = `dz_m` metres) in the
+/// [`CABLE_ROWS`] metres above the deck's band ([`crate::deck_band`]), counted in
+/// cells of [`CABLE_ROW_M`] height and `half_x / CABLE_LENGTH` along the folded half
+/// length `|x|`, in the centre plane (`|y| < half_y / 4`) or the sides.
+pub fn deck_cables(local: &[[f32; 3]], half_x: f64, half_y: f64, dz_m: f64) -> Result<DeckCables> {
+    if !([half_x, half_y, dz_m]
+        .iter()
+        .all(|v| v.is_finite() && *v > 0.0))
+    {
+        return Err(RoiError::Invalid(format!(
+            "deck cables need a box of positive finite half length, width and height, got {half_x}, {half_y} and {dz_m} m"
+        )));
+    }
+    let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
+    let mut cells = vec![0.0f32; CABLE_PLANES * nr * nx];
+    let Some((_, base_z)) = deck_band(local, half_x, half_y) else {
+        return Ok(DeckCables { base_z: 0.0, cells });
+    };
+    for p in local {
+        let (x, y, z) = (f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+        let h = (z - base_z) * dz_m / CABLE_ROW_M;
+        let u = x.abs() / half_x;
+        if !(0.0..nr as f64).contains(&h) || !(0.0..=1.0).contains(&u) || y.abs() > half_y {
+            continue;
+        }
+        let plane = usize::from(y.abs() >= 0.25 * half_y);
+        let (r, c) = (h as usize, ((u * nx as f64) as usize).min(nx - 1));
+        cells[(plane * nr + r) * nx + c] += 1.0;
+    }
+    Ok(DeckCables { base_z, cells })
+}
+
+/// One fan of [`cable_anchors`], in the local frame (`x` folded to `x >= 0`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FanQuery {
+    /// The tower anchors' `x`.
+    pub tower_x: f64,
+    /// The tower anchors' heights of the fan's first (nearest the tower) and last
+    /// cable: the same for a fan, spread over the tower for a semi-fan or a harp.
+    pub tower_z: [f64; 2],
+    /// The first and last deck anchors' `x` as far as known (a decoded fan's): a
+    /// cable's tower anchor height is taken as linear in its deck anchor's `x`
+    /// between these.
+    pub deck_x: [f64; 2],
+    /// The deck anchors' height.
+    pub anchor_z: f64,
+    /// The range of `x` the deck anchors are looked for in.
+    pub range: [f64; 2],
+    /// The fan's plane: the centre (`true`) or a side.
+    pub centre: bool,
+}
+
+/// Options of [`cable_anchors`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CableOptions {
+    /// Two anchors are at least this far apart, metres.
+    pub min_gap_m: f64,
+    /// A peak counts when it holds at least this share of the median of the
+    /// strongest peaks.
+    pub min_share: f64,
+    /// Bins of the projection along the deck, metres.
+    pub bin_m: f64,
+    /// The fewest anchors a fan is read with.
+    pub min_anchors: usize,
+    /// The rows (metres above the deck's band) projected: the lower, the less a
+    /// cable's projection depends on where its tower anchor is taken to be.
+    pub rows: usize,
+}
+
+impl Default for CableOptions {
+    fn default() -> Self {
+        CableOptions {
+            min_gap_m: 3.0,
+            min_share: 0.2,
+            bin_m: 0.5,
+            min_anchors: 3,
+            rows: 3,
+        }
+    }
+}
+
+/// A fan's deck anchors ([`cable_anchors`]), local units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CableAnchors {
+    /// The anchors' `x` (folded), from the tower outwards.
+    pub anchors: Vec<f64>,
+    /// The first (nearest the tower) anchor's `x`.
+    pub first: f64,
+    /// The step between anchors along the fan (positive).
+    pub step: f64,
+    /// The anchor count of a regular fan from the first to the last anchor at
+    /// `step` (anchors missed in the cloud included).
+    pub count: u32,
+    /// The points projected onto the range.
+    pub points: f64,
+}
+
+/// The deck anchors of the fan `q` in `cables` ([`deck_cables`] of a box
+/// `2·half_x` long and `dz_m` metres high): every cell of the fan's plane projected
+/// from its cable's tower anchor (at `tower_x`, its height linear in the deck
+/// anchor's `x` between the first and last cable's) onto the anchors' height, binned
+/// along the range (`bin_m`), smoothed, and its peaks (a local maximum of at least
+/// `min_share` of the median of the strongest peaks, at least `min_gap_m` from a
+/// stronger one) taken as anchors; the count and step as the regular fan through
+/// them (the median gap between neighbours, a gap of about `k` steps counting `k`).
+/// `None` when fewer than `min_anchors` peaks show.
+pub fn cable_anchors(
+    cables: &DeckCables,
+    half_x: f64,
+    dz_m: f64,
+    q: &FanQuery,
+    opts: &CableOptions,
+) -> Result<Option<CableAnchors>> {
+    let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
+    if cables.cells.len() != CABLE_PLANES * nr * nx {
+        return Err(RoiError::Invalid(format!(
+            "deck cables have {} x {nx} cells, got {}",
+            CABLE_PLANES * nr,
+            cables.cells.len()
+        )));
+    }
+    let finite = [
+        half_x,
+        dz_m,
+        q.tower_x,
+        q.tower_z[0],
+        q.tower_z[1],
+        q.deck_x[0],
+        q.deck_x[1],
+        q.anchor_z,
+        q.range[0],
+        q.range[1],
+    ];
+    if !(finite.iter().all(|v| v.is_finite()) && half_x > 0.0 && dz_m > 0.0) {
+        return Err(RoiError::Invalid(format!(
+            "cable anchors need a positive half length and height and a finite fan, got {half_x}, {dz_m} m and {q:?}"
+        )));
+    }
+    let [lo, hi] = [
+        q.range[0].min(q.range[1]).max(0.0),
+        q.range[0].max(q.range[1]),
+    ];
+    let bin = opts.bin_m / dz_m;
+    let nb = ((hi - lo) / bin).ceil() as usize;
+    if nb < 3 || q.tower_z[0].min(q.tower_z[1]) <= q.anchor_z {
+        return Ok(None);
+    }
+    // the tower anchor's height of the cable anchored at deck x = a
+    let span_x = q.deck_x[1] - q.deck_x[0];
+    let tower_z = |a: f64| {
+        let t = if span_x.abs() > 1e-12 {
+            ((a - q.deck_x[0]) / span_x).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        q.tower_z[0] + t * (q.tower_z[1] - q.tower_z[0])
+    };
+    let mut hist = vec![0.0f64; nb];
+    let plane = usize::from(!q.centre);
+    let (cell_x, cell_z) = (half_x / nx as f64, CABLE_ROW_M / dz_m);
+    let mut points = 0.0;
+    for r in 0..opts.rows.min(nr) {
+        let z = cables.base_z + (r as f64 + 0.5) * cell_z;
+        let row = &cables.cells[(plane * nr + r) * nx..(plane * nr + r + 1) * nx];
+        for (c, &v) in row.iter().enumerate() {
+            if v <= 0.0 {
+                continue;
+            }
+            let x = (c as f64 + 0.5) * cell_x;
+            // the line from the tower anchor through (x, z) meets the anchors' level
+            // at p; the anchor's height depends on p: a few fixed-point steps
+            let mut p = x;
+            for _ in 0..4 {
+                let zt = tower_z(p);
+                if zt <= z {
+                    p = f64::NAN;
+                    break;
+                }
+                p = q.tower_x + (x - q.tower_x) * (zt - q.anchor_z) / (zt - z);
+            }
+            if !(p >= lo && p < hi) {
+                continue;
+            }
+            hist[(((p - lo) / bin) as usize).min(nb - 1)] += f64::from(v);
+            points += f64::from(v);
+        }
+    }
+    // smoothed over about a metre each way
+    let w = ((1.0 / opts.bin_m).round() as usize).max(1);
+    let smooth: Vec<f64> = (0..nb)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(w), (i + w).min(nb - 1));
+            hist[a..=b].iter().sum::<f64>() / (b - a + 1) as f64
+        })
+        .collect();
+    let mut peaks: Vec<usize> = (0..nb)
+        .filter(|&i| {
+            smooth[i] > 0.0
+                && (i == 0 || smooth[i] > smooth[i - 1])
+                && (i + 1 == nb || smooth[i] >= smooth[i + 1])
+        })
+        .collect();
+    // the strongest first, each keeping its neighbourhood
+    peaks.sort_by(|&a, &b| smooth[b].total_cmp(&smooth[a]).then(a.cmp(&b)));
+    let gap = (opts.min_gap_m / opts.bin_m).ceil() as usize;
+    let mut kept: Vec<usize> = Vec::new();
+    for p in peaks {
+        if kept.iter().all(|&k| k.abs_diff(p) >= gap) {
+            kept.push(p);
+        }
+    }
+    if kept.len() < opts.min_anchors {
+        return Ok(None);
+    }
+    let top: Vec<f64> = {
+        let n = kept.len().min(8);
+        let mut v: Vec<f64> = kept[..n].iter().map(|&k| smooth[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v
+    };
+    let floor = opts.min_share * top[top.len() / 2];
+    kept.retain(|&k| smooth[k] >= floor);
+    if kept.len() < opts.min_anchors {
+        return Ok(None);
+    }
+    // the anchors' centres of mass over their peaks' bins
+    kept.sort_unstable();
+    let anchors_lohi: Vec<f64> = kept
+        .iter()
+        .map(|&k| {
+            let (a, b) = (k.saturating_sub(w), (k + w).min(nb - 1));
+            let (s, m) = (a..=b).fold((0.0, 0.0), |(s, m), i| {
+                (s + hist[i], m + hist[i] * (i as f64 + 0.5))
+            });
+            lo + bin * if s > 0.0 { m / s } else { k as f64 + 0.5 }
+        })
+        .collect();
+    let mut gaps: Vec<f64> = anchors_lohi.windows(2).map(|g| g[1] - g[0]).collect();
+    gaps.sort_by(f64::total_cmp);
+    let median = gaps[gaps.len() / 2];
+    // a gap of k steps (anchors missed in the cloud) counts k
+    let steps: f64 = anchors_lohi
+        .windows(2)
+        .map(|g| ((g[1] - g[0]) / median).round().max(1.0))
+        .sum();
+    let span = anchors_lohi[anchors_lohi.len() - 1] - anchors_lohi[0];
+    let step = span / steps;
+    // from the tower outwards
+    let outwards = (anchors_lohi[0] - q.tower_x).abs()
+        <= (anchors_lohi[anchors_lohi.len() - 1] - q.tower_x).abs();
+    let anchors: Vec<f64> = if outwards {
+        anchors_lohi
+    } else {
+        anchors_lohi.into_iter().rev().collect()
+    };
+    Ok(Some(CableAnchors {
+        first: anchors[0],
+        step,
+        count: steps as u32 + 1,
+        anchors,
+        points,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A semi-fan of `n` cables in the centre plane from a tower at x = 3 (local; a
+    /// box 100 m high, half length 6): tower anchors from z = 0.3 to 0.45, deck
+    /// anchors at z = -0.1 from x = 3.4 every 0.2, sampled every 2 cm along each cable;
+    /// a deck from z = -0.3 to -0.1 every 1 cm.
+    fn bridge(n: usize, skip: Option<usize>) -> Vec<[f32; 3]> {
+        let mut v = Vec::new();
+        for i in 0..600 {
+            let x = i as f32 * 0.01;
+            for k in 0..20 {
+                v.push([x, 0.3, -0.3 + 0.01 * k as f32]);
+                v.push([-x, -0.3, -0.3 + 0.01 * k as f32]);
+            }
+        }
+        for i in 0..n {
+            if Some(i) == skip {
+                continue;
+            }
+            let a = [3.0f64, 0.3 + 0.15 * i as f64 / (n - 1) as f64];
+            let b = [3.4 + 0.2 * i as f64, -0.1];
+            let len = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+            let steps = (len / 0.002) as usize;
+            for s in 0..=steps {
+                let t = s as f64 / steps as f64;
+                let p = [b[0] + t * (a[0] - b[0]), b[1] + t * (a[1] - b[1])];
+                v.push([p[0] as f32, 0.0, p[1] as f32]);
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn finds_every_anchor_of_a_semi_fan() {
+        let c = deck_cables(&bridge(12, None), 6.0, 0.5, 100.0).expect("cables");
+        assert!(c.base_z > -0.1 && c.base_z < 0.0, "{}", c.base_z);
+        let q = FanQuery {
+            tower_x: 3.0,
+            tower_z: [0.3, 0.45],
+            deck_x: [3.4, 5.6],
+            anchor_z: -0.1,
+            range: [3.1, 6.0],
+            centre: true,
+        };
+        let got = cable_anchors(&c, 6.0, 100.0, &q, &CableOptions::default())
+            .expect("ok")
+            .expect("anchors");
+        assert_eq!(got.count, 12, "{got:?}");
+        assert_eq!(got.anchors.len(), 12);
+        assert!((got.step - 0.2).abs() < 0.01, "{got:?}");
+        for (i, a) in got.anchors.iter().enumerate() {
+            assert!((a - (3.4 + 0.2 * i as f64)).abs() < 0.02, "{i}: {a}");
+        }
+        // the side planes hold no cable
+        let side = FanQuery { centre: false, ..q };
+        assert_eq!(
+            cable_anchors(&c, 6.0, 100.0, &side, &CableOptions::default()).expect("ok"),
+            None
+        );
+    }
+
+    #[test]
+    fn an_anchor_missing_in_the_cloud_still_counts() {
+        let c = deck_cables(&bridge(12, Some(5)), 6.0, 0.5, 100.0).expect("cables");
+        let q = FanQuery {
+            tower_x: 3.0,
+            tower_z: [0.3, 0.45],
+            deck_x: [3.4, 5.6],
+            anchor_z: -0.1,
+            range: [3.1, 6.0],
+            centre: true,
+        };
+        let got = cable_anchors(&c, 6.0, 100.0, &q, &CableOptions::default())
+            .expect("ok")
+            .expect("anchors");
+        assert_eq!((got.count, got.anchors.len()), (12, 11), "{got:?}");
+    }
+
+    #[test]
+    fn bad_input_is_an_error_and_no_deck_no_anchors() {
+        assert!(deck_cables(&[], 0.0, 1.0, 1.0).is_err());
+        let empty = deck_cables(&[], 6.0, 0.5, 100.0).expect("empty");
+        assert!(empty.cells.iter().all(|&v| v == 0.0));
+        let q = FanQuery {
+            tower_x: 3.0,
+            tower_z: [0.3, 0.45],
+            deck_x: [3.4, 5.6],
+            anchor_z: -0.1,
+            range: [3.1, 6.0],
+            centre: true,
+        };
+        assert_eq!(
+            cable_anchors(&empty, 6.0, 100.0, &q, &CableOptions::default()).expect("ok"),
+            None
+        );
+        let short = DeckCables {
+            base_z: 0.0,
+            cells: vec![0.0; 10],
+        };
+        assert!(cable_anchors(&short, 6.0, 100.0, &q, &CableOptions::default()).is_err());
+        let nan = FanQuery {
+            tower_z: [0.3, f64::NAN],
+            ..q
+        };
+        assert!(cable_anchors(&empty, 6.0, 100.0, &nan, &CableOptions::default()).is_err());
+    }
+}
