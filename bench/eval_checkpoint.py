@@ -38,6 +38,11 @@ def main() -> int:
         action="store_true",
         help="keep the decoded panel row (no panel count and length from the deck strip)",
     )
+    ap.add_argument(
+        "--no-cable-fans",
+        action="store_true",
+        help="keep the decoded cable fans (no anchors from the points above the deck)",
+    )
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     ck = torch.load(a.checkpoint, weights_only=False)
@@ -51,9 +56,11 @@ def main() -> int:
         cache_dir=a.cache,
         count_mode=a.count_mode,
         deck_panels=not a.no_deck_panels,
+        cable_fans=not a.no_cable_fans,
     )
     m["count_mode"] = a.count_mode
     m["deck_panels"] = not a.no_deck_panels
+    m["cable_fans"] = not a.no_cable_fans
     m.pop("per_bridge", None)
     m["checkpoint_epoch"] = ck.get("epoch")
     text = json.dumps(m, indent=1)

@@ -73,6 +73,12 @@ pub struct ReconstructArgs {
     /// no closer on the 20 table bridges).
     #[arg(long, conflicts_with = "no_deck_panels")]
     pub deck_panels_estimated: bool,
+    /// Keep the decoder's cable-stayed fans: by default each gets the count, first
+    /// anchor and step of the deck anchors that the points above the deck show (each
+    /// point projected from its tower anchor onto the deck; `report.json`:
+    /// `cable_fans`).
+    #[arg(long)]
+    pub no_cable_fans: bool,
     /// Keep the estimated box's top at the 99.5 % quantile of the heights inside it:
     /// skip setting it to the highest column of points over its footprint (each
     /// column's 4th highest point, up to two box heights above; a tower's top holds
@@ -285,6 +291,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             ReconOptions::default().deck_panels
         },
         deck_panels_estimated: a.deck_panels_estimated,
+        cable_fans: !a.no_cable_fans,
         refine_top: if a.no_refine_top {
             None
         } else {

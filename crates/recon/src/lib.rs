@@ -243,6 +243,11 @@ pub struct ReconOptions {
     /// no closer (3.471 m / 0.0216 against 3.399 m / 0.0209, closer on 9;
     /// docs/paper-table.md).
     pub deck_panels_estimated: bool,
+    /// After the deck's panels, each decoded cable-stayed fan gets the count, first
+    /// anchor and step of the deck anchors that the points above the deck show
+    /// ([`set_cable_fans`]: the decoder's fan counts are right on 5 of the 94 fans of
+    /// the exact-structure synthetic test trees); off keeps the decoded fans.
+    pub cable_fans: bool,
     /// When the refinement changed the box, run stages 4–7 (views to fit) for the
     /// tightened box too and keep the box whose fitted model has the lower plain
     /// distance to the cloud ([`bridgerecon_tree::plain_distance`]; the fit's cost
@@ -311,6 +316,7 @@ impl Default for ReconOptions {
             duplicate_tolerance: 0.02,
             deck_panels: Some(DeckPanelOptions::default()),
             deck_panels_estimated: false,
+            cable_fans: true,
             compare_boxes: true,
             screen_evaluations: 1000,
             second_fit: None,
@@ -426,6 +432,9 @@ pub struct ReconReport {
     /// What [`ReconOptions::deck_panels`] did to the kept box's decoded tree (`null`:
     /// off, no panels on the strip or no panel row in the tree).
     pub deck_panels: Option<DeckPanelChange>,
+    /// What [`ReconOptions::cable_fans`] did to the kept box's decoded tree, a fan
+    /// each (empty: off, no fan, or no anchors seen).
+    pub cable_fans: Vec<CableFanChange>,
     /// What the fit to the cloud did (`null` when it was off).
     pub fit: Option<FitReport>,
     /// What the second fit did and which was kept (`null`: no second fit).
@@ -824,6 +833,7 @@ pub fn reconstruct_with_progress(
         mut fit,
         counts: c,
         deck_panels,
+        cable_fans,
         warnings: w,
         view_names,
         ..
@@ -1040,6 +1050,7 @@ pub fn reconstruct_with_progress(
         obb_top,
         truncated,
         deck_panels,
+        cable_fans,
         fit,
         second_fit,
         search,
@@ -1151,6 +1162,7 @@ struct BoxRun {
     judge: Option<f64>,
     counts: Counts,
     deck_panels: Option<DeckPanelChange>,
+    cable_fans: Vec<CableFanChange>,
     warnings: Vec<String>,
     view_names: Vec<String>,
 }
@@ -1343,6 +1355,22 @@ fn run_box(
         }
         _ => None,
     };
+    let cable_fans = if opts.cable_fans && !bridgerecon_tree::cable_fans(&root).is_empty() {
+        let local: Vec<[f32; 3]> = cropped
+            .iter()
+            .map(|&q| frame.to_local(q).map(|x| x as f32))
+            .collect();
+        let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
+        let cables = bridgerecon_roi::deck_cables(&local, hx, hy, frame.dz)?;
+        let strip = if close.strip.is_empty() {
+            bridgerecon_roi::deck_strip(&local, hx, hy)?
+        } else {
+            close.strip.clone()
+        };
+        set_cable_fans(&mut root, &cables, &strip, &frame)?
+    } else {
+        Vec::new()
+    };
     let (lo, hi) = bridgerecon_tree::frame_bounds(&frame);
     let clamps = bridgerecon_tree::clamp_to_box(&mut root, lo, hi);
     counts.clamped_translations = clamps.len();
@@ -1450,6 +1478,7 @@ fn run_box(
         judge,
         counts,
         deck_panels,
+        cable_fans,
         warnings,
         view_names,
     })

@@ -93,7 +93,8 @@ pub struct FanQuery {
 /// Options of [`cable_anchors`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableOptions {
-    /// Two anchors are at least this far apart, metres.
+    /// Two anchors are at least this far apart, metres (the second reading: half
+    /// the first reading's median spacing, when longer).
     pub min_gap_m: f64,
     /// A peak counts when it holds at least this share of the median of the
     /// strongest peaks.
@@ -110,7 +111,7 @@ pub struct CableOptions {
 impl Default for CableOptions {
     fn default() -> Self {
         CableOptions {
-            min_gap_m: 3.0,
+            min_gap_m: 1.0,
             min_share: 0.2,
             bin_m: 0.5,
             min_anchors: 3,
@@ -124,9 +125,10 @@ impl Default for CableOptions {
 pub struct CableAnchors {
     /// The anchors' `x` (folded), from the tower outwards.
     pub anchors: Vec<f64>,
-    /// The first (nearest the tower) anchor's `x`.
+    /// The first (nearest the tower) anchor's `x` of the regular fan fitted to the
+    /// anchors seen (least squares over their indices).
     pub first: f64,
-    /// The step between anchors along the fan (positive).
+    /// That fan's step between anchors (positive).
     pub step: f64,
     /// The anchor count of a regular fan from the first to the last anchor at
     /// `step` (anchors missed in the cloud included).
@@ -225,8 +227,84 @@ pub fn cable_anchors(
             points += f64::from(v);
         }
     }
-    // smoothed over about a metre each way
-    let w = ((1.0 / opts.bin_m).round() as usize).max(1);
+    // first with a metre's smoothing and the least gap, then with both set by the
+    // anchors' median spacing found (a fan's anchors are 1.5–30 m apart)
+    let Some(first_pass) = read_peaks(&hist, lo, bin, opts.bin_m, 1.0, opts.min_gap_m, opts) else {
+        return Ok(None);
+    };
+    let spacing_m = median_gap(&first_pass) * dz_m;
+    let Some(anchors_lohi) = read_peaks(
+        &hist,
+        lo,
+        bin,
+        opts.bin_m,
+        (0.15 * spacing_m).clamp(opts.bin_m, 1.5),
+        (0.5 * spacing_m).max(opts.min_gap_m),
+        opts,
+    ) else {
+        return Ok(None);
+    };
+    let median = median_gap(&anchors_lohi);
+    // a gap of k steps (anchors missed in the cloud) counts k: each anchor's index
+    // along the fan, then the regular fan through them by least squares
+    let mut index = vec![0.0f64];
+    for g in anchors_lohi.windows(2) {
+        let k = ((g[1] - g[0]) / median).round().max(1.0);
+        index.push(index[index.len() - 1] + k);
+    }
+    let steps = index[index.len() - 1];
+    let n = index.len() as f64;
+    let (mi, mx) = (
+        index.iter().sum::<f64>() / n,
+        anchors_lohi.iter().sum::<f64>() / n,
+    );
+    let (sxy, sxx) = index
+        .iter()
+        .zip(&anchors_lohi)
+        .fold((0.0, 0.0), |(sxy, sxx), (i, x)| {
+            (sxy + (i - mi) * (x - mx), sxx + (i - mi) * (i - mi))
+        });
+    let step = sxy / sxx;
+    let (start, end) = (mx - step * mi, mx + step * (steps - mi));
+    // from the tower outwards
+    let outwards = (anchors_lohi[0] - q.tower_x).abs()
+        <= (anchors_lohi[anchors_lohi.len() - 1] - q.tower_x).abs();
+    let (first, anchors) = if outwards {
+        (start, anchors_lohi)
+    } else {
+        (end, anchors_lohi.into_iter().rev().collect())
+    };
+    Ok(Some(CableAnchors {
+        first,
+        step,
+        count: steps as u32 + 1,
+        anchors,
+        points,
+    }))
+}
+
+/// The median distance between neighbours of sorted positions (at least two).
+fn median_gap(x: &[f64]) -> f64 {
+    let mut gaps: Vec<f64> = x.windows(2).map(|g| g[1] - g[0]).collect();
+    gaps.sort_by(f64::total_cmp);
+    gaps[gaps.len() / 2]
+}
+
+/// The peaks of `hist` (bins of `bin` local units from `lo`, `bin_m` metres):
+/// smoothed over `smooth_m` each way, local maxima at least `gap_m` from a stronger
+/// one and holding `min_share` of the median of the strongest 8; their centres of
+/// mass, sorted. `None` below `min_anchors`.
+fn read_peaks(
+    hist: &[f64],
+    lo: f64,
+    bin: f64,
+    bin_m: f64,
+    smooth_m: f64,
+    gap_m: f64,
+    opts: &CableOptions,
+) -> Option<Vec<f64>> {
+    let nb = hist.len();
+    let w = ((smooth_m / bin_m).round() as usize).max(1);
     let smooth: Vec<f64> = (0..nb)
         .map(|i| {
             let (a, b) = (i.saturating_sub(w), (i + w).min(nb - 1));
@@ -242,15 +320,15 @@ pub fn cable_anchors(
         .collect();
     // the strongest first, each keeping its neighbourhood
     peaks.sort_by(|&a, &b| smooth[b].total_cmp(&smooth[a]).then(a.cmp(&b)));
-    let gap = (opts.min_gap_m / opts.bin_m).ceil() as usize;
+    let gap = (gap_m / bin_m).ceil() as usize;
     let mut kept: Vec<usize> = Vec::new();
     for p in peaks {
         if kept.iter().all(|&k| k.abs_diff(p) >= gap) {
             kept.push(p);
         }
     }
-    if kept.len() < opts.min_anchors {
-        return Ok(None);
+    if kept.len() < opts.min_anchors.max(2) {
+        return None;
     }
     let top: Vec<f64> = {
         let n = kept.len().min(8);
@@ -260,46 +338,21 @@ pub fn cable_anchors(
     };
     let floor = opts.min_share * top[top.len() / 2];
     kept.retain(|&k| smooth[k] >= floor);
-    if kept.len() < opts.min_anchors {
-        return Ok(None);
+    if kept.len() < opts.min_anchors.max(2) {
+        return None;
     }
-    // the anchors' centres of mass over their peaks' bins
     kept.sort_unstable();
-    let anchors_lohi: Vec<f64> = kept
-        .iter()
-        .map(|&k| {
-            let (a, b) = (k.saturating_sub(w), (k + w).min(nb - 1));
-            let (s, m) = (a..=b).fold((0.0, 0.0), |(s, m), i| {
-                (s + hist[i], m + hist[i] * (i as f64 + 0.5))
-            });
-            lo + bin * if s > 0.0 { m / s } else { k as f64 + 0.5 }
-        })
-        .collect();
-    let mut gaps: Vec<f64> = anchors_lohi.windows(2).map(|g| g[1] - g[0]).collect();
-    gaps.sort_by(f64::total_cmp);
-    let median = gaps[gaps.len() / 2];
-    // a gap of k steps (anchors missed in the cloud) counts k
-    let steps: f64 = anchors_lohi
-        .windows(2)
-        .map(|g| ((g[1] - g[0]) / median).round().max(1.0))
-        .sum();
-    let span = anchors_lohi[anchors_lohi.len() - 1] - anchors_lohi[0];
-    let step = span / steps;
-    // from the tower outwards
-    let outwards = (anchors_lohi[0] - q.tower_x).abs()
-        <= (anchors_lohi[anchors_lohi.len() - 1] - q.tower_x).abs();
-    let anchors: Vec<f64> = if outwards {
-        anchors_lohi
-    } else {
-        anchors_lohi.into_iter().rev().collect()
-    };
-    Ok(Some(CableAnchors {
-        first: anchors[0],
-        step,
-        count: steps as u32 + 1,
-        anchors,
-        points,
-    }))
+    Some(
+        kept.iter()
+            .map(|&k| {
+                let (a, b) = (k.saturating_sub(w), (k + w).min(nb - 1));
+                let (s, m) = (a..=b).fold((0.0, 0.0), |(s, m), i| {
+                    (s + hist[i], m + hist[i] * (i as f64 + 0.5))
+                });
+                lo + bin * if s > 0.0 { m / s } else { k as f64 + 0.5 }
+            })
+            .collect(),
+    )
 }
 
 #[cfg(test)]

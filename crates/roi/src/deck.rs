@@ -345,15 +345,15 @@ fn panel_matches(strip: &[f32], period: f64) -> Vec<f64> {
 /// Where a tower crosses a deck ([`tower_crossing`]), metres from the middle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TowerCrossing {
-    /// The mean position of the filled columns.
+    /// The middle of the run of filled columns.
     pub centre_m: f64,
     /// The outer edges of the first and last filled columns: the tower's faces.
     pub faces_m: [f64; 2],
 }
 
 /// Where a tower crosses the deck near `near_m` (metres from the middle along the
-/// half length): the strip's columns within `window_m` of it whose elevation is
-/// filled through the deck's band (a cell of at least 0.3 in 95 % of its rows: a
+/// half length): of the runs of the strip's columns within `window_m` of it whose
+/// elevation is filled through the deck's band, the one nearest `near_m` (a cell of at least 0.3 in 95 % of its rows: a
 /// tower's legs or shaft pass through the band from the ground to above the deck,
 /// where a deck fills only its own depth and a cable or hanger a few cells). `None`
 /// when no column there is filled. The decoded tree's tower is a median 0.9 panels
@@ -385,8 +385,8 @@ pub fn tower_crossing(
     }
     let cell_m = half_x_m / nx as f64;
     let need = (0.95 * STRIP_ROWS as f64).ceil() as usize;
-    let (mut sum, mut n) = (0.0, 0usize);
-    let mut faces = [f64::INFINITY, f64::NEG_INFINITY];
+    // runs of filled columns in the window: the one nearest `near_m`
+    let mut runs: Vec<[usize; 2]> = Vec::new();
     for c in 0..nx {
         let x = (c as f64 + 0.5) * cell_m;
         if (x - near_m).abs() > window_m {
@@ -396,18 +396,24 @@ pub fn tower_crossing(
             .filter(|&r| strip[r * nx + c] >= 0.3)
             .count();
         if filled >= need {
-            sum += x;
-            n += 1;
-            faces = [
-                faces[0].min(x - 0.5 * cell_m),
-                faces[1].max(x + 0.5 * cell_m),
-            ];
+            match runs.last_mut() {
+                Some(r) if r[1] + 1 == c => r[1] = c,
+                _ => runs.push([c, c]),
+            }
         }
     }
-    Ok((n > 0).then(|| TowerCrossing {
-        centre_m: sum / n as f64,
-        faces_m: faces,
-    }))
+    let centre = |r: &[usize; 2]| 0.5 * (r[0] + r[1] + 1) as f64 * cell_m;
+    Ok(runs
+        .iter()
+        .min_by(|a, b| {
+            (centre(a) - near_m)
+                .abs()
+                .total_cmp(&(centre(b) - near_m).abs())
+        })
+        .map(|r| TowerCrossing {
+            centre_m: centre(r),
+            faces_m: [r[0] as f64 * cell_m, (r[1] + 1) as f64 * cell_m],
+        }))
 }
 
 #[cfg(test)]

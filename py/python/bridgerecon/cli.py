@@ -199,7 +199,13 @@ def _evaluate(a: argparse.Namespace) -> int:
 
     man = json.loads((Path(a.model) / "manifest.json").read_text())
     cfg = load_config(a.data) if a.data else config_from_dict(man["config"], "manifest")
-    metrics = evaluate_bundle(a.model, cfg, count=a.count, deck_panels=not a.no_deck_panels)
+    metrics = evaluate_bundle(
+        a.model,
+        cfg,
+        count=a.count,
+        deck_panels=not a.no_deck_panels,
+        cable_fans=not a.no_cable_fans,
+    )
     text = json.dumps(metrics, indent=1)
     print(text)
     if a.json:
@@ -291,6 +297,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="keep the decoded panel row (recon's --no-deck-panels): no panel count and "
         "length from the deck strip",
+    )
+    e.add_argument(
+        "--no-cable-fans",
+        action="store_true",
+        help="keep the decoded cable fans (recon's --no-cable-fans): no anchors from the "
+        "points above the deck",
     )
     e.set_defaults(fn=_evaluate)
     tb = sub.add_parser("train-box", help="train the box networks (obb_bird, obb_front)")

@@ -158,10 +158,13 @@ def flatten_targets(tree_json: str, resolution: int) -> dict[str, Any]:
     }
 
 
-def make_sample(seed: int, cfg: Config) -> dict[str, Any] | None:
+def make_sample(seed: int, cfg: Config, cables: bool = False) -> dict[str, Any] | None:
     """One sample, generated in memory by ``rs.synth_training_sample``; None when its
     tree cannot be read back (``rs.FormatError``: trees nested deeper than the tree
-    reader's JSON recursion limit of 128 occur in the long truss families)."""
+    reader's JSON recursion limit of 128 occur in the long truss families). With
+    ``cables`` it also has ``cables`` (2, 12, 2048) and ``cables_base``, the points
+    above its deck (``rs.deck_cables``; what the evaluation reads the cable fans'
+    anchors from, as recon does from its cloud; the networks do not see them)."""
     m = cfg.model
     d = rs.synth_training_sample(
         seed,
@@ -173,6 +176,7 @@ def make_sample(seed: int, cfg: Config) -> dict[str, Any] | None:
         preset=cfg.data.preset,
         probe_points=m.probe_points,
         deck_strip=bool(m.deck_strip and m.probe_points > 0),
+        deck_cables=cables,
     )
     views = np.stack([d["grey"], d["mask"]], axis=1)  # (V, 2, S, S) uint8
     try:
@@ -195,15 +199,26 @@ def make_sample(seed: int, cfg: Config) -> dict[str, Any] | None:
         out["profile"] = np.asarray(d["profile"], dtype=np.float32)
         if "strip" in d:
             out["strip"] = np.asarray(d["strip"], dtype=np.float32)
+    if cables:
+        out["cables"] = np.asarray(d["cables"], dtype=np.float32)
+        out["cables_base"] = float(d["cables_base"])
     return out
+
+
+#: The splits whose samples carry the points above their decks (``make_sample``'s
+#: ``cables``): the ones evaluated.
+CABLE_SPLITS = ("val", "test")
 
 
 def make_split(
     cfg: Config, split: str, cache_dir: str | Path | None = None, progress: bool = False
 ) -> list[dict[str, Any]]:
     """All samples of a split, cached as ``<cache_dir>/<split>.pt`` when a folder is
-    given (the cache key is the data config and the model's input sizes)."""
+    given (the cache key is the data config and the model's input sizes). The
+    :data:`CABLE_SPLITS` have their ``cables`` too (added to a cache written before
+    they existed, the samples' other fields checked to be the same bytes)."""
     seeds = split_seeds(cfg, split)
+    cables = split in CABLE_SPLITS
     key = json.dumps(
         {
             "data": cfg.to_dict()["data"],
@@ -225,10 +240,24 @@ def make_split(
             for sample in blob["samples"]:  # cached before the counts existed
                 if "counts" not in sample:
                     sample["counts"] = count_targets(sample["tree_json"])
+            missing = [s for s in blob["samples"] if cables and "cables" not in s]
+            if missing:  # cached before the cables existed
+                with ThreadPoolExecutor(max_workers=2) as ex:
+                    fresh = list(ex.map(lambda s: make_sample(s["seed"], cfg, True), missing))
+                for old, new in zip(missing, fresh):
+                    if new is None or not np.array_equal(new["points"], old["points"]):
+                        raise ValueError(
+                            f"{path}: sample {old['seed']} no longer generates the cached "
+                            "points; delete the cache to make it again"
+                        )
+                    old["cables"], old["cables_base"] = new["cables"], new["cables_base"]
+                tmp = path.with_suffix(".tmp")
+                torch.save(blob, tmp)
+                tmp.replace(path)
             return blob["samples"]
     it = seeds
     with ThreadPoolExecutor(max_workers=2) as ex:  # the Rust call releases the GIL
-        results = ex.map(lambda s: make_sample(s, cfg), it)
+        results = ex.map(lambda s: make_sample(s, cfg, cables), it)
         if progress:
             from tqdm import tqdm
 

@@ -275,6 +275,7 @@ def evaluate_samples(
     duplicate_tolerance: float = 0.02,
     count_mode: str = "none",
     deck_panels: bool = True,
+    cable_fans: bool = True,
 ) -> dict[str, Any]:
     """Decodes every sample and aggregates the issue's metrics (see module docs);
     like recon, decoded leaves repeated at least 4 times in their split group within
@@ -283,7 +284,10 @@ def evaluate_samples(
     (:data:`COUNT_MODES`). With ``deck_panels``, a sample with a deck strip has its
     panel row set to the panels the strip shows after the directions are snapped
     (``bridgerecon_rs.tree_set_deck_panels``, the deck ending inside the sample's
-    box), as recon does with a given box: a sample's box is the true one."""
+    box), as recon does with a given box: a sample's box is the true one. With
+    ``cable_fans``, a sample with the points above its deck (``cables``) has its
+    cable-stayed fans given the deck anchors those show, after the panels
+    (``bridgerecon_rs.tree_set_cable_fans``), as recon does."""
     t0 = time.time()
     per: list[dict[str, Any]] = []
     for s in range(0, len(samples), batch):
@@ -317,6 +321,16 @@ def evaluate_samples(
                     if deck_panels and strip is not None and np.size(strip):
                         pred, rec["deck_panels"] = rs.tree_set_deck_panels(
                             pred, np.asarray(strip, dtype=np.float32).ravel().tolist(), c["obb"]
+                        )
+                    if cable_fans and "cables" in c:
+                        pred, rec["cable_fans"] = rs.tree_set_cable_fans(
+                            pred,
+                            np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
+                            c["cables_base"],
+                            np.asarray(strip, dtype=np.float32).ravel().tolist()
+                            if strip is not None
+                            else [],
+                            c["obb"],
                         )
                     pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
                     rec["clamped"] = len(clamps)
@@ -369,6 +383,7 @@ def evaluate_samples(
         if ch
         else None,
         "deck_panels_set": sum(r.get("deck_panels") is not None for r in per),
+        "cable_fans_set": sum(len(r.get("cable_fans") or []) for r in per),
         "surface_points": surface_points,
         "data_size_mean": float(np.mean([r["data_size"] for r in ok])) if ok else None,
         "truncated": sum(r["truncated"] for r in per),
@@ -418,6 +433,7 @@ def evaluate_torch(
     cache_dir=None,
     count_mode: str = "none",
     deck_panels: bool = True,
+    cable_fans: bool = True,
 ) -> dict[str, Any]:
     """Test-split metrics of a torch model: free decoding (:func:`evaluate_samples`) plus
     the teacher-forced loss and node accuracy along the true trees."""
@@ -425,7 +441,11 @@ def evaluate_torch(
 
     samples = _test_split(cfg, count, cache_dir)
     m = evaluate_samples(
-        TorchHeads(model), samples, count_mode=count_mode, deck_panels=deck_panels
+        TorchHeads(model),
+        samples,
+        count_mode=count_mode,
+        deck_panels=deck_panels,
+        cable_fans=cable_fans,
     )
     tf = run_epoch(model, samples, cfg, None, list(range(len(samples))))
     m["teacher_forced"] = tf
@@ -433,7 +453,17 @@ def evaluate_torch(
 
 
 def evaluate_bundle(
-    bundle: str | Path, cfg: Config, *, count: int | None = None, deck_panels: bool = True
+    bundle: str | Path,
+    cfg: Config,
+    *,
+    count: int | None = None,
+    deck_panels: bool = True,
+    cable_fans: bool = True,
 ) -> dict[str, Any]:
     """Test-split metrics of a bundle, run in onnxruntime."""
-    return evaluate_samples(OrtHeads(bundle), _test_split(cfg, count), deck_panels=deck_panels)
+    return evaluate_samples(
+        OrtHeads(bundle),
+        _test_split(cfg, count),
+        deck_panels=deck_panels,
+        cable_fans=cable_fans,
+    )

@@ -1,0 +1,105 @@
+"""A cable-stayed bridge's fans set from the points above its deck
+(tree_set_cable_fans, what recon and the evaluation do after the deck's panels),
+against the generator's own cables."""
+
+import json
+
+import bridgerecon_rs as rs
+import numpy as np
+import pytest
+
+SAMPLE = {
+    "size": 16,
+    "views": (2, 2),
+    "points": (16, 16),
+    "dense_samples": 300000,
+    "tower_resolution": 8,
+    "probe_points": 16,
+    "deck_strip": True,
+    "deck_cables": True,
+}
+
+
+def _fans(node, path="", out=None):
+    """Every translate-2D of a tree (its path and parameters), in pre-order."""
+    out = [] if out is None else out
+    if node[0] == "split":
+        _fans(node[1], path + "/0", out)
+        _fans(node[2], path + "/1", out)
+    elif node[0] == "similar":
+        if node[2]["type"] == "translate2d":
+            out.append((path or "/", node))
+        _fans(node[1], path + "/s", out)
+    return out
+
+
+# seed 3: a harp of 25 stays on a truss (its tower anchors spread over most of the
+# tower; with the decoded ones misplaced as here, its step comes out 2.4 % long and its
+# far stays nearly a step off: only the count, step and first anchor are checked); 8:
+# a fan of 17 on a truss; 12: a semi-fan of 8 on a truss; 20: a fan of 28 on a box
+# girder
+@pytest.mark.parametrize(("seed", "worst"), [(3, None), (8, 0.25), (12, 0.25), (20, 0.25)])
+def test_miscounted_fans_get_the_generators_stays_back(seed, worst):
+    d = rs.synth_training_sample(seed, **SAMPLE)
+    assert json.loads(d["params_json"])["family"].startswith("cable_stayed")
+    assert d["cables"].shape == (2, 12, 2048) and d["cables"].sum() > 0
+    truth = json.loads(d["tree_json"])
+    doc = json.loads(d["tree_json"])
+    fans = _fans(doc["root"])
+    assert fans
+    # as a decoder does: too many stays, too long a step, the first anchor 5 m off
+    dz = d["obb"][6]
+    for _, node in fans:
+        p = node[2]
+        n = p["count"]
+        p["count"] = n + 5
+        p["d2"] *= 1.3
+        p["d1"] *= (n - 1) / (n + 4)
+        node[1][1]["b"][0] += 5.0 / dz * p["dir2"][0]
+    out, changes = rs.tree_set_cable_fans(
+        doc, d["cables"].ravel().tolist(), d["cables_base"], d["strip"].ravel().tolist(), d["obb"].tolist()
+    )
+    assert sorted(c["path"] for c in changes) == sorted(p for p, _ in fans)
+    true_fans = dict(_fans(truth["root"]))
+    for c in changes:
+        t = true_fans[c["path"]]
+        assert c["count"] == [t[2]["count"] + 5, t[2]["count"]]
+        assert c["step_m"][1] == pytest.approx(t[2]["d2"] * dz, rel=0.03)
+        assert c["first_m"][1] == pytest.approx(abs(t[1][1]["b"][0]) * dz, abs=2.0)
+        assert len(c["anchors_m"]) >= 0.7 * t[2]["count"]
+    # every component back, each stay's deck anchor within `worst` steps of its place
+    step = {p: n[2]["d2"] * dz for p, n in true_fans.items()}
+    cmp = rs.tree_compare(out, d["tree_json"])
+    assert cmp["structure_match"] and cmp["pred_components"] == d["components"]
+    got = {(c["path"], tuple(c["copy"])): c for c in rs.tree_assemble(out, merge_tolerance=0)}
+    off = []
+    for c in rs.tree_assemble(d["tree_json"], merge_tolerance=0):
+        if c["family"] == "cable":
+            g = got[(c["path"], tuple(c["copy"]))]
+            e = np.hypot(*(np.asarray(g["world"]["b"][:2]) - c["world"]["b"][:2]))
+            off.append(e / step[c["path"].rsplit("/s", 1)[0] or "/"])
+    assert worst is None or max(off) < worst
+
+
+def test_no_cables_no_change_and_bad_input_is_named():
+    d = rs.synth_training_sample(8, **SAMPLE)
+    obb = d["obb"].tolist()
+    strip = d["strip"].ravel().tolist()
+    empty = [0.0] * d["cables"].size
+    same, changes = rs.tree_set_cable_fans(d["tree_json"], empty, 0.0, strip, obb)
+    assert changes == [] and json.loads(same) == json.loads(d["tree_json"])
+    # a suspension bridge's hangers are not stays
+    s = rs.synth_training_sample(0, **SAMPLE)
+    same, changes = rs.tree_set_cable_fans(
+        s["tree_json"], s["cables"].ravel().tolist(), s["cables_base"], [], s["obb"].tolist()
+    )
+    assert changes == [] and json.loads(same) == json.loads(s["tree_json"])
+    with pytest.raises(rs.InvalidInputError, match="deck cables have 24 x 2048 cells, got 10"):
+        rs.tree_set_cable_fans(d["tree_json"], [0.0] * 10, 0.0, strip, obb)
+    with pytest.raises(rs.InvalidInputError, match="obb: expected 7 numbers"):
+        rs.tree_set_cable_fans(d["tree_json"], empty, 0.0, strip, obb[:3])
+    with pytest.raises(rs.InvalidInputError, match="cables_base"):
+        rs.tree_set_cable_fans(d["tree_json"], empty, float("nan"), strip, obb)
+    with pytest.raises(rs.InvalidInputError, match="deck strip has 96 x 512 cells"):
+        rs.tree_set_cable_fans(d["tree_json"], d["cables"].ravel().tolist(), d["cables_base"], [0.0] * 5, obb)
+    assert np.isfinite(d["cables_base"])
