@@ -246,7 +246,8 @@ pub struct ReconOptions {
     /// After the deck's panels, each decoded cable-stayed fan gets the count, first
     /// anchor and step of the deck anchors that the points above the deck show
     /// ([`set_cable_fans`]: the decoder's fan counts are right on 5 of the 94 fans of
-    /// the exact-structure synthetic test trees); off keeps the decoded fans.
+    /// the exact-structure synthetic test trees, these on 58); off keeps the decoded
+    /// fans.
     pub cable_fans: bool,
     /// When the refinement changed the box, run stages 4–7 (views to fit) for the
     /// tightened box too and keep the box whose fitted model has the lower plain
@@ -1651,7 +1652,7 @@ pub struct CableFanChange {
 /// anchors are looked for from 3 m off its tower's face (where the strip shows the
 /// tower crossing the deck, [`bridgerecon_roi::tower_crossing`], near the decoded
 /// one) to
-/// 15 % of its decoded reach beyond its decoded last anchor, in its plane (the
+/// 30 % of its decoded reach beyond its decoded last anchor, in its plane (the
 /// centre or the sides). A fan where fewer than 3 anchors show is left alone.
 pub fn set_cable_fans(
     root: &mut bridgerecon_tree::Node,
@@ -1686,7 +1687,7 @@ pub fn set_cable_fans(
             }
         }
         let near = tx + outwards * 3.0 / dz;
-        let far = d1 + outwards * 0.15 * (d1 - d0).abs();
+        let far = d1 + outwards * 0.3 * (d1 - d0).abs();
         let range = [near.min(far).max(0.0), near.max(far).min(half)];
         let q = bridgerecon_roi::FanQuery {
             tower_x: tx,
