@@ -93,11 +93,12 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// `fill=False` adds no cuboids for the groups of points the model leaves
 /// unexplained; with a given box the decoded panel row gets the count and length the
 /// deck strip shows (`tree_set_deck_panels`; `deck_panels=False` keeps it),
-/// `deck_panels_estimated=True` does that with an estimated box too; the decoded
-/// cable-stayed fans get the deck anchors that the points above the deck show
-/// (`tree_set_cable_fans`; `cable_fans=False` keeps them).
+/// `deck_panels_estimated=True` does that with an estimated box too; with a given
+/// box the decoded cable-stayed fans get the deck anchors that the points above the
+/// deck show (`tree_set_cable_fans`; `cable_fans=False` keeps them,
+/// `cable_fans_estimated=True` does it with an estimated box too).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true, snap_reflect_angle=0.8, refine_top=true, refine_axis=true, deck_panels=true, deck_panels_estimated=false, cable_fans=true))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true, snap_reflect_angle=0.8, refine_top=true, refine_axis=true, deck_panels=true, deck_panels_estimated=false, cable_fans=true, cable_fans_estimated=false))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -129,6 +130,7 @@ fn reconstruct<'py>(
     deck_panels: bool,
     deck_panels_estimated: bool,
     cable_fans: bool,
+    cable_fans_estimated: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -161,6 +163,7 @@ fn reconstruct<'py>(
         deck_panels: if deck_panels { d.deck_panels } else { None },
         deck_panels_estimated,
         cable_fans,
+        cable_fans_estimated,
         compare_boxes,
         snap_angle,
         snap_reflect_angle,

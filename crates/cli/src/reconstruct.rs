@@ -73,12 +73,16 @@ pub struct ReconstructArgs {
     /// no closer on the 20 table bridges).
     #[arg(long, conflicts_with = "no_deck_panels")]
     pub deck_panels_estimated: bool,
-    /// Keep the decoder's cable-stayed fans: by default each gets the count, first
-    /// anchor and step of the deck anchors that the points above the deck show (each
-    /// point projected from its tower anchor onto the deck; `report.json`:
-    /// `cable_fans`).
+    /// Keep the decoder's cable-stayed fans with a given box (--obb FILE) too: by
+    /// default each gets the count, first anchor and step of the deck anchors that
+    /// the points above the deck show (each point projected from its tower anchor
+    /// onto the deck; `report.json`: `cable_fans`).
     #[arg(long)]
     pub no_cable_fans: bool,
+    /// Set the cable fans from the points above the deck with an estimated box too
+    /// (off by default: no closer on the 20 table bridges).
+    #[arg(long, conflicts_with = "no_cable_fans")]
+    pub cable_fans_estimated: bool,
     /// Keep the estimated box's top at the 99.5 % quantile of the heights inside it:
     /// skip setting it to the highest column of points over its footprint (each
     /// column's 4th highest point, up to two box heights above; a tower's top holds
@@ -292,6 +296,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         },
         deck_panels_estimated: a.deck_panels_estimated,
         cable_fans: !a.no_cable_fans,
+        cable_fans_estimated: a.cable_fans_estimated,
         refine_top: if a.no_refine_top {
             None
         } else {

@@ -246,9 +246,15 @@ pub struct ReconOptions {
     /// After the deck's panels, each decoded cable-stayed fan gets the count, first
     /// anchor and step of the deck anchors that the points above the deck show
     /// ([`set_cable_fans`]: the decoder's fan counts are right on 5 of the 94 fans of
-    /// the exact-structure synthetic test trees, these on 58); off keeps the decoded
-    /// fans.
+    /// the exact-structure synthetic test trees, these on 58), with a given box
+    /// ([`ObbMode::Given`]); off keeps the decoded fans. With an estimated box only
+    /// when [`ReconOptions::cable_fans_estimated`].
     pub cable_fans: bool,
+    /// [`ReconOptions::cable_fans`] for an estimated box too. Off by default: on the
+    /// 20 table bridges' photogrammetric clouds in their refined boxes the models came
+    /// out no closer (3.523 m / 0.0212 against 3.464 m / 0.0209, closer on 7, farther
+    /// on 6; docs/paper-table.md, table25 against table23).
+    pub cable_fans_estimated: bool,
     /// When the refinement changed the box, run stages 4–7 (views to fit) for the
     /// tightened box too and keep the box whose fitted model has the lower plain
     /// distance to the cloud ([`bridgerecon_tree::plain_distance`]; the fit's cost
@@ -318,6 +324,7 @@ impl Default for ReconOptions {
             deck_panels: Some(DeckPanelOptions::default()),
             deck_panels_estimated: false,
             cable_fans: true,
+            cable_fans_estimated: false,
             compare_boxes: true,
             screen_evaluations: 1000,
             second_fit: None,
@@ -1356,22 +1363,24 @@ fn run_box(
         }
         _ => None,
     };
-    let cable_fans = if opts.cable_fans && !bridgerecon_tree::cable_fans(&root).is_empty() {
-        let local: Vec<[f32; 3]> = cropped
-            .iter()
-            .map(|&q| frame.to_local(q).map(|x| x as f32))
-            .collect();
-        let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
-        let cables = bridgerecon_roi::deck_cables(&local, hx, hy, frame.dz)?;
-        let strip = if close.strip.is_empty() {
-            bridgerecon_roi::deck_strip(&local, hx, hy)?
+    let fans_here = matches!(opts.obb, ObbMode::Given(_)) || opts.cable_fans_estimated;
+    let cable_fans =
+        if opts.cable_fans && fans_here && !bridgerecon_tree::cable_fans(&root).is_empty() {
+            let local: Vec<[f32; 3]> = cropped
+                .iter()
+                .map(|&q| frame.to_local(q).map(|x| x as f32))
+                .collect();
+            let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
+            let cables = bridgerecon_roi::deck_cables(&local, hx, hy, frame.dz)?;
+            let strip = if close.strip.is_empty() {
+                bridgerecon_roi::deck_strip(&local, hx, hy)?
+            } else {
+                close.strip.clone()
+            };
+            set_cable_fans(&mut root, &cables, &strip, &frame)?
         } else {
-            close.strip.clone()
+            Vec::new()
         };
-        set_cable_fans(&mut root, &cables, &strip, &frame)?
-    } else {
-        Vec::new()
-    };
     let (lo, hi) = bridgerecon_tree::frame_bounds(&frame);
     let clamps = bridgerecon_tree::clamp_to_box(&mut root, lo, hi);
     counts.clamped_translations = clamps.len();
