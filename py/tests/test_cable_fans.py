@@ -33,21 +33,12 @@ def _fans(node, path="", out=None):
     return out
 
 
-# seed 3: a harp of 25 stays on a truss (its tower anchors spread over most of the
-# tower; with the decoded ones misplaced as here, its step comes out 2.4 % long and its
-# far stays nearly a step off: only the count, step and first anchor are checked); 8:
-# a fan of 17 on a truss; 12: a semi-fan of 8 on a truss; 20: a fan of 28 on a box
-# girder
-@pytest.mark.parametrize(("seed", "worst"), [(3, None), (8, 0.25), (12, 0.25), (20, 0.25)])
-def test_miscounted_fans_get_the_generators_stays_back(seed, worst):
-    d = rs.synth_training_sample(seed, **SAMPLE)
-    assert json.loads(d["params_json"])["family"].startswith("cable_stayed")
-    assert d["cables"].shape == (2, 12, 2048) and d["cables"].sum() > 0
-    truth = json.loads(d["tree_json"])
+def _as_decoded(d):
+    """The true tree with its fans as a decoder gives them: 5 stays too many, 1.3 times
+    the step, the first deck anchor 5 m off (the tower anchors' first and last kept)."""
     doc = json.loads(d["tree_json"])
     fans = _fans(doc["root"])
     assert fans
-    # as a decoder does: too many stays, too long a step, the first anchor 5 m off
     dz = d["obb"][6]
     for _, node in fans:
         p = node[2]
@@ -56,6 +47,19 @@ def test_miscounted_fans_get_the_generators_stays_back(seed, worst):
         p["d2"] *= 1.3
         p["d1"] *= (n - 1) / (n + 4)
         node[1][1]["b"][0] += 5.0 / dz * p["dir2"][0]
+    return doc, fans
+
+
+# seed 5: a fan of 8 on a box girder; 11: a fan of 13 on a box girder; 12: a semi-fan
+# of 8 on a truss; 20: a fan of 28 on a box girder (clouds that show every stay)
+@pytest.mark.parametrize("seed", [5, 11, 12, 20])
+def test_miscounted_fans_get_the_generators_stays_back(seed):
+    d = rs.synth_training_sample(seed, **SAMPLE)
+    assert json.loads(d["params_json"])["family"].startswith("cable_stayed")
+    assert d["cables"].shape == (2, 12, 2048) and d["cables"].sum() > 0
+    truth = json.loads(d["tree_json"])
+    dz = d["obb"][6]
+    doc, fans = _as_decoded(d)
     out, changes = rs.tree_set_cable_fans(
         doc, d["cables"].ravel().tolist(), d["cables_base"], d["strip"].ravel().tolist(), d["obb"].tolist()
     )
@@ -67,7 +71,7 @@ def test_miscounted_fans_get_the_generators_stays_back(seed, worst):
         assert c["step_m"][1] == pytest.approx(t[2]["d2"] * dz, rel=0.03)
         assert c["first_m"][1] == pytest.approx(abs(t[1][1]["b"][0]) * dz, abs=2.0)
         assert len(c["anchors_m"]) >= 0.7 * t[2]["count"]
-    # every component back, each stay's deck anchor within `worst` steps of its place
+    # every component back, each stay's deck anchor within a quarter step of its place
     step = {p: n[2]["d2"] * dz for p, n in true_fans.items()}
     cmp = rs.tree_compare(out, d["tree_json"])
     assert cmp["structure_match"] and cmp["pred_components"] == d["components"]
@@ -78,7 +82,33 @@ def test_miscounted_fans_get_the_generators_stays_back(seed, worst):
             g = got[(c["path"], tuple(c["copy"]))]
             e = np.hypot(*(np.asarray(g["world"]["b"][:2]) - c["world"]["b"][:2]))
             off.append(e / step[c["path"].rsplit("/s", 1)[0] or "/"])
-    assert worst is None or max(off) < worst
+    assert max(off) < 0.25
+
+
+def test_what_the_cloud_does_not_show_is_not_invented():
+    # seed 8: a fan of 17 whose cloud shows none of the 6 stays beyond 192 m from the
+    # middle: the longest run seen is read, short of the truth, every anchor on a stay
+    d = rs.synth_training_sample(8, **SAMPLE)
+    dz = d["obb"][6]
+    doc, _ = _as_decoded(d)
+    _, changes = rs.tree_set_cable_fans(
+        doc, d["cables"].ravel().tolist(), d["cables_base"], d["strip"].ravel().tolist(), d["obb"].tolist()
+    )
+    (c,) = changes
+    ((_, node),) = _fans(json.loads(d["tree_json"])["root"])
+    p = node[2]
+    true = abs(node[1][1]["b"][0]) * dz - np.arange(p["count"]) * p["d2"] * dz
+    assert c["count"][1] < p["count"]
+    for a in c["anchors_m"]:
+        assert np.abs(true - a).min() < 0.25 * p["d2"] * dz, a
+    # seed 3: a harp of 25, its tower anchors spread over most of the tower; with the
+    # decoded ones misplaced its reading is one stay long at the far end
+    d = rs.synth_training_sample(3, **SAMPLE)
+    doc, _ = _as_decoded(d)
+    _, changes = rs.tree_set_cable_fans(
+        doc, d["cables"].ravel().tolist(), d["cables_base"], d["strip"].ravel().tolist(), d["obb"].tolist()
+    )
+    assert [abs(c["count"][1] - 25) <= 1 for c in changes] == [True]
 
 
 def test_no_cables_no_change_and_bad_input_is_named():

@@ -28,7 +28,11 @@
 //!    `S × S` (triangle filter), `/255`.
 //! 5. **encode** — `P` points sampled (seeded) from the crop in the local frame, and
 //!    the `V × 2 × S × S` views, through the encoder → the root code.
-//! 6. **decode** — tree's level-batched decoder ([`bridgerecon_tree::decode`]).
+//! 6. **decode** — tree's level-batched decoder ([`bridgerecon_tree::decode`]); then,
+//!    with a given box, the deck's panel row and a suspension bridge's hangers from
+//!    the deck strip ([`set_deck_panels`], [`set_hangers`]) and the cable-stayed fans
+//!    from the points above the deck ([`set_cable_fans`]), and translations leaving
+//!    the box drawn in ([`bridgerecon_tree::clamp_to_box`]).
 //! 7. **fit** — the decoded tree's numbers fitted to the cropped cloud (without the
 //!    points [`bridgerecon_roi::ground_mask`] takes for the terrain under the bridge) by
 //!    [`bridgerecon_tree::fit_to_points`] (its structure kept, its cost never raised;

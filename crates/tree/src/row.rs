@@ -5,6 +5,12 @@
 use crate::node::{norm, Node, Shape, SimilarParams};
 use crate::{path, Affine, Result, TreeError};
 
+/// Whether a direction lies within 0.2 rad of the box's length axis (`±x`).
+fn along_length(d: [f64; 3]) -> bool {
+    let len = norm(d);
+    len > 0.0 && d[0].abs() / len >= 0.2f64.cos()
+}
+
 /// The deck's panel row: the first translate-1D in pre-order (a similar node's
 /// parameters before its child, a split's left child first) whose direction is
 /// within 0.2 rad of the box's length axis (DESIGN.md: the panel row of the
@@ -17,8 +23,7 @@ pub fn deck_row(root: &Node) -> Option<String> {
             }
             Node::Similar(child, sp) => {
                 if let SimilarParams::Translate1D { dir, .. } = sp {
-                    let len = norm(*dir);
-                    if len > 0.0 && dir[0].abs() / len >= 0.2f64.cos() {
+                    if along_length(*dir) {
                         return Some(at.to_string());
                     }
                 }
@@ -208,10 +213,6 @@ pub struct DeckFan {
 /// tower anchors move up its tower, so it is not one), with copies that move along
 /// `+x`.
 pub fn deck_fans(root: &Node) -> Vec<DeckFan> {
-    fn along(d: [f64; 3]) -> bool {
-        let len = norm(d);
-        len > 0.0 && d[0].abs() / len >= 0.2f64.cos()
-    }
     fn go(n: &Node, at: &str, out: &mut Vec<DeckFan>) {
         match n {
             Node::Split(l, r) => {
@@ -228,7 +229,11 @@ pub fn deck_fans(root: &Node) -> Vec<DeckFan> {
                     ..
                 } = sp
                 {
-                    if along(*dir1) && along(*dir2) && d1 * dir1[0] > 0.0 && d2 * dir2[0] > 0.0 {
+                    if along_length(*dir1)
+                        && along_length(*dir2)
+                        && d1 * dir1[0] > 0.0
+                        && d2 * dir2[0] > 0.0
+                    {
                         if let Some(x) = lowest_along(child, [-1.0, 0.0, 0.0]) {
                             out.push(DeckFan {
                                 path: at.to_string(),
@@ -339,17 +344,13 @@ pub struct CableFan {
 /// second (`b`, moved by `d2`), `Some(false)` for the first; `None` when neither or
 /// both do, or the child is not a member.
 fn deck_end(child: &Node, dir1: [f64; 3], dir2: [f64; 3]) -> Option<bool> {
-    let along = |d: [f64; 3]| {
-        let len = norm(d);
-        len > 0.0 && d[0].abs() / len >= 0.2f64.cos()
-    };
     let Node::Shape(leaf) = child else {
         return None;
     };
     if matches!(leaf.shape, Shape::Irregular(_)) {
         return None;
     }
-    match (along(dir1), along(dir2)) {
+    match (along_length(dir1), along_length(dir2)) {
         (false, true) => Some(true),
         (true, false) => Some(false),
         _ => None,
