@@ -153,3 +153,59 @@ def test_miscounted_hangers_hang_from_every_panel_node_again(seed):
         if c["kind"] != "irregular"
     )
     assert worst < 0.01
+
+
+def _rows(node, path="", out=None):
+    """Every translate-1D of a tree (its path and node), in pre-order."""
+    out = [] if out is None else out
+    if node[0] == "split":
+        _rows(node[1], path + "/0", out)
+        _rows(node[2], path + "/1", out)
+    elif node[0] == "similar":
+        if node[2]["type"] == "translate1d":
+            out.append((path or "/", node))
+        _rows(node[1], path + "/s", out)
+    return out
+
+
+def _shift_x(node, dx):
+    """Every member of a subtree moved by dx along x (a pier unit has no mirror in x)."""
+    if node[0] == "split":
+        _shift_x(node[1], dx)
+        _shift_x(node[2], dx)
+    elif node[0] == "similar":
+        _shift_x(node[1], dx)
+    else:
+        node[1]["a"][0] += dx
+        node[1]["b"][0] += dx
+
+
+# seed 15: a cable-stayed truss with 2 auxiliary piers a side; 10: a suspension truss
+# with 1
+@pytest.mark.parametrize(("seed", "piers"), [(15, 2), (10, 1)])
+def test_a_miscounted_pier_row_stands_on_the_piers_again(seed, piers):
+    d = rs.synth_training_sample(seed, **SAMPLE)
+    assert json.loads(d["params_json"])["aux_piers"] == piers
+    dz = d["obb"][6]
+    doc = json.loads(d["tree_json"])
+    _, info = rs.tree_set_deck_panels(doc, d["strip"].ravel().tolist(), d["obb"].tolist())
+    (pier_path, row), = [(p, n) for p, n in _rows(doc["root"]) if p != info["path"]]
+    # as a decoder does: a pier too many or too few, 1.4 times the step, 15 m off
+    row[2]["count"] = 3 - piers
+    row[2]["distance"] *= 1.4
+    _shift_x(row[1], 15.0 / dz)
+    out, info = rs.tree_set_deck_panels(doc, d["strip"].ravel().tolist(), d["obb"].tolist())
+    (ch,) = info["piers"]
+    assert ch["path"] == pier_path and ch["count"] == [3 - piers, piers]
+    # every component back, each pier within 2 m of its place
+    cmp = rs.tree_compare(out, d["tree_json"])
+    assert cmp["structure_match"] and cmp["pred_components"] == d["components"]
+    got = {(c["path"], tuple(c["copy"])): c for c in rs.tree_assemble(out, merge_tolerance=0)}
+    n = 0
+    for c in rs.tree_assemble(d["tree_json"], merge_tolerance=0):
+        if c["family"] in ("pier", "pier_cap"):
+            g = got[(c["path"], tuple(c["copy"]))]
+            assert abs(g["world_vec"][0] - c["world_vec"][0]) < 2.0
+            assert abs(g["world_vec"][1] - c["world_vec"][1]) < 2.0
+            n += 1
+    assert n == 6 * piers  # a column each side and a cap, both halves
