@@ -194,9 +194,8 @@ fn reconstruct<'py>(
 /// set], "period_m", "confidence", "half_deck_m", "end", "hangers"}` (`hangers`: a
 /// suspension bridge's hanger and main-cable rows set to hang at every panel node up
 /// to the tower, `recon::set_hangers`: `{"path", "count", "tower_m", "tower_from"}`
-/// each; `piers`: the other rows along the box set to the piers the strip shows,
-/// `recon::set_piers`: `{"path", "count", "piers_m"}` each), or `None` (the tree
-/// unchanged) when the strip shows no panels or the tree has no such row.
+/// each), or `None` (the tree unchanged) when the strip shows no panels or the tree
+/// has no such row.
 #[pyfunction]
 #[pyo3(signature = (doc, strip, obb, end = "box"))]
 fn tree_set_deck_panels<'py>(
@@ -255,15 +254,6 @@ fn tree_set_deck_panels<'py>(
                 hangers.append(d)?;
             }
             e.set_item("hangers", hangers)?;
-            let piers = PyList::empty(py);
-            for h in &c.piers {
-                let d = PyDict::new(py);
-                d.set_item("path", &h.path)?;
-                d.set_item("count", h.count.to_vec())?;
-                d.set_item("piers_m", h.piers_m.clone())?;
-                piers.append(d)?;
-            }
-            e.set_item("piers", piers)?;
             e.into_any()
         }
         None => py.None().into_bound(py),

@@ -1519,80 +1519,6 @@ pub struct DeckPanelChange {
     pub end: &'static str,
     /// The hanger and main-cable rows set to the panels ([`set_hangers`]).
     pub hangers: Vec<HangerChange>,
-    /// The pier rows set to the piers the strip shows ([`set_piers`]).
-    pub piers: Vec<PierChange>,
-}
-
-/// What [`set_piers`] did to one row.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct PierChange {
-    /// The row's tree path.
-    pub path: String,
-    /// Its copy count as decoded and as set.
-    pub count: [u32; 2],
-    /// The piers the strip shows along it, metres from the middle.
-    pub piers_m: Vec<f64>,
-}
-
-/// The decoded tree's pier rows (every translate-1D along the box outside the deck's
-/// panel row `deck_path` starting in the half `x >= 0` the strip folds onto,
-/// [`bridgerecon_tree::rows_along`]) given the piers the deck
-/// strip shows ([`bridgerecon_roi::pier_crossings`]) from half a step (at least 10 m)
-/// before the row's first member to 5 m short of the deck's end (`half_deck_m`): that
-/// many copies, at their mean spacing when there are two or more
-/// ([`bridgerecon_tree::set_row`]), the first moved onto the first pier seen
-/// ([`bridgerecon_tree::shift_row`]). A row where the strip shows no pier is left
-/// alone.
-/// On the 52 such rows (pier rows) of the exact-structure synthetic test trees the decoded counts
-/// are right on 22, these on 40 (on the validation split's 31, 11 and 25).
-pub fn set_piers(
-    root: &mut bridgerecon_tree::Node,
-    strip: &[f32],
-    frame: &LocalFrame,
-    deck_path: &str,
-    half_deck_m: f64,
-) -> Result<Vec<PierChange>> {
-    let rows: Vec<bridgerecon_tree::Row> = bridgerecon_tree::rows_along(root)
-        .into_iter()
-        .filter(|r| !bridgerecon_tree::path::is_within(&r.path, deck_path) && r.first_x >= 0.0)
-        .collect();
-    if rows.is_empty() {
-        return Ok(Vec::new());
-    }
-    let piers = bridgerecon_roi::pier_crossings(strip, 0.5 * frame.dx)?;
-    let dz = frame.dz;
-    let mut out = Vec::new();
-    for row in rows {
-        let from = row.first_x * dz - 0.5 * (row.distance * dz).max(20.0);
-        let seen: Vec<f64> = piers
-            .iter()
-            .copied()
-            .filter(|&x| x > from && x < half_deck_m - 5.0)
-            .collect();
-        let Ok(count) = u32::try_from(seen.len()) else {
-            continue;
-        };
-        if count == 0 {
-            continue;
-        }
-        let distance = if count >= 2 {
-            (seen[seen.len() - 1] - seen[0]) / f64::from(count - 1) / dz
-        } else {
-            row.distance
-        };
-        let ch = bridgerecon_tree::set_row(root, &row.path, count, distance)
-            .and_then(|ch| {
-                bridgerecon_tree::shift_row(root, &row.path, seen[0] / dz - row.first_x)
-                    .map(|()| ch)
-            })
-            .map_err(|e| ReconError::Invalid(format!("setting a pier row: {e}")))?;
-        out.push(PierChange {
-            path: row.path,
-            count: ch.count,
-            piers_m: seen,
-        });
-    }
-    Ok(out)
 }
 
 /// What [`set_hangers`] did to one row.
@@ -1703,7 +1629,6 @@ pub fn set_deck_panels(
     let change = bridgerecon_tree::set_row(root, &path, found.count, found.period_m / frame.dz)
         .map_err(|e| ReconError::Invalid(format!("setting the deck's panel row: {e}")))?;
     let hangers = set_hangers(root, strip, frame, change.distance[1])?;
-    let piers = set_piers(root, strip, frame, &path, found.half_deck_m)?;
     Ok(Some(DeckPanelChange {
         path,
         count: change.count,
@@ -1713,7 +1638,6 @@ pub fn set_deck_panels(
         half_deck_m: found.half_deck_m,
         end: found.end.name(),
         hangers,
-        piers,
     }))
 }
 

@@ -416,51 +416,6 @@ pub fn tower_crossing(
         }))
 }
 
-/// Where piers stand under the deck: the centres (metres from the middle along the
-/// half length) of the groups of the strip's columns, gaps of up to 8 m closed, whose
-/// two lowest elevation rows hold a cell of at least 0.3 and whose two highest hold
-/// none (a pier stops under the deck, where a tower's legs go on through the band and
-/// a deck fills only its depth), at least 10 m from a column filled through the band
-/// (a tower: [`tower_crossing`]). Sorted; empty for none.
-pub fn pier_crossings(strip: &[f32], half_x_m: f64) -> Result<Vec<f64>> {
-    let nx = STRIP_LENGTH;
-    if strip.len() != STRIP_PLANES * STRIP_ROWS * nx {
-        return Err(RoiError::Invalid(format!(
-            "a deck strip has {} x {nx} cells, got {}",
-            STRIP_PLANES * STRIP_ROWS,
-            strip.len()
-        )));
-    }
-    if !(half_x_m.is_finite() && half_x_m > 0.0) {
-        return Err(RoiError::Invalid(format!(
-            "pier crossings need a positive half length, got {half_x_m} m"
-        )));
-    }
-    let cell_m = half_x_m / nx as f64;
-    let at = |r: usize, c: usize| strip[r * nx + c] >= 0.3;
-    let need = (0.95 * STRIP_ROWS as f64).ceil() as usize;
-    let mut towers = Vec::new();
-    let mut groups: Vec<Vec<f64>> = Vec::new();
-    for c in 0..nx {
-        let x = (c as f64 + 0.5) * cell_m;
-        if (0..STRIP_ROWS).filter(|&r| at(r, c)).count() >= need {
-            towers.push(x);
-        }
-        let pier = at(0, c) && at(1, c) && !at(STRIP_ROWS - 1, c) && !at(STRIP_ROWS - 2, c);
-        if pier {
-            match groups.last_mut() {
-                Some(g) if g.last().is_some_and(|&l| x - l <= 8.0) => g.push(x),
-                _ => groups.push(vec![x]),
-            }
-        }
-    }
-    Ok(groups
-        .iter()
-        .map(|g| g.iter().sum::<f64>() / g.len() as f64)
-        .filter(|&x| towers.iter().all(|&t| (t - x).abs() > 10.0))
-        .collect())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -587,41 +542,5 @@ mod tests {
         assert!(tower_crossing(&s[1..], half, 300.0, 40.0).is_err());
         assert!(tower_crossing(&s, -1.0, 300.0, 40.0).is_err());
         assert!(tower_crossing(&s, half, f64::NAN, 40.0).is_err());
-    }
-
-    #[test]
-    fn finds_the_piers_under_the_deck_and_not_the_tower() {
-        // a 500 m half strip: a deck in rows 4..28, a tower 6 m deep at 300 m through
-        // every row, piers 2 m wide at 380 and 440 m in rows 0..4
-        let (nx, nr) = (STRIP_LENGTH, STRIP_ROWS);
-        let half = 500.0;
-        let cell = half / nx as f64;
-        let mut s = vec![0.0f32; STRIP_PLANES * nr * nx];
-        for c in 0..nx {
-            let x = (c as f64 + 0.5) * cell;
-            s[4 * nx + c] = 1.0;
-            s[27 * nx + c] = 1.0;
-            let rows = if (x - 300.0).abs() <= 3.0 {
-                0..nr
-            } else if (x - 380.0).abs() <= 1.0 || (x - 440.0).abs() <= 1.0 {
-                0..4
-            } else {
-                0..0
-            };
-            for r in rows {
-                s[r * nx + c] = 1.0;
-            }
-        }
-        let p = pier_crossings(&s, half).expect("strip");
-        assert_eq!(p.len(), 2, "{p:?}");
-        assert!(
-            (p[0] - 380.0).abs() < cell && (p[1] - 440.0).abs() < cell,
-            "{p:?}"
-        );
-        assert!(pier_crossings(&s[1..], half).is_err());
-        assert!(pier_crossings(&s, 0.0).is_err());
-        assert!(pier_crossings(&vec![0.0; s.len()], half)
-            .expect("empty")
-            .is_empty());
     }
 }

@@ -55,8 +55,7 @@ pub use cables::{
     CABLE_PLANES, CABLE_ROWS, CABLE_ROW_M,
 };
 pub use deck::{
-    deck_panels, pier_crossings, tower_crossing, DeckEnd, DeckPanelOptions, DeckPanels, EndFrom,
-    TowerCrossing,
+    deck_panels, tower_crossing, DeckEnd, DeckPanelOptions, DeckPanels, EndFrom, TowerCrossing,
 };
 pub use error::{Result, RoiError};
 pub use estimate::{

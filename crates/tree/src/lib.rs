@@ -59,8 +59,8 @@ pub use node::{
     MAX_COPIES, MIN_DIR_NORM,
 };
 pub use row::{
-    cable_fans, deck_fans, deck_row, rows_along, set_cable_fan, set_fan_step, set_row, shift_row,
-    CableFan, DeckFan, FanChange, Row, RowChange,
+    cable_fans, deck_fans, deck_row, set_cable_fan, set_fan_step, set_row, CableFan, DeckFan,
+    FanChange, RowChange,
 };
 pub use search::{plain_distance, search_structure, SearchOptions, SearchReport, SearchTry};
 
@@ -76,13 +76,5 @@ pub mod path {
         } else {
             format!("{parent}/{step}")
         }
-    }
-    /// Whether the node at `path` is the node at `ancestor` or below it.
-    pub fn is_within(path: &str, ancestor: &str) -> bool {
-        ancestor == ROOT
-            || path == ancestor
-            || path
-                .strip_prefix(ancestor)
-                .is_some_and(|rest| rest.starts_with('/'))
     }
 }

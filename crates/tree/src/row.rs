@@ -108,36 +108,6 @@ pub fn set_row(root: &mut Node, at: &str, count: u32, distance: f64) -> Result<R
     Ok(change)
 }
 
-/// Moves the original of the translate-1D at `path` (and so every copy) `by` along
-/// the row's direction (local units): members, irregular placements and nested
-/// mirror planes alike. Errors when `path` names no translate-1D with a direction or
-/// on a shift that is not finite.
-pub fn shift_row(root: &mut Node, at: &str, by: f64) -> Result<()> {
-    if !by.is_finite() {
-        return Err(TreeError::invalid(
-            at,
-            format!("a row's shift must be finite, got {by}"),
-        ));
-    }
-    let node = root
-        .at_mut(at)
-        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
-    let Node::Similar(child, SimilarParams::Translate1D { dir, .. }) = node else {
-        return Err(TreeError::invalid(at, "not a translate-1D node"));
-    };
-    let len = norm(*dir);
-    if len <= 0.0 {
-        return Err(TreeError::invalid(at, "the row has no direction"));
-    }
-    let u = [dir[0] / len, dir[1] / len, dir[2] / len];
-    let m = Affine {
-        linear: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-        translation: u.map(|x| x * by),
-    };
-    stretch(child, &m, u, 1.0);
-    Ok(())
-}
-
 /// The least projection on `u` of the endpoints (an irregular's placed box corners)
 /// of the subtree's members, each similar node's copies included only as its
 /// original.
@@ -223,56 +193,6 @@ fn stretch(n: &mut Node, m: &Affine, u: [f64; 3], s: f64) {
             Shape::Irregular(g) => g.placement = m.compose(&g.placement),
         },
     }
-}
-
-/// A translate-1D along the box's length ([`rows_along`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Row {
-    /// The node's tree path.
-    pub path: String,
-    /// Its copy count.
-    pub count: u32,
-    /// Its step (local units).
-    pub distance: f64,
-    /// The least `x` of its original's members' endpoints (local units).
-    pub first_x: f64,
-}
-
-/// Every translate-1D whose direction is within 0.2 rad of the box's length, in
-/// pre-order (the deck's panel row, [`deck_row`], first among them).
-pub fn rows_along(root: &Node) -> Vec<Row> {
-    fn go(n: &Node, at: &str, out: &mut Vec<Row>) {
-        match n {
-            Node::Split(l, r) => {
-                go(l, &path::child(at, "0"), out);
-                go(r, &path::child(at, "1"), out);
-            }
-            Node::Similar(child, sp) => {
-                if let SimilarParams::Translate1D {
-                    count,
-                    distance,
-                    dir,
-                } = sp
-                {
-                    if along_length(*dir) {
-                        if let Some(x) = lowest_along(child, [1.0, 0.0, 0.0]) {
-                            out.push(Row {
-                                path: at.to_string(),
-                                count: *count,
-                                distance: *distance,
-                                first_x: x,
-                            });
-                        }
-                    }
-                }
-                go(child, &path::child(at, "s"), out);
-            }
-            Node::Shape(_) => {}
-        }
-    }
-    let mut out = Vec::new();
-    go(root, path::ROOT, &mut out);
-    out
 }
 
 /// A translate-2D both of whose endpoints step along the box's length: a suspension
@@ -765,28 +685,5 @@ mod tests {
         // the cable-stayed fan's tower anchors do not step along the length
         assert!(set_fan_step(&mut t, "/1", 3, 0.1).is_err());
         assert_eq!(t, hangers_and_fan(), "nothing changed");
-    }
-
-    #[test]
-    fn a_shifted_row_moves_every_copy_and_its_mirror_plane() {
-        let mut t = deck();
-        let key = |p: [f64; 3]| p.map(|x| (x * 1e6).round() as i64);
-        // each member of the half x > 0 moved by +0.25, its image in x < 0 by -0.25
-        let want: std::collections::BTreeSet<_> = ends(&t)
-            .into_iter()
-            .map(|(a, b)| {
-                let d = if a[0] + b[0] > 0.0 { 0.25 } else { -0.25 };
-                (key([a[0] + d, a[1], a[2]]), key([b[0] + d, b[1], b[2]]))
-            })
-            .collect();
-        shift_row(&mut t, "/0/s", 0.25).expect("shift");
-        let got: std::collections::BTreeSet<_> = ends(&t)
-            .into_iter()
-            .map(|(a, b)| (key(a), key(b)))
-            .collect();
-        assert_eq!(got.len(), 32);
-        assert_eq!(got, want);
-        assert!(shift_row(&mut t, "/1", 0.1).is_err());
-        assert!(shift_row(&mut t, "/0/s", f64::NAN).is_err());
     }
 }
