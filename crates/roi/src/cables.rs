@@ -414,18 +414,23 @@ mod tests {
         v
     }
 
-    #[test]
-    fn finds_every_anchor_of_a_semi_fan() {
-        let c = deck_cables(&bridge(12, None), 6.0, 0.5, 100.0).expect("cables");
-        assert!(c.base_z > -0.1 && c.base_z < 0.0, "{}", c.base_z);
-        let q = FanQuery {
+    /// The fan of [`bridge`]: its tower, tower anchors and deck anchors as decoded.
+    fn query() -> FanQuery {
+        FanQuery {
             tower_x: 3.0,
             tower_z: [0.3, 0.45],
             deck_x: [3.4, 5.6],
             anchor_z: -0.1,
             range: [3.1, 6.0],
             centre: true,
-        };
+        }
+    }
+
+    #[test]
+    fn finds_every_anchor_of_a_semi_fan() {
+        let c = deck_cables(&bridge(12, None), 6.0, 0.5, 100.0).expect("cables");
+        assert!(c.base_z > -0.1 && c.base_z < 0.0, "{}", c.base_z);
+        let q = query();
         let got = cable_anchors(&c, 6.0, 100.0, &q, &CableOptions::default())
             .expect("ok")
             .expect("anchors");
@@ -446,14 +451,7 @@ mod tests {
     #[test]
     fn an_anchor_missing_in_the_cloud_still_counts() {
         let c = deck_cables(&bridge(12, Some(5)), 6.0, 0.5, 100.0).expect("cables");
-        let q = FanQuery {
-            tower_x: 3.0,
-            tower_z: [0.3, 0.45],
-            deck_x: [3.4, 5.6],
-            anchor_z: -0.1,
-            range: [3.1, 6.0],
-            centre: true,
-        };
+        let q = query();
         let got = cable_anchors(&c, 6.0, 100.0, &q, &CableOptions::default())
             .expect("ok")
             .expect("anchors");
@@ -465,14 +463,7 @@ mod tests {
         assert!(deck_cables(&[], 0.0, 1.0, 1.0).is_err());
         let empty = deck_cables(&[], 6.0, 0.5, 100.0).expect("empty");
         assert!(empty.cells.iter().all(|&v| v == 0.0));
-        let q = FanQuery {
-            tower_x: 3.0,
-            tower_z: [0.3, 0.45],
-            deck_x: [3.4, 5.6],
-            anchor_z: -0.1,
-            range: [3.1, 6.0],
-            centre: true,
-        };
+        let q = query();
         assert_eq!(
             cable_anchors(&empty, 6.0, 100.0, &q, &CableOptions::default()).expect("ok"),
             None

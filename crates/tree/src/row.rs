@@ -5,6 +5,25 @@
 use crate::node::{norm, Node, Shape, SimilarParams};
 use crate::{path, Affine, Result, TreeError};
 
+/// Every similar node of the tree in pre-order (a similar node before its child, a
+/// split's left child first), with its path, child and parameters.
+fn each_similar(root: &Node, f: &mut impl FnMut(&str, &Node, &SimilarParams)) {
+    fn go(n: &Node, at: &str, f: &mut impl FnMut(&str, &Node, &SimilarParams)) {
+        match n {
+            Node::Split(l, r) => {
+                go(l, &path::child(at, "0"), f);
+                go(r, &path::child(at, "1"), f);
+            }
+            Node::Similar(child, sp) => {
+                f(at, child, sp);
+                go(child, &path::child(at, "s"), f);
+            }
+            Node::Shape(_) => {}
+        }
+    }
+    go(root, path::ROOT, f);
+}
+
 /// Whether a direction lies within 0.2 rad of the box's length axis (`±x`).
 fn along_length(d: [f64; 3]) -> bool {
     let len = norm(d);
@@ -16,23 +35,15 @@ fn along_length(d: [f64; 3]) -> bool {
 /// within 0.2 rad of the box's length axis (DESIGN.md: the panel row of the
 /// symmetric half). `None` when the tree has none.
 pub fn deck_row(root: &Node) -> Option<String> {
-    fn go(n: &Node, at: &str) -> Option<String> {
-        match n {
-            Node::Split(l, r) => {
-                go(l, &path::child(at, "0")).or_else(|| go(r, &path::child(at, "1")))
+    let mut found = None;
+    each_similar(root, &mut |at, _, sp| {
+        if let SimilarParams::Translate1D { dir, .. } = sp {
+            if found.is_none() && along_length(*dir) {
+                found = Some(at.to_string());
             }
-            Node::Similar(child, sp) => {
-                if let SimilarParams::Translate1D { dir, .. } = sp {
-                    if along_length(*dir) {
-                        return Some(at.to_string());
-                    }
-                }
-                go(child, &path::child(at, "s"))
-            }
-            Node::Shape(_) => None,
         }
-    }
-    go(root, path::ROOT)
+    });
+    found
 }
 
 /// What [`set_row`] changed.
@@ -213,43 +224,32 @@ pub struct DeckFan {
 /// tower anchors move up its tower, so it is not one), with copies that move along
 /// `+x`.
 pub fn deck_fans(root: &Node) -> Vec<DeckFan> {
-    fn go(n: &Node, at: &str, out: &mut Vec<DeckFan>) {
-        match n {
-            Node::Split(l, r) => {
-                go(l, &path::child(at, "0"), out);
-                go(r, &path::child(at, "1"), out);
-            }
-            Node::Similar(child, sp) => {
-                if let SimilarParams::Translate2D {
-                    count,
-                    d1,
-                    d2,
-                    dir1,
-                    dir2,
-                    ..
-                } = sp
-                {
-                    if along_length(*dir1)
-                        && along_length(*dir2)
-                        && d1 * dir1[0] > 0.0
-                        && d2 * dir2[0] > 0.0
-                    {
-                        if let Some(x) = lowest_along(child, [-1.0, 0.0, 0.0]) {
-                            out.push(DeckFan {
-                                path: at.to_string(),
-                                count: *count,
-                                first_x: -x,
-                            });
-                        }
-                    }
-                }
-                go(child, &path::child(at, "s"), out);
-            }
-            Node::Shape(_) => {}
-        }
-    }
     let mut out = Vec::new();
-    go(root, path::ROOT, &mut out);
+    each_similar(root, &mut |at, child, sp| {
+        if let SimilarParams::Translate2D {
+            count,
+            d1,
+            d2,
+            dir1,
+            dir2,
+            ..
+        } = sp
+        {
+            if along_length(*dir1)
+                && along_length(*dir2)
+                && d1 * dir1[0] > 0.0
+                && d2 * dir2[0] > 0.0
+            {
+                if let Some(x) = lowest_along(child, [-1.0, 0.0, 0.0]) {
+                    out.push(DeckFan {
+                        path: at.to_string(),
+                        count: *count,
+                        first_x: -x,
+                    });
+                }
+            }
+        }
+    });
     out
 }
 
@@ -362,58 +362,47 @@ fn deck_end(child: &Node, dir1: [f64; 3], dir2: [f64; 3]) -> Option<bool> {
 /// length and the other not (a suspension bridge's hangers step along it at both
 /// ends: [`deck_fans`]).
 pub fn cable_fans(root: &Node) -> Vec<CableFan> {
-    fn go(n: &Node, at: &str, out: &mut Vec<CableFan>) {
-        match n {
-            Node::Split(l, r) => {
-                go(l, &path::child(at, "0"), out);
-                go(r, &path::child(at, "1"), out);
-            }
-            Node::Similar(child, sp) => {
-                if let SimilarParams::Translate2D {
-                    count,
-                    d1,
-                    d2,
-                    dir1,
-                    dir2,
-                    sag,
-                } = sp
-                {
-                    if let (Some(b_is_deck), Node::Shape(leaf)) =
-                        (deck_end(child, *dir1, *dir2), child.as_ref())
-                    {
-                        let (a, b) = leaf.shape.endpoints();
-                        let (tower, deck) = if b_is_deck { (a, b) } else { (b, a) };
-                        let (dt, ut, st, dd, ud) = if b_is_deck {
-                            (*d1, *dir1, sag[0], *d2, *dir2)
-                        } else {
-                            (*d2, *dir2, sag[1], *d1, *dir1)
-                        };
-                        let last = f64::from(count.saturating_sub(1));
-                        let (lt, ld) = (
-                            norm(ut).max(f64::MIN_POSITIVE),
-                            norm(ud).max(f64::MIN_POSITIVE),
-                        );
-                        out.push(CableFan {
-                            path: at.to_string(),
-                            count: *count,
-                            tower_x: tower[0],
-                            tower_z: [
-                                tower[2],
-                                tower[2] + last * dt * ut[2] / lt + last * last * st,
-                            ],
-                            deck_x: [deck[0], deck[0] + last * dd * ud[0] / ld],
-                            deck_z: deck[2],
-                            deck_y: deck[1],
-                        });
-                    }
-                }
-                go(child, &path::child(at, "s"), out);
-            }
-            Node::Shape(_) => {}
-        }
-    }
     let mut out = Vec::new();
-    go(root, path::ROOT, &mut out);
+    each_similar(root, &mut |at, child, sp| {
+        let SimilarParams::Translate2D {
+            count,
+            d1,
+            d2,
+            dir1,
+            dir2,
+            sag,
+        } = sp
+        else {
+            return;
+        };
+        let (Some(b_is_deck), Node::Shape(leaf)) = (deck_end(child, *dir1, *dir2), child) else {
+            return;
+        };
+        let (a, b) = leaf.shape.endpoints();
+        let (tower, deck) = if b_is_deck { (a, b) } else { (b, a) };
+        let (dt, ut, st, dd, ud) = if b_is_deck {
+            (*d1, *dir1, sag[0], *d2, *dir2)
+        } else {
+            (*d2, *dir2, sag[1], *d1, *dir1)
+        };
+        let last = f64::from(count.saturating_sub(1));
+        let (lt, ld) = (
+            norm(ut).max(f64::MIN_POSITIVE),
+            norm(ud).max(f64::MIN_POSITIVE),
+        );
+        out.push(CableFan {
+            path: at.to_string(),
+            count: *count,
+            tower_x: tower[0],
+            tower_z: [
+                tower[2],
+                tower[2] + last * dt * ut[2] / lt + last * last * st,
+            ],
+            deck_x: [deck[0], deck[0] + last * dd * ud[0] / ld],
+            deck_z: deck[2],
+            deck_y: deck[1],
+        });
+    });
     out
 }
 
