@@ -7,30 +7,14 @@ import json
 import bridgerecon_rs as rs
 import numpy as np
 import pytest
+from treewalk import SAMPLE as BASE
+from treewalk import translations
 
-SAMPLE = {
-    "size": 16,
-    "views": (2, 2),
-    "points": (16, 16),
-    "dense_samples": 300000,
-    "tower_resolution": 8,
-    "probe_points": 16,
-    "deck_strip": True,
-    "deck_cables": True,
-}
+SAMPLE = {**BASE, "deck_cables": True}
 
 
-def _fans(node, path="", out=None):
-    """Every translate-2D of a tree (its path and parameters), in pre-order."""
-    out = [] if out is None else out
-    if node[0] == "split":
-        _fans(node[1], path + "/0", out)
-        _fans(node[2], path + "/1", out)
-    elif node[0] == "similar":
-        if node[2]["type"] == "translate2d":
-            out.append((path or "/", node))
-        _fans(node[1], path + "/s", out)
-    return out
+def _fans(root):
+    return translations(root, "translate2d")
 
 
 def _as_decoded(d):

@@ -6,16 +6,7 @@ import json
 import bridgerecon_rs as rs
 import numpy as np
 import pytest
-
-SAMPLE = {
-    "size": 16,
-    "views": (2, 2),
-    "points": (16, 16),
-    "dense_samples": 300000,
-    "tower_resolution": 8,
-    "probe_points": 16,
-    "deck_strip": True,
-}
+from treewalk import SAMPLE, translations
 
 
 def _row(root, path):
@@ -101,17 +92,9 @@ def test_the_last_panel_seen_ends_a_covered_deck(seed):
         rs.tree_set_deck_panels(d["tree_json"], d["strip"].ravel().tolist(), d["obb"].tolist(), end="x")
 
 
-def _fans(node, path="", out=None):
+def _fans(root):
     """Every translate-2D of a tree (its path and parameters), in pre-order."""
-    out = [] if out is None else out
-    if node[0] == "split":
-        _fans(node[1], path + "/0", out)
-        _fans(node[2], path + "/1", out)
-    elif node[0] == "similar":
-        if node[2]["type"] == "translate2d":
-            out.append((path or "/", node[2]))
-        _fans(node[1], path + "/s", out)
-    return out
+    return [(p, n[2]) for p, n in translations(root, "translate2d")]
 
 
 # seed 0: a suspension box girder (82 segments a side, hangers at every panel node of

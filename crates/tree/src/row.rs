@@ -57,6 +57,25 @@ pub struct RowChange {
     pub distance: [f64; 2],
 }
 
+/// The node at `at`, after checking that `count` copies `step` apart can be set on
+/// it (`what`: "row" or "fan", for the message).
+fn node_for_copies<'a>(
+    root: &'a mut Node,
+    at: &str,
+    count: u32,
+    step: f64,
+    what: &str,
+) -> Result<&'a mut Node> {
+    if count == 0 || !(step.is_finite() && step > 0.0) {
+        return Err(TreeError::invalid(
+            at,
+            format!("a {what} needs at least 1 copy and a positive step, got {count} and {step}"),
+        ));
+    }
+    root.at_mut(at)
+        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))
+}
+
 /// Gives the translate-1D at `path` `count` copies `distance` apart, and stretches
 /// its original along the row by `distance / old distance` from where the original
 /// starts along it (the least of its members' endpoints along the direction), so
@@ -66,15 +85,7 @@ pub struct RowChange {
 /// with it. Errors when `path` names no translate-1D, or on a count of 0 or a step
 /// that is not positive and finite.
 pub fn set_row(root: &mut Node, at: &str, count: u32, distance: f64) -> Result<RowChange> {
-    if count == 0 || !(distance.is_finite() && distance > 0.0) {
-        return Err(TreeError::invalid(
-            at,
-            format!("a row needs at least 1 copy and a positive step, got {count} and {distance}"),
-        ));
-    }
-    let node = root
-        .at_mut(at)
-        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
+    let node = node_for_copies(root, at, count, distance, "row")?;
     let Node::Similar(
         child,
         SimilarParams::Translate1D {
@@ -272,15 +283,7 @@ pub struct FanChange {
 /// translate-2D, a direction has no part along the length, or on a count of 0 or a
 /// step that is not positive and finite.
 pub fn set_fan_step(root: &mut Node, at: &str, count: u32, step: f64) -> Result<FanChange> {
-    if count == 0 || !(step.is_finite() && step > 0.0) {
-        return Err(TreeError::invalid(
-            at,
-            format!("a fan needs at least 1 copy and a positive step, got {count} and {step}"),
-        ));
-    }
-    let node = root
-        .at_mut(at)
-        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
+    let node = node_for_copies(root, at, count, step, "fan")?;
     let Node::Similar(
         _,
         SimilarParams::Translate2D {
@@ -421,15 +424,13 @@ pub fn set_cable_fan(
     first_x: f64,
     step: f64,
 ) -> Result<FanChange> {
-    if count == 0 || !(step.is_finite() && step > 0.0) || !first_x.is_finite() {
+    if !first_x.is_finite() {
         return Err(TreeError::invalid(
             at,
-            format!("a fan needs at least 1 copy, a positive step and a finite start, got {count}, {step} and {first_x}"),
+            format!("a fan needs a finite start, got {first_x}"),
         ));
     }
-    let node = root
-        .at_mut(at)
-        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
+    let node = node_for_copies(root, at, count, step, "fan")?;
     let Node::Similar(
         child,
         SimilarParams::Translate2D {
