@@ -35,8 +35,9 @@ def _as_decoded(d):
 
 
 # seed 5: a fan of 8 on a box girder; 11: a fan of 13 on a box girder; 12: a semi-fan
-# of 8 on a truss; 20: a fan of 28 on a box girder (clouds that show every stay)
-@pytest.mark.parametrize("seed", [5, 11, 12, 20])
+# of 8 on a truss; 20: a fan of 28 on a box girder; 8: a fan of 17 whose far stays
+# show in the cloud's upper rows only
+@pytest.mark.parametrize("seed", [5, 11, 12, 20, 8])
 def test_miscounted_fans_get_the_generators_stays_back(seed):
     d = rs.synth_training_sample(seed, **SAMPLE)
     assert json.loads(d["params_json"])["family"].startswith("cable_stayed")
@@ -70,21 +71,26 @@ def test_miscounted_fans_get_the_generators_stays_back(seed):
 
 
 def test_what_the_cloud_does_not_show_is_not_invented():
-    # seed 8: a fan of 17 whose cloud shows none of the 6 stays beyond 192 m from the
-    # middle: the longest run seen is read, short of the truth, every anchor on a stay
+    # seed 8: a fan of 17, its deck anchors out to 236 m from the middle; with the
+    # cloud's points beyond 192 m taken away (its far 6 stays' feet) the longest run
+    # seen is read, short of the truth, every anchor on a stay
     d = rs.synth_training_sample(8, **SAMPLE)
-    dz = d["obb"][6]
+    dz, half_m = d["obb"][6], 0.5 * d["obb"][3]
+    cables = d["cables"].copy()
+    x_m = (np.arange(cables.shape[2]) + 0.5) * half_m / cables.shape[2]
+    cables[:, :, x_m > 192.0] = 0.0
     doc, _ = _as_decoded(d)
     _, changes = rs.tree_set_cable_fans(
-        doc, d["cables"].ravel().tolist(), d["cables_base"], d["strip"].ravel().tolist(), d["obb"].tolist()
+        doc, cables.ravel().tolist(), d["cables_base"], d["strip"].ravel().tolist(), d["obb"].tolist()
     )
     (c,) = changes
     ((_, node),) = _fans(json.loads(d["tree_json"])["root"])
     p = node[2]
     true = abs(node[1][1]["b"][0]) * dz - np.arange(p["count"]) * p["d2"] * dz
+    assert true.max() > 230.0 and (true > 192.0).sum() >= 5
     assert c["count"][1] < p["count"]
     for a in c["anchors_m"]:
-        assert np.abs(true - a).min() < 0.25 * p["d2"] * dz, a
+        assert a < 192.0 and np.abs(true - a).min() < 0.25 * p["d2"] * dz, a
     # seed 3: a harp of 25, its tower anchors spread over most of the tower; with the
     # decoded ones misplaced its reading is one stay long at the far end
     d = rs.synth_training_sample(3, **SAMPLE)

@@ -5,18 +5,22 @@
 //! [`deck_cables`] bins the points of the first [`CABLE_ROWS`] metres above the band
 //! along the folded half length, in two planes across it (the centre plane and the
 //! sides). A stay cable runs straight from its tower anchor to its deck anchor, so a
-//! point of it at height `z` lies on the line from the tower's top anchor to its deck
-//! anchor, shifted by the spread of the tower anchors; [`cable_anchors`] projects each
-//! cell from a fan's tower top onto the deck anchors' level, where each cable's points
-//! gather at its anchor, and reads the anchors as the peaks of that projection along
-//! the fan's range.
+//! point of it at height `z` lies on the line from its tower anchor to its deck
+//! anchor; [`cable_anchors`] projects each cell from its cable's tower anchor onto
+//! the deck anchors' level, where each cable's points gather at its anchor, and
+//! reads the anchors as the peaks of that projection along the fan's range. Where
+//! the tower anchors are is read first: [`cable_towers`] finds the towers (what
+//! stands through every row), [`focus_fan`] the tower anchors' heights from which the
+//! cells gather best.
 //!
 //! The decoded fans' copy counts are right on 5 of 94 fans of the 61 exact-structure
-//! cable-stayed trees of the synthetic test split, these anchors' on 58 (on the true
-//! trees' fans, 98 of 122).
+//! cable-stayed trees of the synthetic test split; read with the decoded towers and
+//! tower anchors from the lowest 3 rows, on 58; with the towers and anchors read
+//! first and every row, on 73 (on the true trees' fans, 98 and 111 of 122).
 
 use crate::probe::deck_band;
 use crate::{Result, RoiError};
+use rayon::prelude::*;
 
 /// Rows of [`deck_cables`]: metres above the deck's band.
 pub const CABLE_ROWS: usize = 12;
@@ -110,6 +114,9 @@ pub struct CableOptions {
     /// The rows (metres above the deck's band) projected: the lower, the less a
     /// cable's projection depends on where its tower anchor is taken to be.
     pub rows: usize,
+    /// A cell is projected only up to this share of its cable's rise from the
+    /// deck anchors' level to its tower anchor.
+    pub max_rise_share: f64,
 }
 
 impl Default for CableOptions {
@@ -121,6 +128,7 @@ impl Default for CableOptions {
             min_anchors: 3,
             rows: 3,
             max_gap_steps: 3.5,
+            max_rise_share: 0.4,
         }
     }
 }
@@ -195,46 +203,13 @@ pub fn cable_anchors(
     if nb < 3 || q.tower_z[0].min(q.tower_z[1]) <= q.anchor_z {
         return Ok(None);
     }
-    // the tower anchor's height of the cable anchored at deck x = a
-    let span_x = q.deck_x[1] - q.deck_x[0];
-    let tower_z = |a: f64| {
-        let t = if span_x.abs() > 1e-12 {
-            ((a - q.deck_x[0]) / span_x).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        q.tower_z[0] + t * (q.tower_z[1] - q.tower_z[0])
+    let reading = Reading {
+        rows: opts.rows,
+        rise_share: opts.max_rise_share,
+        range: [lo, hi],
+        bin,
     };
-    let mut hist = vec![0.0f64; nb];
-    let plane = usize::from(!q.centre);
-    let (cell_x, cell_z) = (half_x / nx as f64, CABLE_ROW_M / dz_m);
-    let mut points = 0.0;
-    for r in 0..opts.rows.min(nr) {
-        let z = cables.base_z + (r as f64 + 0.5) * cell_z;
-        let row = &cables.cells[(plane * nr + r) * nx..(plane * nr + r + 1) * nx];
-        for (c, &v) in row.iter().enumerate() {
-            if v <= 0.0 {
-                continue;
-            }
-            let x = (c as f64 + 0.5) * cell_x;
-            // the line from the tower anchor through (x, z) meets the anchors' level
-            // at p; the anchor's height depends on p: a few fixed-point steps
-            let mut p = x;
-            for _ in 0..4 {
-                let zt = tower_z(p);
-                if zt <= z {
-                    p = f64::NAN;
-                    break;
-                }
-                p = q.tower_x + (x - q.tower_x) * (zt - q.anchor_z) / (zt - z);
-            }
-            if !(p >= lo && p < hi) {
-                continue;
-            }
-            hist[(((p - lo) / bin) as usize).min(nb - 1)] += f64::from(v);
-            points += f64::from(v);
-        }
-    }
+    let (hist, points) = project(cables, half_x, dz_m, q, &reading);
     // first with a metre's smoothing and the least gap, then with both set by the
     // anchors' median spacing found (a fan's anchors are 1.5–30 m apart)
     let Some(first_pass) = read_peaks(&hist, lo, bin, opts.bin_m, 1.0, opts.min_gap_m, opts) else {
@@ -306,6 +281,316 @@ pub fn cable_anchors(
         anchors,
         points,
     }))
+}
+
+/// What [`project`] reads: the lowest `rows` rows, each cable up to `rise_share` of
+/// its rise, binned every `bin` local units over `range` (sorted).
+#[derive(Debug, Clone, Copy)]
+struct Reading {
+    rows: usize,
+    rise_share: f64,
+    range: [f64; 2],
+    bin: f64,
+}
+
+/// The cells of `q`'s plane in the lowest `rows` rows of `cables`, each projected
+/// from its cable's tower anchor (at `q.tower_x`, its height linear in the deck
+/// anchor's `x` between `q.deck_x`'s, held beyond them) onto the level `q.anchor_z`,
+/// binned every `bin` local units over `range` (sorted); and the points binned. A
+/// cell at more than `rise_share` of its cable's rise from the level to its tower
+/// anchor is left out: the higher up a cable, the farther a wrong tower anchor
+/// throws its projection (a harp's lowest cables rise only 15-20 m).
+fn project(
+    cables: &DeckCables,
+    half_x: f64,
+    dz_m: f64,
+    q: &FanQuery,
+    r: &Reading,
+) -> (Vec<f64>, f64) {
+    let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
+    let Reading {
+        rows,
+        rise_share,
+        range: [lo, hi],
+        bin,
+    } = *r;
+    let nb = (((hi - lo) / bin).ceil() as usize).max(1);
+    let span_x = q.deck_x[1] - q.deck_x[0];
+    let tower_z = |a: f64| {
+        let t = if span_x.abs() > 1e-12 {
+            (a - q.deck_x[0]) / span_x
+        } else {
+            0.0
+        };
+        q.tower_z[0] + t * (q.tower_z[1] - q.tower_z[0])
+    };
+    let mut hist = vec![0.0f64; nb];
+    let plane = usize::from(!q.centre);
+    let (cell_x, cell_z) = (half_x / nx as f64, CABLE_ROW_M / dz_m);
+    let mut points = 0.0;
+    for r in 0..rows.min(nr) {
+        let z = cables.base_z + (r as f64 + 0.5) * cell_z;
+        let row = &cables.cells[(plane * nr + r) * nx..(plane * nr + r + 1) * nx];
+        for (c, &v) in row.iter().enumerate() {
+            if v <= 0.0 {
+                continue;
+            }
+            let x = (c as f64 + 0.5) * cell_x;
+            if !(x >= lo && x < hi) {
+                continue;
+            }
+            // the line from the tower anchor through (x, z) meets the anchors' level
+            // at p; the anchor's height depends on p: a few fixed-point steps
+            let mut p = x;
+            for _ in 0..4 {
+                let zt = tower_z(p);
+                if zt <= z {
+                    p = f64::NAN;
+                    break;
+                }
+                p = q.tower_x + (x - q.tower_x) * (zt - q.anchor_z) / (zt - z);
+            }
+            if !(p >= lo && p < hi) {
+                continue;
+            }
+            if z - q.anchor_z > rise_share * (tower_z(p) - q.anchor_z) {
+                continue;
+            }
+            hist[(((p - lo) / bin) as usize).min(nb - 1)] += f64::from(v);
+            points += f64::from(v);
+        }
+    }
+    (hist, points)
+}
+
+/// The towers standing through the rows of `cables` ([`deck_cables`] of a box
+/// `2·half_x` long and `dz_m` metres high): runs of columns where, within
+/// `window_m` each way, both planes together hold a point in every row, at least a
+/// metre wider than the window's `2·window_m` (a cable crosses the rows at a slant;
+/// near a tower the steepest move 4 m along the deck over the 12 rows, so only a
+/// tower's legs or shaft fill a narrow window from the band to the top row). Each
+/// tower as its faces `[near, far]` (folded `x`, local units), the window taken off.
+pub fn cable_towers(
+    cables: &DeckCables,
+    half_x: f64,
+    dz_m: f64,
+    window_m: f64,
+) -> Result<Vec<[f64; 2]>> {
+    let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
+    if cables.cells.len() != CABLE_PLANES * nr * nx {
+        return Err(RoiError::Invalid(format!(
+            "deck cables have {} x {nx} cells, got {}",
+            CABLE_PLANES * nr,
+            cables.cells.len()
+        )));
+    }
+    if !([half_x, dz_m].iter().all(|v| v.is_finite() && *v > 0.0)
+        && window_m.is_finite()
+        && window_m >= 0.0)
+    {
+        return Err(RoiError::Invalid(format!(
+            "cable towers need a positive half length and height and a window of at least 0, got {half_x}, {dz_m} and {window_m} m"
+        )));
+    }
+    let cell_m = half_x * dz_m / nx as f64;
+    let w = (window_m / cell_m).round() as usize;
+    // per row, the prefix counts of columns holding a point in either plane
+    let filled: Vec<Vec<usize>> = (0..nr)
+        .map(|r| {
+            let mut acc = vec![0usize; nx + 1];
+            for c in 0..nx {
+                let v = cables.cells[r * nx + c] + cables.cells[(nr + r) * nx + c];
+                acc[c + 1] = acc[c] + usize::from(v > 0.0);
+            }
+            acc
+        })
+        .collect();
+    let full = |c: usize| {
+        let (a, b) = (c.saturating_sub(w), (c + w + 1).min(nx));
+        filled.iter().all(|acc| acc[b] > acc[a])
+    };
+    let mut runs: Vec<[usize; 2]> = Vec::new();
+    for c in (0..nx).filter(|&c| full(c)) {
+        match runs.last_mut() {
+            Some(r) if r[1] + 1 == c => r[1] = c,
+            _ => runs.push([c, c]),
+        }
+    }
+    let to_local = dz_m.recip();
+    Ok(runs
+        .into_iter()
+        .filter(|r| (r[1] + 1 - r[0]) as f64 * cell_m >= 2.0 * w as f64 * cell_m + 1.0)
+        .map(|r| {
+            let near = if r[0] == 0 {
+                0.0
+            } else {
+                (r[0] + w) as f64 * cell_m
+            };
+            [near * to_local, (r[1] + 1 - w) as f64 * cell_m * to_local]
+        })
+        .collect())
+}
+
+/// Options of [`focus_fan`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FocusOptions {
+    /// The rows (metres above the deck's band) whose cells are gathered.
+    pub rows: usize,
+    /// Tower anchor heights tried at each end of the range, evenly from
+    /// `min_rise_m` above the highest row to the box's top (`z = 0.5`).
+    pub heights: usize,
+    /// Rounds of coordinate descent after the grid, the step halving each round.
+    pub rounds: usize,
+    /// Tower positions tried: `tower_steps` evenly within `tower_m` metres of the
+    /// fan's `tower_x` each way.
+    pub tower_m: f64,
+    /// See [`FocusOptions::tower_m`].
+    pub tower_steps: usize,
+    /// The lowest tower anchor tried stands this far above the deck's band, metres.
+    pub min_rise_m: f64,
+    /// Bins of the projection, metres.
+    pub bin_m: f64,
+    /// As [`CableOptions::max_rise_share`].
+    pub max_rise_share: f64,
+}
+
+impl Default for FocusOptions {
+    fn default() -> Self {
+        FocusOptions {
+            rows: CABLE_ROWS,
+            heights: 24,
+            rounds: 5,
+            min_rise_m: 2.0,
+            tower_m: 6.0,
+            tower_steps: 9,
+            max_rise_share: 0.4,
+            bin_m: 0.5,
+        }
+    }
+}
+
+/// The fan `q` with its tower anchors' heights read from the cloud: a straight
+/// cable's points, projected from its own tower anchor, all fall on its deck anchor,
+/// from any height; projected from a wrong one they spread along the deck. Over a
+/// grid of heights at the near and far end of `q.range` (the far one at least the
+/// near one: a semi-fan's and a harp's cables anchor higher the farther out they
+/// reach), then by coordinate descent, the heights whose projection of the lowest
+/// `rows` rows is the most gathered (the sum of the squared bin counts: the points
+/// sharing each point's bin, summed) are kept, linear between the range's ends
+/// (`tower_z` then holds at `deck_x = range`, near end first). `None` when no
+/// point of the plane projects into the range.
+pub fn focus_fan(
+    cables: &DeckCables,
+    half_x: f64,
+    dz_m: f64,
+    q: &FanQuery,
+    opts: &FocusOptions,
+) -> Result<Option<FanQuery>> {
+    let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
+    if cables.cells.len() != CABLE_PLANES * nr * nx {
+        return Err(RoiError::Invalid(format!(
+            "deck cables have {} x {nx} cells, got {}",
+            CABLE_PLANES * nr,
+            cables.cells.len()
+        )));
+    }
+    let finite = [half_x, dz_m, q.tower_x, q.anchor_z, q.range[0], q.range[1]];
+    if !(finite.iter().all(|v| v.is_finite()) && half_x > 0.0 && dz_m > 0.0) {
+        return Err(RoiError::Invalid(format!(
+            "a fan's focus needs a positive half length and height and a finite fan, got {half_x}, {dz_m} m and {q:?}"
+        )));
+    }
+    let rows = opts.rows.clamp(1, nr);
+    let [lo, hi] = [
+        q.range[0].min(q.range[1]).max(0.0),
+        q.range[0].max(q.range[1]),
+    ];
+    let bin = opts.bin_m / dz_m;
+    if hi - lo < 3.0 * bin {
+        return Ok(None);
+    }
+    // the heights are taken at the range's quarters, the one nearest the tower first
+    let ends = if (q.range[0] - q.tower_x).abs() <= (q.range[1] - q.tower_x).abs() {
+        q.range
+    } else {
+        [q.range[1], q.range[0]]
+    };
+    let ends = [
+        ends[0] + 0.25 * (ends[1] - ends[0]),
+        ends[0] + 0.75 * (ends[1] - ends[0]),
+    ];
+    let z_min = cables.base_z + opts.min_rise_m / dz_m;
+    let z_max = 0.5f64.max(z_min);
+    // v = [tower x, tower anchor height at the near quarter, at the far quarter]
+    let at = |v: [f64; 3]| FanQuery {
+        tower_x: v[0],
+        tower_z: [v[1], v[2]],
+        deck_x: ends,
+        ..*q
+    };
+    let reading = Reading {
+        rows,
+        rise_share: opts.max_rise_share,
+        range: [lo, hi],
+        bin,
+    };
+    let score = |v: [f64; 3]| -> f64 {
+        let (h, _) = project(cables, half_x, dz_m, &at(v), &reading);
+        h.iter().map(|c| c * c).sum()
+    };
+    let n = opts.heights.max(2);
+    let dh = (z_max - z_min) / (n - 1) as f64;
+    let nt = opts.tower_steps.max(1);
+    let dt = if nt > 1 {
+        2.0 * opts.tower_m / dz_m / (nt - 1) as f64
+    } else {
+        0.0
+    };
+    let t0 = q.tower_x - 0.5 * dt * (nt - 1) as f64;
+    let grid: Vec<[f64; 3]> = (0..nt)
+        .flat_map(|t| (0..n).flat_map(move |i| (i..n).map(move |j| [t, i, j])))
+        .map(|[t, i, j]| {
+            [
+                t0 + t as f64 * dt,
+                z_min + i as f64 * dh,
+                z_min + j as f64 * dh,
+            ]
+        })
+        .collect();
+    let scored: Vec<f64> = grid.par_iter().map(|&v| score(v)).collect();
+    let Some((mut best, mut best_s)) = grid
+        .iter()
+        .zip(&scored)
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(v, s)| (*v, *s))
+    else {
+        return Ok(None);
+    };
+    if best_s <= 0.0 {
+        return Ok(None);
+    }
+    let mut step = [0.5 * dt, 0.5 * dh, 0.5 * dh];
+    for _ in 0..opts.rounds {
+        let mut moved = true;
+        while moved {
+            moved = false;
+            for k in 0..3 {
+                for sgn in [-1.0, 1.0] {
+                    let mut v = best;
+                    v[k] += sgn * step[k];
+                    if step[k] <= 0.0 || v[1] < z_min || v[2] > z_max || v[2] < v[1] {
+                        continue;
+                    }
+                    let s = score(v);
+                    if s > best_s {
+                        (best, best_s, moved) = (v, s, true);
+                    }
+                }
+            }
+        }
+        step.iter_mut().for_each(|s| *s *= 0.5);
+    }
+    Ok(Some(at(best)))
 }
 
 /// The median distance between neighbours of sorted positions (at least two).
@@ -446,6 +731,72 @@ mod tests {
             cable_anchors(&c, 6.0, 100.0, &side, &CableOptions::default()).expect("ok"),
             None
         );
+    }
+
+    #[test]
+    fn misplaced_tower_anchors_are_found_again_from_where_the_cables_gather() {
+        let c = deck_cables(&bridge(12, None), 6.0, 0.5, 100.0).expect("cables");
+        // decoded 10-15 m low and the tower 3 m off
+        let q = FanQuery {
+            tower_x: 2.97,
+            tower_z: [0.2, 0.3],
+            ..query()
+        };
+        let all = CableOptions {
+            rows: CABLE_ROWS,
+            ..CableOptions::default()
+        };
+        // read from every row with the wrong anchors, the fan's points spread
+        let wrong = cable_anchors(&c, 6.0, 100.0, &q, &all).expect("ok");
+        assert!(wrong.is_none_or(|w| w.count != 12 || (w.step - 0.2).abs() > 0.01));
+        let f = focus_fan(&c, 6.0, 100.0, &q, &FocusOptions::default())
+            .expect("ok")
+            .expect("focused");
+        // the tower anchors' heights where the focus puts them, against the truth
+        let at = |x: f64| {
+            let t = (x - f.deck_x[0]) / (f.deck_x[1] - f.deck_x[0]);
+            f.tower_z[0] + t * (f.tower_z[1] - f.tower_z[0])
+        };
+        for i in [0usize, 6, 11] {
+            let (x, z) = (3.4 + 0.2 * i as f64, 0.3 + 0.15 * i as f64 / 11.0);
+            assert!((at(x) - z).abs() < 0.03, "{i}: {} against {z}", at(x));
+        }
+        assert!((f.tower_x - 3.0).abs() < 0.015, "{}", f.tower_x);
+        let got = cable_anchors(&c, 6.0, 100.0, &f, &all)
+            .expect("ok")
+            .expect("anchors");
+        assert_eq!((got.count, got.anchors.len()), (12, 12), "{got:?}");
+        for (i, a) in got.anchors.iter().enumerate() {
+            assert!((a - (3.4 + 0.2 * i as f64)).abs() < 0.02, "{i}: {a}");
+        }
+        // nothing in the range: no focus
+        let empty = deck_cables(&[], 6.0, 0.5, 100.0).expect("empty");
+        assert_eq!(
+            focus_fan(&empty, 6.0, 100.0, &q, &FocusOptions::default()).expect("ok"),
+            None
+        );
+    }
+
+    #[test]
+    fn a_tower_stands_through_the_rows_and_a_cable_does_not() {
+        // a tower 3 m deep (x from 2.97 to 3.0) beside the semi-fan of `bridge`
+        let mut pts = bridge(12, None);
+        for i in 0..=15 {
+            for k in 0..400 {
+                let (x, z) = (2.97 + 0.002 * i as f32, -0.3 + 0.002 * k as f32);
+                pts.push([x, 0.3, z]);
+                pts.push([x, -0.3, z]);
+            }
+        }
+        let c = deck_cables(&pts, 6.0, 0.5, 100.0).expect("cables");
+        let towers = cable_towers(&c, 6.0, 100.0, 1.5).expect("ok");
+        assert_eq!(towers.len(), 1, "{towers:?}");
+        assert!((towers[0][0] - 2.97).abs() < 0.005, "{towers:?}");
+        assert!((towers[0][1] - 3.0).abs() < 0.005, "{towers:?}");
+        // the cables alone: no tower
+        let c = deck_cables(&bridge(12, None), 6.0, 0.5, 100.0).expect("cables");
+        assert!(cable_towers(&c, 6.0, 100.0, 1.5).expect("ok").is_empty());
+        assert!(cable_towers(&c, 6.0, 100.0, -1.0).is_err());
     }
 
     #[test]
