@@ -1669,10 +1669,13 @@ pub struct CableFanChange {
 /// are looked for from 3 m off that face to 30 % of its decoded reach beyond its
 /// decoded last anchor, in its plane (the centre or the sides), every row projected
 /// from the tower anchors that gather its points best
-/// ([`bridgerecon_roi::focus_fan`]). A fan where fewer than 3 anchors show is left
-/// alone. On the validation split's 54 fans of exact cable-stayed trees, 35 were
-/// right with the strip's towers, the decoded anchor heights and 3 rows; 41 with
-/// these (38 with 6 rows).
+/// ([`bridgerecon_roi::focus_fan`]); the range reaches as far as the farthest fan
+/// of the same tower the same way reaches, and a fan decoded in a plane where the
+/// range holds under a quarter of the other plane's points is read in the other. A
+/// fan where fewer than 3 anchors show is left alone. On the validation split's 54
+/// fans of exact cable-stayed trees, 35 were right with the strip's towers, the
+/// decoded anchor heights and 3 rows; 41 with these (38 with 6 rows); 45 with the
+/// reach and plane rules.
 pub fn set_cable_fans(
     root: &mut bridgerecon_tree::Node,
     cables: &bridgerecon_roi::DeckCables,
@@ -1684,14 +1687,37 @@ pub fn set_cable_fans(
     let half_y = 0.5 * frame.dy / frame.dz;
     let mut out = Vec::new();
     let towers = bridgerecon_roi::cable_towers(cables, half, dz, 1.5)?;
-    for fan in fans {
+    // each fan folded: its tower, first and last deck anchor, direction along x
+    let folded: Vec<[f64; 4]> = fans
+        .iter()
+        .map(|fan| {
+            let sgn = if fan.deck_x[0] < 0.0 { -1.0 } else { 1.0 };
+            let (tx, d0, d1) = (sgn * fan.tower_x, sgn * fan.deck_x[0], sgn * fan.deck_x[1]);
+            let outwards = if (d1 - d0).abs() > 1e-9 {
+                (d1 - d0).signum()
+            } else {
+                (d0 - tx).signum()
+            };
+            [tx, d0, d1, outwards]
+        })
+        .collect();
+    for (fan, &[tx0, d0, d1, outwards]) in fans.into_iter().zip(&folded) {
         let sgn = if fan.deck_x[0] < 0.0 { -1.0 } else { 1.0 };
-        let (mut tx, d0, d1) = (sgn * fan.tower_x, sgn * fan.deck_x[0], sgn * fan.deck_x[1]);
-        let outwards = if (d1 - d0).abs() > 1e-9 {
-            (d1 - d0).signum()
-        } else {
-            (d0 - tx).signum()
-        };
+        let mut tx = tx0;
+        // the farthest reach of the fans of the same tower the same way (a tower's
+        // fans reach as far in every plane)
+        let reach = |f: &[f64; 4]| f[2] + f[3] * 0.3 * (f[2] - f[1]).abs();
+        let far = folded
+            .iter()
+            .filter(|f| f[3] == outwards && (f[0] - tx0).abs() <= 0.05 * half)
+            .map(reach)
+            .fold(reach(&[tx0, d0, d1, outwards]), |a, b| {
+                if outwards > 0.0 {
+                    a.max(b)
+                } else {
+                    a.min(b)
+                }
+            });
         let seen = towers
             .iter()
             .filter(|t| (0.5 * (t[0] + t[1]) - tx).abs() <= 0.25 * half)
@@ -1717,7 +1743,6 @@ pub fn set_cable_fans(
             }
         }
         let near = tx + outwards * 3.0 / dz;
-        let far = d1 + outwards * 0.3 * (d1 - d0).abs();
         let range = [near.min(far).max(0.0), near.max(far).min(half)];
         let q = bridgerecon_roi::FanQuery {
             tower_x: tx,
@@ -1731,6 +1756,18 @@ pub fn set_cable_fans(
                 .clamp(cables.base_z - 6.0 / dz, cables.base_z - 0.5 / dz),
             range,
             centre: fan.deck_y.abs() < 0.25 * half_y,
+        };
+        // a fan decoded in a plane where the cloud shows (almost) no cable, the other
+        // showing them, is read in the other
+        let own = bridgerecon_roi::cable_points(cables, half, range, q.centre)?;
+        let other = bridgerecon_roi::cable_points(cables, half, range, !q.centre)?;
+        let q = if own < 0.25 * other {
+            bridgerecon_roi::FanQuery {
+                centre: !q.centre,
+                ..q
+            }
+        } else {
+            q
         };
         // the tower anchors' heights (and the tower's place, within 6 m) from where
         // the cables' points gather

@@ -431,6 +431,41 @@ pub fn cable_towers(
         .collect())
 }
 
+/// The points of `cables` ([`deck_cables`] of a box `2·half_x` long) in the plane
+/// `centre` (or the sides) whose folded `x` lies in `range`, every row.
+pub fn cable_points(
+    cables: &DeckCables,
+    half_x: f64,
+    range: [f64; 2],
+    centre: bool,
+) -> Result<f64> {
+    let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
+    if cables.cells.len() != CABLE_PLANES * nr * nx {
+        return Err(RoiError::Invalid(format!(
+            "deck cables have {} x {nx} cells, got {}",
+            CABLE_PLANES * nr,
+            cables.cells.len()
+        )));
+    }
+    if !(half_x.is_finite() && half_x > 0.0 && range.iter().all(|v| v.is_finite())) {
+        return Err(RoiError::Invalid(format!(
+            "cable points need a positive half length and a finite range, got {half_x} and {range:?}"
+        )));
+    }
+    let [lo, hi] = [range[0].min(range[1]), range[0].max(range[1])];
+    let cell_x = half_x / nx as f64;
+    let plane = usize::from(!centre);
+    Ok(cables.cells[plane * nr * nx..(plane + 1) * nr * nx]
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| {
+            let x = ((i % nx) as f64 + 0.5) * cell_x;
+            x >= lo && x < hi
+        })
+        .map(|(_, &v)| f64::from(v))
+        .sum())
+}
+
 /// Options of [`focus_fan`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FocusOptions {
@@ -578,7 +613,8 @@ pub fn focus_fan(
                 for sgn in [-1.0, 1.0] {
                     let mut v = best;
                     v[k] += sgn * step[k];
-                    if step[k] <= 0.0 || v[1] < z_min || v[2] > z_max || v[2] < v[1] {
+                    let off = (v[0] - q.tower_x).abs() * dz_m > opts.tower_m;
+                    if step[k] <= 0.0 || off || v[1] < z_min || v[2] > z_max || v[2] < v[1] {
                         continue;
                     }
                     let s = score(v);
@@ -797,6 +833,12 @@ mod tests {
         let c = deck_cables(&bridge(12, None), 6.0, 0.5, 100.0).expect("cables");
         assert!(cable_towers(&c, 6.0, 100.0, 1.5).expect("ok").is_empty());
         assert!(cable_towers(&c, 6.0, 100.0, -1.0).is_err());
+        // the cables stand in the centre plane, beyond the tower
+        let centre = cable_points(&c, 6.0, [3.0, 6.0], true).expect("ok");
+        assert!(centre > 100.0, "{centre}");
+        assert_eq!(cable_points(&c, 6.0, [3.0, 6.0], false).expect("ok"), 0.0);
+        assert_eq!(cable_points(&c, 6.0, [0.0, 2.9], true).expect("ok"), 0.0);
+        assert!(cable_points(&c, 6.0, [0.0, f64::NAN], true).is_err());
     }
 
     #[test]
