@@ -1769,8 +1769,8 @@ pub fn set_cable_fans(
         } else {
             q
         };
-        // the tower anchors' heights (and the tower's place, within 6 m) from where
-        // the cables' points gather
+        // the tower anchors' heights (and the tower's place) from where the cables'
+        // points gather
         let q = bridgerecon_roi::focus_fan(
             cables,
             half,

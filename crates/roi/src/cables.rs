@@ -476,8 +476,9 @@ pub struct FocusOptions {
     pub heights: usize,
     /// Rounds of coordinate descent after the grid, the step halving each round.
     pub rounds: usize,
-    /// Tower positions tried: `tower_steps` evenly within `tower_m` metres of the
-    /// fan's `tower_x` each way.
+    /// Tower positions tried on the grid: `tower_steps` evenly within `tower_m`
+    /// metres of the fan's `tower_x` each way (the descent after it may go farther,
+    /// but not into the range or past the middle).
     pub tower_m: f64,
     /// See [`FocusOptions::tower_m`].
     pub tower_steps: usize,
@@ -613,7 +614,8 @@ pub fn focus_fan(
                 for sgn in [-1.0, 1.0] {
                     let mut v = best;
                     v[k] += sgn * step[k];
-                    let off = (v[0] - q.tower_x).abs() * dz_m > opts.tower_m;
+                    // the tower stands on the deck (x >= 0, folded), beside the range
+                    let off = v[0] < 0.0 || (v[0] > lo && v[0] < hi);
                     if step[k] <= 0.0 || off || v[1] < z_min || v[2] > z_max || v[2] < v[1] {
                         continue;
                     }
