@@ -1675,7 +1675,7 @@ pub struct CableFanChange {
 /// fan where fewer than 3 anchors show is left alone. On the validation split's 54
 /// fans of exact cable-stayed trees, 35 were right with the strip's towers, the
 /// decoded anchor heights and 3 rows; 41 with these (38 with 6 rows); 45 with the
-/// reach and plane rules.
+/// reach and plane rules; 48 with towers at most 20 m wide.
 pub fn set_cable_fans(
     root: &mut bridgerecon_tree::Node,
     cables: &bridgerecon_roi::DeckCables,

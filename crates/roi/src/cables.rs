@@ -365,11 +365,12 @@ fn project(
 
 /// The towers standing through the rows of `cables` ([`deck_cables`] of a box
 /// `2·half_x` long and `dz_m` metres high): runs of columns where, within
-/// `window_m` each way, both planes together hold a point in every row, at least a
-/// metre wider than the window's `2·window_m` (a cable crosses the rows at a slant;
+/// `window_m` each way, both planes together hold a point in every row, 1 m to
+/// [`MAX_TOWER_M`] wide without the window (a cable crosses the rows at a slant;
 /// near a tower the steepest move 4 m along the deck over the 12 rows, so only a
-/// tower's legs or shaft fill a narrow window from the band to the top row). Each
-/// tower as its faces `[near, far]` (folded `x`, local units), the window taken off.
+/// tower's legs or shaft fill a narrow window from the band to the top row — and a
+/// fan of cables 2-3 m apart a wide stretch of windows). Each tower as its faces
+/// `[near, far]` (folded `x`, local units), the window taken off.
 pub fn cable_towers(
     cables: &DeckCables,
     half_x: f64,
@@ -417,9 +418,14 @@ pub fn cable_towers(
         }
     }
     let to_local = dz_m.recip();
+    // without the window: at least a metre wide and at most `MAX_TOWER_M`
     Ok(runs
         .into_iter()
-        .filter(|r| (r[1] + 1 - r[0]) as f64 * cell_m >= 2.0 * w as f64 * cell_m + 1.0)
+        .filter(|r| {
+            let a = if r[0] == 0 { 0 } else { r[0] + w };
+            let width = ((r[1] + 1).saturating_sub(w).max(a) - a) as f64 * cell_m;
+            (1.0..=MAX_TOWER_M).contains(&width)
+        })
         .map(|r| {
             let near = if r[0] == 0 {
                 0.0
@@ -465,6 +471,10 @@ pub fn cable_points(
         .map(|(_, &v)| f64::from(v))
         .sum())
 }
+
+/// The widest tower [`cable_towers`] takes, metres along the deck (legs 4-10 m deep
+/// on the synthetic bridges; a run wider than this is a dense fan's cables).
+pub const MAX_TOWER_M: f64 = 20.0;
 
 /// Options of [`focus_fan`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -833,6 +843,25 @@ mod tests {
         assert!((towers[0][1] - 3.0).abs() < 0.005, "{towers:?}");
         // the cables alone: no tower
         let c = deck_cables(&bridge(12, None), 6.0, 0.5, 100.0).expect("cables");
+        assert!(cable_towers(&c, 6.0, 100.0, 1.5).expect("ok").is_empty());
+        // nor a fan of 60 cables 2 m apart, which fills every row along its 120 m
+        let mut dense = Vec::new();
+        for i in 0..60 {
+            let (a, b) = (
+                [3.0f64, 0.3 + 0.15 * i as f64 / 59.0],
+                [3.2 + 0.02 * i as f64, -0.1],
+            );
+            for s in 0..=2000 {
+                let t = s as f64 / 2000.0;
+                let p = [b[0] + t * (a[0] - b[0]), b[1] + t * (a[1] - b[1])];
+                dense.push([p[0] as f32, 0.0, p[1] as f32]);
+            }
+        }
+        dense.extend(bridge(0, None));
+        let c = deck_cables(&dense, 6.0, 0.5, 100.0).expect("cables");
+        let filled =
+            (0..CABLE_ROWS).all(|r| (0..CABLE_LENGTH).any(|k| c.cells[r * CABLE_LENGTH + k] > 0.0));
+        assert!(filled);
         assert!(cable_towers(&c, 6.0, 100.0, 1.5).expect("ok").is_empty());
         assert!(cable_towers(&c, 6.0, 100.0, -1.0).is_err());
         // the cables stand in the centre plane, beyond the tower
