@@ -266,13 +266,16 @@ fn tree_set_deck_panels<'py>(
 /// What recon does after the deck's panels (`recon::set_cable_fans`): each
 /// cable-stayed fan of the tree (a translate-2D whose deck anchors step along the
 /// box and whose tower anchors do not) given the count, first anchor and step of the
-/// deck anchors that the points above the deck show. `cables` is
+/// deck anchors that the points above the deck show, and its tower anchors where
+/// those points gather. `cables` is
 /// `deck_cables`' (2, 12, 2048) counts of the box `obb` (tx ty rz dx dy tz dz in
 /// metres), `cables_base` their base height (a training sample's `cables` and
-/// `cables_base`), `strip` its deck strip (places the towers; empty: the decoded
-/// ones). Returns the tree's JSON and one `{"path", "count": [decoded, set],
-/// "first_m", "step_m": [decoded, set], "anchors_m"}` per fan changed
-/// (`anchors_m`: the anchors seen, metres from the middle, from the tower out).
+/// `cables_base`), `strip` its deck strip (places a tower the cables' rows do not
+/// show; empty: the decoded one). Returns the tree's JSON and one `{"path", "count":
+/// [decoded, set], "first_m", "step_m": [decoded, set], "anchors_m", "tower_m"}` per
+/// fan changed (`anchors_m`: the anchors seen, metres from the middle, from the
+/// tower out; `tower_m`: the tower anchors' x and the first and last one's height,
+/// metres, or None where the decoded ones were kept).
 #[pyfunction]
 fn tree_set_cable_fans<'py>(
     py: Python<'py>,
@@ -309,6 +312,7 @@ fn tree_set_cable_fans<'py>(
         e.set_item("first_m", ch.first_m.to_vec())?;
         e.set_item("step_m", ch.step_m.to_vec())?;
         e.set_item("anchors_m", ch.anchors_m.clone())?;
+        e.set_item("tower_m", ch.tower_m.map(|t| t.to_vec()))?;
         out.append(e)?;
     }
     Ok((d.to_json_string(), out.into_any()))

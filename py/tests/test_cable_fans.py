@@ -19,7 +19,7 @@ def _fans(root):
 
 def _as_decoded(d):
     """The true tree with its fans as a decoder gives them: 5 stays too many, 1.3 times
-    the step, the first deck anchor 5 m off (the tower anchors' first and last kept)."""
+    the step, the first deck anchor 5 m off, the tower anchors 8 m low and 3 m off."""
     doc = json.loads(d["tree_json"])
     fans = _fans(doc["root"])
     assert fans
@@ -31,6 +31,8 @@ def _as_decoded(d):
         p["d2"] *= 1.3
         p["d1"] *= (n - 1) / (n + 4)
         node[1][1]["b"][0] += 5.0 / dz * p["dir2"][0]
+        node[1][1]["a"][0] += 3.0 / dz
+        node[1][1]["a"][2] -= 8.0 / dz
     return doc, fans
 
 
@@ -56,7 +58,10 @@ def test_miscounted_fans_get_the_generators_stays_back(seed):
         assert c["step_m"][1] == pytest.approx(t[2]["d2"] * dz, rel=0.03)
         assert c["first_m"][1] == pytest.approx(abs(t[1][1]["b"][0]) * dz, abs=2.0)
         assert len(c["anchors_m"]) >= 0.7 * t[2]["count"]
+    # the tower anchors read from where the cables' points gather
+    assert all(c["tower_m"] is not None for c in changes)
     # every component back, each stay's deck anchor within a quarter step of its place
+    # and its tower anchor within 0.06 box heights
     step = {p: n[2]["d2"] * dz for p, n in true_fans.items()}
     cmp = rs.tree_compare(out, d["tree_json"])
     assert cmp["structure_match"] and cmp["pred_components"] == d["components"]
@@ -67,6 +72,8 @@ def test_miscounted_fans_get_the_generators_stays_back(seed):
             g = got[(c["path"], tuple(c["copy"]))]
             e = np.hypot(*(np.asarray(g["world"]["b"][:2]) - c["world"]["b"][:2]))
             off.append(e / step[c["path"].rsplit("/s", 1)[0] or "/"])
+            top = np.linalg.norm(np.subtract(g["world"]["a"], c["world"]["a"]))
+            assert top < 0.06 * dz, (c["path"], c["copy"], top)
     assert max(off) < 0.25
 
 

@@ -1655,6 +1655,11 @@ pub struct CableFanChange {
     /// The anchors that showed in the cloud ([`bridgerecon_roi::CableAnchors`]),
     /// metres from the middle, from the tower outwards.
     pub anchors_m: Vec<f64>,
+    /// The tower anchors as set from where the cables' points gather
+    /// ([`bridgerecon_roi::focus_fan`], [`bridgerecon_tree::set_fan_anchors`]): their
+    /// `x` (metres from the middle) and the first and last ones' heights (metres from
+    /// the box's middle); `None` where the decoded ones were kept.
+    pub tower_m: Option<[f64; 3]>,
 }
 
 /// Each cable-stayed fan of the decoded tree ([`bridgerecon_tree::cable_fans`], in
@@ -1771,14 +1776,14 @@ pub fn set_cable_fans(
         };
         // the tower anchors' heights (and the tower's place) from where the cables'
         // points gather
-        let q = bridgerecon_roi::focus_fan(
+        let focused = bridgerecon_roi::focus_fan(
             cables,
             half,
             dz,
             &q,
             &bridgerecon_roi::FocusOptions::default(),
-        )?
-        .unwrap_or(q);
+        )?;
+        let q = focused.unwrap_or(q);
         let Some(found) = bridgerecon_roi::cable_anchors(
             cables,
             half,
@@ -1805,12 +1810,30 @@ pub fn set_cable_fans(
             found.step,
         )
         .map_err(|e| ReconError::Invalid(format!("setting a cable fan: {e}")))?;
+        // the tower anchors where the focus found them, the deck anchors at the level
+        // they were read at
+        let mut tower_m = None;
+        if focused.is_some() {
+            let span = q.deck_x[1] - q.deck_x[0];
+            let z_at =
+                |a: f64| q.tower_z[0] + (a - q.deck_x[0]) / span * (q.tower_z[1] - q.tower_z[0]);
+            let last = found.first + outwards * f64::from(found.count - 1) * found.step;
+            let z = [z_at(found.first).min(0.5), z_at(last).min(0.5)];
+            if span.abs() > 1e-12 && z[1] >= z[0] && z[0] > q.anchor_z {
+                bridgerecon_tree::set_fan_anchors(root, &fan.path, sgn * q.tower_x, z, q.anchor_z)
+                    .map_err(|e| {
+                        ReconError::Invalid(format!("setting a cable fan's anchors: {e}"))
+                    })?;
+                tower_m = Some([q.tower_x * dz, z[0] * dz, z[1] * dz]);
+            }
+        }
         out.push(CableFanChange {
             path: fan.path,
             count: ch.count,
             first_m: [d0 * dz, found.first * dz],
             step_m: [decoded_step * dz, found.step * dz],
             anchors_m: found.anchors.iter().map(|a| a * dz).collect(),
+            tower_m,
         });
     }
     Ok(out)

@@ -501,6 +501,85 @@ pub fn set_cable_fan(
     })
 }
 
+/// Gives the cable fan at `path` ([`cable_fans`]) its tower anchors at `tower_x`,
+/// the first copy's (nearest the tower) at height `tower_z[0]` and the last's at
+/// `tower_z[1]`, evenly between (the tower step set straight up, its sag 0), and its
+/// deck anchors at height `deck_z`; the deck anchors' `x` and `y`, the count and the
+/// deck step stay. Errors when `path` names no cable fan, a number is not finite, the
+/// last tower anchor is below the first or a tower anchor not above `deck_z`.
+pub fn set_fan_anchors(
+    root: &mut Node,
+    at: &str,
+    tower_x: f64,
+    tower_z: [f64; 2],
+    deck_z: f64,
+) -> Result<FanChange> {
+    if !([tower_x, tower_z[0], tower_z[1], deck_z]
+        .iter()
+        .all(|v| v.is_finite())
+        && tower_z[1] >= tower_z[0]
+        && tower_z[0] > deck_z)
+    {
+        return Err(TreeError::invalid(
+            at,
+            format!(
+                "a fan's anchors need finite numbers, the tower's rising from the first to the last, above the deck's: got tower x {tower_x}, heights {tower_z:?}, deck {deck_z}"
+            ),
+        ));
+    }
+    let node = root
+        .at_mut(at)
+        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
+    let Node::Similar(
+        child,
+        SimilarParams::Translate2D {
+            count,
+            d1,
+            d2,
+            dir1,
+            dir2,
+            sag,
+        },
+    ) = node
+    else {
+        return Err(TreeError::invalid(at, "not a translate-2D node"));
+    };
+    let Some(b_is_deck) = deck_end(child, *dir1, *dir2) else {
+        return Err(TreeError::invalid(
+            at,
+            "not a cable fan: no endpoint, or both, step along the box's length",
+        ));
+    };
+    let Node::Shape(leaf) = child.as_mut() else {
+        return Err(TreeError::invalid(at, "a fan over no member"));
+    };
+    let before = [*d1, *d2];
+    let (a, b) = match &mut leaf.shape {
+        Shape::Cylinder(m) => (&mut m.a, &mut m.b),
+        Shape::Cuboid(m) => (&mut m.a, &mut m.b),
+        Shape::Irregular(_) => unreachable!("deck_end refuses irregular leaves"),
+    };
+    let (tower, deck) = if b_is_deck { (a, b) } else { (b, a) };
+    tower[0] = tower_x;
+    tower[2] = tower_z[0];
+    deck[2] = deck_z;
+    let rise = if *count > 1 {
+        (tower_z[1] - tower_z[0]) / f64::from(*count - 1)
+    } else {
+        0.0
+    };
+    if b_is_deck {
+        (*d1, *dir1, sag[0]) = (rise, [0.0, 0.0, 1.0], 0.0);
+    } else {
+        (*d2, *dir2, sag[1]) = (rise, [0.0, 0.0, 1.0], 0.0);
+    }
+    Ok(FanChange {
+        path: at.to_string(),
+        count: [*count, *count],
+        steps: [before, [*d1, *d2]],
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -663,6 +742,45 @@ mod tests {
         }
         // the fan beside it is unchanged
         assert_eq!(t.at("/1"), hangers_and_fan().at("/1"));
+    }
+
+    #[test]
+    fn a_fans_anchors_move_and_its_deck_anchors_stay() {
+        let mut t = hangers_and_fan();
+        let before = cable_fans(&t);
+        assert_eq!(before.len(), 1);
+        set_fan_anchors(&mut t, "/1", 2.1, [0.3, 0.46], -0.25).expect("set");
+        let fan = &cable_fans(&t)[0];
+        assert_eq!(fan.count, 9);
+        assert!((fan.tower_x - 2.1).abs() < 1e-12);
+        assert!((fan.tower_z[0] - 0.3).abs() < 1e-12 && (fan.tower_z[1] - 0.46).abs() < 1e-12);
+        assert!((fan.deck_z + 0.25).abs() < 1e-12);
+        assert_eq!(fan.deck_x, before[0].deck_x);
+        let cyl: Vec<_> = assemble(&t, &LocalFrame::IDENTITY, &AssembleOptions::exact())
+            .expect("assemble")
+            .into_iter()
+            .filter_map(|c| match c.local {
+                Shape::Cylinder(q) if q.a[0] > 2.0 => Some(q),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(cyl.len(), 9);
+        for (i, c) in cyl.iter().enumerate() {
+            // every tower anchor on the tower at its height, every deck anchor in place
+            let z = 0.3 + 0.02 * i as f64;
+            assert!(
+                (c.a[0] - 2.1).abs() < 1e-12 && (c.a[2] - z).abs() < 1e-12,
+                "{c:?}"
+            );
+            assert!((c.b[0] - (1.5 - 0.1 * i as f64)).abs() < 1e-12 && c.b[2] == -0.25);
+        }
+        // the hangers are no cable fan; anchors falling or below the deck are refused
+        let mut u = hangers_and_fan();
+        assert!(set_fan_anchors(&mut u, "/0", 2.1, [0.3, 0.46], -0.25).is_err());
+        assert!(set_fan_anchors(&mut u, "/1", 2.1, [0.46, 0.3], -0.25).is_err());
+        assert!(set_fan_anchors(&mut u, "/1", 2.1, [0.3, 0.46], 0.35).is_err());
+        assert!(set_fan_anchors(&mut u, "/1", f64::NAN, [0.3, 0.46], -0.25).is_err());
+        assert_eq!(u, hangers_and_fan(), "nothing changed");
     }
 
     #[test]
