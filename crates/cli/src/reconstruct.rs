@@ -76,7 +76,8 @@ pub struct ReconstructArgs {
     /// Keep the decoder's cable-stayed fans with a given box (--obb FILE) too: by
     /// default each gets the count, first anchor and step of the deck anchors that
     /// the points above the deck show (each point projected from its tower anchor
-    /// onto the deck; `report.json`: `cable_fans`).
+    /// onto the deck), and its tower anchors where those points gather best
+    /// (`report.json`: `cable_fans`).
     #[arg(long)]
     pub no_cable_fans: bool,
     /// Set the cable fans from the points above the deck with an estimated box too

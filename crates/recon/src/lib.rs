@@ -250,7 +250,8 @@ pub struct ReconOptions {
     /// After the deck's panels, each decoded cable-stayed fan gets the count, first
     /// anchor and step of the deck anchors that the points above the deck show
     /// ([`set_cable_fans`]: the decoder's fan counts are right on 5 of the 94 fans of
-    /// the exact-structure synthetic test trees, these on 58), with a given box
+    /// the exact-structure synthetic test trees, these on 80), and its tower anchors
+    /// where those points gather, with a given box
     /// ([`ObbMode::Given`]); off keeps the decoded fans. With an estimated box only
     /// when [`ReconOptions::cable_fans_estimated`].
     pub cable_fans: bool,
