@@ -169,14 +169,7 @@ pub fn cable_anchors(
     q: &FanQuery,
     opts: &CableOptions,
 ) -> Result<Option<CableAnchors>> {
-    let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
-    if cables.cells.len() != CABLE_PLANES * nr * nx {
-        return Err(RoiError::Invalid(format!(
-            "deck cables have {} x {nx} cells, got {}",
-            CABLE_PLANES * nr,
-            cables.cells.len()
-        )));
-    }
+    check_cells(cables)?;
     let finite = [
         half_x,
         dz_m,
@@ -378,13 +371,7 @@ pub fn cable_towers(
     window_m: f64,
 ) -> Result<Vec<[f64; 2]>> {
     let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
-    if cables.cells.len() != CABLE_PLANES * nr * nx {
-        return Err(RoiError::Invalid(format!(
-            "deck cables have {} x {nx} cells, got {}",
-            CABLE_PLANES * nr,
-            cables.cells.len()
-        )));
-    }
+    check_cells(cables)?;
     if !([half_x, dz_m].iter().all(|v| v.is_finite() && *v > 0.0)
         && window_m.is_finite()
         && window_m >= 0.0)
@@ -446,13 +433,7 @@ pub fn cable_points(
     centre: bool,
 ) -> Result<f64> {
     let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
-    if cables.cells.len() != CABLE_PLANES * nr * nx {
-        return Err(RoiError::Invalid(format!(
-            "deck cables have {} x {nx} cells, got {}",
-            CABLE_PLANES * nr,
-            cables.cells.len()
-        )));
-    }
+    check_cells(cables)?;
     if !(half_x.is_finite() && half_x > 0.0 && range.iter().all(|v| v.is_finite())) {
         return Err(RoiError::Invalid(format!(
             "cable points need a positive half length and a finite range, got {half_x} and {range:?}"
@@ -532,21 +513,14 @@ pub fn focus_fan(
     q: &FanQuery,
     opts: &FocusOptions,
 ) -> Result<Option<FanQuery>> {
-    let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
-    if cables.cells.len() != CABLE_PLANES * nr * nx {
-        return Err(RoiError::Invalid(format!(
-            "deck cables have {} x {nx} cells, got {}",
-            CABLE_PLANES * nr,
-            cables.cells.len()
-        )));
-    }
+    check_cells(cables)?;
     let finite = [half_x, dz_m, q.tower_x, q.anchor_z, q.range[0], q.range[1]];
     if !(finite.iter().all(|v| v.is_finite()) && half_x > 0.0 && dz_m > 0.0) {
         return Err(RoiError::Invalid(format!(
             "a fan's focus needs a positive half length and height and a finite fan, got {half_x}, {dz_m} m and {q:?}"
         )));
     }
-    let rows = opts.rows.clamp(1, nr);
+    let rows = opts.rows.clamp(1, CABLE_ROWS);
     let [lo, hi] = [
         q.range[0].min(q.range[1]).max(0.0),
         q.range[0].max(q.range[1]),
@@ -639,6 +613,19 @@ pub fn focus_fan(
         step.iter_mut().for_each(|s| *s *= 0.5);
     }
     Ok(Some(at(best)))
+}
+
+/// An error unless `cables` holds [`CABLE_PLANES`] · [`CABLE_ROWS`] × [`CABLE_LENGTH`] cells.
+fn check_cells(cables: &DeckCables) -> Result<()> {
+    let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
+    if cables.cells.len() != CABLE_PLANES * nr * nx {
+        return Err(RoiError::Invalid(format!(
+            "deck cables have {} x {nx} cells, got {}",
+            CABLE_PLANES * nr,
+            cables.cells.len()
+        )));
+    }
+    Ok(())
 }
 
 /// The median distance between neighbours of sorted positions (at least two).

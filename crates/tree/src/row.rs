@@ -409,6 +409,56 @@ pub fn cable_fans(root: &Node) -> Vec<CableFan> {
     out
 }
 
+/// A cable fan's parts ([`cable_fans`]): its translate-2D's numbers, its member and
+/// whether the member's `b` is the deck end.
+struct FanParts<'a> {
+    leaf: &'a mut crate::node::Leaf,
+    count: &'a mut u32,
+    d1: &'a mut f64,
+    d2: &'a mut f64,
+    dir1: &'a mut [f64; 3],
+    dir2: &'a mut [f64; 3],
+    sag: &'a mut [f64; 2],
+    b_is_deck: bool,
+}
+
+/// The parts of the cable fan `node` (at `at`); an error naming `at` when it is none.
+fn fan_parts<'a>(node: &'a mut Node, at: &str) -> Result<FanParts<'a>> {
+    let Node::Similar(
+        child,
+        SimilarParams::Translate2D {
+            count,
+            d1,
+            d2,
+            dir1,
+            dir2,
+            sag,
+        },
+    ) = node
+    else {
+        return Err(TreeError::invalid(at, "not a translate-2D node"));
+    };
+    let Some(b_is_deck) = deck_end(child, *dir1, *dir2) else {
+        return Err(TreeError::invalid(
+            at,
+            "not a cable fan: no endpoint, or both, step along the box's length",
+        ));
+    };
+    let Node::Shape(leaf) = child.as_mut() else {
+        return Err(TreeError::invalid(at, "a fan over no member"));
+    };
+    Ok(FanParts {
+        leaf,
+        count,
+        d1,
+        d2,
+        dir1,
+        dir2,
+        sag,
+        b_is_deck,
+    })
+}
+
 /// Gives the cable fan at `path` ([`cable_fans`]) `count` copies whose deck anchors
 /// start at `first_x` and advance `step` (positive, away from where they advanced
 /// before) along the box's length: the leaf's deck endpoint moved along `x` to
@@ -430,30 +480,16 @@ pub fn set_cable_fan(
             format!("a fan needs a finite start, got {first_x}"),
         ));
     }
-    let node = node_for_copies(root, at, count, step, "fan")?;
-    let Node::Similar(
-        child,
-        SimilarParams::Translate2D {
-            count: c,
-            d1,
-            d2,
-            dir1,
-            dir2,
-            sag,
-        },
-    ) = node
-    else {
-        return Err(TreeError::invalid(at, "not a translate-2D node"));
-    };
-    let Some(b_is_deck) = deck_end(child, *dir1, *dir2) else {
-        return Err(TreeError::invalid(
-            at,
-            "not a cable fan: no endpoint, or both, step along the box's length",
-        ));
-    };
-    let Node::Shape(leaf) = child.as_mut() else {
-        return Err(TreeError::invalid(at, "a fan over no member"));
-    };
+    let FanParts {
+        leaf,
+        count: c,
+        d1,
+        d2,
+        dir1,
+        dir2,
+        sag,
+        b_is_deck,
+    } = fan_parts(node_for_copies(root, at, count, step, "fan")?, at)?;
     let (dd, ud, k_deck) = if b_is_deck {
         (*d2, *dir2, 1)
     } else {
@@ -530,29 +566,16 @@ pub fn set_fan_anchors(
     let node = root
         .at_mut(at)
         .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
-    let Node::Similar(
-        child,
-        SimilarParams::Translate2D {
-            count,
-            d1,
-            d2,
-            dir1,
-            dir2,
-            sag,
-        },
-    ) = node
-    else {
-        return Err(TreeError::invalid(at, "not a translate-2D node"));
-    };
-    let Some(b_is_deck) = deck_end(child, *dir1, *dir2) else {
-        return Err(TreeError::invalid(
-            at,
-            "not a cable fan: no endpoint, or both, step along the box's length",
-        ));
-    };
-    let Node::Shape(leaf) = child.as_mut() else {
-        return Err(TreeError::invalid(at, "a fan over no member"));
-    };
+    let FanParts {
+        leaf,
+        count,
+        d1,
+        d2,
+        dir1,
+        dir2,
+        sag,
+        b_is_deck,
+    } = fan_parts(node, at)?;
     let before = [*d1, *d2];
     let (a, b) = match &mut leaf.shape {
         Shape::Cylinder(m) => (&mut m.a, &mut m.b),
