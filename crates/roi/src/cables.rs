@@ -16,7 +16,8 @@
 //! The decoded fans' copy counts are right on 5 of 94 fans of the 61 exact-structure
 //! cable-stayed trees of the synthetic test split; read with the decoded towers and
 //! tower anchors from the lowest 3 rows, on 58; with the towers and anchors read
-//! first and every row, on 73 (on the true trees' fans, 98 and 111 of 122).
+//! first and every row (`recon::set_cable_fans`), on 80 (on the true trees' fans, 98
+//! and 110 of 122).
 
 use crate::probe::deck_band;
 use crate::{Result, RoiError};
