@@ -1666,8 +1666,10 @@ pub struct CableFanChange {
 /// Each cable-stayed fan of the decoded tree ([`bridgerecon_tree::cable_fans`], in
 /// the local frame of `frame`) given the deck anchors that the points above the deck
 /// show ([`bridgerecon_roi::cable_anchors`] on `cables`, [`bridgerecon_roi::deck_cables`]
-/// of the same box): its count, first deck anchor and step along the deck, the tower
-/// anchors' first and last kept ([`bridgerecon_tree::set_cable_fan`]). A fan's tower
+/// of the same box): its count, first deck anchor and step along the deck
+/// ([`bridgerecon_tree::set_cable_fan`]), and its tower anchors where the fan's points
+/// gather best, the deck anchors on the level read ([`bridgerecon_tree::set_fan_anchors`];
+/// the decoded ones kept where no focus is found). A fan's tower
 /// is the one standing through the cables' rows nearest the decoded one (within a
 /// quarter of the half length, [`bridgerecon_roi::cable_towers`]; else where the
 /// strip shows a tower crossing the deck, [`bridgerecon_roi::tower_crossing`]; else
