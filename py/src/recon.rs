@@ -215,12 +215,7 @@ fn tree_set_deck_panels<'py>(
         }
     };
     let mut d = crate::tree::doc_arg(doc, "doc")?;
-    let o: [f64; 7] = obb
-        .as_slice()
-        .try_into()
-        .map_err(|_| errors::invalid(format!("obb: expected 7 numbers, got {}", obb.len())))?;
-    let frame =
-        bridgerecon_tree::LocalFrame::from_obb7(o).map_err(|e| errors::invalid(e.to_string()))?;
+    let frame = frame_arg(&obb)?;
     let change = py
         .detach(|| {
             bridgerecon_recon::set_deck_panels(
@@ -261,6 +256,14 @@ fn tree_set_deck_panels<'py>(
     Ok((d.to_json_string(), info))
 }
 
+/// The local frame of `obb` (tx ty rz dx dy tz dz, metres); an error naming `obb`.
+fn frame_arg(obb: &[f64]) -> PyResult<bridgerecon_tree::LocalFrame> {
+    let o: [f64; 7] = obb
+        .try_into()
+        .map_err(|_| errors::invalid(format!("obb: expected 7 numbers, got {}", obb.len())))?;
+    bridgerecon_tree::LocalFrame::from_obb7(o).map_err(|e| errors::invalid(e.to_string()))
+}
+
 /// tree_set_cable_fans(doc, cables, cables_base, strip, obb) -> (str, list[dict])
 ///
 /// What recon does after the deck's panels (`recon::set_cable_fans`): each
@@ -286,12 +289,7 @@ fn tree_set_cable_fans<'py>(
     obb: Vec<f64>,
 ) -> PyResult<(String, Bound<'py, PyAny>)> {
     let mut d = crate::tree::doc_arg(doc, "doc")?;
-    let o: [f64; 7] = obb
-        .as_slice()
-        .try_into()
-        .map_err(|_| errors::invalid(format!("obb: expected 7 numbers, got {}", obb.len())))?;
-    let frame =
-        bridgerecon_tree::LocalFrame::from_obb7(o).map_err(|e| errors::invalid(e.to_string()))?;
+    let frame = frame_arg(&obb)?;
     if !cables_base.is_finite() {
         return Err(errors::invalid(format!(
             "cables_base: expected a finite height, got {cables_base}"
