@@ -1695,8 +1695,9 @@ pub fn set_cable_fans(
     let half_y = 0.5 * frame.dy / frame.dz;
     let mut out = Vec::new();
     let towers = bridgerecon_roi::cable_towers(cables, half, dz, 1.5)?;
-    // each fan folded: its tower, first and last deck anchor, direction along x
-    let folded: Vec<[f64; 4]> = fans
+    // each fan folded: its tower, first and last deck anchor, direction along x and
+    // the side of the middle it stands on
+    let folded: Vec<[f64; 5]> = fans
         .iter()
         .map(|fan| {
             let sgn = if fan.deck_x[0] < 0.0 { -1.0 } else { 1.0 };
@@ -1706,26 +1707,30 @@ pub fn set_cable_fans(
             } else {
                 (d0 - tx).signum()
             };
-            [tx, d0, d1, outwards]
+            [tx, d0, d1, outwards, sgn]
         })
         .collect();
-    for (fan, &[tx0, d0, d1, outwards]) in fans.into_iter().zip(&folded) {
-        let sgn = if fan.deck_x[0] < 0.0 { -1.0 } else { 1.0 };
+    // how far a fan's anchors are looked for: 30 % of its reach beyond its last
+    let reach = |f: &[f64; 5]| f[2] + f[3] * 0.3 * (f[2] - f[1]).abs();
+    for (fan, f) in fans.into_iter().zip(&folded) {
+        let [tx0, d0, d1, outwards, sgn] = *f;
         let mut tx = tx0;
         // the farthest reach of the fans of the same tower the same way (a tower's
         // fans reach as far in every plane)
-        let reach = |f: &[f64; 4]| f[2] + f[3] * 0.3 * (f[2] - f[1]).abs();
         let far = folded
             .iter()
-            .filter(|f| f[3] == outwards && (f[0] - tx0).abs() <= 0.05 * half)
+            .filter(|g| g[3] == outwards && (g[0] - tx0).abs() <= 0.05 * half)
             .map(reach)
-            .fold(reach(&[tx0, d0, d1, outwards]), |a, b| {
-                if outwards > 0.0 {
-                    a.max(b)
-                } else {
-                    a.min(b)
-                }
-            });
+            .fold(
+                reach(f),
+                |a, b| {
+                    if outwards > 0.0 {
+                        a.max(b)
+                    } else {
+                        a.min(b)
+                    }
+                },
+            );
         let seen = towers
             .iter()
             .filter(|t| (0.5 * (t[0] + t[1]) - tx).abs() <= 0.25 * half)
@@ -1792,10 +1797,7 @@ pub fn set_cable_fans(
             half,
             dz,
             &q,
-            &bridgerecon_roi::CableOptions {
-                rows: bridgerecon_roi::CABLE_ROWS,
-                ..bridgerecon_roi::CableOptions::default()
-            },
+            &bridgerecon_roi::CableOptions::default(),
         )?
         else {
             continue;

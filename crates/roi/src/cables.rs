@@ -113,7 +113,9 @@ pub struct CableOptions {
     /// (the longest run of anchors is kept); shorter gaps count the anchors missed.
     pub max_gap_steps: f64,
     /// The rows (metres above the deck's band) projected: the lower, the less a
-    /// cable's projection depends on where its tower anchor is taken to be.
+    /// cable's projection depends on where its tower anchor is taken to be, the more
+    /// cables show (with [`focus_fan`]'s tower anchors, all of them: 48 of the
+    /// validation split's 54 fans right against 35 from the lowest 3 rows).
     pub rows: usize,
     /// A cell is projected only up to this share of its cable's rise from the
     /// deck anchors' level to its tower anchor.
@@ -127,7 +129,7 @@ impl Default for CableOptions {
             min_share: 0.2,
             bin_m: 0.5,
             min_anchors: 3,
-            rows: 3,
+            rows: CABLE_ROWS,
             max_gap_steps: 3.5,
             max_rise_share: 0.4,
         }
@@ -289,7 +291,7 @@ struct Reading {
 
 /// The cells of `q`'s plane in the lowest `rows` rows of `cables`, each projected
 /// from its cable's tower anchor (at `q.tower_x`, its height linear in the deck
-/// anchor's `x` between `q.deck_x`'s, held beyond them) onto the level `q.anchor_z`,
+/// anchor's `x` through `q.deck_x`'s, on beyond them) onto the level `q.anchor_z`,
 /// binned every `bin` local units over `range` (sorted); and the points binned. A
 /// cell at more than `rise_share` of its cable's rise from the level to its tower
 /// anchor is left out: the higher up a cable, the farther a wrong tower anchor
@@ -463,8 +465,8 @@ pub const MAX_TOWER_M: f64 = 20.0;
 pub struct FocusOptions {
     /// The rows (metres above the deck's band) whose cells are gathered.
     pub rows: usize,
-    /// Tower anchor heights tried at each end of the range, evenly from
-    /// `min_rise_m` above the highest row to the box's top (`z = 0.5`).
+    /// Tower anchor heights tried at each quarter of the range, evenly from
+    /// `min_rise_m` above the deck's band to the box's top (`z = 0.5`).
     pub heights: usize,
     /// Rounds of coordinate descent after the grid, the step halving each round.
     pub rounds: usize,
@@ -500,13 +502,14 @@ impl Default for FocusOptions {
 /// The fan `q` with its tower anchors' heights read from the cloud: a straight
 /// cable's points, projected from its own tower anchor, all fall on its deck anchor,
 /// from any height; projected from a wrong one they spread along the deck. Over a
-/// grid of heights at the near and far end of `q.range` (the far one at least the
-/// near one: a semi-fan's and a harp's cables anchor higher the farther out they
-/// reach), then by coordinate descent, the heights whose projection of the lowest
-/// `rows` rows is the most gathered (the sum of the squared bin counts: the points
-/// sharing each point's bin, summed) are kept, linear between the range's ends
-/// (`tower_z` then holds at `deck_x = range`, near end first). `None` when no
-/// point of the plane projects into the range.
+/// grid of tower places ([`FocusOptions::tower_m`]) and of heights at the range's
+/// near and far quarter (the far one at least the near one: a semi-fan's and a
+/// harp's cables anchor higher the farther out they reach), then by coordinate
+/// descent, the tower place and heights whose projection of the lowest `rows` rows is
+/// the most gathered (the sum of the squared bin counts: the points sharing each
+/// point's bin, summed) are kept, the heights linear in the deck anchor's `x`
+/// (`tower_z` then holds at `deck_x` = the two quarters, near one first). `None` when
+/// no point of the plane projects into the range.
 pub fn focus_fan(
     cables: &DeckCables,
     half_x: f64,
