@@ -43,6 +43,19 @@ def main() -> int:
         action="store_true",
         help="keep the decoded cable fans (no anchors from the points above the deck)",
     )
+    ap.add_argument(
+        "--fit-points",
+        type=int,
+        default=0,
+        help="also fit each decoded tree to this many points of its sample's cloud, as "
+        "reconstruct does (recon's 12000; 0: no fit), and report the fitted trees' figures",
+    )
+    ap.add_argument(
+        "--fit-evaluations", type=int, default=10000, help="the fit's cost evaluations at most"
+    )
+    ap.add_argument(
+        "--per-bridge", default=None, help="also write every bridge's figures to this JSON file"
+    )
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     ck = torch.load(a.checkpoint, weights_only=False)
@@ -57,11 +70,15 @@ def main() -> int:
         count_mode=a.count_mode,
         deck_panels=not a.no_deck_panels,
         cable_fans=not a.no_cable_fans,
+        fit_points=a.fit_points,
+        fit_evaluations=a.fit_evaluations,
     )
     m["count_mode"] = a.count_mode
     m["deck_panels"] = not a.no_deck_panels
     m["cable_fans"] = not a.no_cable_fans
-    m.pop("per_bridge", None)
+    per = m.pop("per_bridge", None)
+    if a.per_bridge:
+        Path(a.per_bridge).write_text(json.dumps(per, indent=1))
     m["checkpoint_epoch"] = ck.get("epoch")
     text = json.dumps(m, indent=1)
     print(text)

@@ -316,6 +316,97 @@ fn tree_set_cable_fans<'py>(
     Ok((d.to_json_string(), out.into_any()))
 }
 
+/// tree_fit_to_points(doc, points, obb, *, cloud_points=12000, max_evaluations=10000,
+///     max_section_growth=inf, min_row_fill=None, ground=True) -> (str, dict)
+///
+/// What recon does with a decoded tree before its structure search: the tree's
+/// numbers fitted to a cloud (`tree::fit_to_points`: coordinate descent on the
+/// truncated two-sided distance, its structure kept, its cost never raised; copy
+/// counts may move), its cuboid and cylinder leaves bounded by the box `obb` (tx ty
+/// rz dx dy tz dz, metres: `tree::frame_bounds`). `points` (N, 3) lie in the tree's
+/// bridge-local frame (a training sample's `points`); with `ground` the points roi's
+/// `ground_mask` takes for the terrain are left out first, as recon does;
+/// `min_row_fill` is the least a row's step over its copy's extent may become
+/// (`FitOptions::min_row_fill`, None: its default; 0: no limit). Returns
+/// the fitted tree's JSON and {"cost_before", "cost_after", "evaluations",
+/// "accepted", "cloud_points", "spacing", "surface_points", "components_before",
+/// "components_after", "ground_points"}. Raises InvalidInputError on a tree of more
+/// than 50,000 components (recon keeps the decoder's numbers there), an empty cloud
+/// or bad options.
+#[pyfunction]
+#[pyo3(signature = (doc, points, obb, *, cloud_points=12_000, max_evaluations=10_000,
+    max_section_growth=f64::INFINITY, min_row_fill=None, ground=true))]
+#[allow(clippy::too_many_arguments)]
+fn tree_fit_to_points<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    points: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+    cloud_points: usize,
+    max_evaluations: usize,
+    max_section_growth: f64,
+    min_row_fill: Option<f64>,
+    ground: bool,
+) -> PyResult<(String, Bound<'py, PyDict>)> {
+    let mut d = crate::tree::doc_arg(doc, "doc")?;
+    let pts = crate::geom::points_arg(points, "points")?;
+    let frame = frame_arg(&obb)?;
+    if cloud_points == 0 || max_evaluations == 0 {
+        return Err(errors::invalid(
+            "cloud_points and max_evaluations: expected at least 1",
+        ));
+    }
+    if max_section_growth.is_nan() || max_section_growth < 1.0 {
+        return Err(errors::invalid(format!(
+            "max_section_growth: expected at least 1 (inf: unbounded), got {max_section_growth}"
+        )));
+    }
+    let min_row_fill = min_row_fill.unwrap_or(bridgerecon_tree::FitOptions::default().min_row_fill);
+    if !(min_row_fill.is_finite() && min_row_fill >= 0.0) {
+        return Err(errors::invalid(format!(
+            "min_row_fill: expected a finite number >= 0, got {min_row_fill}"
+        )));
+    }
+    if pts.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(errors::invalid("points: NaN or Inf in the cloud"));
+    }
+    let n = bridgerecon_tree::component_count(&d.root);
+    if n > bridgerecon_recon::FIT_MAX_COMPONENTS {
+        return Err(errors::invalid(format!(
+            "doc: the tree expands into {n} components, more than the fit handles ({})",
+            bridgerecon_recon::FIT_MAX_COMPONENTS
+        )));
+    }
+    let (rep, ground_points) = py
+        .detach(|| {
+            let ground = ground.then(bridgerecon_roi::GroundOptions::default);
+            let (local, ground_points) =
+                bridgerecon_recon::fit_cloud(pts, ground.as_ref(), cloud_points);
+            let opts = bridgerecon_tree::FitOptions {
+                cloud_points,
+                max_evaluations,
+                max_section_growth,
+                min_row_fill,
+                bounds: Some(bridgerecon_tree::frame_bounds(&frame)),
+                ..bridgerecon_tree::FitOptions::default()
+            };
+            bridgerecon_tree::fit_to_points(&mut d.root, &local, &opts).map(|r| (r, ground_points))
+        })
+        .map_err(|e| errors::invalid(format!("fitting the tree to the cloud: {e}")))?;
+    let e = PyDict::new(py);
+    e.set_item("cost_before", rep.cost_before)?;
+    e.set_item("cost_after", rep.cost_after)?;
+    e.set_item("evaluations", rep.evaluations)?;
+    e.set_item("accepted", rep.accepted)?;
+    e.set_item("cloud_points", rep.cloud_points)?;
+    e.set_item("spacing", rep.spacing)?;
+    e.set_item("surface_points", rep.surface_points)?;
+    e.set_item("components_before", rep.components_before)?;
+    e.set_item("components_after", rep.components_after)?;
+    e.set_item("ground_points", ground_points)?;
+    Ok((d.to_json_string(), e))
+}
+
 /// model_verify(bundle) -> dict: checks manifest.json (format, version, inputs,
 /// networks) and every file's SHA-256 without loading ONNX Runtime; returns the
 /// manifest.
@@ -370,6 +461,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model_verify, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_deck_panels, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_cable_fans, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_fit_to_points, m)?)?;
     m.add_function(wrap_pyfunction!(model_run, m)?)?;
     Ok(())
 }

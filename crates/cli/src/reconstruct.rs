@@ -120,6 +120,11 @@ pub struct ReconstructArgs {
     /// their distance (when τ is smaller); 0: at τ.
     #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().model_truncate)]
     pub fit_model_truncate: f64,
+    /// The least a row of copies may fill in the fit: its step over its copy's extent
+    /// along it (1: copies end to end; under 1 they overlap), or the decoded row's
+    /// fill where that is lower; 0: no limit (the fit may pile copies into one another).
+    #[arg(long, default_value_t = bridgerecon_tree::FitOptions::default().min_row_fill)]
+    pub fit_min_row_fill: f64,
     /// Fit the kept box's decoded tree a second time (the same options but the
     /// section growth and model truncation below), search both and keep the model
     /// closer to the cloud: on the synthetic test bridges a little closer on
@@ -224,6 +229,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         area_weighted: a.fit_area_weighted,
         max_section_growth: a.fit_max_section_growth,
         model_truncate: a.fit_model_truncate,
+        min_row_fill: a.fit_min_row_fill,
         ..bridgerecon_tree::FitOptions::default()
     });
     let opts = ReconOptions {

@@ -337,6 +337,37 @@ impl Default for ReconOptions {
     }
 }
 
+/// The cloud the fit reads (bridge-local points of the crop): with `ground`, the
+/// points [`bridgerecon_roi::ground_mask`] takes for the terrain under the bridge
+/// left out (the ground is found on the whole crop: a grid needs its density; all
+/// are kept when all would go), then thinned evenly by index to at most
+/// `cloud_points`. Returns the cloud and how many points were taken for ground.
+pub fn fit_cloud(
+    all: Vec<[f64; 3]>,
+    ground: Option<&GroundOptions>,
+    cloud_points: usize,
+) -> (Vec<[f64; 3]>, usize) {
+    let (kept, ground_points) = match ground {
+        Some(g) => {
+            let m = bridgerecon_roi::ground_mask(&all, g);
+            let n = m.iter().filter(|&&x| x).count();
+            if n < all.len() {
+                let kept = all
+                    .into_iter()
+                    .zip(m)
+                    .filter_map(|(p, g)| (!g).then_some(p))
+                    .collect();
+                (kept, n)
+            } else {
+                (all, 0)
+            }
+        }
+        None => (all, 0),
+    };
+    let step = kept.len().div_ceil(cloud_points.max(1)).max(1);
+    (kept.into_iter().step_by(step).collect(), ground_points)
+}
+
 /// A box the model was made for ([`ReconOptions::compare_boxes`]).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct BoxCandidate {
@@ -1419,26 +1450,9 @@ fn run_box(
         Some(fo) => {
             // the terrain under the bridge is no member to fit: the ground is found
             // on the whole crop (a grid needs its density), then the rest thinned
-            let kept: Vec<[f64; 3]> = match &opts.ground {
-                Some(g) => {
-                    let all: Vec<[f64; 3]> =
-                        cropped.par_iter().map(|&p| frame.to_local(p)).collect();
-                    let m = bridgerecon_roi::ground_mask(&all, g);
-                    let n = m.iter().filter(|&&x| x).count();
-                    if n < all.len() {
-                        counts.ground_points = n;
-                        all.into_iter()
-                            .zip(m)
-                            .filter_map(|(p, g)| (!g).then_some(p))
-                            .collect()
-                    } else {
-                        all
-                    }
-                }
-                None => cropped.iter().map(|&p| frame.to_local(p)).collect(),
-            };
-            let step = kept.len().div_ceil(fo.cloud_points.max(1)).max(1);
-            let local: Vec<[f64; 3]> = kept.into_iter().step_by(step).collect();
+            let all: Vec<[f64; 3]> = cropped.par_iter().map(|&p| frame.to_local(p)).collect();
+            let (local, ground_points) = fit_cloud(all, opts.ground.as_ref(), fo.cloud_points);
+            counts.ground_points = ground_points;
             let fo = FitOptions {
                 assemble: AssembleOptions {
                     max_components: opts.max_components,

@@ -120,6 +120,18 @@ pub struct FitOptions {
     /// stepped out of it, cost as little as a near miss (the synthetic test bridges'
     /// truss decks: on bridge 12 half the components lay mostly outside the box).
     pub bounds: Option<([f64; 3], [f64; 3])>,
+    /// A translate-1D's copies may not pile into one another: a move that leaves a
+    /// row's fill ([`row_fills`]: its step over its copy's extent along it) under
+    /// this, or under the given tree's where that is lower, is refused (0: no
+    /// limit). The fit's cost reads the model at its surface points, and copies a
+    /// fraction of their own size apart are a denser sampling of the same surface:
+    /// unlimited, a row of 21 cross beams 0.4 apart, decoded with the deck 0.04 too
+    /// high, became 377 beams 0.02 apart making a second deck plate
+    /// (`py/tests/test_fit.py`), and the fitted panel rows of the 20 synthetic table
+    /// bridges filled 0.016–0.31 of their panels' length (up to 252 panels where
+    /// the truth has 40); the truth's 140 rows of the 100 synthetic test trees fill
+    /// 0.87–1, the decoded ones about 0.5–0.95.
+    pub min_row_fill: f64,
 }
 
 impl Default for FitOptions {
@@ -149,8 +161,100 @@ impl Default for FitOptions {
                 ..AssembleOptions::default()
             },
             bounds: None,
+            min_row_fill: 0.25,
         }
     }
+}
+
+/// The extent `[lo, hi]` along the unit `u` of a subtree's shapes: their endpoints,
+/// widened by half a cuboid's larger section or a cylinder's radius as far as the
+/// member leans off `u` (an irregular shape's box corners as they are), a translate-1D's
+/// copies spanning their row (a translate-2D and a reflection's copies are left out:
+/// the extent is at most the true one).
+fn extent_along(n: &Node, u: [f64; 3]) -> Option<[f64; 2]> {
+    let dot = |a: [f64; 3]| a[0] * u[0] + a[1] * u[1] + a[2] * u[2];
+    match n {
+        Node::Split(l, r) => match (extent_along(l, u), extent_along(r, u)) {
+            (Some(a), Some(b)) => Some([a[0].min(b[0]), a[1].max(b[1])]),
+            (a, b) => a.or(b),
+        },
+        Node::Similar(c, p) => {
+            let [lo, hi] = extent_along(c, u)?;
+            match p {
+                SimilarParams::Translate1D {
+                    count,
+                    distance,
+                    dir,
+                } => {
+                    let m = crate::node::norm(*dir);
+                    if !(m > crate::MIN_DIR_NORM) {
+                        return Some([lo, hi]);
+                    }
+                    let span = f64::from(count.saturating_sub(1)) * distance * dot(*dir) / m;
+                    Some([lo + span.min(0.0), hi + span.max(0.0)])
+                }
+                _ => Some([lo, hi]),
+            }
+        }
+        Node::Shape(l) => {
+            let (a, b) = l.shape.endpoints();
+            let (ta, tb) = (dot(a), dot(b));
+            // a section reaches along u as far as the member's axis leans off u
+            let axis = crate::node::norm([b[0] - a[0], b[1] - a[1], b[2] - a[2]]);
+            let lean = if axis > 0.0 {
+                (1.0 - ((tb - ta) / axis).powi(2)).max(0.0).sqrt()
+            } else {
+                1.0
+            };
+            let half = lean
+                * match &l.shape {
+                    Shape::Cuboid(c) => 0.5 * c.w.max(c.h),
+                    Shape::Cylinder(c) => c.r,
+                    Shape::Irregular(_) => 0.0,
+                };
+            Some([ta.min(tb) - half, ta.max(tb) + half])
+        }
+    }
+}
+
+/// Each translate-1D's fill, in pre-order: its step over its copy's extent along the
+/// row ([`extent_along`]; `f64::INFINITY` for a row of one copy, a zero direction or
+/// a copy without extent). A row whose copies just touch fills 1; under 1 they
+/// overlap ([`FitOptions::min_row_fill`]).
+pub fn row_fills(root: &Node) -> Vec<f64> {
+    fn walk(n: &Node, out: &mut Vec<f64>) {
+        match n {
+            Node::Split(l, r) => {
+                walk(l, out);
+                walk(r, out);
+            }
+            Node::Shape(_) => {}
+            Node::Similar(c, p) => {
+                if let SimilarParams::Translate1D {
+                    count,
+                    distance,
+                    dir,
+                } = p
+                {
+                    let m = crate::node::norm(*dir);
+                    let fill = if *count >= 2 && m > crate::MIN_DIR_NORM {
+                        let u = [dir[0] / m, dir[1] / m, dir[2] / m];
+                        extent_along(c, u)
+                            .map(|[lo, hi]| hi - lo)
+                            .filter(|&e| e > 0.0)
+                            .map_or(f64::INFINITY, |e| distance.abs() / e)
+                    } else {
+                        f64::INFINITY
+                    };
+                    out.push(fill);
+                }
+                walk(c, out);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(root, &mut out);
+    out
 }
 
 /// Clamps the endpoints of every cuboid and cylinder leaf into `[lo, hi]`; returns
@@ -1327,22 +1431,26 @@ fn fit_scoped(
         && opts.component_cost >= 0.0
         && opts.max_spacing > 0.0
         && opts.max_section_growth >= 1.0
-        && opts.model_truncate >= 0.0)
+        && opts.model_truncate >= 0.0
+        && opts.min_row_fill.is_finite()
+        && opts.min_row_fill >= 0.0)
     {
         return Err(TreeError::invalid(
             crate::path::ROOT,
             format!(
                 "fit options need truncate, truncate_start, step and max_spacing > 0, \
-                 component_cost >= 0, max_section_growth >= 1 and model_truncate >= 0, got \
-                 truncate {}, truncate_start {}, step {}, max_spacing {}, component_cost {}, \
-                 max_section_growth {}, model_truncate {}",
+                 component_cost >= 0, max_section_growth >= 1, model_truncate >= 0 and a \
+                 finite min_row_fill >= 0, got truncate {}, truncate_start {}, step {}, \
+                 max_spacing {}, component_cost {}, max_section_growth {}, model_truncate {}, \
+                 min_row_fill {}",
                 opts.truncate,
                 opts.truncate_start,
                 opts.step,
                 opts.max_spacing,
                 opts.component_cost,
                 opts.max_section_growth,
-                opts.model_truncate
+                opts.model_truncate,
+                opts.min_row_fill
             ),
         ));
     }
@@ -1382,6 +1490,11 @@ fn fit_scoped(
     let full = |root: &Node, tau: f64| fitter.total(root, model_tau(tau), tau);
     let (_, cost0) = full(&given, opts.truncate).ok_or_else(no_assembly)?;
     let n0 = component_count(&given) as usize;
+    // no row may come to overlap more than min_row_fill allows, or more than given
+    let fill_floor: Vec<f64> = row_fills(&given)
+        .into_iter()
+        .map(|f| f.min(opts.min_row_fill) * (1.0 - 1e-9))
+        .collect();
     let mut report = FitReport {
         cost_before: cost0,
         cost_after: cost0,
@@ -1464,6 +1577,14 @@ fn fit_scoped(
                             best: f64|
              -> Option<(Node, Vec<Part>, usize, f64)> {
                 report.evaluations += 1;
+                if opts.min_row_fill > 0.0
+                    && row_fills(&cand)
+                        .iter()
+                        .zip(&fill_floor)
+                        .any(|(f, lo)| f < lo)
+                {
+                    return None;
+                }
                 let (parts, n, probe) = fitter.candidate(&cand, prefix, model_tau(tau), tau)?;
                 let c = fitter.cost_probe(
                     base,
@@ -1911,6 +2032,47 @@ mod tests {
         let r2 = fit_to_points(&mut again2, &cloud, &opts).unwrap();
         assert_eq!(r1, r2);
         assert_eq!(again, again2);
+    }
+
+    /// A row's fill is its step over its copy's extent along it: posts 0.5 apart of
+    /// radius 0.02 fill 12.5, slabs end to end 1, a row of rows its step over the
+    /// inner row's span, a single copy and a translate-2D nothing.
+    #[test]
+    fn row_fills_measure_a_step_against_its_copy() {
+        let slab = cuboid([-2.0, 0.0, 0.0], [-1.6, 0.0, 0.0], 0.6, 0.05);
+        let slabs = Node::similar(
+            slab,
+            SimilarParams::Translate1D {
+                count: 10,
+                distance: 0.4,
+                dir: [2.0, 0.0, 0.0],
+            },
+        );
+        let post = Node::Shape(Leaf::from(Shape::Cylinder(Cylinder {
+            a: [0.0, 0.0, 0.0],
+            b: [0.0, 0.0, 0.3],
+            r: 0.02,
+        })));
+        let t1 = |child: Node, count: u32, distance: f64| {
+            Node::similar(
+                child,
+                SimilarParams::Translate1D {
+                    count,
+                    distance,
+                    dir: [1.0, 0.0, 0.0],
+                },
+            )
+        };
+        let group = t1(t1(post.clone(), 3, 0.1), 4, 0.5);
+        let one = t1(post.clone(), 1, 0.5);
+        let root = Node::split(Node::split(truth(), slabs), Node::split(group, one));
+        let f = row_fills(&root);
+        assert_eq!(f.len(), 5, "{f:?}");
+        assert!((f[0] - 12.5).abs() < 1e-9, "{f:?}");
+        assert!((f[1] - 1.0).abs() < 1e-9, "{f:?}");
+        assert!((f[2] - 0.5 / 0.24).abs() < 1e-9, "{f:?}");
+        assert!((f[3] - 0.1 / 0.04).abs() < 1e-9, "{f:?}");
+        assert_eq!(f[4], f64::INFINITY);
     }
 
     /// A row of 31 posts decoded as 6 at 2.8 times their spacing, off by a

@@ -205,6 +205,32 @@ def make_sample(seed: int, cfg: Config, cables: bool = False) -> dict[str, Any] 
     return out
 
 
+def fit_cloud(seed: int, cfg: Config, n: int) -> np.ndarray:
+    """``n`` points of sample ``seed``'s dense cloud (cropped by its true box,
+    bridge-local frame, float32; the same cloud ``make_sample``'s points are drawn from,
+    drawn again at ``n``): what the evaluation fits a decoded tree to, as recon fits
+    to its cropped cloud (the networks see ``cfg.model.num_points`` of them)."""
+    m = cfg.model
+    d = rs.synth_training_sample(
+        seed,
+        size=m.view_size,
+        views=(m.num_views, m.num_views),
+        points=(n, n),
+        dense_samples=cfg.data.dense_samples,
+        tower_resolution=m.occupancy_resolution,
+        preset=cfg.data.preset,
+    )
+    return np.asarray(d["points"], dtype=np.float32)
+
+
+def add_fit_clouds(samples: list[dict[str, Any]], cfg: Config, n: int) -> None:
+    """Gives every sample its ``fit_cloud`` (:func:`fit_cloud`, ``n`` points)."""
+    with ThreadPoolExecutor(max_workers=2) as ex:  # the Rust call releases the GIL
+        clouds = list(ex.map(lambda s: fit_cloud(s["seed"], cfg, n), samples))
+    for s, c in zip(samples, clouds):
+        s["fit_cloud"] = c
+
+
 #: The splits whose samples carry the points above their decks (``make_sample``'s
 #: ``cables``): the ones evaluated.
 CABLE_SPLITS = ("val", "test")

@@ -32,6 +32,10 @@ from .onnx_export import SIGNATURES
 #: ``snap_reflect_angle``; radians): translation directions, reflection normals.
 SNAP_ANGLE, SNAP_REFLECT_ANGLE = 0.2, 0.8
 
+#: The fit refuses trees of more components (``recon::FIT_MAX_COMPONENTS``: recon
+#: keeps the decoder's numbers there).
+FIT_MAX_COMPONENTS = 50_000
+
 #: The identity OBB: bridge-local coordinates are the "world" (height dz = 1).
 IDENTITY_OBB = [0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 1.0]
 
@@ -276,6 +280,7 @@ def evaluate_samples(
     count_mode: str = "none",
     deck_panels: bool = True,
     cable_fans: bool = True,
+    fit_evaluations: int = 10000,
 ) -> dict[str, Any]:
     """Decodes every sample and aggregates the issue's metrics (see module docs);
     like recon, decoded leaves repeated at least 4 times in their split group within
@@ -287,7 +292,12 @@ def evaluate_samples(
     box), as recon does with a given box: a sample's box is the true one. With
     ``cable_fans``, a sample with the points above its deck (``cables``) has its
     cable-stayed fans given the deck anchors those show, after the panels
-    (``bridgerecon_rs.tree_set_cable_fans``), as recon does."""
+    (``bridgerecon_rs.tree_set_cable_fans``), as recon does. A sample with a
+    ``fit_cloud`` (:func:`bridgerecon.data.add_fit_clouds`) also has the decoded tree's
+    numbers fitted to it after the clamp, as recon does before its structure search
+    (``bridgerecon_rs.tree_fit_to_points``, at most ``fit_evaluations`` evaluations,
+    the ground left out, bounded by the sample's box): its Chamfer and counts are
+    ``fitted``'s, beside the decoded tree's."""
     t0 = time.time()
     per: list[dict[str, Any]] = []
     for s in range(0, len(samples), batch):
@@ -351,6 +361,10 @@ def evaluate_samples(
                         rec["chamfer_over_height"] = rs.chamfer(a, g)["chamfer"]
                         # the same metric between two samplings of the truth: its floor
                         rec["chamfer_floor"] = rs.chamfer(g2, g)["chamfer"]
+                    if "fit_cloud" in c and st["components"] <= FIT_MAX_COMPONENTS:
+                        rec["fit"] = _fitted(
+                            pred, c, surface_points, fit_evaluations, max_components
+                        )
                 except (rs.BridgeReconError, ValueError) as e:  # recorded per bridge
                     rec["error"] = str(e)
             per.append(rec)
@@ -382,6 +396,7 @@ def evaluate_samples(
         )
         if ch
         else None,
+        "fitted": _fitted_summary(per, n),
         "deck_panels_set": sum(r.get("deck_panels") is not None for r in per),
         "cable_fans_set": sum(len(r.get("cable_fans") or []) for r in per),
         "surface_points": surface_points,
@@ -392,6 +407,51 @@ def evaluate_samples(
         "seconds": time.time() - t0,
         "by_family": _by_family(per),
         "per_bridge": per,
+    }
+
+
+def _fitted(
+    pred: str, c: dict[str, Any], surface_points: int, evaluations: int, max_components: int
+) -> dict[str, Any]:
+    """One decoded tree fitted to its sample's ``fit_cloud`` and measured again."""
+    t0 = time.time()
+    fitted, rep = rs.tree_fit_to_points(
+        pred, c["fit_cloud"], c["obb"], max_evaluations=evaluations
+    )
+    out: dict[str, Any] = {"seconds": time.time() - t0, **rep}
+    cmp = rs.tree_compare(fitted, c["tree_json"])
+    out.update(
+        pred_components=cmp["pred_components"],
+        count_rel_error=cmp["component_count_rel_error"],
+        structure_match=bool(cmp["structure_match"]),
+    )
+    if cmp["pred_components"] <= max_components:
+        with tempfile.TemporaryDirectory() as tmp:
+            a = _surface(fitted, surface_points, 1, Path(tmp))
+            g = _surface(c["tree_json"], surface_points, 2, Path(tmp))
+        out["chamfer_over_height"] = rs.chamfer(a, g)["chamfer"]
+    return out
+
+
+def _fitted_summary(per: list[dict[str, Any]], n: int) -> dict[str, Any] | None:
+    """The fitted trees' figures (:func:`_fitted`), over all ``n`` bridges; None
+    without fits."""
+    fits = [r["fit"] for r in per if "fit" in r]
+    if not fits:
+        return None
+    ch = [f["chamfer_over_height"] for f in fits if "chamfer_over_height" in f]
+    return {
+        "bridges": len(fits),
+        "chamfer_over_height_mean": float(np.mean(ch)) if ch else None,
+        "chamfer_over_height_median": float(np.median(ch)) if ch else None,
+        "chamfer_over_height_le_0.01_rate": sum(c <= 0.01 for c in ch) / n,
+        "component_count_within_2pct_rate": sum(abs(f["count_rel_error"]) <= 0.02 for f in fits)
+        / n,
+        "component_count_rel_error_median": float(
+            np.median([abs(f["count_rel_error"]) for f in fits])
+        ),
+        "evaluations_mean": float(np.mean([f["evaluations"] for f in fits])),
+        "seconds": float(sum(f["seconds"] for f in fits)),
     }
 
 
@@ -434,19 +494,28 @@ def evaluate_torch(
     count_mode: str = "none",
     deck_panels: bool = True,
     cable_fans: bool = True,
+    fit_points: int = 0,
+    fit_evaluations: int = 10000,
 ) -> dict[str, Any]:
     """Test-split metrics of a torch model: free decoding (:func:`evaluate_samples`) plus
-    the teacher-forced loss and node accuracy along the true trees."""
+    the teacher-forced loss and node accuracy along the true trees; with
+    ``fit_points`` > 0 also the decoded trees fitted to that many points of each
+    sample's cloud (``fitted``)."""
     from .train import run_epoch
 
     samples = _test_split(cfg, count, cache_dir)
+    if fit_points > 0:
+        data.add_fit_clouds(samples, cfg, fit_points)
     m = evaluate_samples(
         TorchHeads(model),
         samples,
         count_mode=count_mode,
         deck_panels=deck_panels,
         cable_fans=cable_fans,
+        fit_evaluations=fit_evaluations,
     )
+    for s in samples:  # the cache's samples stay as they were
+        s.pop("fit_cloud", None)
     tf = run_epoch(model, samples, cfg, None, list(range(len(samples))))
     m["teacher_forced"] = tf
     return m
@@ -459,11 +528,18 @@ def evaluate_bundle(
     count: int | None = None,
     deck_panels: bool = True,
     cable_fans: bool = True,
+    fit_points: int = 0,
+    fit_evaluations: int = 10000,
 ) -> dict[str, Any]:
-    """Test-split metrics of a bundle, run in onnxruntime."""
+    """Test-split metrics of a bundle, run in onnxruntime (``fit_points`` as in
+    :func:`evaluate_torch`)."""
+    samples = _test_split(cfg, count)
+    if fit_points > 0:
+        data.add_fit_clouds(samples, cfg, fit_points)
     return evaluate_samples(
         OrtHeads(bundle),
-        _test_split(cfg, count),
+        samples,
         deck_panels=deck_panels,
         cable_fans=cable_fans,
+        fit_evaluations=fit_evaluations,
     )

@@ -1,0 +1,140 @@
+"""tree_fit_to_points: a decoded tree's numbers fitted to a cloud, as recon does, checked
+against the truth the cloud was sampled from (distances by scipy's cKDTree)."""
+
+import json
+
+import bridgerecon_rs as br
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+#: A box 10 long, 2 wide and 1 high: bridge-local coordinates are its metres.
+OBB = [0.0, 0.0, 0.0, 10.0, 2.0, 0.5, 1.0]
+
+
+def cub(a, b, w, h):
+    return ["shape", {"type": "cuboid", "a": list(a), "b": list(b), "w": w, "h": h}]
+
+
+def bridge(deck_z=0.2, beam_x=-4.0, pier_x=-3.0, pier_step=2.0):
+    """A deck plate on 21 cross beams 0.4 apart and 4 piers 2 apart (26 components)."""
+    deck = cub((-4.0, 0.0, deck_z), (4.0, 0.0, deck_z), 1.5, 0.1)
+    beam = cub((beam_x, -0.7, 0.12), (beam_x, 0.7, 0.12), 0.05, 0.06)
+    beams = ["similar", beam, {"type": "translate1d", "count": 21, "distance": 0.4, "dir": [1, 0, 0]}]
+    pier = cub((pier_x, 0.0, -0.35), (pier_x, 0.0, 0.09), 0.3, 0.3)
+    piers = ["similar", pier, {"type": "translate1d", "count": 4, "distance": pier_step, "dir": [1, 0, 0]}]
+    root = ["split", deck, ["split", beams, piers]]
+    return {"format": "bridgerecon-tree", "version": 1, "root": root}
+
+
+def surface(tree, n, seed, tmp_path):
+    ply = tmp_path / f"s{seed}.ply"
+    br.export_tree(tree, [0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 1.0], ply=str(ply))
+    v, f = br.read_mesh(str(ply))
+    return br.sample_surface(v, f.astype(np.int64), n, seed)
+
+
+def chamfer(a, b):
+    return 0.5 * (cKDTree(b).query(a)[0].mean() + cKDTree(a).query(b)[0].mean())
+
+
+def parts(doc):
+    """The deck, (beam, its row), (pier, its row)."""
+    root = json.loads(doc)["root"] if isinstance(doc, str) else doc["root"]
+    rows = root[2]
+    return root[1][1], (rows[1][1][1], rows[1][2]), (rows[2][1][1], rows[2][2])
+
+
+def fill(row):
+    """A translate-1D row's step over its copy's extent along it (an independent
+    reading of ``FitOptions::min_row_fill``: sections reach along the row as far as
+    the member leans off it)."""
+    child, p = row
+    u = np.asarray(p["dir"], dtype=float)
+    u /= np.linalg.norm(u)
+    a, b = np.asarray(child["a"]), np.asarray(child["b"])
+    axis = b - a
+    lean = np.sqrt(max(0.0, 1.0 - (axis @ u / np.linalg.norm(axis)) ** 2))
+    half = 0.5 * max(child["w"], child["h"]) * lean
+    return p["distance"] / (abs((b - a) @ u) + 2 * half)
+
+
+def test_a_misplaced_pier_row_comes_back_onto_the_cloud_it_was_sampled_from(tmp_path):
+    truth = bridge()
+    cloud = surface(truth, 20000, 1, tmp_path)
+    decoded = bridge(beam_x=-3.9, pier_x=-2.85, pier_step=2.06)
+    fitted, rep = br.tree_fit_to_points(decoded, cloud, OBB)
+    g = surface(truth, 20000, 2, tmp_path)
+    before = chamfer(surface(decoded, 20000, 3, tmp_path), g)
+    after = chamfer(surface(fitted, 20000, 3, tmp_path), g)
+    assert after < 0.9 * before, (before, after)
+    assert rep["cost_after"] < rep["cost_before"]
+    assert rep["cloud_points"] <= 12000 and rep["ground_points"] == 0
+    assert rep["components_before"] == 26
+    deck, beams, (pier, piers) = parts(fitted)
+    assert abs(pier["a"][0] + 3.0) < 0.01 and abs(piers["distance"] - 2.0) < 0.01, piers
+    assert abs(deck["a"][2] - 0.2) < 0.02 and abs(deck["b"][0] - 4.0) < 0.15, deck
+
+
+def test_the_truth_stays_where_it_is(tmp_path):
+    truth = bridge()
+    fitted, rep = br.tree_fit_to_points(truth, surface(truth, 20000, 1, tmp_path), OBB)
+    assert rep["components_after"] == 26 and rep["cost_after"] <= rep["cost_before"]
+    assert json.loads(fitted)["root"] == truth["root"]
+
+
+def test_copies_are_not_piled_into_one_another_to_sample_a_surface_densely(tmp_path):
+    """Beams 0.05 thick, decoded 0.1 along the deck off: without the fill limit the fit
+    steps them 0.02 apart (hundreds, one plate); with it no row fills less than 0.25."""
+    truth = bridge()
+    cloud = surface(truth, 20000, 1, tmp_path)
+    decoded = bridge(beam_x=-3.9, pier_x=-2.85, pier_step=2.06)
+    assert min(fill(parts(decoded)[1]), fill(parts(decoded)[2])) > 1
+    piled, rep0 = br.tree_fit_to_points(decoded, cloud, OBB, min_row_fill=0.0)
+    assert fill(parts(piled)[1]) < 0.1 and rep0["components_after"] > 200
+    kept, rep = br.tree_fit_to_points(decoded, cloud, OBB)
+    assert min(fill(parts(kept)[1]), fill(parts(kept)[2])) >= 0.25
+    assert rep["components_after"] < rep0["components_after"]
+
+
+def test_the_ground_under_the_bridge_is_left_out_of_the_fit(tmp_path):
+    truth = bridge()
+    cloud = surface(truth, 20000, 1, tmp_path)
+    gx, gy = np.meshgrid(np.linspace(-4.9, 4.9, 200), np.linspace(-0.9, 0.9, 40))
+    ground = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, -0.49)], axis=1)
+    decoded = bridge(beam_x=-3.9, pier_x=-2.85, pier_step=2.06)
+    both = np.concatenate([cloud, ground])
+    fitted, rep = br.tree_fit_to_points(decoded, both, OBB, cloud_points=30000)
+    assert rep["ground_points"] >= 0.9 * len(ground)
+    _, _, (pier, piers) = parts(fitted)
+    assert abs(pier["a"][0] + 3.0) < 0.01 and abs(piers["distance"] - 2.0) < 0.01, piers
+    assert pier["a"][2] > -0.4, pier  # not pulled down onto the ground
+
+
+def test_the_evaluations_are_bounded_and_the_cloud_thinned(tmp_path):
+    cloud = surface(bridge(), 20000, 1, tmp_path)
+    _, rep = br.tree_fit_to_points(
+        bridge(pier_x=-2.85), cloud, OBB, cloud_points=5000, max_evaluations=40
+    )
+    assert rep["evaluations"] <= 40 + 8  # a move's evaluations finish their round
+    assert 2500 < rep["cloud_points"] <= 5000  # evenly by index: every 4th of 20000
+
+
+@pytest.mark.parametrize(
+    "change, word",
+    [
+        ({"points": np.array([[0.0, 0.0, np.nan]])}, "points"),
+        ({"points": np.zeros((0, 3))}, "cloud"),
+        ({"points": np.zeros((5, 2))}, "points"),
+        ({"obb": OBB[:6]}, "obb"),
+        ({"max_section_growth": 0.5}, "max_section_growth"),
+        ({"max_evaluations": 0}, "max_evaluations"),
+        ({"min_row_fill": -1.0}, "min_row_fill"),
+    ],
+)
+def test_bad_input_is_refused_by_name(change, word):
+    args = {"points": np.zeros((10, 3)), "obb": OBB}
+    kw = {k: v for k, v in change.items() if k not in args}
+    args.update({k: v for k, v in change.items() if k in args})
+    with pytest.raises(br.InvalidInputError, match=word):
+        br.tree_fit_to_points(bridge(), args["points"], args["obb"], **kw)
