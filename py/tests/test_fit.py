@@ -71,7 +71,7 @@ def test_a_misplaced_pier_row_comes_back_onto_the_cloud_it_was_sampled_from(tmp_
     assert rep["cost_after"] < rep["cost_before"]
     assert rep["cloud_points"] <= 12000 and rep["ground_points"] == 0
     assert rep["components_before"] == 26
-    deck, beams, (pier, piers) = parts(fitted)
+    deck, _, (pier, piers) = parts(fitted)
     assert abs(pier["a"][0] + 3.0) < 0.01 and abs(piers["distance"] - 2.0) < 0.01, piers
     assert abs(deck["a"][2] - 0.2) < 0.02 and abs(deck["b"][0] - 4.0) < 0.15, deck
 
