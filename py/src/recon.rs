@@ -317,7 +317,7 @@ fn tree_set_cable_fans<'py>(
 }
 
 /// tree_fit_to_points(doc, points, obb, *, cloud_points=12000, max_evaluations=10000,
-///     max_section_growth=inf, min_row_fill=None, ground=True) -> (str, dict)
+///     max_section_growth=inf, min_row_fill=None, ground=True, keep=()) -> (str, dict)
 ///
 /// What recon does with a decoded tree before its structure search: the tree's
 /// numbers fitted to a cloud (`tree::fit_to_points`: coordinate descent on the
@@ -327,7 +327,10 @@ fn tree_set_cable_fans<'py>(
 /// bridge-local frame (a training sample's `points`); with `ground` the points roi's
 /// `ground_mask` takes for the terrain are left out first, as recon does;
 /// `min_row_fill` is the least a row's step over its copy's extent may become
-/// (`FitOptions::min_row_fill`, None: its default; 0: no limit). Returns
+/// (`FitOptions::min_row_fill`, None: its default; 0: no limit); the translations at
+/// the tree paths in `keep` keep their copy counts and steps
+/// (`tree::fit_to_points_keeping`: recon keeps those the cloud gave, the paths of
+/// `tree_set_deck_panels`' row and hangers and `tree_set_cable_fans`' fans). Returns
 /// the fitted tree's JSON and {"cost_before", "cost_after", "evaluations",
 /// "accepted", "cloud_points", "spacing", "surface_points", "components_before",
 /// "components_after", "ground_points"}. Raises InvalidInputError on a tree of more
@@ -335,7 +338,7 @@ fn tree_set_cable_fans<'py>(
 /// or bad options.
 #[pyfunction]
 #[pyo3(signature = (doc, points, obb, *, cloud_points=12_000, max_evaluations=10_000,
-    max_section_growth=f64::INFINITY, min_row_fill=None, ground=true))]
+    max_section_growth=f64::INFINITY, min_row_fill=None, ground=true, keep=Vec::new()))]
 #[allow(clippy::too_many_arguments)]
 fn tree_fit_to_points<'py>(
     py: Python<'py>,
@@ -347,6 +350,7 @@ fn tree_fit_to_points<'py>(
     max_section_growth: f64,
     min_row_fill: Option<f64>,
     ground: bool,
+    keep: Vec<String>,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     let mut d = crate::tree::doc_arg(doc, "doc")?;
     let pts = crate::geom::points_arg(points, "points")?;
@@ -390,7 +394,8 @@ fn tree_fit_to_points<'py>(
                 bounds: Some(bridgerecon_tree::frame_bounds(&frame)),
                 ..bridgerecon_tree::FitOptions::default()
             };
-            bridgerecon_tree::fit_to_points(&mut d.root, &local, &opts).map(|r| (r, ground_points))
+            bridgerecon_tree::fit_to_points_keeping(&mut d.root, &local, &opts, &keep)
+                .map(|r| (r, ground_points))
         })
         .map_err(|e| errors::invalid(format!("fitting the tree to the cloud: {e}")))?;
     let e = PyDict::new(py);

@@ -97,6 +97,21 @@ def test_copies_are_not_piled_into_one_another_to_sample_a_surface_densely(tmp_p
     assert rep["components_after"] < rep0["components_after"]
 
 
+def test_rows_kept_keep_their_count_and_step(tmp_path):
+    """The rows recon read from the cloud (``keep``) keep their copy counts and steps
+    while their members still move."""
+    cloud = surface(bridge(), 20000, 1, tmp_path)
+    decoded = bridge(beam_x=-3.9, pier_x=-2.85, pier_step=2.06)
+    free, _ = br.tree_fit_to_points(decoded, cloud, OBB)
+    assert parts(free)[1][1]["count"] != 21
+    kept, rep = br.tree_fit_to_points(decoded, cloud, OBB, keep=["/1/0", "/1/1"])
+    _, (_, beams), (pier, piers) = parts(kept)
+    assert (beams["count"], beams["distance"]) == (21, 0.4)
+    assert (piers["count"], piers["distance"]) == (4, 2.06)
+    assert abs(pier["a"][0] + 2.85) > 0.02  # the pier still moved
+    assert rep["components_after"] == 26
+
+
 def test_the_ground_under_the_bridge_is_left_out_of_the_fit(tmp_path):
     truth = bridge()
     cloud = surface(truth, 20000, 1, tmp_path)

@@ -110,6 +110,44 @@ def test_evaluate_reports_the_metrics(bundle):
         assert f["truncated"] == sum(r["truncated"] for r in mine)
 
 
+def test_a_true_tree_fitted_to_its_own_cloud_keeps_its_count_and_stays_close(bundle):
+    """The evaluation's fit (``evaluate._fitted``, what ``--fit-points`` runs) on a
+    sample's true tree, its rows kept: the fit's cost never rises, the count stays
+    within 2 % and the Chamfer / height near the truth's sampling floor."""
+    import tempfile
+    from pathlib import Path
+
+    import bridgerecon_rs as rs
+    from bridgerecon.evaluate import _fitted, _surface
+
+    cfg, _, out = bundle
+    s = data.make_sample(7, cfg)
+    data.add_fit_clouds([s], cfg, 3000)
+    assert s["fit_cloud"].shape == (3000, 3)
+    # its translations kept, as the evaluation keeps the rows read from the cloud
+    # (free, the fit halves this sparse cloud's panel row: 8 panels become 11)
+    rows, stack = [], [("", json.loads(s["tree_json"])["root"])]
+    while stack:
+        path, n = stack.pop()
+        if n[0] == "split":
+            stack += [(f"{path}/0", n[1]), (f"{path}/1", n[2])]
+        elif n[0] == "similar":
+            rows += [path or "/"] if n[2]["type"] != "reflect" else []
+            stack.append((f"{path}/s", n[1]))
+    assert rows
+    r = _fitted(s["tree_json"], s, 4000, 60, 100000, rows)
+    assert r["cost_after"] <= r["cost_before"]
+    assert r["evaluations"] <= 60 + 8 and r["cloud_points"] <= 3000
+    assert abs(r["count_rel_error"]) <= 0.02 and r["structure_match"]
+    with tempfile.TemporaryDirectory() as tmp:  # two samplings of the truth
+        floor = rs.chamfer(_surface(s["tree_json"], 4000, 1, Path(tmp)),
+                           _surface(s["tree_json"], 4000, 2, Path(tmp)))["chamfer"]
+    assert r["chamfer_over_height"] < 2 * floor, (r["chamfer_over_height"], floor)
+    m = evaluate_samples(OrtHeads(out), [s], surface_points=2000, fit_evaluations=20)
+    fitted = m["fitted"]
+    assert fitted is None or fitted["bridges"] == 1  # the tiny net's tree may be too big
+
+
 def test_sha256_mismatch_is_refused(bundle, tmp_path):
     import shutil
 

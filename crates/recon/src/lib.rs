@@ -337,6 +337,21 @@ impl Default for ReconOptions {
     }
 }
 
+/// The rows whose copy counts and steps were read from the cloud: the deck's panel
+/// row and the hanger rows set to it ([`set_deck_panels`]), the cable fans
+/// ([`set_cable_fans`]). The fit keeps their counts and steps
+/// ([`bridgerecon_tree::fit_to_points_keeping`]).
+pub fn read_rows(deck: Option<&DeckPanelChange>, fans: &[CableFanChange]) -> Vec<String> {
+    let mut v: Vec<String> = deck
+        .into_iter()
+        .flat_map(|d| {
+            std::iter::once(d.path.clone()).chain(d.hangers.iter().map(|h| h.path.clone()))
+        })
+        .collect();
+    v.extend(fans.iter().map(|f| f.path.clone()));
+    v
+}
+
 /// The cloud the fit reads (bridge-local points of the crop): with `ground`, the
 /// points [`bridgerecon_roi::ground_mask`] takes for the terrain under the bridge
 /// left out (the ground is found on the whole crop: a grid needs its density; all
@@ -893,8 +908,16 @@ pub fn reconstruct_with_progress(
                 max_evaluations: rest,
                 ..*fo
             };
-            let f1 = bridgerecon_tree::fit_subtree(&mut root, local, "/", Some(f0.spacing), &more)
-                .map_err(|e| ReconError::Invalid(format!("fitting the tree to the cloud: {e}")))?;
+            let keep = read_rows(deck_panels.as_ref(), &cable_fans);
+            let f1 = bridgerecon_tree::fit_subtree(
+                &mut root,
+                local,
+                "/",
+                Some(f0.spacing),
+                &more,
+                &keep,
+            )
+            .map_err(|e| ReconError::Invalid(format!("fitting the tree to the cloud: {e}")))?;
             then_pass(f0, &f1);
         }
     }
@@ -928,12 +951,13 @@ pub fn reconstruct_with_progress(
                     ));
                 };
                 let first = screen.map_or(o2.max_evaluations, |n| n.min(o2.max_evaluations));
+                let keep = read_rows(deck_panels.as_ref(), &cable_fans);
                 let pass = |alt: &mut bridgerecon_tree::Node, n: usize| {
                     let o = FitOptions {
                         max_evaluations: n,
                         ..o2
                     };
-                    bridgerecon_tree::fit_subtree(alt, local, "/", Some(f0.spacing), &o)
+                    bridgerecon_tree::fit_subtree(alt, local, "/", Some(f0.spacing), &o, &keep)
                         .map_err(|e| ReconError::Invalid(format!("the second fit: {e}")))
                 };
                 let mut f2 = pass(&mut alt, first)?;
@@ -1472,10 +1496,11 @@ fn run_box(
                 max_evaluations: screen.map_or(fo.max_evaluations, |n| n.min(fo.max_evaluations)),
                 ..*fo
             };
+            let keep = read_rows(deck_panels.as_ref(), &cable_fans);
             Some(
-                bridgerecon_tree::fit_to_points(&mut root, local, &fo).map_err(|e| {
-                    ReconError::Invalid(format!("fitting the tree to the cloud: {e}"))
-                })?,
+                bridgerecon_tree::fit_to_points_keeping(&mut root, local, &fo, &keep).map_err(
+                    |e| ReconError::Invalid(format!("fitting the tree to the cloud: {e}")),
+                )?,
             )
         }
         None => None,

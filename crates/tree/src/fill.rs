@@ -235,7 +235,7 @@ pub fn fill_unexplained(
         let new = Node::Shape(Leaf::from(Shape::Cuboid(c)));
         let mut trial = Node::split(decoded.clone(), chain(&kept, new));
         let at = format!("/1{}", "/1".repeat(kept.len()));
-        let fitted = fit_subtree(&mut trial, points, &at, Some(spacing), &sub);
+        let fitted = fit_subtree(&mut trial, points, &at, Some(spacing), &sub, &[]);
         if let Ok(f) = &fitted {
             report.evaluations += f.evaluations;
         }

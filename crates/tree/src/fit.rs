@@ -187,7 +187,7 @@ fn extent_along(n: &Node, u: [f64; 3]) -> Option<[f64; 2]> {
                     dir,
                 } => {
                     let m = crate::node::norm(*dir);
-                    if !(m > crate::MIN_DIR_NORM) {
+                    if m.is_nan() || m <= crate::MIN_DIR_NORM {
                         return Some([lo, hi]);
                     }
                     let span = f64::from(count.saturating_sub(1)) * distance * dot(*dir) / m;
@@ -1383,20 +1383,40 @@ pub(crate) fn unexplained(before: &[f64], after: &[f64], within: f64) -> f64 {
 ///
 /// Errors: no points, a non-finite point, or a tree that does not assemble.
 pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) -> Result<FitReport> {
-    fit_scoped(root, points, opts, crate::path::ROOT, None)
+    fit_scoped(root, points, opts, crate::path::ROOT, None, &[])
+}
+
+/// [`fit_to_points`] with the translations at `keep` (tree paths, e.g. `"/0/s/0"`)
+/// keeping their copy counts and steps (their directions, sags and copies' numbers
+/// still move): rows whose count and step were read from the cloud itself (a deck's
+/// panels from its strip, a fan's stays from the points above the deck), which the
+/// fit's count moves would otherwise take elsewhere. On the 100 synthetic test
+/// bridges fitted as recon fits them, panel rows of 109 and fans of 29 stays, right
+/// as set, came out of the fit with 34 and 16 (bridge 2000000), and the fitted
+/// models' component counts a median 37 % off where the set trees' were 0.7 % off.
+/// A path that names no translation keeps nothing.
+pub fn fit_to_points_keeping(
+    root: &mut Node,
+    points: &[[f64; 3]],
+    opts: &FitOptions,
+    keep: &[String],
+) -> Result<FitReport> {
+    fit_scoped(root, points, opts, crate::path::ROOT, None, keep)
 }
 
 /// [`fit_to_points`] moving only the numbers of the subtree at `prefix` (a tree
 /// path); the cost is still that of the whole tree. `spacing` (local units) fixes
 /// the model's surface-point spacing, so that costs of different trees are
 /// comparable (pass an earlier [`FitReport::spacing`]); `None` chooses it from the
-/// tree as [`fit_to_points`] does. Errors also when `prefix` names no node.
+/// tree as [`fit_to_points`] does. The translations at `keep` keep their counts and
+/// steps ([`fit_to_points_keeping`]). Errors also when `prefix` names no node.
 pub fn fit_subtree(
     root: &mut Node,
     points: &[[f64; 3]],
     prefix: &str,
     spacing: Option<f64>,
     opts: &FitOptions,
+    keep: &[String],
 ) -> Result<FitReport> {
     if root.at(prefix).is_none() {
         return Err(TreeError::invalid(prefix, "no node at this path to fit"));
@@ -1407,7 +1427,7 @@ pub fn fit_subtree(
             format!("surface spacing must be > 0, got {s}"),
         ));
     }
-    fit_scoped(root, points, opts, prefix, spacing)
+    fit_scoped(root, points, opts, prefix, spacing, keep)
 }
 
 fn fit_scoped(
@@ -1416,6 +1436,7 @@ fn fit_scoped(
     opts: &FitOptions,
     scope: &str,
     spacing: Option<f64>,
+    keep: &[String],
 ) -> Result<FitReport> {
     if points.is_empty() {
         return Err(TreeError::invalid(
@@ -1513,7 +1534,19 @@ fn fit_scoped(
             .into_iter()
             .enumerate()
             .filter(|(_, (path, _))| under(path, scope))
-            .flat_map(|(i, (path, n))| params_of(n).into_iter().map(move |p| (i, path.clone(), p)))
+            .flat_map(|(i, (path, n))| {
+                let kept = keep.contains(&path);
+                params_of(n)
+                    .into_iter()
+                    .filter(move |p| {
+                        !(kept
+                            && matches!(
+                                p,
+                                Param::Period | Param::Count | Param::CountSpan | Param::Step(_)
+                            ))
+                    })
+                    .map(move |p| (i, path.clone(), p))
+            })
             .collect()
     };
     // the largest section size each leaf may reach (pre-order index)
@@ -2137,6 +2170,20 @@ mod tests {
         let mut guess = row(4);
         let r = fit_to_points(&mut guess, &cloud, &opts).unwrap();
         assert_eq!(posts(&guess).0, 61, "{r:?}");
+        // a row kept (its count read elsewhere) keeps its count and step; its posts
+        // still move
+        let mut kept = row(4);
+        if let Node::Split(_, r) = &mut kept {
+            shift_subtree(r, [0.0, 0.02, 0.0]);
+        }
+        let r = fit_to_points_keeping(&mut kept, &cloud, &opts, &["/1".to_string()]).unwrap();
+        let (c, d, ..) = posts(&kept);
+        assert_eq!((c, d), (4, 4.0 / 60.0), "{r:?}");
+        assert!(r.accepted > 0 && r.cost_after < r.cost_before, "{r:?}");
+        // a path that names no translation keeps nothing
+        let mut other = row(4);
+        fit_to_points_keeping(&mut other, &cloud, &opts, &["/0".to_string()]).unwrap();
+        assert_eq!(posts(&other).0, 61);
     }
 
     /// A model with more components than the surface-point target allows at a fine

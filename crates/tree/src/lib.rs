@@ -52,7 +52,9 @@ pub use component::Component;
 pub use dedup::{drop_duplicate_leaves, DUPLICATE_MIN_RUN};
 pub use error::{Result, TreeError};
 pub use fill::{fill_unexplained, FillOptions, FillPart, FillReport};
-pub use fit::{fit_subtree, fit_to_points, row_fills, FitOptions, FitReport};
+pub use fit::{
+    fit_subtree, fit_to_points, fit_to_points_keeping, row_fills, FitOptions, FitReport,
+};
 pub use frame::{reframe, LocalFrame};
 pub use node::{
     Affine, ComponentKind, Irregular, Leaf, Node, NodeType, Shape, SimilarParams, SimilarType,

@@ -217,7 +217,7 @@ pub fn search_structure(
         if let Some(slot) = cand.at_mut(&p) {
             *slot = sub.clone();
         }
-        match fit_subtree(&mut cand, points, &p, Some(fit.spacing), &sub_opts) {
+        match fit_subtree(&mut cand, points, &p, Some(fit.spacing), &sub_opts, &[]) {
             Ok(r) => {
                 report.evaluations += r.evaluations;
                 t.cost = Some(r.cost_after);
@@ -522,6 +522,7 @@ mod tests {
                 max_evaluations: 1,
                 ..FitOptions::default()
             },
+            &[],
         )
         .unwrap();
         assert!((again.cost_before - r.cost_after).abs() < 1e-12);

@@ -205,6 +205,8 @@ def _evaluate(a: argparse.Namespace) -> int:
         count=a.count,
         deck_panels=not a.no_deck_panels,
         cable_fans=not a.no_cable_fans,
+        fit_points=a.fit_points,
+        fit_evaluations=a.fit_evaluations,
     )
     text = json.dumps(metrics, indent=1)
     print(text)
@@ -303,6 +305,17 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="keep the decoded cable fans (recon's --no-cable-fans): no anchors from the "
         "points above the deck",
+    )
+    e.add_argument(
+        "--fit-points",
+        type=int,
+        default=0,
+        help="also fit each decoded tree to this many points of its sample's cloud as "
+        "reconstruct does (its 12000; 0: no fit) and report the fitted trees' figures "
+        "('fitted')",
+    )
+    e.add_argument(
+        "--fit-evaluations", type=int, default=10000, help="the fit's cost evaluations at most"
     )
     e.set_defaults(fn=_evaluate)
     tb = sub.add_parser("train-box", help="train the box networks (obb_bird, obb_front)")

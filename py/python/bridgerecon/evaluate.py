@@ -363,7 +363,12 @@ def evaluate_samples(
                         rec["chamfer_floor"] = rs.chamfer(g2, g)["chamfer"]
                     if "fit_cloud" in c and st["components"] <= FIT_MAX_COMPONENTS:
                         rec["fit"] = _fitted(
-                            pred, c, surface_points, fit_evaluations, max_components
+                            pred,
+                            c,
+                            surface_points,
+                            fit_evaluations,
+                            max_components,
+                            read_rows(rec.get("deck_panels"), rec.get("cable_fans")),
                         )
                 except (rs.BridgeReconError, ValueError) as e:  # recorded per bridge
                     rec["error"] = str(e)
@@ -411,12 +416,18 @@ def evaluate_samples(
 
 
 def _fitted(
-    pred: str, c: dict[str, Any], surface_points: int, evaluations: int, max_components: int
+    pred: str,
+    c: dict[str, Any],
+    surface_points: int,
+    evaluations: int,
+    max_components: int,
+    keep: list[str] = (),
 ) -> dict[str, Any]:
-    """One decoded tree fitted to its sample's ``fit_cloud`` and measured again."""
+    """One decoded tree fitted to its sample's ``fit_cloud`` and measured again; the
+    rows at ``keep`` keep their counts and steps (:func:`read_rows`)."""
     t0 = time.time()
     fitted, rep = rs.tree_fit_to_points(
-        pred, c["fit_cloud"], c["obb"], max_evaluations=evaluations
+        pred, c["fit_cloud"], c["obb"], max_evaluations=evaluations, keep=keep
     )
     out: dict[str, Any] = {"seconds": time.time() - t0, **rep}
     cmp = rs.tree_compare(fitted, c["tree_json"])
@@ -431,6 +442,16 @@ def _fitted(
             g = _surface(c["tree_json"], surface_points, 2, Path(tmp))
         out["chamfer_over_height"] = rs.chamfer(a, g)["chamfer"]
     return out
+
+
+def read_rows(deck_panels: dict | None, cable_fans: list | None) -> list[str]:
+    """The paths of the rows the cloud gave their counts and steps (recon's
+    ``read_rows``): the panel row and its hangers (``tree_set_deck_panels``' change),
+    the cable fans (``tree_set_cable_fans``' changes)."""
+    rows = []
+    if deck_panels:
+        rows += [deck_panels["path"], *(h["path"] for h in deck_panels.get("hangers", []))]
+    return rows + [f["path"] for f in cable_fans or []]
 
 
 def _fitted_summary(per: list[dict[str, Any]], n: int) -> dict[str, Any] | None:
