@@ -83,18 +83,33 @@ def test_the_truth_stays_where_it_is(tmp_path):
     assert json.loads(fitted)["root"] == truth["root"]
 
 
-def test_copies_are_not_piled_into_one_another_to_sample_a_surface_densely(tmp_path):
-    """Beams 0.05 thick, decoded 0.1 along the deck off: without the fill limit the fit
-    steps them 0.02 apart (hundreds, one plate); with it no row fills less than 0.25."""
-    truth = bridge()
-    cloud = surface(truth, 20000, 1, tmp_path)
-    decoded = bridge(beam_x=-3.9, pier_x=-2.85, pier_step=2.06)
-    assert min(fill(parts(decoded)[1]), fill(parts(decoded)[2])) > 1
-    piled, rep0 = br.tree_fit_to_points(decoded, cloud, OBB, min_row_fill=0.0)
-    assert fill(parts(piled)[1]) < 0.1 and rep0["components_after"] > 200
-    kept, rep = br.tree_fit_to_points(decoded, cloud, OBB)
-    assert min(fill(parts(kept)[1]), fill(parts(kept)[2])) >= 0.25
-    assert rep["components_after"] < rep0["components_after"]
+def segments(length, count=10, step=0.8):
+    """A deck of ``count`` slabs ``length`` long, ``step`` apart, on 4 piers."""
+    seg = cub((-4.0, 0.0, 0.2), (-4.0 + length, 0.0, 0.2), 1.5, 0.1)
+    deck = ["similar", seg, {"type": "translate1d", "count": count, "distance": step, "dir": [1, 0, 0]}]
+    pier = cub((-3.0, 0.0, -0.35), (-3.0, 0.0, 0.09), 0.3, 0.3)
+    piers = ["similar", pier, {"type": "translate1d", "count": 4, "distance": 2.0, "dir": [1, 0, 0]}]
+    return {"format": "bridgerecon-tree", "version": 1, "root": ["split", deck, piers]}
+
+
+def slab_row(doc):
+    root = json.loads(doc)["root"]
+    return root[1][1][1], root[1][2]
+
+
+def test_a_kept_rows_copies_do_not_grow_into_one_another_past_the_fill_limit(tmp_path):
+    """Slabs 0.1 long, 0.8 apart, on the cloud of one continuous deck: kept, they grow
+    to fill the row (fill 1: end to end); with the limit at 2 a kept row stops at 2,
+    a row not kept does not."""
+    cloud = surface(segments(8.0, count=1), 20000, 1, tmp_path)
+    decoded = segments(0.1)
+    assert fill(slab_row(json.dumps(decoded))) == pytest.approx(8.0)
+    free, _ = br.tree_fit_to_points(decoded, cloud, OBB, keep=["/0"], min_row_fill=0.0)
+    assert fill(slab_row(free)) < 1.3
+    held, _ = br.tree_fit_to_points(decoded, cloud, OBB, keep=["/0"], min_row_fill=2.0)
+    assert 2.0 - 1e-9 <= fill(slab_row(held)) < 2.6
+    unkept, _ = br.tree_fit_to_points(decoded, cloud, OBB, min_row_fill=2.0)
+    assert fill(slab_row(unkept)) < 2.0  # (here by its count and step: 201 slabs)
 
 
 def test_rows_kept_keep_their_count_and_step(tmp_path):

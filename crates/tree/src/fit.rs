@@ -120,17 +120,23 @@ pub struct FitOptions {
     /// stepped out of it, cost as little as a near miss (the synthetic test bridges'
     /// truss decks: on bridge 12 half the components lay mostly outside the box).
     pub bounds: Option<([f64; 3], [f64; 3])>,
-    /// A translate-1D's copies may not pile into one another: a move that leaves a
-    /// row's fill ([`row_fills`]: its step over its copy's extent along it) under
-    /// this, or under the given tree's where that is lower, is refused (0: no
-    /// limit). The fit's cost reads the model at its surface points, and copies a
-    /// fraction of their own size apart are a denser sampling of the same surface:
-    /// unlimited, a row of 21 cross beams 0.4 apart, decoded with the deck 0.04 too
-    /// high, became 377 beams 0.02 apart making a second deck plate
-    /// (`py/tests/test_fit.py`), and the fitted panel rows of the 20 synthetic table
-    /// bridges filled 0.016–0.31 of their panels' length (up to 252 panels where
-    /// the truth has 40); the truth's 140 rows of the 100 synthetic test trees fill
-    /// 0.87–1, the decoded ones about 0.5–0.95.
+    /// The copies of a row kept ([`fit_to_points_keeping`]: its count and step read
+    /// from the cloud) may not pile into one another: a move that leaves a kept
+    /// row's fill ([`row_fills`]: its step over its copy's extent along it, 1 where
+    /// copies just touch) under this, or under the given tree's where that is lower,
+    /// is refused (0: no limit; rows not kept have none). The fit's cost reads the
+    /// model at its surface points, and copies a fraction of their own size apart
+    /// are a denser sampling of the same surface: with the panel rows kept, their
+    /// members still grew across 4–8 panels (the 20 synthetic table bridges with
+    /// their true boxes given). The truth's 140 rows of the 100 synthetic test trees
+    /// fill 0.87–1, the decoded ones about 0.5–0.95. The rows not kept are left
+    /// free: their count and period moves are how the fit finds a decoded row's
+    /// copies, and with every row limited the table bridges' models in estimated
+    /// boxes came out farther (3.964 m / 0.0234 against 3.464 m / 0.0209, farther
+    /// on 15 of 20; `docs/paper-table.md`, table34), although unlimited the fitted
+    /// panel rows there step 0.016–0.13 of their panels' length (up to 252 panels
+    /// where the truth has 40; a row of 21 cross beams in `py/tests/test_fit.py`
+    /// becomes 377 beams 0.02 apart).
     pub min_row_fill: f64,
 }
 
@@ -222,11 +228,16 @@ fn extent_along(n: &Node, u: [f64; 3]) -> Option<[f64; 2]> {
 /// a copy without extent). A row whose copies just touch fills 1; under 1 they
 /// overlap ([`FitOptions::min_row_fill`]).
 pub fn row_fills(root: &Node) -> Vec<f64> {
-    fn walk(n: &Node, out: &mut Vec<f64>) {
+    row_fill_paths(root).into_iter().map(|(_, f)| f).collect()
+}
+
+/// [`row_fills`] with each row's tree path.
+fn row_fill_paths(root: &Node) -> Vec<(String, f64)> {
+    fn walk(n: &Node, path: &str, out: &mut Vec<(String, f64)>) {
         match n {
             Node::Split(l, r) => {
-                walk(l, out);
-                walk(r, out);
+                walk(l, &crate::path::child(path, "0"), out);
+                walk(r, &crate::path::child(path, "1"), out);
             }
             Node::Shape(_) => {}
             Node::Similar(c, p) => {
@@ -246,14 +257,14 @@ pub fn row_fills(root: &Node) -> Vec<f64> {
                     } else {
                         f64::INFINITY
                     };
-                    out.push(fill);
+                    out.push((path.to_string(), fill));
                 }
-                walk(c, out);
+                walk(c, &crate::path::child(path, "s"), out);
             }
         }
     }
     let mut out = Vec::new();
-    walk(root, &mut out);
+    walk(root, crate::path::ROOT, &mut out);
     out
 }
 
@@ -1511,10 +1522,17 @@ fn fit_scoped(
     let full = |root: &Node, tau: f64| fitter.total(root, model_tau(tau), tau);
     let (_, cost0) = full(&given, opts.truncate).ok_or_else(no_assembly)?;
     let n0 = component_count(&given) as usize;
-    // no row may come to overlap more than min_row_fill allows, or more than given
-    let fill_floor: Vec<f64> = row_fills(&given)
+    // no kept row may come to overlap more than min_row_fill allows, or more than
+    // given (the others: no floor)
+    let fill_floor: Vec<f64> = row_fill_paths(&given)
         .into_iter()
-        .map(|f| f.min(opts.min_row_fill) * (1.0 - 1e-9))
+        .map(|(path, f)| {
+            if keep.contains(&path) {
+                f.min(opts.min_row_fill) * (1.0 - 1e-9)
+            } else {
+                f64::NEG_INFINITY
+            }
+        })
         .collect();
     let mut report = FitReport {
         cost_before: cost0,
@@ -1611,6 +1629,7 @@ fn fit_scoped(
              -> Option<(Node, Vec<Part>, usize, f64)> {
                 report.evaluations += 1;
                 if opts.min_row_fill > 0.0
+                    && !keep.is_empty()
                     && row_fills(&cand)
                         .iter()
                         .zip(&fill_floor)
