@@ -35,7 +35,8 @@
 //!    the box drawn in ([`bridgerecon_tree::clamp_to_box`]).
 //! 7. **fit** — the decoded tree's numbers fitted to the cropped cloud (without the
 //!    points [`bridgerecon_roi::ground_mask`] takes for the terrain under the bridge) by
-//!    [`bridgerecon_tree::fit_to_points`] (its structure kept, its cost never raised;
+//!    [`bridgerecon_tree::fit_to_points_keeping`] (its structure kept, its cost never
+//!    raised, the counts and steps read in stage 6 kept, [`read_rows`];
 //!    [`ReconOptions::fit`] `None` turns it off).
 //! 8. **search** — where the node classifier was unsure, its runner-up type is
 //!    decoded, fitted and kept when the cloud prefers it
@@ -174,8 +175,10 @@ pub struct ReconOptions {
     pub decode: DecodeOptions,
     /// Refuse trees that expand into more components than this.
     pub max_components: u64,
-    /// Fit the decoded tree's numbers to the cropped cloud ([`bridgerecon_tree::fit_to_points`]);
-    /// `None` keeps the decoder's numbers.
+    /// Fit the decoded tree's numbers to the cropped cloud
+    /// ([`bridgerecon_tree::fit_to_points_keeping`]: the rows whose counts and steps
+    /// were read from the cloud, [`read_rows`], keep them); `None` keeps the decoder's
+    /// numbers.
     pub fit: Option<FitOptions>,
     /// After the fit, try the node classifier's runner-up type where it was unsure
     /// and keep what the cloud prefers ([`bridgerecon_tree::search_structure`]);
@@ -243,9 +246,11 @@ pub struct ReconOptions {
     /// its panels are last seen on the strip ([`EndFrom::Strip`]: an estimated box's
     /// end can be tens of metres off the deck's). Off by default: on the 20 table
     /// bridges it found the panel length on 16 and the count within 2 panels on 17,
-    /// but the fit's count moves then take the rows elsewhere, and the models came out
+    /// but the fit's count moves then took the rows elsewhere, and the models came out
     /// no closer (3.471 m / 0.0216 against 3.399 m / 0.0209, closer on 9;
-    /// docs/paper-table.md).
+    /// docs/paper-table.md); with the fit keeping the rows read
+    /// ([`read_rows`]), panels and fans both estimated still came out farther (4.598 m /
+    /// 0.0274 against 3.464 m / 0.0209, farther on 13; table35).
     pub deck_panels_estimated: bool,
     /// After the deck's panels, each decoded cable-stayed fan gets the count, first
     /// anchor and step of the deck anchors that the points above the deck show
