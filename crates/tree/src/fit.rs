@@ -2088,7 +2088,7 @@ mod tests {
 
     /// A row's fill is its step over its copy's extent along it: posts 0.5 apart of
     /// radius 0.02 fill 12.5, slabs end to end 1, a row of rows its step over the
-    /// inner row's span, a single copy and a translate-2D nothing.
+    /// inner row's span (the inner row its own), a single copy nothing.
     #[test]
     fn row_fills_measure_a_step_against_its_copy() {
         let slab = cuboid([-2.0, 0.0, 0.0], [-1.6, 0.0, 0.0], 0.6, 0.05);
