@@ -250,7 +250,7 @@ pub struct ReconOptions {
     /// no closer (3.471 m / 0.0216 against 3.399 m / 0.0209, closer on 9;
     /// docs/paper-table.md); with the fit keeping the rows read
     /// ([`read_rows`]), panels and fans both estimated still came out farther (4.598 m /
-    /// 0.0274 against 3.464 m / 0.0209, farther on 13; table35).
+    /// 0.0274 against 3.464 m / 0.0209, farther on 13; table72).
     pub deck_panels_estimated: bool,
     /// After the deck's panels, each decoded cable-stayed fan gets the count, first
     /// anchor and step of the deck anchors that the points above the deck show

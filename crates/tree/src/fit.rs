@@ -124,16 +124,19 @@ pub struct FitOptions {
     /// from the cloud) may not pile into one another: a move that leaves a kept
     /// row's fill ([`row_fills`]: its step over its copy's extent along it, 1 where
     /// copies just touch) under this, or under the given tree's where that is lower,
-    /// is refused (0: no limit; rows not kept have none). The fit's cost reads the
-    /// model at its surface points, and copies a fraction of their own size apart
-    /// are a denser sampling of the same surface: with the panel rows kept, their
-    /// members still grew across 4–8 panels (the 20 synthetic table bridges with
-    /// their true boxes given). The truth's 140 rows of the 100 synthetic test trees
+    /// is refused (0: no limit; rows not kept have none). A member moved along its
+    /// row by whole steps leaves the row's union as it was but at its ends, and
+    /// copies a fraction of their own size apart are a denser sampling of the same
+    /// surface for the fit's cost: with the panel rows kept, their members still
+    /// wandered over up to 33 panels, the rows filling 0.03–0.26 (the 20
+    /// synthetic table bridges with their true boxes given, `docs/paper-table.md`
+    /// table73tb; Chamfer / height 0.0297 there against 0.0318 with the limit, on the
+    /// 100 test bridges' fits 0.0367 against 0.0357). The truth's 140 rows of the 100 synthetic test trees
     /// fill 0.87–1, the decoded ones about 0.5–0.95. The rows not kept are left
     /// free: their count and period moves are how the fit finds a decoded row's
     /// copies, and with every row limited the table bridges' models in estimated
     /// boxes came out farther (3.964 m / 0.0234 against 3.464 m / 0.0209, farther
-    /// on 15 of 20; `docs/paper-table.md`, table34), although unlimited the fitted
+    /// on 15 of 20; `docs/paper-table.md`, table71), although unlimited the fitted
     /// panel rows there step 0.016–0.13 of their panels' length (up to 252 panels
     /// where the truth has 40; a row of 21 cross beams in `py/tests/test_fit.py`
     /// becomes 377 beams 0.02 apart).
@@ -1402,9 +1405,10 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
 /// still move): rows whose count and step were read from the cloud itself (a deck's
 /// panels from its strip, a fan's stays from the points above the deck), which the
 /// fit's count moves would otherwise take elsewhere. On the 100 synthetic test
-/// bridges fitted as recon fits them, panel rows of 109 and fans of 29 stays, right
-/// as set, came out of the fit with 34 and 16 (bridge 2000000), and the fitted
-/// models' component counts a median 37 % off where the set trees' were 0.7 % off.
+/// bridges fitted as recon fits them, a panel row of 109 and a fan of 29 stays,
+/// right as set, came out of the fit with 31 and 14 (bridge 2000000), and the fitted
+/// models' component counts a median 44 % off (none within 2 %) where the set
+/// trees' were 0.7 % off.
 /// A path that names no translation keeps nothing.
 pub fn fit_to_points_keeping(
     root: &mut Node,

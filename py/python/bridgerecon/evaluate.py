@@ -421,13 +421,13 @@ def _fitted(
     surface_points: int,
     evaluations: int,
     max_components: int,
-    keep: list[str] = (),
+    keep: list[str] | None = None,
 ) -> dict[str, Any]:
     """One decoded tree fitted to its sample's ``fit_cloud`` and measured again; the
     rows at ``keep`` keep their counts and steps (:func:`read_rows`)."""
     t0 = time.time()
     fitted, rep = rs.tree_fit_to_points(
-        pred, c["fit_cloud"], c["obb"], max_evaluations=evaluations, keep=keep
+        pred, c["fit_cloud"], c["obb"], max_evaluations=evaluations, keep=keep or []
     )
     out: dict[str, Any] = {"seconds": time.time() - t0, **rep}
     cmp = rs.tree_compare(fitted, c["tree_json"])
