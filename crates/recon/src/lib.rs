@@ -249,8 +249,9 @@ pub struct ReconOptions {
     /// but the fit's count moves then took the rows elsewhere, and the models came out
     /// no closer (3.471 m / 0.0216 against 3.399 m / 0.0209, closer on 9;
     /// docs/paper-table.md); with the fit keeping the rows read
-    /// ([`read_rows`]), panels and fans both estimated still came out farther (4.598 m /
-    /// 0.0274 against 3.464 m / 0.0209, farther on 13; table72).
+    /// ([`read_rows`]), the panels estimated still came out farther (4.017 m / 0.0250
+    /// against 3.464 m / 0.0209, farther on 14; table75), with the fans too 4.598 m /
+    /// 0.0274 (table72).
     pub deck_panels_estimated: bool,
     /// After the deck's panels, each decoded cable-stayed fan gets the count, first
     /// anchor and step of the deck anchors that the points above the deck show
