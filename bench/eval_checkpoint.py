@@ -44,6 +44,11 @@ def main() -> int:
         help="keep the decoded cable fans (no anchors from the points above the deck)",
     )
     ap.add_argument(
+        "--no-pier-rows",
+        action="store_true",
+        help="keep the decoded row of piers (no piers from the points under the deck)",
+    )
+    ap.add_argument(
         "--fit-points",
         type=int,
         default=0,
@@ -70,12 +75,14 @@ def main() -> int:
         count_mode=a.count_mode,
         deck_panels=not a.no_deck_panels,
         cable_fans=not a.no_cable_fans,
+        pier_rows=not a.no_pier_rows,
         fit_points=a.fit_points,
         fit_evaluations=a.fit_evaluations,
     )
     m["count_mode"] = a.count_mode
     m["deck_panels"] = not a.no_deck_panels
     m["cable_fans"] = not a.no_cable_fans
+    m["pier_rows"] = not a.no_pier_rows
     per = m.pop("per_bridge", None)
     if a.per_bridge:
         Path(a.per_bridge).write_text(json.dumps(per, indent=1))

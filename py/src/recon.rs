@@ -96,9 +96,12 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// `deck_panels_estimated=True` does that with an estimated box too; with a given
 /// box the decoded cable-stayed fans get the deck anchors that the points above the
 /// deck show (`tree_set_cable_fans`; `cable_fans=False` keeps them,
-/// `cable_fans_estimated=True` does it with an estimated box too).
+/// `cable_fans_estimated=True` does it with an estimated box too); with a given box
+/// the decoded row of auxiliary piers gets the piers the points under the deck show
+/// (`tree_set_pier_rows`; `pier_rows=False` keeps it, `pier_rows_estimated=True` does
+/// it with an estimated box too).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true, snap_reflect_angle=0.8, refine_top=true, refine_axis=true, deck_panels=true, deck_panels_estimated=false, cable_fans=true, cable_fans_estimated=false))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true, snap_reflect_angle=0.8, refine_top=true, refine_axis=true, deck_panels=true, deck_panels_estimated=false, cable_fans=true, cable_fans_estimated=false, pier_rows=true, pier_rows_estimated=false))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -131,6 +134,8 @@ fn reconstruct<'py>(
     deck_panels_estimated: bool,
     cable_fans: bool,
     cable_fans_estimated: bool,
+    pier_rows: bool,
+    pier_rows_estimated: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let obb: ObbMode = obb.parse().map_err(recon_err)?;
     request_python_runtime(py)?;
@@ -164,6 +169,8 @@ fn reconstruct<'py>(
         deck_panels_estimated,
         cable_fans,
         cable_fans_estimated,
+        pier_rows,
+        pier_rows_estimated,
         compare_boxes,
         snap_angle,
         snap_reflect_angle,
@@ -311,6 +318,60 @@ fn tree_set_cable_fans<'py>(
         e.set_item("step_m", ch.step_m.to_vec())?;
         e.set_item("anchors_m", ch.anchors_m.clone())?;
         e.set_item("tower_m", ch.tower_m.map(|t| t.to_vec()))?;
+        out.append(e)?;
+    }
+    Ok((d.to_json_string(), out.into_any()))
+}
+
+/// tree_set_pier_rows(doc, piers, piers_band, cables, cables_base, obb) -> (str, list)
+///
+/// recon's `set_pier_rows`: the decoded tree's first row of piers (a translate-1D
+/// along the box other than the deck's panel row, its members reaching under the
+/// deck's band) given the count, first place and step of the auxiliary piers that
+/// the points under the deck show beyond the outermost tower. `piers` is
+/// `deck_piers`' (12, 2048) counts of the box `obb` (tx ty rz dx dy tz dz in metres),
+/// `piers_band` their band's heights (a training sample's `piers` and `piers_band`),
+/// `cables` and `cables_base` its `deck_cables` (they mark the towers). Returns the
+/// tree's JSON and one `{"path", "count": [decoded, set], "first_m", "step_m":
+/// [decoded, set], "tower_m", "piers_m"}` per row changed (at most one; metres from
+/// the middle, folded).
+#[pyfunction]
+fn tree_set_pier_rows<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    piers: Vec<f32>,
+    piers_band: (f64, f64),
+    cables: Vec<f32>,
+    cables_base: f64,
+    obb: Vec<f64>,
+) -> PyResult<(String, Bound<'py, PyAny>)> {
+    let mut d = crate::tree::doc_arg(doc, "doc")?;
+    let frame = frame_arg(&obb)?;
+    if !(piers_band.0.is_finite() && piers_band.1.is_finite() && cables_base.is_finite()) {
+        return Err(errors::invalid(format!(
+            "piers_band and cables_base: expected finite heights, got {piers_band:?} and {cables_base}"
+        )));
+    }
+    let p = bridgerecon_roi::DeckPiers {
+        band: [piers_band.0, piers_band.1],
+        cells: piers,
+    };
+    let c = bridgerecon_roi::DeckCables {
+        base_z: cables_base,
+        cells: cables,
+    };
+    let changes = py
+        .detach(|| bridgerecon_recon::set_pier_rows(&mut d.root, &p, &c, &frame))
+        .map_err(recon_err)?;
+    let out = PyList::empty(py);
+    for ch in &changes {
+        let e = PyDict::new(py);
+        e.set_item("path", &ch.path)?;
+        e.set_item("count", ch.count.to_vec())?;
+        e.set_item("first_m", ch.first_m.to_vec())?;
+        e.set_item("step_m", ch.step_m.to_vec())?;
+        e.set_item("tower_m", ch.tower_m)?;
+        e.set_item("piers_m", ch.piers_m.clone())?;
         out.append(e)?;
     }
     Ok((d.to_json_string(), out.into_any()))
@@ -466,6 +527,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model_verify, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_deck_panels, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_cable_fans, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_set_pier_rows, m)?)?;
     m.add_function(wrap_pyfunction!(tree_fit_to_points, m)?)?;
     m.add_function(wrap_pyfunction!(model_run, m)?)?;
     Ok(())

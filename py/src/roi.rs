@@ -409,6 +409,28 @@ fn probe_points<'py>(
     Ok(PyArray1::from_vec(py, out).reshape([k, n, 3])?.into_any())
 }
 
+/// deck_piers(local, obb) -> (cells (12, 2048) float32, band (z_lo, z_hi)): roi's
+/// deck piers — `local` (N, 3) in the bridge-local normalised frame of `obb`; the
+/// points that are not ground under and in the deck's band, folded about x = 0 into
+/// 2048 columns along the half length: 8 rows for the eighths of the clearance under
+/// the band, then 4 for the quarters of the band, upwards (all zeros and (0, 0) with
+/// no deck).
+#[pyfunction]
+fn deck_piers<'py>(
+    py: Python<'py>,
+    local: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+) -> PyResult<(Bound<'py, PyAny>, (f64, f64))> {
+    let (pts, hx, hy) = local_in_box(local, obb)?;
+    let out = py.detach(|| roi::deck_piers(&pts, hx, hy)).map_err(err)?;
+    Ok((
+        PyArray1::from_vec(py, out.cells)
+            .reshape([roi::PIER_ROWS, roi::PIER_LENGTH])?
+            .into_any(),
+        (out.band[0], out.band[1]),
+    ))
+}
+
 /// deck_strip(local, obb) -> (96, 512) float32: roi's deck strip — `local` (N, 3) in
 /// the bridge-local normalised frame of `obb`; the points of the deck's band (the
 /// heights that reach along the whole bridge, above the terrain), folded about x = 0
@@ -803,6 +825,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(probe_points, m)?)?;
     m.add_function(wrap_pyfunction!(profile_view, m)?)?;
     m.add_function(wrap_pyfunction!(deck_strip, m)?)?;
+    m.add_function(wrap_pyfunction!(deck_piers, m)?)?;
     m.add_function(wrap_pyfunction!(obb_to_local, m)?)?;
     m.add_function(wrap_pyfunction!(obb_to_world, m)?)?;
     m.add_function(wrap_pyfunction!(obb_iou, m)?)?;

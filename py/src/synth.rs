@@ -40,7 +40,7 @@ fn array<'py, T: numpy::Element>(
 
 /// synth_training_sample(seed, *, size=256, views=(4, 8), points=(4000, 8000),
 ///     dense_samples=60000, tower_resolution=32, preset="train", probe_points=0,
-///     deck_strip=False, deck_cables=False) -> dict
+///     deck_strip=False, deck_cables=False, deck_piers=False) -> dict
 ///
 /// One training sample in memory (paper §3.1), deterministic in `seed`:
 /// * `points` (N, 3) float32 — the dense cloud cropped by the ground-truth OBB and
@@ -54,6 +54,10 @@ fn array<'py, T: numpy::Element>(
 ///   cropped point (point counts above the deck: centre and side planes, metre rows
 ///   upwards, columns along the folded half length), and `cables_base` (float: the
 ///   local height its rows start at).
+/// * with `deck_piers`: `piers` (12, 2048) float32, roi's deck_piers of every cropped
+///   point (point counts under and in the deck's band: eighths of the clearance, then
+///   quarters of the band, upwards; columns along the folded half length), and
+///   `piers_band` (2,) float64 (the band's local heights).
 /// * `grey`, `mask` (V, size, size) uint8 — V in `views` grey renders and their
 ///   re-projected foreground masks (0/255).
 /// * `camera_model` str, `camera_params` (P,) float64 (COLMAP order), `width`,
@@ -65,7 +69,7 @@ fn array<'py, T: numpy::Element>(
 ///
 /// Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (seed, *, size = 256, views = (4, 8), points = (4000, 8000), dense_samples = 60000, tower_resolution = 32, preset = "train", probe_points = 0, deck_strip = false, deck_cables = false))]
+#[pyo3(signature = (seed, *, size = 256, views = (4, 8), points = (4000, 8000), dense_samples = 60000, tower_resolution = 32, preset = "train", probe_points = 0, deck_strip = false, deck_cables = false, deck_piers = false))]
 #[allow(clippy::too_many_arguments)]
 fn synth_training_sample<'py>(
     py: Python<'py>,
@@ -79,6 +83,7 @@ fn synth_training_sample<'py>(
     probe_points: usize,
     deck_strip: bool,
     deck_cables: bool,
+    deck_piers: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = synth::TrainingOptions {
         preset: self::preset(preset)?,
@@ -90,6 +95,7 @@ fn synth_training_sample<'py>(
         probe_points,
         deck_strip,
         deck_cables,
+        deck_piers,
     };
     let t = py
         .detach(|| synth::training_sample(seed, &opts))
@@ -118,6 +124,11 @@ fn synth_training_sample<'py>(
         let (c, r, x) = (roi::CABLE_PLANES, roi::CABLE_ROWS, roi::CABLE_LENGTH);
         d.set_item("cables", array(py, t.cables.cells, &[c, r, x])?)?;
         d.set_item("cables_base", t.cables.base_z)?;
+    }
+    if deck_piers {
+        let (r, x) = (roi::PIER_ROWS, roi::PIER_LENGTH);
+        d.set_item("piers", array(py, t.piers.cells, &[r, x])?)?;
+        d.set_item("piers_band", PyArray1::from_vec(py, t.piers.band.to_vec()))?;
     }
     let v = t.views.len();
     let s = size as usize;
@@ -331,6 +342,7 @@ fn synth_generate_shards(
         probe_points: 0,
         deck_strip: false,
         deck_cables: false,
+        deck_piers: false,
     };
     py.detach(|| synth::generate_shards(&out_dir, count, seed, per_shard, &opts, &|_| {}))
         .map_err(err)

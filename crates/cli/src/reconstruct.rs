@@ -84,6 +84,16 @@ pub struct ReconstructArgs {
     /// (off by default: no closer on the 20 table bridges).
     #[arg(long, conflicts_with = "no_cable_fans")]
     pub cable_fans_estimated: bool,
+    /// Keep the decoder's row of auxiliary piers with a given box (--obb FILE) too: by
+    /// default it gets the count, first place and step of the piers that the points
+    /// under the deck show beyond the outermost tower, standing evenly from it
+    /// (`report.json`: `pier_rows`).
+    #[arg(long)]
+    pub no_pier_rows: bool,
+    /// Set the row of piers from the points under the deck with an estimated box too
+    /// (off by default: the box's end bounds the piers' spacing).
+    #[arg(long, conflicts_with = "no_pier_rows")]
+    pub pier_rows_estimated: bool,
     /// Keep the estimated box's top at the 99.5 % quantile of the heights inside it:
     /// skip setting it to the highest column of points over its footprint (each
     /// column's 4th highest point, up to two box heights above; a tower's top holds
@@ -304,6 +314,8 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         deck_panels_estimated: a.deck_panels_estimated,
         cable_fans: !a.no_cable_fans,
         cable_fans_estimated: a.cable_fans_estimated,
+        pier_rows: !a.no_pier_rows,
+        pier_rows_estimated: a.pier_rows_estimated,
         refine_top: if a.no_refine_top {
             None
         } else {

@@ -266,6 +266,17 @@ pub struct ReconOptions {
     /// out no closer (3.523 m / 0.0212 against 3.464 m / 0.0209, closer on 7, farther
     /// on 6; docs/paper-table.md, table25 against table23).
     pub cable_fans_estimated: bool,
+    /// After the cable fans, the decoded tree's row of auxiliary piers gets the
+    /// count, first place and step of the piers that the points under the deck show
+    /// beyond the outermost tower ([`set_pier_rows`]: the decoder's count is right
+    /// on the rows of 40 of the 64 synthetic test bridges with piers (the commonest
+    /// miss: 1 pier of 2), these on 93 of the 100 bridges), with a given box
+    /// ([`ObbMode::Given`]: the box's end bounds the piers' spacing); off keeps the
+    /// decoded row. With an estimated box only when
+    /// [`ReconOptions::pier_rows_estimated`].
+    pub pier_rows: bool,
+    /// [`ReconOptions::pier_rows`] for an estimated box too. Off by default.
+    pub pier_rows_estimated: bool,
     /// When the refinement changed the box, run stages 4–7 (views to fit) for the
     /// tightened box too and keep the box whose fitted model has the lower plain
     /// distance to the cloud ([`bridgerecon_tree::plain_distance`]; the fit's cost
@@ -336,6 +347,8 @@ impl Default for ReconOptions {
             deck_panels_estimated: false,
             cable_fans: true,
             cable_fans_estimated: false,
+            pier_rows: true,
+            pier_rows_estimated: false,
             compare_boxes: true,
             screen_evaluations: 1000,
             second_fit: None,
@@ -345,9 +358,13 @@ impl Default for ReconOptions {
 
 /// The rows whose copy counts and steps were read from the cloud: the deck's panel
 /// row and the hanger rows set to it ([`set_deck_panels`]), the cable fans
-/// ([`set_cable_fans`]). The fit keeps their counts and steps
-/// ([`bridgerecon_tree::fit_to_points_keeping`]).
-pub fn read_rows(deck: Option<&DeckPanelChange>, fans: &[CableFanChange]) -> Vec<String> {
+/// ([`set_cable_fans`]), the row of piers ([`set_pier_rows`]). The fit keeps their
+/// counts and steps ([`bridgerecon_tree::fit_to_points_keeping`]).
+pub fn read_rows(
+    deck: Option<&DeckPanelChange>,
+    fans: &[CableFanChange],
+    piers: &[PierRowChange],
+) -> Vec<String> {
     let mut v: Vec<String> = deck
         .into_iter()
         .flat_map(|d| {
@@ -355,6 +372,7 @@ pub fn read_rows(deck: Option<&DeckPanelChange>, fans: &[CableFanChange]) -> Vec
         })
         .collect();
     v.extend(fans.iter().map(|f| f.path.clone()));
+    v.extend(piers.iter().map(|p| p.path.clone()));
     v
 }
 
@@ -500,6 +518,9 @@ pub struct ReconReport {
     /// What [`ReconOptions::cable_fans`] did to the kept box's decoded tree, a fan
     /// each (empty: off, no fan, or no anchors seen).
     pub cable_fans: Vec<CableFanChange>,
+    /// What [`ReconOptions::pier_rows`] did to the kept box's decoded tree (empty:
+    /// off, no row of piers, or no pier seen).
+    pub pier_rows: Vec<PierRowChange>,
     /// What the fit to the cloud did (`null` when it was off).
     pub fit: Option<FitReport>,
     /// What the second fit did and which was kept (`null`: no second fit).
@@ -899,6 +920,7 @@ pub fn reconstruct_with_progress(
         counts: c,
         deck_panels,
         cable_fans,
+        pier_rows,
         warnings: w,
         view_names,
         ..
@@ -914,7 +936,7 @@ pub fn reconstruct_with_progress(
                 max_evaluations: rest,
                 ..*fo
             };
-            let keep = read_rows(deck_panels.as_ref(), &cable_fans);
+            let keep = read_rows(deck_panels.as_ref(), &cable_fans, &pier_rows);
             let f1 = bridgerecon_tree::fit_subtree(
                 &mut root,
                 local,
@@ -957,7 +979,7 @@ pub fn reconstruct_with_progress(
                     ));
                 };
                 let first = screen.map_or(o2.max_evaluations, |n| n.min(o2.max_evaluations));
-                let keep = read_rows(deck_panels.as_ref(), &cable_fans);
+                let keep = read_rows(deck_panels.as_ref(), &cable_fans, &pier_rows);
                 let pass = |alt: &mut bridgerecon_tree::Node, n: usize| {
                     let o = FitOptions {
                         max_evaluations: n,
@@ -1125,6 +1147,7 @@ pub fn reconstruct_with_progress(
         truncated,
         deck_panels,
         cable_fans,
+        pier_rows,
         fit,
         second_fit,
         search,
@@ -1237,6 +1260,7 @@ struct BoxRun {
     counts: Counts,
     deck_panels: Option<DeckPanelChange>,
     cable_fans: Vec<CableFanChange>,
+    pier_rows: Vec<PierRowChange>,
     warnings: Vec<String>,
     view_names: Vec<String>,
 }
@@ -1429,24 +1453,45 @@ fn run_box(
         }
         _ => None,
     };
-    let fans_here = matches!(opts.obb, ObbMode::Given(_)) || opts.cable_fans_estimated;
-    let cable_fans =
-        if opts.cable_fans && fans_here && !bridgerecon_tree::cable_fans(&root).is_empty() {
-            let local: Vec<[f32; 3]> = cropped
-                .iter()
-                .map(|&q| frame.to_local(q).map(|x| x as f32))
-                .collect();
-            let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
-            let cables = bridgerecon_roi::deck_cables(&local, hx, hy, frame.dz)?;
+    let given = matches!(opts.obb, ObbMode::Given(_));
+    let fans_here = opts.cable_fans
+        && (given || opts.cable_fans_estimated)
+        && !bridgerecon_tree::cable_fans(&root).is_empty();
+    let piers_here = opts.pier_rows
+        && (given || opts.pier_rows_estimated)
+        && !bridgerecon_tree::pier_rows(&root).is_empty();
+    let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
+    let local: Vec<[f32; 3]> = if fans_here || piers_here {
+        cropped
+            .iter()
+            .map(|&q| frame.to_local(q).map(|x| x as f32))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let cables = if fans_here || piers_here {
+        Some(bridgerecon_roi::deck_cables(&local, hx, hy, frame.dz)?)
+    } else {
+        None
+    };
+    let cable_fans = match &cables {
+        Some(cables) if fans_here => {
             let strip = if close.strip.is_empty() {
                 bridgerecon_roi::deck_strip(&local, hx, hy)?
             } else {
                 close.strip.clone()
             };
-            set_cable_fans(&mut root, &cables, &strip, &frame)?
-        } else {
-            Vec::new()
-        };
+            set_cable_fans(&mut root, cables, &strip, &frame)?
+        }
+        _ => Vec::new(),
+    };
+    let pier_rows = match &cables {
+        Some(cables) if piers_here => {
+            let piers = bridgerecon_roi::deck_piers(&local, hx, hy)?;
+            set_pier_rows(&mut root, &piers, cables, &frame)?
+        }
+        _ => Vec::new(),
+    };
     let (lo, hi) = bridgerecon_tree::frame_bounds(&frame);
     let clamps = bridgerecon_tree::clamp_to_box(&mut root, lo, hi);
     counts.clamped_translations = clamps.len();
@@ -1502,7 +1547,7 @@ fn run_box(
                 max_evaluations: screen.map_or(fo.max_evaluations, |n| n.min(fo.max_evaluations)),
                 ..*fo
             };
-            let keep = read_rows(deck_panels.as_ref(), &cable_fans);
+            let keep = read_rows(deck_panels.as_ref(), &cable_fans, &pier_rows);
             Some(
                 bridgerecon_tree::fit_to_points_keeping(&mut root, local, &fo, &keep).map_err(
                     |e| ReconError::Invalid(format!("fitting the tree to the cloud: {e}")),
@@ -1539,6 +1584,7 @@ fn run_box(
         counts,
         deck_panels,
         cable_fans,
+        pier_rows,
         warnings,
         view_names,
     })
@@ -1887,6 +1933,84 @@ pub fn set_cable_fans(
         });
     }
     Ok(out)
+}
+
+/// What [`set_pier_rows`] did to a row of piers.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PierRowChange {
+    /// The row's tree path ([`bridgerecon_tree::pier_rows`]).
+    pub path: String,
+    /// Its copy count as decoded and as set.
+    pub count: [u32; 2],
+    /// Its first pier's centre, metres from the middle (folded), as decoded and as
+    /// set.
+    pub first_m: [f64; 2],
+    /// The step between its piers, metres, as decoded and as set.
+    pub step_m: [f64; 2],
+    /// The outermost tower's centre the piers stand evenly from, metres.
+    pub tower_m: f64,
+    /// The piers that showed in the cloud, metres from the middle.
+    pub piers_m: Vec<f64>,
+}
+
+/// The decoded tree's first row of piers ([`bridgerecon_tree::pier_rows`], in the
+/// local frame of `frame`, its members reaching under the deck's band) given the
+/// count, first place and step of the auxiliary piers that the points under the
+/// deck show beyond the outermost tower ([`bridgerecon_roi::pier_columns`] on
+/// `piers`, [`bridgerecon_roi::deck_piers`] of the same box, the towers marked with
+/// `cables`, [`bridgerecon_roi::deck_cables`]; [`bridgerecon_roi::pier_row`], the
+/// decoded towers standing in for those the cables do not mark):
+/// [`bridgerecon_tree::set_pier_row`]. Left alone where no pier shows so. The
+/// box's end bounds the piers' spacing (one more step reaches no farther), so the
+/// box should be the bridge's. On the synthetic test split, the piers read so are
+/// the true ones (count and every place within 2.5 m) on 93 of 100 bridges, none
+/// read on 5 of the other 7.
+pub fn set_pier_rows(
+    root: &mut bridgerecon_tree::Node,
+    piers: &bridgerecon_roi::DeckPiers,
+    cables: &bridgerecon_roi::DeckCables,
+    frame: &LocalFrame,
+) -> Result<Vec<PierRowChange>> {
+    let Some(row) = bridgerecon_tree::pier_rows(root)
+        .into_iter()
+        .find(|r| r.lowest_z < piers.band[0])
+    else {
+        return Ok(Vec::new());
+    };
+    let half = 0.5 * frame.dx / frame.dz;
+    let opts = bridgerecon_roi::PierOptions::default();
+    let columns = bridgerecon_roi::pier_columns(piers, cables, half, frame.dz, &opts)?;
+    let towers: Vec<f64> = assemble(root, &LocalFrame::IDENTITY, &AssembleOptions::exact())?
+        .iter()
+        .filter_map(|c| match &c.local {
+            bridgerecon_tree::Shape::Irregular(g) => {
+                let k = g.corners();
+                Some((k.iter().map(|p| p[0]).sum::<f64>() / k.len() as f64).abs())
+            }
+            _ => None,
+        })
+        .collect();
+    let Some(found) = bridgerecon_roi::pier_row(&columns, &towers, half, frame.dz, &opts) else {
+        return Ok(Vec::new());
+    };
+    let sign = if row.centre_x < 0.0 { -1.0 } else { 1.0 };
+    let ch = bridgerecon_tree::set_pier_row(
+        root,
+        &row.path,
+        found.count,
+        sign * found.first,
+        found.step,
+    )
+    .map_err(|e| ReconError::Invalid(format!("setting a row of piers: {e}")))?;
+    let dz = frame.dz;
+    Ok(vec![PierRowChange {
+        path: row.path,
+        count: ch.count,
+        first_m: [row.centre_x.abs() * dz, found.first * dz],
+        step_m: [row.distance * dz, found.step * dz],
+        tower_m: found.tower * dz,
+        piers_m: found.piers.iter().map(|p| p * dz).collect(),
+    }])
 }
 
 /// Reads a photograph as grey `S × S` in `[0, 1]` (triangle filter), with a warning

@@ -46,6 +46,9 @@ pub struct TrainingOptions {
     /// ([`bridgerecon_roi::deck_cables`] of the whole crop), for the cable fans'
     /// anchors ([`bridgerecon_roi::cable_anchors`]).
     pub deck_cables: bool,
+    /// The sample also has the points under and in its deck's band
+    /// ([`bridgerecon_roi::deck_piers`] of the whole crop), for the pier rows.
+    pub deck_piers: bool,
 }
 
 impl Default for TrainingOptions {
@@ -61,6 +64,7 @@ impl Default for TrainingOptions {
             probe_points: 0,
             deck_strip: false,
             deck_cables: false,
+            deck_piers: false,
         }
     }
 }
@@ -94,6 +98,8 @@ pub struct TrainingSample {
     pub strip: Vec<f32>,
     /// The points above the deck (empty cells unless `deck_cables`).
     pub cables: bridgerecon_roi::DeckCables,
+    /// The points under and in the deck's band (empty cells unless `deck_piers`).
+    pub piers: bridgerecon_roi::DeckPiers,
     pub views: Vec<TrainingView>,
     /// The tree document (with the OBB) as JSON.
     pub tree_json: String,
@@ -273,16 +279,26 @@ pub(crate) fn training_sample_and_crop(
             image,
         })
         .collect();
-    let cables = if opts.deck_cables {
-        let local: Vec<[f32; 3]> = crop
-            .iter()
+    let local: Vec<[f32; 3]> = if opts.deck_cables || opts.deck_piers {
+        crop.iter()
             .map(|&p| f.to_local(p).map(|x| x as f32))
-            .collect();
-        let [_, _, _, dx, dy, _, dz] = f.to_obb7();
-        bridgerecon_roi::deck_cables(&local, 0.5 * dx / dz, 0.5 * dy / dz, dz)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let [_, _, _, box_dx, box_dy, _, box_dz] = f.to_obb7();
+    let (half_x, half_y) = (0.5 * box_dx / box_dz, 0.5 * box_dy / box_dz);
+    let cables = if opts.deck_cables {
+        bridgerecon_roi::deck_cables(&local, half_x, half_y, box_dz)
             .map_err(|e| SynthError::Invalid(format!("training cables: {e}")))?
     } else {
         bridgerecon_roi::DeckCables::default()
+    };
+    let piers = if opts.deck_piers {
+        bridgerecon_roi::deck_piers(&local, half_x, half_y)
+            .map_err(|e| SynthError::Invalid(format!("training piers: {e}")))?
+    } else {
+        bridgerecon_roi::DeckPiers::default()
     };
     let mut doc = TreeDoc::new(s.bridge.tree.clone());
     doc.obb = Some(f);
@@ -293,6 +309,7 @@ pub(crate) fn training_sample_and_crop(
         profile: close.profile,
         strip: close.strip,
         cables,
+        piers,
         views,
         tree_json: doc.to_json_string(),
         obb: f.to_obb7(),
@@ -367,7 +384,6 @@ mod tests {
             tower_resolution: 8,
             probe_points: 32,
             deck_strip: true,
-            deck_cables: false,
             ..TrainingOptions::default()
         };
         let (t, crop) = training_sample_and_crop(11, &opts).expect("sample");

@@ -560,7 +560,7 @@ fn section_size(n: &Node) -> Option<f64> {
 }
 
 /// Moves every shape of a subtree by `d` (a reflection's plane with them).
-fn shift_subtree(n: &mut Node, d: [f64; 3]) {
+pub(crate) fn shift_subtree(n: &mut Node, d: [f64; 3]) {
     match n {
         Node::Split(l, r) => {
             shift_subtree(l, d);

@@ -61,8 +61,8 @@ pub use node::{
     MAX_COPIES, MIN_DIR_NORM,
 };
 pub use row::{
-    cable_fans, deck_fans, deck_row, set_cable_fan, set_fan_anchors, set_fan_step, set_row,
-    CableFan, DeckFan, FanChange, RowChange,
+    cable_fans, deck_fans, deck_row, pier_rows, set_cable_fan, set_fan_anchors, set_fan_step,
+    set_pier_row, set_row, CableFan, DeckFan, FanChange, PierRowAt, RowChange,
 };
 pub use search::{plain_distance, search_structure, SearchOptions, SearchReport, SearchTry};
 

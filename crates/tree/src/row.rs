@@ -603,6 +603,120 @@ pub fn set_fan_anchors(
     })
 }
 
+/// Whether the node at `at` lies in the subtree at `of` (below it).
+fn within(at: &str, of: &str) -> bool {
+    of == path::ROOT || at.strip_prefix(of).is_some_and(|r| r.starts_with('/'))
+}
+
+/// A row of piers found by [`pier_rows`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PierRowAt {
+    /// The row's tree path.
+    pub path: String,
+    /// Its copy count and step (local units).
+    pub count: u32,
+    pub distance: f64,
+    /// Its original's centre along `x` (the middle of its members' endpoints'
+    /// least and greatest `x`) and the lowest of its members' endpoints' `z`.
+    pub centre_x: f64,
+    pub lowest_z: f64,
+}
+
+/// The least and greatest projections on `u` of a subtree's members' endpoints,
+/// each similar node's copies included only as its original.
+fn extent_along(n: &Node, u: [f64; 3]) -> Option<[f64; 2]> {
+    let lo = lowest_along(n, u)?;
+    let hi = -lowest_along(n, u.map(|x| -x))?;
+    Some([lo, hi])
+}
+
+/// The translate-1D rows along the box's length (within 0.2 rad of `±x`) other
+/// than the deck's panel row ([`deck_row`]) and not within another such row, in
+/// pre-order: a bridge's auxiliary piers (DESIGN.md; on the synthetic families the
+/// only such rows).
+pub fn pier_rows(root: &Node) -> Vec<PierRowAt> {
+    let deck = deck_row(root);
+    let mut inside: Vec<String> = Vec::new();
+    let mut out = Vec::new();
+    each_similar(root, &mut |at, child, sp| {
+        let SimilarParams::Translate1D {
+            count,
+            distance,
+            dir,
+        } = sp
+        else {
+            return;
+        };
+        if !along_length(*dir) || inside.iter().any(|p| within(at, p)) {
+            return;
+        }
+        inside.push(at.to_string());
+        if deck.as_deref() == Some(at) {
+            return;
+        }
+        let (Some(x), Some(z)) = (
+            extent_along(child, [1.0, 0.0, 0.0]),
+            lowest_along(child, [0.0, 0.0, 1.0]),
+        ) else {
+            return;
+        };
+        out.push(PierRowAt {
+            path: at.to_string(),
+            count: *count,
+            distance: *distance,
+            centre_x: 0.5 * (x[0] + x[1]),
+            lowest_z: z,
+        });
+    });
+    out
+}
+
+/// Gives the row at `path` ([`pier_rows`]) `count` copies `distance` apart along
+/// `±x`, its original moved along `x` so that its centre (as [`pier_rows`] reads
+/// it) is at `centre_x`; the copies step away from the middle (`+x` for a centre
+/// at `x >= 0`). Its members keep their lengths and sections. Errors when `path`
+/// names no translate-1D, or on a count of 0, a step that is not positive and
+/// finite or a centre that is not finite.
+pub fn set_pier_row(
+    root: &mut Node,
+    at: &str,
+    count: u32,
+    centre_x: f64,
+    distance: f64,
+) -> Result<RowChange> {
+    if !centre_x.is_finite() {
+        return Err(TreeError::invalid(
+            at,
+            format!("a row's centre must be finite, got {centre_x}"),
+        ));
+    }
+    let node = node_for_copies(root, at, count, distance, "row")?;
+    let Node::Similar(
+        child,
+        SimilarParams::Translate1D {
+            count: c,
+            distance: d,
+            dir,
+        },
+    ) = node
+    else {
+        return Err(TreeError::invalid(at, "not a translate-1D node"));
+    };
+    let Some(x) = extent_along(child, [1.0, 0.0, 0.0]) else {
+        return Err(TreeError::invalid(at, "the row has no members"));
+    };
+    crate::fit::shift_subtree(child, [centre_x - 0.5 * (x[0] + x[1]), 0.0, 0.0]);
+    let change = RowChange {
+        path: at.to_string(),
+        count: [*c, count],
+        distance: [*d, distance],
+    };
+    *dir = [if centre_x < 0.0 { -1.0 } else { 1.0 }, 0.0, 0.0];
+    *c = count;
+    *d = distance;
+    Ok(change)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -641,6 +755,82 @@ mod tests {
                 .expect("finite")
         });
         v
+    }
+
+    /// The half deck of [`deck`] beside a row of 1 pier (a column mirrored across the
+    /// deck and its cap, at x = 1.3 reaching the box's bottom), the whole mirrored
+    /// about x = 0.
+    fn deck_and_piers() -> Node {
+        let json = r#"{"format": "bridgerecon-tree", "version": 1, "root":
+          ["similar",
+            ["split",
+              ["similar",
+                ["split",
+                  ["shape", {"type": "cuboid", "a": [0.0, 0.2, -0.3], "b": [0.5, 0.2, -0.3], "w": 0.02, "h": 0.02}],
+                  ["similar",
+                    ["shape", {"type": "cuboid", "a": [0.1, 0.2, -0.3], "b": [0.2, 0.2, -0.3], "w": 0.01, "h": 0.01}],
+                    {"type": "translate1d", "count": 2, "distance": 0.2, "dir": [1.0, 0.0, 0.0]}]],
+                {"type": "translate1d", "count": 4, "distance": 0.5, "dir": [1.0, 0.0, 0.0]}],
+              ["similar",
+                ["split",
+                  ["similar",
+                    ["shape", {"type": "cuboid", "a": [1.3, 0.2, -0.5], "b": [1.3, 0.2, -0.32], "w": 0.04, "h": 0.04}],
+                    {"type": "reflect", "offset": 0.0, "normal": [0.0, 1.0, 0.0]}],
+                  ["shape", {"type": "cuboid", "a": [1.3, -0.22, -0.315], "b": [1.3, 0.22, -0.315], "w": 0.04, "h": 0.01}]],
+                {"type": "translate1d", "count": 1, "distance": 0.3, "dir": [1.0, 0.0, 0.0]}]],
+            {"type": "reflect", "offset": 0.0, "normal": [1.0, 0.0, 0.0]}]}"#;
+        TreeDoc::from_json_str(json).expect("tree").root
+    }
+
+    #[test]
+    fn the_pier_rows_are_the_rows_along_the_bridge_beside_the_deck() {
+        let t = deck_and_piers();
+        // the deck row and the row within it are none
+        let rows = pier_rows(&t);
+        assert_eq!(rows.len(), 1, "{rows:?}");
+        let r = &rows[0];
+        assert_eq!((r.path.as_str(), r.count, r.distance), ("/s/1", 1, 0.3));
+        assert!((r.centre_x - 1.3).abs() < 1e-12 && (r.lowest_z + 0.5).abs() < 1e-12);
+        assert!(pier_rows(&deck()).is_empty());
+    }
+
+    #[test]
+    fn a_pier_row_is_moved_to_its_first_pier_and_given_its_count_and_step() {
+        let mut t = deck_and_piers();
+        let ch = set_pier_row(&mut t, "/s/1", 2, 1.2, 0.4).expect("set");
+        assert_eq!((ch.count, ch.distance), ([1, 2], [0.3, 0.4]));
+        let piers: Vec<_> = ends(&t)
+            .into_iter()
+            .filter(|(a, b)| a[2] <= -0.3 && b[2] <= -0.3 && a[0] == b[0] && a[0].abs() > 1.0)
+            .collect();
+        // 2 piers each side, 2 columns and a cap each: 12 cuboids at |x| = 1.2, 1.6
+        assert_eq!(piers.len(), 12, "{piers:?}");
+        for (a, b) in &piers {
+            let x = a[0].abs();
+            assert!((x - 1.2).abs() < 1e-9 || (x - 1.6).abs() < 1e-9, "{a:?}");
+            // the members keep their lengths
+            let len = (b[1] - a[1]).abs() + (b[2] - a[2]).abs();
+            assert!(
+                (len - 0.18).abs() < 1e-9 || (len - 0.44).abs() < 1e-9,
+                "{a:?} {b:?}"
+            );
+        }
+        // on the half at x < 0 the copies step towards -x
+        let mut u = deck_and_piers();
+        let ch = set_pier_row(&mut u, "/s/1", 3, -1.0, 0.3).expect("set");
+        assert_eq!(ch.count, [1, 3]);
+        let Some(Node::Similar(_, SimilarParams::Translate1D { dir, .. })) = u.at_mut("/s/1")
+        else {
+            panic!()
+        };
+        assert_eq!(*dir, [-1.0, 0.0, 0.0]);
+        // no translate-1D there, or bad numbers: an error, nothing changed
+        let mut v = deck_and_piers();
+        assert!(set_pier_row(&mut v, "/s/1/0", 2, 1.2, 0.4).is_err());
+        assert!(set_pier_row(&mut v, "/s/1", 0, 1.2, 0.4).is_err());
+        assert!(set_pier_row(&mut v, "/s/1", 2, f64::NAN, 0.4).is_err());
+        assert!(set_pier_row(&mut v, "/s/1", 2, 1.2, -0.4).is_err());
+        assert_eq!(v, deck_and_piers());
     }
 
     #[test]

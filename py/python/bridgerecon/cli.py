@@ -205,6 +205,7 @@ def _evaluate(a: argparse.Namespace) -> int:
         count=a.count,
         deck_panels=not a.no_deck_panels,
         cable_fans=not a.no_cable_fans,
+        pier_rows=not a.no_pier_rows,
         fit_points=a.fit_points,
         fit_evaluations=a.fit_evaluations,
     )
@@ -305,6 +306,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="keep the decoded cable fans (recon's --no-cable-fans): no anchors from the "
         "points above the deck",
+    )
+    e.add_argument(
+        "--no-pier-rows",
+        action="store_true",
+        help="keep the decoded row of piers (recon's --no-pier-rows): no piers from the "
+        "points under the deck",
     )
     e.add_argument(
         "--fit-points",

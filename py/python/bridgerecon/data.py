@@ -164,7 +164,9 @@ def make_sample(seed: int, cfg: Config, cables: bool = False) -> dict[str, Any] 
     reader's JSON recursion limit of 128 occur in the long truss families). With
     ``cables`` it also has ``cables`` (2, 12, 2048) and ``cables_base``, the points
     above its deck (``rs.deck_cables``; what the evaluation reads the cable fans'
-    anchors from, as recon does from its cloud; the networks do not see them)."""
+    anchors from, as recon does from its cloud; the networks do not see them), and
+    ``piers`` (12, 2048) and ``piers_band``, the points under and in its deck's band
+    (``rs.deck_piers``; what the evaluation reads the auxiliary piers from)."""
     m = cfg.model
     d = rs.synth_training_sample(
         seed,
@@ -177,6 +179,7 @@ def make_sample(seed: int, cfg: Config, cables: bool = False) -> dict[str, Any] 
         probe_points=m.probe_points,
         deck_strip=bool(m.deck_strip and m.probe_points > 0),
         deck_cables=cables,
+        deck_piers=cables,
     )
     views = np.stack([d["grey"], d["mask"]], axis=1)  # (V, 2, S, S) uint8
     try:
@@ -202,6 +205,8 @@ def make_sample(seed: int, cfg: Config, cables: bool = False) -> dict[str, Any] 
     if cables:
         out["cables"] = np.asarray(d["cables"], dtype=np.float32)
         out["cables_base"] = float(d["cables_base"])
+        out["piers"] = np.asarray(d["piers"], dtype=np.float32)
+        out["piers_band"] = np.asarray(d["piers_band"], dtype=np.float64)
     return out
 
 
@@ -241,8 +246,9 @@ def make_split(
 ) -> list[dict[str, Any]]:
     """All samples of a split, cached as ``<cache_dir>/<split>.pt`` when a folder is
     given (the cache key is the data config and the model's input sizes). The
-    :data:`CABLE_SPLITS` have their ``cables`` too (added to a cache written before
-    they existed, the samples' other fields checked to be the same bytes)."""
+    :data:`CABLE_SPLITS` have their ``cables`` and ``piers`` too (added to a cache
+    written before they existed, the samples' other fields checked to be the same
+    bytes)."""
     seeds = split_seeds(cfg, split)
     cables = split in CABLE_SPLITS
     key = json.dumps(
@@ -266,8 +272,8 @@ def make_split(
             for sample in blob["samples"]:  # cached before the counts existed
                 if "counts" not in sample:
                     sample["counts"] = count_targets(sample["tree_json"])
-            missing = [s for s in blob["samples"] if cables and "cables" not in s]
-            if missing:  # cached before the cables existed
+            missing = [s for s in blob["samples"] if cables and "piers" not in s]
+            if missing:  # cached before the cables (or the piers) existed
                 with ThreadPoolExecutor(max_workers=2) as ex:
                     fresh = list(ex.map(lambda s: make_sample(s["seed"], cfg, True), missing))
                 for old, new in zip(missing, fresh):
@@ -276,7 +282,8 @@ def make_split(
                             f"{path}: sample {old['seed']} no longer generates the cached "
                             "points; delete the cache to make it again"
                         )
-                    old["cables"], old["cables_base"] = new["cables"], new["cables_base"]
+                    for k in ("cables", "cables_base", "piers", "piers_band"):
+                        old[k] = new[k]
                 tmp = path.with_suffix(".tmp")
                 torch.save(blob, tmp)
                 tmp.replace(path)

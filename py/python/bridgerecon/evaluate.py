@@ -281,6 +281,7 @@ def evaluate_samples(
     deck_panels: bool = True,
     cable_fans: bool = True,
     fit_evaluations: int = 10000,
+    pier_rows: bool = True,
 ) -> dict[str, Any]:
     """Decodes every sample and aggregates the issue's metrics (see module docs);
     like recon, decoded leaves repeated at least 4 times in their split group within
@@ -292,8 +293,10 @@ def evaluate_samples(
     box), as recon does with a given box: a sample's box is the true one. With
     ``cable_fans``, a sample with the points above its deck (``cables``) has its
     cable-stayed fans given the deck anchors those show, after the panels
-    (``bridgerecon_rs.tree_set_cable_fans``), as recon does. A sample with a
-    ``fit_cloud`` (:func:`bridgerecon.data.add_fit_clouds`) also has the decoded tree's
+    (``bridgerecon_rs.tree_set_cable_fans``), as recon does. With ``pier_rows``, a
+    sample with the points under its deck (``piers``) has its row of auxiliary piers
+    given the piers those show (``bridgerecon_rs.tree_set_pier_rows``), as recon
+    does. A sample with a ``fit_cloud`` (:func:`bridgerecon.data.add_fit_clouds`) also has the decoded tree's
     numbers fitted to it after the clamp, as recon does before its structure search
     (``bridgerecon_rs.tree_fit_to_points``, at most ``fit_evaluations`` evaluations,
     the ground left out, bounded by the sample's box): its Chamfer and counts are
@@ -342,6 +345,15 @@ def evaluate_samples(
                             else [],
                             c["obb"],
                         )
+                    if pier_rows and "piers" in c and "cables" in c:
+                        pred, rec["pier_rows"] = rs.tree_set_pier_rows(
+                            pred,
+                            np.asarray(c["piers"], dtype=np.float32).ravel().tolist(),
+                            tuple(float(z) for z in c["piers_band"]),
+                            np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
+                            c["cables_base"],
+                            c["obb"],
+                        )
                     pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
                     rec["clamped"] = len(clamps)
                     cmp = rs.tree_compare(pred, c["tree_json"])
@@ -368,7 +380,9 @@ def evaluate_samples(
                             surface_points,
                             fit_evaluations,
                             max_components,
-                            read_rows(rec.get("deck_panels"), rec.get("cable_fans")),
+                            read_rows(
+                                rec.get("deck_panels"), rec.get("cable_fans"), rec.get("pier_rows")
+                            ),
                         )
                 except (rs.BridgeReconError, ValueError) as e:  # recorded per bridge
                     rec["error"] = str(e)
@@ -404,6 +418,7 @@ def evaluate_samples(
         "fitted": _fitted_summary(per, n),
         "deck_panels_set": sum(r.get("deck_panels") is not None for r in per),
         "cable_fans_set": sum(len(r.get("cable_fans") or []) for r in per),
+        "pier_rows_set": sum(len(r.get("pier_rows") or []) for r in per),
         "surface_points": surface_points,
         "data_size_mean": float(np.mean([r["data_size"] for r in ok])) if ok else None,
         "truncated": sum(r["truncated"] for r in per),
@@ -444,14 +459,18 @@ def _fitted(
     return out
 
 
-def read_rows(deck_panels: dict | None, cable_fans: list | None) -> list[str]:
+def read_rows(
+    deck_panels: dict | None, cable_fans: list | None, pier_rows: list | None = None
+) -> list[str]:
     """The paths of the rows the cloud gave their counts and steps (recon's
     ``read_rows``): the panel row and its hangers (``tree_set_deck_panels``' change),
-    the cable fans (``tree_set_cable_fans``' changes)."""
+    the cable fans (``tree_set_cable_fans``' changes), the row of piers
+    (``tree_set_pier_rows``' change)."""
     rows = []
     if deck_panels:
         rows += [deck_panels["path"], *(h["path"] for h in deck_panels.get("hangers", []))]
-    return rows + [f["path"] for f in cable_fans or []]
+    rows += [f["path"] for f in cable_fans or []]
+    return rows + [r["path"] for r in pier_rows or []]
 
 
 def _fitted_summary(per: list[dict[str, Any]], n: int) -> dict[str, Any] | None:
@@ -517,6 +536,7 @@ def evaluate_torch(
     cable_fans: bool = True,
     fit_points: int = 0,
     fit_evaluations: int = 10000,
+    pier_rows: bool = True,
 ) -> dict[str, Any]:
     """Test-split metrics of a torch model: free decoding (:func:`evaluate_samples`) plus
     the teacher-forced loss and node accuracy along the true trees; with
@@ -534,6 +554,7 @@ def evaluate_torch(
         deck_panels=deck_panels,
         cable_fans=cable_fans,
         fit_evaluations=fit_evaluations,
+        pier_rows=pier_rows,
     )
     for s in samples:  # the cache's samples stay as they were
         s.pop("fit_cloud", None)
@@ -551,6 +572,7 @@ def evaluate_bundle(
     cable_fans: bool = True,
     fit_points: int = 0,
     fit_evaluations: int = 10000,
+    pier_rows: bool = True,
 ) -> dict[str, Any]:
     """Test-split metrics of a bundle, run in onnxruntime (``fit_points`` as in
     :func:`evaluate_torch`)."""
@@ -563,4 +585,5 @@ def evaluate_bundle(
         deck_panels=deck_panels,
         cable_fans=cable_fans,
         fit_evaluations=fit_evaluations,
+        pier_rows=pier_rows,
     )

@@ -1,0 +1,150 @@
+"""tree_set_pier_rows: a bridge's row of auxiliary piers read from the points under its
+deck, checked against the generator's true trees the clouds were sampled from."""
+
+import json
+
+import bridgerecon_rs as br
+import numpy as np
+import pytest
+
+#: The first 40 training seeds hold 26 bridges with auxiliary piers.
+SEEDS = range(40)
+
+
+def similar_nodes(node, path="", out=None):
+    out = [] if out is None else out
+    if node[0] == "split":
+        similar_nodes(node[1], path + "/0", out)
+        similar_nodes(node[2], path + "/1", out)
+    elif node[0] == "similar":
+        out.append((path, node))
+        similar_nodes(node[1], path + "/s", out)
+    return out
+
+
+def leaves(node, out=None):
+    out = [] if out is None else out
+    if node[0] == "split":
+        leaves(node[1], out)
+        leaves(node[2], out)
+    elif node[0] == "similar":
+        leaves(node[1], out)
+    else:
+        out.append(node[1])
+    return out
+
+
+def pier_row(doc):
+    """The true tree's row of piers: the translate-1D over members of family 'pier'."""
+    for path, n in similar_nodes(doc["root"]):
+        fams = {leaf.get("family") for leaf in leaves(n[1])}
+        if n[2]["type"] == "translate1d" and "pier" in fams:
+            return path, n
+    return None
+
+
+def sample(seed):
+    # the views the evaluation's samples have: the simulated cloud is what they see
+    return br.synth_training_sample(
+        seed, size=64, views=(6, 6), points=(100, 100), deck_cables=True, deck_piers=True
+    )
+
+
+def read(d, doc):
+    return br.tree_set_pier_rows(
+        json.dumps(doc),
+        d["piers"].ravel().tolist(),
+        tuple(d["piers_band"]),
+        d["cables"].ravel().tolist(),
+        d["cables_base"],
+        list(d["obb"]),
+    )
+
+
+def test_a_wrong_pier_count_is_read_again_from_the_cloud():
+    right = tried = 0
+    for seed in SEEDS:
+        d = sample(seed)
+        truth = json.loads(d["tree_json"])
+        found = pier_row(truth)
+        if found is None:
+            continue
+        path, node = found
+        count, dz = node[2]["count"], d["obb"][6]
+        first_m = next(lf for lf in leaves(node[1]) if lf.get("family") == "pier")["a"][0] * dz
+        # the row given the wrong count, its piers moved 10 % out
+        bad = json.loads(d["tree_json"])
+        row = pier_row(bad)[1]
+        row[2]["count"] = 1 if count > 1 else 2
+        for leaf in leaves(row[1]):
+            for end in ("a", "b"):
+                leaf[end][0] *= 1.1
+        fixed, changes = read(d, bad)
+        tried += 1
+        if not changes or changes[0]["count"] != [row[2]["count"], count]:
+            continue
+        right += 1
+        (ch,) = changes
+        assert ch["path"] == path
+        assert abs(ch["first_m"][1] - first_m) < 2.0, (seed, ch, first_m)
+        if count > 1:
+            assert abs(ch["step_m"][1] - node[2]["distance"] * dz) < 2.0, (seed, ch)
+        # the tree has the truth's components again
+        assert br.tree_stats(fixed)["components"] == d["components"]
+    assert tried == 26
+    # measured: 23 of 26 (the misses read nothing or one pier of two)
+    assert right >= 21, f"{right} of {tried}"
+
+
+def test_a_bridge_without_piers_or_a_tree_without_a_row_is_left_alone():
+    for seed in SEEDS:
+        d = sample(seed)
+        truth = json.loads(d["tree_json"])
+        if pier_row(truth) is None:
+            break
+    fixed, changes = read(d, truth)
+    assert changes == []
+    assert json.loads(fixed)["root"] == truth["root"]
+
+
+def test_bad_input_is_refused_by_name():
+    d = sample(4)
+    doc = json.loads(d["tree_json"])
+    piers, cables = d["piers"].ravel().tolist(), d["cables"].ravel().tolist()
+    band, base, obb = tuple(d["piers_band"]), d["cables_base"], list(d["obb"])
+    with pytest.raises(br.InvalidInputError, match="deck piers"):
+        br.tree_set_pier_rows(json.dumps(doc), piers[:-1], band, cables, base, obb)
+    with pytest.raises(br.InvalidInputError, match="deck cables"):
+        br.tree_set_pier_rows(json.dumps(doc), piers, band, cables[:5], base, obb)
+    with pytest.raises(br.InvalidInputError, match="piers_band"):
+        br.tree_set_pier_rows(json.dumps(doc), piers, (np.nan, 0.0), cables, base, obb)
+    with pytest.raises(br.InvalidInputError):
+        br.tree_set_pier_rows(json.dumps(doc), piers, band, cables, base, obb[:6])
+
+
+def test_deck_piers_bin_the_points_under_the_deck_along_the_folded_half():
+    # a box 200 m long, 40 m wide, 100 m high: local x in [-1, 1], y in [-0.2, 0.2]
+    obb = [0.0, 0.0, 0.0, 200.0, 40.0, 50.0, 100.0]
+    x = np.linspace(-1.0, 1.0, 801)
+    deck = [(xi, y, z) for xi in x for y in (-0.1, 0.0, 0.1) for z in (-0.1, -0.05, 0.0)]
+    ground = [(xi, y, -0.5) for xi in x for y in (-0.15, 0.0, 0.15)]
+    column = [
+        (sx * (0.5 + dx), 0.1, z)
+        for sx in (1.0, -1.0)
+        for dx in (-0.01, 0.0, 0.01)
+        for z in np.linspace(-0.5, -0.15, 71)
+    ]
+    local = np.asarray(deck + ground + column, dtype=np.float32)
+    cells, band = br.deck_piers(local, obb)
+    assert cells.shape == (12, 2048) and cells.dtype == np.float32
+    assert band[0] < -0.1 and band[1] > 0.0
+
+    def at(xl):  # a column's index
+        return int(abs(xl) * 2048)
+
+    under, deck_rows = cells[:8], cells[8:]
+    # the column, both halves folded onto one; the ground left out beside it
+    assert under[:, at(0.5)].sum() > 0 and under[:, at(0.5) - 60 : at(0.5) - 30].sum() == 0
+    assert deck_rows[:, at(0.25)].sum() > 0 and under[:, at(0.25)].sum() == 0
+    with pytest.raises(br.InvalidInputError):
+        br.deck_piers(local[:, :2], obb)
