@@ -31,8 +31,9 @@
 //! 6. **decode** — tree's level-batched decoder ([`bridgerecon_tree::decode`]); then,
 //!    with a given box, the deck's panel row and a suspension bridge's hangers from
 //!    the deck strip ([`set_deck_panels`], [`set_hangers`]) and the cable-stayed fans
-//!    from the points above the deck ([`set_cable_fans`]), and translations leaving
-//!    the box drawn in ([`bridgerecon_tree::clamp_to_box`]).
+//!    from the points above the deck ([`set_cable_fans`]) and the auxiliary piers
+//!    from the points under it ([`set_pier_rows`]), and translations leaving the box
+//!    drawn in ([`bridgerecon_tree::clamp_to_box`]).
 //! 7. **fit** — the decoded tree's numbers fitted to the cropped cloud (without the
 //!    points [`bridgerecon_roi::ground_mask`] takes for the terrain under the bridge) by
 //!    [`bridgerecon_tree::fit_to_points_keeping`] (its structure kept, its cost never
@@ -268,9 +269,9 @@ pub struct ReconOptions {
     pub cable_fans_estimated: bool,
     /// After the cable fans, the decoded tree's row of auxiliary piers gets the
     /// count, first place and step of the piers that the points under the deck show
-    /// beyond the outermost tower ([`set_pier_rows`]: the decoder's count is right
-    /// on the rows of 40 of the 64 synthetic test bridges with piers (the commonest
-    /// miss: 1 pier of 2), these on 93 of the 100 bridges), with a given box
+    /// beyond the outermost tower ([`set_pier_rows`]: of the 64 synthetic test
+    /// bridges with piers, the decoder's count is right on 24 (the commonest miss: 1
+    /// pier of 2), these on 53), with a given box
     /// ([`ObbMode::Given`]: the box's end bounds the piers' spacing); off keeps the
     /// decoded row. With an estimated box only when
     /// [`ReconOptions::pier_rows_estimated`].

@@ -269,6 +269,52 @@ def encoder_inputs(chunk: list[dict[str, Any]]) -> tuple[np.ndarray, ...]:
     return (views, points, *close)
 
 
+def set_rows(
+    pred: str,
+    c: dict[str, Any],
+    *,
+    duplicate_tolerance: float = 0.02,
+    deck_panels: bool = True,
+    cable_fans: bool = True,
+    pier_rows: bool = True,
+) -> tuple[str, dict[str, Any]]:
+    """What recon does to a decoded tree (JSON) between decoding and the fit, for the
+    sample ``c`` (its box the true one): repeated leaves dropped, directions near a
+    box axis turned onto it, the rows read from the sample's deck strip, the points
+    above its deck and under it (see :func:`evaluate_samples`), then translations
+    whose copies leave the box cut. Returns the tree and what each step did
+    (``duplicates``, ``snapped``, ``deck_panels``, ``cable_fans``, ``pier_rows``,
+    ``clamped``)."""
+    rec: dict[str, Any] = {}
+    pred, rec["duplicates"] = rs.tree_drop_duplicate_leaves(pred, duplicate_tolerance)
+    pred, rec["snapped"] = rs.tree_snap_directions(pred, SNAP_ANGLE, SNAP_REFLECT_ANGLE)
+    strip = c.get("strip")
+    if deck_panels and strip is not None and np.size(strip):
+        pred, rec["deck_panels"] = rs.tree_set_deck_panels(
+            pred, np.asarray(strip, dtype=np.float32).ravel().tolist(), c["obb"]
+        )
+    if cable_fans and "cables" in c:
+        pred, rec["cable_fans"] = rs.tree_set_cable_fans(
+            pred,
+            np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
+            c["cables_base"],
+            np.asarray(strip, dtype=np.float32).ravel().tolist() if strip is not None else [],
+            c["obb"],
+        )
+    if pier_rows and "piers" in c and "cables" in c:
+        pred, rec["pier_rows"] = rs.tree_set_pier_rows(
+            pred,
+            np.asarray(c["piers"], dtype=np.float32).ravel().tolist(),
+            tuple(float(z) for z in c["piers_band"]),
+            np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
+            c["cables_base"],
+            c["obb"],
+        )
+    pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
+    rec["clamped"] = len(clamps)
+    return pred, rec
+
+
 def evaluate_samples(
     heads,
     samples: list[dict[str, Any]],
@@ -321,41 +367,15 @@ def evaluate_samples(
             if d["root"] is not None:
                 pred = json.dumps(d["root"])
                 try:
-                    # as recon does: repeated leaves dropped, directions near a box
-                    # axis turned onto it, then translations whose copies leave the
-                    # box cut
-                    pred, rec["duplicates"] = rs.tree_drop_duplicate_leaves(
-                        pred, duplicate_tolerance
+                    pred, steps = set_rows(
+                        pred,
+                        c,
+                        duplicate_tolerance=duplicate_tolerance,
+                        deck_panels=deck_panels,
+                        cable_fans=cable_fans,
+                        pier_rows=pier_rows,
                     )
-                    pred, rec["snapped"] = rs.tree_snap_directions(
-                        pred, SNAP_ANGLE, SNAP_REFLECT_ANGLE
-                    )
-                    strip = c.get("strip")
-                    if deck_panels and strip is not None and np.size(strip):
-                        pred, rec["deck_panels"] = rs.tree_set_deck_panels(
-                            pred, np.asarray(strip, dtype=np.float32).ravel().tolist(), c["obb"]
-                        )
-                    if cable_fans and "cables" in c:
-                        pred, rec["cable_fans"] = rs.tree_set_cable_fans(
-                            pred,
-                            np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
-                            c["cables_base"],
-                            np.asarray(strip, dtype=np.float32).ravel().tolist()
-                            if strip is not None
-                            else [],
-                            c["obb"],
-                        )
-                    if pier_rows and "piers" in c and "cables" in c:
-                        pred, rec["pier_rows"] = rs.tree_set_pier_rows(
-                            pred,
-                            np.asarray(c["piers"], dtype=np.float32).ravel().tolist(),
-                            tuple(float(z) for z in c["piers_band"]),
-                            np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
-                            c["cables_base"],
-                            c["obb"],
-                        )
-                    pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
-                    rec["clamped"] = len(clamps)
+                    rec.update(steps)
                     cmp = rs.tree_compare(pred, c["tree_json"])
                     st = rs.tree_stats(pred)
                     rec.update(
