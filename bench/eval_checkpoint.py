@@ -46,7 +46,8 @@ def main() -> int:
     ap.add_argument(
         "--no-pier-rows",
         action="store_true",
-        help="keep the decoded row of piers (no piers from the points under the deck)",
+        help="keep the decoded row of piers and abutment (nothing from the points under "
+        "the deck)",
     )
     ap.add_argument(
         "--fit-points",

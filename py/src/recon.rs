@@ -347,19 +347,7 @@ fn tree_set_pier_rows<'py>(
 ) -> PyResult<(String, Bound<'py, PyAny>)> {
     let mut d = crate::tree::doc_arg(doc, "doc")?;
     let frame = frame_arg(&obb)?;
-    if !(piers_band.0.is_finite() && piers_band.1.is_finite() && cables_base.is_finite()) {
-        return Err(errors::invalid(format!(
-            "piers_band and cables_base: expected finite heights, got {piers_band:?} and {cables_base}"
-        )));
-    }
-    let p = bridgerecon_roi::DeckPiers {
-        band: [piers_band.0, piers_band.1],
-        cells: piers,
-    };
-    let c = bridgerecon_roi::DeckCables {
-        base_z: cables_base,
-        cells: cables,
-    };
+    let (p, c) = under_deck(piers, piers_band, cables, cables_base)?;
     let changes = py
         .detach(|| bridgerecon_recon::set_pier_rows(&mut d.root, &p, &c, &frame))
         .map_err(recon_err)?;
@@ -375,6 +363,66 @@ fn tree_set_pier_rows<'py>(
         out.append(e)?;
     }
     Ok((d.to_json_string(), out.into_any()))
+}
+
+/// tree_set_abutment(doc, piers, piers_band, cables, cables_base, obb) -> (str, dict | None)
+///
+/// recon's `set_abutment`: the decoded tree's abutment (the single block reaching the
+/// box's bottom farthest along the bridge) set upright where the points under the
+/// deck show the deck ending on a column (arguments as `tree_set_pier_rows`). Returns
+/// the tree's JSON and `{"path", "faces_m": [decoded, set], "top_m"}` (metres from
+/// the middle, folded; the top above the box's bottom), or None where nothing was set.
+#[pyfunction]
+fn tree_set_abutment<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    piers: Vec<f32>,
+    piers_band: (f64, f64),
+    cables: Vec<f32>,
+    cables_base: f64,
+    obb: Vec<f64>,
+) -> PyResult<(String, Bound<'py, PyAny>)> {
+    let mut d = crate::tree::doc_arg(doc, "doc")?;
+    let frame = frame_arg(&obb)?;
+    let (p, c) = under_deck(piers, piers_band, cables, cables_base)?;
+    let change = py
+        .detach(|| bridgerecon_recon::set_abutment(&mut d.root, &p, &c, &frame))
+        .map_err(recon_err)?;
+    let out = match change {
+        Some(ch) => {
+            let e = PyDict::new(py);
+            e.set_item("path", &ch.path)?;
+            e.set_item("faces_m", ch.faces_m.map(|f| f.to_vec()).to_vec())?;
+            e.set_item("top_m", ch.top_m)?;
+            e.into_any()
+        }
+        None => py.None().into_bound(py),
+    };
+    Ok((d.to_json_string(), out))
+}
+
+/// The points under and above a deck from a training sample's arrays, checked.
+fn under_deck(
+    piers: Vec<f32>,
+    piers_band: (f64, f64),
+    cables: Vec<f32>,
+    cables_base: f64,
+) -> PyResult<(bridgerecon_roi::DeckPiers, bridgerecon_roi::DeckCables)> {
+    if !(piers_band.0.is_finite() && piers_band.1.is_finite() && cables_base.is_finite()) {
+        return Err(errors::invalid(format!(
+            "piers_band and cables_base: expected finite heights, got {piers_band:?} and {cables_base}"
+        )));
+    }
+    Ok((
+        bridgerecon_roi::DeckPiers {
+            band: [piers_band.0, piers_band.1],
+            cells: piers,
+        },
+        bridgerecon_roi::DeckCables {
+            base_z: cables_base,
+            cells: cables,
+        },
+    ))
 }
 
 /// tree_fit_to_points(doc, points, obb, *, cloud_points=12000, max_evaluations=10000,
@@ -528,6 +576,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tree_set_deck_panels, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_cable_fans, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_pier_rows, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_set_abutment, m)?)?;
     m.add_function(wrap_pyfunction!(tree_fit_to_points, m)?)?;
     m.add_function(wrap_pyfunction!(model_run, m)?)?;
     Ok(())

@@ -1,6 +1,8 @@
-"""tree_set_pier_rows: a bridge's row of auxiliary piers read from the points under its
-deck, checked against the generator's true trees the clouds were sampled from."""
+"""tree_set_pier_rows / tree_set_abutment: a bridge's row of auxiliary piers and its
+abutment read from the points under its deck, checked against the generator's true
+trees the clouds were sampled from."""
 
+import functools
 import json
 
 import bridgerecon_rs as br
@@ -34,6 +36,17 @@ def leaves(node, out=None):
     return out
 
 
+def leaf_paths(node, path=""):
+    """(path, shape node) of every leaf, in the tree-path syntax."""
+    if node[0] == "split":
+        yield from leaf_paths(node[1], path + "/0")
+        yield from leaf_paths(node[2], path + "/1")
+    elif node[0] == "similar":
+        yield from leaf_paths(node[1], path + "/s")
+    else:
+        yield path, node
+
+
 def pier_row(doc):
     """The true tree's row of piers: the translate-1D over members of family 'pier'."""
     for path, n in similar_nodes(doc["root"]):
@@ -43,6 +56,7 @@ def pier_row(doc):
     return None
 
 
+@functools.cache
 def sample(seed):
     # the views the evaluation's samples have: the simulated cloud is what they see
     return br.synth_training_sample(
@@ -50,8 +64,8 @@ def sample(seed):
     )
 
 
-def read(d, doc):
-    return br.tree_set_pier_rows(
+def read(d, doc, what=br.tree_set_pier_rows):
+    return what(
         json.dumps(doc),
         d["piers"].ravel().tolist(),
         tuple(d["piers_band"]),
@@ -96,6 +110,38 @@ def test_a_wrong_pier_count_is_read_again_from_the_cloud():
     assert right >= 21, f"{right} of {tried}"
 
 
+def test_an_abutment_decoded_short_of_the_deck_end_is_set_where_the_deck_ends():
+    set_ = 0
+    for seed in SEEDS:
+        d = sample(seed)
+        truth = json.loads(d["tree_json"])
+        dz = d["obb"][6]
+        path, true_block = next(
+            (p, n) for p, n in leaf_paths(truth["root"]) if n[1].get("family") == "abutment"
+        )
+        t = true_block[1]
+        faces = [(abs(t["a"][0]) + k * 0.5 * t["w"]) * dz for k in (-1, 1)]
+        top = (t["b"][2] + 0.5) * dz
+        # the block decoded 30 m short of the deck's end, lying down
+        bad = json.loads(d["tree_json"])
+        block = dict(leaf_paths(bad["root"]))[path][1]
+        x = block["a"][0] - 30.0 / dz
+        block["a"], block["b"] = [x - 0.02, 0.0, -0.3], [x + 0.02, 0.0, -0.3]
+        block["w"], block["h"] = 0.2, 0.3
+        fixed, ch = read(d, bad, br.tree_set_abutment)
+        if ch is None:  # no column where the deck ends (an abutment buried in its bank)
+            assert json.loads(fixed)["root"] == bad["root"]
+            continue
+        set_ += 1
+        assert ch["path"] == path
+        assert all(abs(a - b) < 4.0 for a, b in zip(ch["faces_m"][1], faces)), (seed, ch, faces)
+        assert abs(ch["top_m"] - top) < 2.0, (seed, ch, top)
+        got = dict(leaf_paths(json.loads(fixed)["root"]))[path][1]
+        assert got["a"][2] == -0.5 and got["a"][:2] == got["b"][:2], got
+    # measured: 17 of the 40 (every one set is right)
+    assert set_ >= 15, set_
+
+
 def test_a_bridge_without_piers_or_a_tree_without_a_row_is_left_alone():
     for seed in SEEDS:
         d = sample(seed)
@@ -120,6 +166,10 @@ def test_bad_input_is_refused_by_name():
         br.tree_set_pier_rows(json.dumps(doc), piers, (np.nan, 0.0), cables, base, obb)
     with pytest.raises(br.InvalidInputError):
         br.tree_set_pier_rows(json.dumps(doc), piers, band, cables, base, obb[:6])
+    with pytest.raises(br.InvalidInputError, match="deck piers"):
+        br.tree_set_abutment(json.dumps(doc), piers[:-1], band, cables, base, obb)
+    with pytest.raises(br.InvalidInputError, match="piers_band"):
+        br.tree_set_abutment(json.dumps(doc), piers, (0.0, np.inf), cables, base, obb)
 
 
 def test_deck_piers_bin_the_points_under_the_deck_along_the_folded_half():

@@ -84,14 +84,15 @@ pub struct ReconstructArgs {
     /// (off by default: no closer on the 20 table bridges).
     #[arg(long, conflicts_with = "no_cable_fans")]
     pub cable_fans_estimated: bool,
-    /// Keep the decoder's row of auxiliary piers with a given box (--obb FILE) too: by
-    /// default it gets the count, first place and step of the piers that the points
-    /// under the deck show beyond the outermost tower, standing evenly from it
-    /// (`report.json`: `pier_rows`).
+    /// Keep the decoder's row of auxiliary piers and its abutment with a given box
+    /// (--obb FILE) too: by default the row gets the count, first place and step of
+    /// the piers that the points under the deck show beyond the outermost tower,
+    /// standing evenly from it, and the abutment is set upright where they show the
+    /// deck ending (`report.json`: `pier_rows`, `abutment`).
     #[arg(long)]
     pub no_pier_rows: bool,
-    /// Set the row of piers from the points under the deck with an estimated box too
-    /// (off by default: the box's end bounds the piers' spacing).
+    /// Set the row of piers and the abutment from the points under the deck with an
+    /// estimated box too (off by default: no closer on the 20 table bridges).
     #[arg(long, conflicts_with = "no_pier_rows")]
     pub pier_rows_estimated: bool,
     /// Keep the estimated box's top at the 99.5 % quantile of the heights inside it:

@@ -270,13 +270,15 @@ pub struct ReconOptions {
     /// After the cable fans, the decoded tree's row of auxiliary piers gets the
     /// count, first place and step of the piers that the points under the deck show
     /// beyond the outermost tower ([`set_pier_rows`]: of the 64 synthetic test
-    /// bridges with piers, the decoder's count is right on 24 (the commonest miss: 1
-    /// pier of 2), these on 53), with a given box
-    /// ([`ObbMode::Given`]: the box's end bounds the piers' spacing); off keeps the
-    /// decoded row. With an estimated box only when
-    /// [`ReconOptions::pier_rows_estimated`].
+    /// bridges with piers, the decoder's count is right on 24, the commonest miss 1
+    /// pier of 2, these on 53), and its abutment the place where they show the deck
+    /// ending ([`set_abutment`]), with a given box ([`ObbMode::Given`]: the box's end
+    /// bounds the piers' spacing); off keeps the decoded row and abutment. With an
+    /// estimated box only when [`ReconOptions::pier_rows_estimated`].
     pub pier_rows: bool,
-    /// [`ReconOptions::pier_rows`] for an estimated box too. Off by default.
+    /// [`ReconOptions::pier_rows`] for an estimated box too. Off by default: on the 20
+    /// table bridges' estimated boxes the piers alone came out no closer (3.507 m /
+    /// 0.0216 against 3.464 m / 0.0209, closer on 6, farther on 7; table77).
     pub pier_rows_estimated: bool,
     /// When the refinement changed the box, run stages 4–7 (views to fit) for the
     /// tightened box too and keep the box whose fitted model has the lower plain
@@ -359,12 +361,14 @@ impl Default for ReconOptions {
 
 /// The rows whose copy counts and steps were read from the cloud: the deck's panel
 /// row and the hanger rows set to it ([`set_deck_panels`]), the cable fans
-/// ([`set_cable_fans`]), the row of piers ([`set_pier_rows`]). The fit keeps their
-/// counts and steps ([`bridgerecon_tree::fit_to_points_keeping`]).
+/// ([`set_cable_fans`]), the row of piers ([`set_pier_rows`]), and the abutment
+/// ([`set_abutment`]). The fit keeps their counts and steps, the abutment's every
+/// number ([`bridgerecon_tree::fit_to_points_keeping`]).
 pub fn read_rows(
     deck: Option<&DeckPanelChange>,
     fans: &[CableFanChange],
     piers: &[PierRowChange],
+    abutment: Option<&AbutmentChange>,
 ) -> Vec<String> {
     let mut v: Vec<String> = deck
         .into_iter()
@@ -374,6 +378,7 @@ pub fn read_rows(
         .collect();
     v.extend(fans.iter().map(|f| f.path.clone()));
     v.extend(piers.iter().map(|p| p.path.clone()));
+    v.extend(abutment.map(|a| a.path.clone()));
     v
 }
 
@@ -522,6 +527,9 @@ pub struct ReconReport {
     /// What [`ReconOptions::pier_rows`] did to the kept box's decoded tree (empty:
     /// off, no row of piers, or no pier seen).
     pub pier_rows: Vec<PierRowChange>,
+    /// What [`ReconOptions::pier_rows`] did to the kept box's decoded abutment
+    /// ([`set_abutment`]; `null`: off, or no abutment found).
+    pub abutment: Option<AbutmentChange>,
     /// What the fit to the cloud did (`null` when it was off).
     pub fit: Option<FitReport>,
     /// What the second fit did and which was kept (`null`: no second fit).
@@ -922,6 +930,7 @@ pub fn reconstruct_with_progress(
         deck_panels,
         cable_fans,
         pier_rows,
+        abutment,
         warnings: w,
         view_names,
         ..
@@ -937,7 +946,12 @@ pub fn reconstruct_with_progress(
                 max_evaluations: rest,
                 ..*fo
             };
-            let keep = read_rows(deck_panels.as_ref(), &cable_fans, &pier_rows);
+            let keep = read_rows(
+                deck_panels.as_ref(),
+                &cable_fans,
+                &pier_rows,
+                abutment.as_ref(),
+            );
             let f1 = bridgerecon_tree::fit_subtree(
                 &mut root,
                 local,
@@ -980,7 +994,12 @@ pub fn reconstruct_with_progress(
                     ));
                 };
                 let first = screen.map_or(o2.max_evaluations, |n| n.min(o2.max_evaluations));
-                let keep = read_rows(deck_panels.as_ref(), &cable_fans, &pier_rows);
+                let keep = read_rows(
+                    deck_panels.as_ref(),
+                    &cable_fans,
+                    &pier_rows,
+                    abutment.as_ref(),
+                );
                 let pass = |alt: &mut bridgerecon_tree::Node, n: usize| {
                     let o = FitOptions {
                         max_evaluations: n,
@@ -1149,6 +1168,7 @@ pub fn reconstruct_with_progress(
         deck_panels,
         cable_fans,
         pier_rows,
+        abutment,
         fit,
         second_fit,
         search,
@@ -1262,6 +1282,7 @@ struct BoxRun {
     deck_panels: Option<DeckPanelChange>,
     cable_fans: Vec<CableFanChange>,
     pier_rows: Vec<PierRowChange>,
+    abutment: Option<AbutmentChange>,
     warnings: Vec<String>,
     view_names: Vec<String>,
 }
@@ -1458,9 +1479,7 @@ fn run_box(
     let fans_here = opts.cable_fans
         && (given || opts.cable_fans_estimated)
         && !bridgerecon_tree::cable_fans(&root).is_empty();
-    let piers_here = opts.pier_rows
-        && (given || opts.pier_rows_estimated)
-        && !bridgerecon_tree::pier_rows(&root).is_empty();
+    let piers_here = opts.pier_rows && (given || opts.pier_rows_estimated);
     let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
     let local: Vec<[f32; 3]> = if fans_here || piers_here {
         cropped
@@ -1486,12 +1505,15 @@ fn run_box(
         }
         _ => Vec::new(),
     };
-    let pier_rows = match &cables {
+    let (pier_rows, abutment) = match &cables {
         Some(cables) if piers_here => {
             let piers = bridgerecon_roi::deck_piers(&local, hx, hy)?;
-            set_pier_rows(&mut root, &piers, cables, &frame)?
+            (
+                set_pier_rows(&mut root, &piers, cables, &frame)?,
+                set_abutment(&mut root, &piers, cables, &frame)?,
+            )
         }
-        _ => Vec::new(),
+        _ => (Vec::new(), None),
     };
     let (lo, hi) = bridgerecon_tree::frame_bounds(&frame);
     let clamps = bridgerecon_tree::clamp_to_box(&mut root, lo, hi);
@@ -1548,7 +1570,12 @@ fn run_box(
                 max_evaluations: screen.map_or(fo.max_evaluations, |n| n.min(fo.max_evaluations)),
                 ..*fo
             };
-            let keep = read_rows(deck_panels.as_ref(), &cable_fans, &pier_rows);
+            let keep = read_rows(
+                deck_panels.as_ref(),
+                &cable_fans,
+                &pier_rows,
+                abutment.as_ref(),
+            );
             Some(
                 bridgerecon_tree::fit_to_points_keeping(&mut root, local, &fo, &keep).map_err(
                     |e| ReconError::Invalid(format!("fitting the tree to the cloud: {e}")),
@@ -1586,6 +1613,7 @@ fn run_box(
         deck_panels,
         cable_fans,
         pier_rows,
+        abutment,
         warnings,
         view_names,
     })
@@ -2012,6 +2040,80 @@ pub fn set_pier_rows(
         tower_m: found.tower * dz,
         piers_m: found.piers.iter().map(|p| p * dz).collect(),
     }])
+}
+
+/// What [`set_abutment`] did.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct AbutmentChange {
+    /// The block's tree path ([`bridgerecon_tree::single_cuboids`]).
+    pub path: String,
+    /// Its faces along the bridge, metres from the middle (folded), as decoded (its
+    /// bounding box's) and as set.
+    pub faces_m: [[f64; 2]; 2],
+    /// Its top as set, metres above the box's bottom (the deck's band's bottom).
+    pub top_m: f64,
+}
+
+/// The decoded tree's abutment — the single block ([`bridgerecon_tree::single_cuboids`])
+/// reaching down to within a tenth of the box's height of its bottom, farthest along
+/// the bridge, in the outer half — set upright where the points under the deck show
+/// the deck ending on a column ([`bridgerecon_roi::deck_end`] of
+/// [`bridgerecon_roi::pier_columns`]): from the box's bottom to the deck's bottom
+/// ([`bridgerecon_roi::deck_band_core`]), the
+/// column's faces along the bridge, its decoded extent and place across. Left alone
+/// where no such column or block is found. On the synthetic test split, the fitted
+/// models' Chamfer / height came out at 0.0311 against 0.0350 with the true
+/// abutments in place of the fitted ones (25 exact-structure trees): the decoder puts
+/// a bridge's abutment tens of metres short of the deck's end, where the fit does not
+/// reach.
+pub fn set_abutment(
+    root: &mut bridgerecon_tree::Node,
+    piers: &bridgerecon_roi::DeckPiers,
+    cables: &bridgerecon_roi::DeckCables,
+    frame: &LocalFrame,
+) -> Result<Option<AbutmentChange>> {
+    let half = 0.5 * frame.dx / frame.dz;
+    let opts = bridgerecon_roi::PierOptions::default();
+    let columns = bridgerecon_roi::pier_columns(piers, cables, half, frame.dz, &opts)?;
+    let Some(end) = bridgerecon_roi::deck_end(&columns) else {
+        return Ok(None);
+    };
+    let centre = |b: &[[f64; 3]; 2]| 0.5 * (b[0][0] + b[1][0]);
+    let Some((path, bounds)) = bridgerecon_tree::single_cuboids(root)
+        .into_iter()
+        .filter(|(_, b)| b[0][2] <= -0.4 && centre(b).abs() >= 0.5 * half)
+        .max_by(|a, b| centre(&a.1).abs().total_cmp(&centre(&b.1).abs()))
+    else {
+        return Ok(None);
+    };
+    // the abutment carries the deck: up to the deck's own bottom
+    let top = bridgerecon_roi::deck_band_core((piers.band[0], piers.band[1])).0;
+    if !(top > -0.5) {
+        return Ok(None);
+    }
+    let sign = if centre(&bounds) < 0.0 { -1.0 } else { 1.0 };
+    let (x, y) = (sign * end.centre(), 0.5 * (bounds[0][1] + bounds[1][1]));
+    let cuboid = bridgerecon_geom::Cuboid {
+        a: [x, y, -0.5],
+        b: [x, y, top],
+        // an upright cuboid's section: w along x, h along y (geom's section frame)
+        w: end.faces[1] - end.faces[0],
+        h: (bounds[1][1] - bounds[0][1]).max(f64::MIN_POSITIVE),
+    };
+    let Some(bridgerecon_tree::Node::Shape(leaf)) = root.at_mut(&path) else {
+        return Ok(None);
+    };
+    leaf.shape = bridgerecon_tree::Shape::Cuboid(cuboid);
+    let dz = frame.dz;
+    let decoded = [bounds[0][0], bounds[1][0]].map(|v| v * sign * dz);
+    Ok(Some(AbutmentChange {
+        path,
+        faces_m: [
+            [decoded[0].min(decoded[1]), decoded[0].max(decoded[1])],
+            [end.faces[0] * dz, end.faces[1] * dz],
+        ],
+        top_m: (top + 0.5) * dz,
+    }))
 }
 
 /// Reads a photograph as grey `S × S` in `[0, 1]` (triangle filter), with a warning

@@ -71,12 +71,12 @@ pub use mask::{
 pub use obb::{obb_loss, Obb2, Obb7};
 pub use photo::grey_view;
 pub use piers::{
-    deck_piers, pier_columns, pier_row, ColumnKind, DeckPiers, PierColumn, PierOptions, PierRow,
-    PIER_DECK_ROWS, PIER_LENGTH, PIER_ROWS, PIER_UNDER_ROWS,
+    deck_end, deck_piers, pier_columns, pier_row, ColumnKind, DeckPiers, PierColumn, PierOptions,
+    PierRow, PIER_DECK_ROWS, PIER_LENGTH, PIER_ROWS, PIER_UNDER_ROWS,
 };
 pub use probe::{
-    close_ups, deck_band, deck_strip, probe_points, profile_view, CloseUps, PROBE_POSITIONS,
-    PROFILE_BINS, PROFILE_BINS_X, STRIP_LENGTH, STRIP_PLANES, STRIP_ROWS,
+    close_ups, deck_band, deck_band_core, deck_strip, probe_points, profile_view, CloseUps,
+    PROBE_POSITIONS, PROFILE_BINS, PROFILE_BINS_X, STRIP_LENGTH, STRIP_PLANES, STRIP_ROWS,
 };
 pub use refine::{
     refine_axis, refine_length, refine_top, refine_yaw, AxisOptions, AxisRefinement, LengthOptions,

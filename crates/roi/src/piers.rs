@@ -144,7 +144,11 @@ pub enum ColumnKind {
     Pier,
     /// A tower's legs ([`PierOptions::tower_share`]).
     Tower,
-    /// Neither (an abutment, a fragment, too few points).
+    /// Where the deck ends: the band seen over it (more than half its metre cells)
+    /// and not over the [`PierOptions::deck_m`] past it, or the box ending there (an
+    /// abutment).
+    End,
+    /// None of these (a fragment, too few points).
     Other,
 }
 
@@ -265,10 +269,11 @@ pub fn pier_columns(
             );
             let next = share(&deck, hi + 0.5, hi + 0.5 + opts.deck_m).unwrap_or(0.0);
             let over = share(&deck, lo, hi).unwrap_or(0.0);
+            let end = next < 0.5 && over > 0.5;
             let pier = points >= opts.min_points
                 && clear.is_some_and(|c| c <= opts.max_clear)
                 && beyond.is_some()
-                && !(next < 0.5 && over > 0.5);
+                && !end;
             PierColumn {
                 faces: [to_local(lo), to_local(hi)],
                 points,
@@ -276,12 +281,29 @@ pub fn pier_columns(
                     ColumnKind::Tower
                 } else if pier {
                     ColumnKind::Pier
+                } else if end && points >= opts.min_points {
+                    ColumnKind::End
                 } else {
                     ColumnKind::Other
                 },
             }
         })
         .collect())
+}
+
+/// The abutment: the outermost column where the deck ends ([`ColumnKind::End`]),
+/// beyond every pier and tower column. `None` when there is none.
+pub fn deck_end(columns: &[PierColumn]) -> Option<PierColumn> {
+    let inner = columns
+        .iter()
+        .filter(|c| matches!(c.kind, ColumnKind::Pier | ColumnKind::Tower))
+        .map(|c| c.faces[1])
+        .fold(0.0, f64::max);
+    columns
+        .iter()
+        .rev()
+        .find(|c| c.kind == ColumnKind::End && c.faces[0] >= inner)
+        .copied()
 }
 
 /// A row of piers read by [`pier_row`], local units along the folded half length.
@@ -448,10 +470,13 @@ mod tests {
                 ColumnKind::Tower,
                 ColumnKind::Pier,
                 ColumnKind::Pier,
-                ColumnKind::Other
+                ColumnKind::End
             ],
             "{cols:?}"
         );
+        // the abutment at the box's end, 4 m long
+        let end = deck_end(&cols).expect("an abutment");
+        assert!((end.faces[0] - 1.96).abs() < 0.005 && (end.faces[1] - 2.0).abs() < 1e-9);
         let row = row.expect("a row");
         assert_eq!(row.count, 2);
         assert!((row.tower - 0.8).abs() < 0.005, "{row:?}");

@@ -189,6 +189,16 @@ pub fn deck_band(local: &[[f32; 3]], half_x: f64, half_y: f64) -> Option<(f64, f
     Some((z_lo - pad, z_hi + pad))
 }
 
+/// The heights [`deck_band`] widened into its band, from the band: the deck's own
+/// bottom and top (its chords' or girder's).
+pub fn deck_band_core(band: (f64, f64)) -> (f64, f64) {
+    // band = (lo − pad, hi + pad), pad = 0.1·(hi − lo) + 2·cell
+    let cell = 1.0 / DECK_LEVEL_BINS as f64;
+    let core = ((band.1 - band.0 - 4.0 * cell) / 1.2).max(0.0);
+    let pad = 0.1 * core + 2.0 * cell;
+    (band.0 + pad, band.1 - pad)
+}
+
 /// The deck strip: the points of the deck's band ([`deck_band`]), folded about
 /// `x = 0` and binned along the half length into [`STRIP_LENGTH`] columns, in
 /// [`STRIP_PLANES`] channels of [`STRIP_ROWS`] rows: the elevation (rows up the band,

@@ -1408,8 +1408,10 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
 /// bridges fitted as recon fits them, a panel row of 109 and a fan of 29 stays,
 /// right as set, came out of the fit with 31 and 14 (bridge 2000000), and the fitted
 /// models' component counts a median 44 % off (none within 2 %) where the set
-/// trees' were 0.7 % off.
-/// A path that names no translation keeps nothing.
+/// trees' were 0.7 % off. A path that names a shape leaf keeps all its numbers (a
+/// block placed from the cloud, as an abutment buried in its embankment, which the
+/// fit would shrink to the part the cloud shows); a path that names neither keeps
+/// nothing.
 pub fn fit_to_points_keeping(
     root: &mut Node,
     points: &[[f64; 3]],
@@ -1558,14 +1560,20 @@ fn fit_scoped(
             .filter(|(_, (path, _))| under(path, scope))
             .flat_map(|(i, (path, n))| {
                 let kept = keep.contains(&path);
+                // a kept leaf keeps every number (it was read from the cloud)
+                let leaf = matches!(n, Node::Shape(_));
                 params_of(n)
                     .into_iter()
                     .filter(move |p| {
                         !(kept
-                            && matches!(
-                                p,
-                                Param::Period | Param::Count | Param::CountSpan | Param::Step(_)
-                            ))
+                            && (leaf
+                                || matches!(
+                                    p,
+                                    Param::Period
+                                        | Param::Count
+                                        | Param::CountSpan
+                                        | Param::Step(_)
+                                )))
                     })
                     .map(move |p| (i, path.clone(), p))
             })
@@ -2203,9 +2211,27 @@ mod tests {
         let (c, d, ..) = posts(&kept);
         assert_eq!((c, d), (4, 4.0 / 60.0), "{r:?}");
         assert!(r.accepted > 0 && r.cost_after < r.cost_before, "{r:?}");
-        // a path that names no translation keeps nothing
+        // a kept leaf keeps every number: the deck moved off the cloud stays there,
+        // while the row still grows
+        let mut leaf = row(4);
+        if let Node::Split(d, _) = &mut leaf {
+            shift_subtree(d, [0.0, 0.1, 0.05]);
+        }
+        let before = leaf.clone();
+        fit_to_points_keeping(&mut leaf, &cloud, &opts, &["/0".to_string()]).unwrap();
+        let (Node::Split(d0, _), Node::Split(d1, _)) = (&before, &leaf) else {
+            panic!()
+        };
+        assert_eq!(d0, d1);
+        assert_eq!(posts(&leaf).0, 61);
+        // and not kept, the fit moves it back
+        let mut free = before.clone();
+        fit_to_points(&mut free, &cloud, &opts).unwrap();
+        let Node::Split(d2, _) = &free else { panic!() };
+        assert_ne!(d0, d2);
+        // a path that names nothing keeps nothing
         let mut other = row(4);
-        fit_to_points_keeping(&mut other, &cloud, &opts, &["/0".to_string()]).unwrap();
+        fit_to_points_keeping(&mut other, &cloud, &opts, &["/7".to_string()]).unwrap();
         assert_eq!(posts(&other).0, 61);
     }
 

@@ -717,6 +717,36 @@ pub fn set_pier_row(
     Ok(change)
 }
 
+/// The cuboid leaves that no translation copies (reflections may), in pre-order,
+/// with their paths and bounding boxes (their corners' least and greatest
+/// coordinates): a bridge's single blocks — abutments, anchorages — among them.
+pub fn single_cuboids(root: &Node) -> Vec<(String, [[f64; 3]; 2])> {
+    fn go(n: &Node, at: &str, out: &mut Vec<(String, [[f64; 3]; 2])>) {
+        match n {
+            Node::Split(l, r) => {
+                go(l, &path::child(at, "0"), out);
+                go(r, &path::child(at, "1"), out);
+            }
+            Node::Similar(c, SimilarParams::Reflect { .. }) => go(c, &path::child(at, "s"), out),
+            Node::Similar(..) => {}
+            Node::Shape(leaf) => {
+                if let Shape::Cuboid(c) = &leaf.shape {
+                    if let Some(k) = c.corners() {
+                        let lo =
+                            [0, 1, 2].map(|i| k.iter().map(|p| p[i]).fold(f64::INFINITY, f64::min));
+                        let hi = [0, 1, 2]
+                            .map(|i| k.iter().map(|p| p[i]).fold(f64::NEG_INFINITY, f64::max));
+                        out.push((at.to_string(), [lo, hi]));
+                    }
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    go(root, path::ROOT, &mut out);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -780,6 +810,31 @@ mod tests {
                 {"type": "translate1d", "count": 1, "distance": 0.3, "dir": [1.0, 0.0, 0.0]}]],
             {"type": "reflect", "offset": 0.0, "normal": [1.0, 0.0, 0.0]}]}"#;
         TreeDoc::from_json_str(json).expect("tree").root
+    }
+
+    #[test]
+    fn the_single_cuboids_are_those_no_translation_copies() {
+        let json = r#"{"format": "bridgerecon-tree", "version": 1, "root":
+          ["split",
+            ["similar",
+              ["shape", {"type": "cuboid", "a": [0.0, 0.0, 0.0], "b": [0.5, 0.0, 0.0], "w": 0.1, "h": 0.1}],
+              {"type": "translate1d", "count": 3, "distance": 0.5, "dir": [1.0, 0.0, 0.0]}],
+            ["similar",
+              ["shape", {"type": "cuboid", "a": [1.9, 0.05, -0.5], "b": [1.9, 0.05, -0.1], "w": 0.04, "h": 0.3}],
+              {"type": "reflect", "offset": 0.0, "normal": [1.0, 0.0, 0.0]}]]}"#;
+        let t = TreeDoc::from_json_str(json).expect("tree").root;
+        let blocks = single_cuboids(&t);
+        assert_eq!(blocks.len(), 1, "{blocks:?}");
+        let (path, [lo, hi]) = &blocks[0];
+        assert_eq!(path, "/1/s");
+        // upright: its w along x, its h along y
+        let want = ([1.88, -0.1, -0.5], [1.92, 0.2, -0.1]);
+        for k in 0..3 {
+            assert!(
+                (lo[k] - want.0[k]).abs() < 1e-12 && (hi[k] - want.1[k]).abs() < 1e-12,
+                "{lo:?} {hi:?}"
+            );
+        }
     }
 
     #[test]

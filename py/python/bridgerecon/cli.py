@@ -310,8 +310,8 @@ def main(argv: list[str] | None = None) -> int:
     e.add_argument(
         "--no-pier-rows",
         action="store_true",
-        help="keep the decoded row of piers (recon's --no-pier-rows): no piers from the "
-        "points under the deck",
+        help="keep the decoded row of piers and abutment (recon's --no-pier-rows): no "
+        "piers or abutment from the points under the deck",
     )
     e.add_argument(
         "--fit-points",

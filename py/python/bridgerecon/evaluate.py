@@ -284,7 +284,7 @@ def set_rows(
     above its deck and under it (see :func:`evaluate_samples`), then translations
     whose copies leave the box cut. Returns the tree and what each step did
     (``duplicates``, ``snapped``, ``deck_panels``, ``cable_fans``, ``pier_rows``,
-    ``clamped``)."""
+    ``abutment``, ``clamped``)."""
     rec: dict[str, Any] = {}
     pred, rec["duplicates"] = rs.tree_drop_duplicate_leaves(pred, duplicate_tolerance)
     pred, rec["snapped"] = rs.tree_snap_directions(pred, SNAP_ANGLE, SNAP_REFLECT_ANGLE)
@@ -303,6 +303,14 @@ def set_rows(
         )
     if pier_rows and "piers" in c and "cables" in c:
         pred, rec["pier_rows"] = rs.tree_set_pier_rows(
+            pred,
+            np.asarray(c["piers"], dtype=np.float32).ravel().tolist(),
+            tuple(float(z) for z in c["piers_band"]),
+            np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
+            c["cables_base"],
+            c["obb"],
+        )
+        pred, rec["abutment"] = rs.tree_set_abutment(
             pred,
             np.asarray(c["piers"], dtype=np.float32).ravel().tolist(),
             tuple(float(z) for z in c["piers_band"]),
@@ -341,8 +349,9 @@ def evaluate_samples(
     cable-stayed fans given the deck anchors those show, after the panels
     (``bridgerecon_rs.tree_set_cable_fans``), as recon does. With ``pier_rows``, a
     sample with the points under its deck (``piers``) has its row of auxiliary piers
-    given the piers those show (``bridgerecon_rs.tree_set_pier_rows``), as recon
-    does. A sample with a ``fit_cloud`` (:func:`bridgerecon.data.add_fit_clouds`) also has the decoded tree's
+    given the piers those show (``bridgerecon_rs.tree_set_pier_rows``) and its
+    abutment the place where the deck ends (``bridgerecon_rs.tree_set_abutment``), as
+    recon does. A sample with a ``fit_cloud`` (:func:`bridgerecon.data.add_fit_clouds`) also has the decoded tree's
     numbers fitted to it after the clamp, as recon does before its structure search
     (``bridgerecon_rs.tree_fit_to_points``, at most ``fit_evaluations`` evaluations,
     the ground left out, bounded by the sample's box): its Chamfer and counts are
@@ -401,7 +410,10 @@ def evaluate_samples(
                             fit_evaluations,
                             max_components,
                             read_rows(
-                                rec.get("deck_panels"), rec.get("cable_fans"), rec.get("pier_rows")
+                                rec.get("deck_panels"),
+                                rec.get("cable_fans"),
+                                rec.get("pier_rows"),
+                                rec.get("abutment"),
                             ),
                         )
                 except (rs.BridgeReconError, ValueError) as e:  # recorded per bridge
@@ -439,6 +451,7 @@ def evaluate_samples(
         "deck_panels_set": sum(r.get("deck_panels") is not None for r in per),
         "cable_fans_set": sum(len(r.get("cable_fans") or []) for r in per),
         "pier_rows_set": sum(len(r.get("pier_rows") or []) for r in per),
+        "abutments_set": sum(r.get("abutment") is not None for r in per),
         "surface_points": surface_points,
         "data_size_mean": float(np.mean([r["data_size"] for r in ok])) if ok else None,
         "truncated": sum(r["truncated"] for r in per),
@@ -480,17 +493,21 @@ def _fitted(
 
 
 def read_rows(
-    deck_panels: dict | None, cable_fans: list | None, pier_rows: list | None = None
+    deck_panels: dict | None,
+    cable_fans: list | None,
+    pier_rows: list | None = None,
+    abutment: dict | None = None,
 ) -> list[str]:
-    """The paths of the rows the cloud gave their counts and steps (recon's
-    ``read_rows``): the panel row and its hangers (``tree_set_deck_panels``' change),
-    the cable fans (``tree_set_cable_fans``' changes), the row of piers
-    (``tree_set_pier_rows``' change)."""
+    """The paths of what the cloud gave its numbers (recon's ``read_rows``): the panel
+    row and its hangers (``tree_set_deck_panels``' change), the cable fans
+    (``tree_set_cable_fans``' changes), the row of piers (``tree_set_pier_rows``'
+    change), the abutment (``tree_set_abutment``'s)."""
     rows = []
     if deck_panels:
         rows += [deck_panels["path"], *(h["path"] for h in deck_panels.get("hangers", []))]
     rows += [f["path"] for f in cable_fans or []]
-    return rows + [r["path"] for r in pier_rows or []]
+    rows += [r["path"] for r in pier_rows or []]
+    return rows + ([abutment["path"]] if abutment else [])
 
 
 def _fitted_summary(per: list[dict[str, Any]], n: int) -> dict[str, Any] | None:
