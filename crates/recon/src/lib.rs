@@ -2088,7 +2088,7 @@ pub fn set_abutment(
     };
     // the abutment carries the deck: up to the deck's own bottom
     let top = bridgerecon_roi::deck_band_core((piers.band[0], piers.band[1])).0;
-    if !(top > -0.5) {
+    if top.is_nan() || top <= -0.5 {
         return Ok(None);
     }
     let sign = if centre(&bounds) < 0.0 { -1.0 } else { 1.0 };
