@@ -17,9 +17,12 @@ def _row(root, path):
 
 
 # seed 1: a cable-stayed truss deck of 102 panels a side, 3: 25 panels; 0: a suspension
-# box girder of 82 segments (the deck ending 42 m inside the box)
-@pytest.mark.parametrize("seed", [1, 3, 0])
-def test_a_miscounted_panel_row_gets_the_generators_count_back(seed):
+# box girder of 82 segments (the deck ending 42 m inside the box). The end's kind is the
+# tree's: hangers along the deck say suspension, stays from a tower cable-stayed.
+@pytest.mark.parametrize(
+    ("seed", "end"), [(1, "cable_stayed"), (3, "cable_stayed"), (0, "suspension")]
+)
+def test_a_miscounted_panel_row_gets_the_generators_count_back(seed, end):
     d = rs.synth_training_sample(seed, **SAMPLE)
     truth = json.loads(d["tree_json"])
     strip = d["strip"].ravel().tolist()
@@ -37,7 +40,7 @@ def test_a_miscounted_panel_row_gets_the_generators_count_back(seed):
     true_step = _row(truth["root"], info["path"])[2]["distance"]
     assert info["distance"][1] == pytest.approx(true_step, rel=5e-3)
     assert info["period_m"] == pytest.approx(true_step * truth["obb"]["dz"], rel=5e-3)
-    assert info["end"] in ("cable_stayed", "suspension", "uncovered")
+    assert info["end"] == end
     # the whole model: every component back, each member within 1 % of the box
     # height of its true place
     cmp = rs.tree_compare(out, d["tree_json"])

@@ -1741,7 +1741,17 @@ pub fn set_deck_panels(
     frame: &LocalFrame,
     opts: &DeckPanelOptions,
 ) -> Result<Option<DeckPanelChange>> {
-    let Some(found) = bridgerecon_roi::deck_panels(strip, 0.5 * frame.dx, opts)? else {
+    // the decoded tree says which kind of bridge it is: hangers along the deck, or
+    // stays from towers to the deck
+    let end_hint = if !bridgerecon_tree::deck_fans(root).is_empty() {
+        Some(bridgerecon_roi::DeckEnd::Suspension)
+    } else if !bridgerecon_tree::cable_fans(root).is_empty() {
+        Some(bridgerecon_roi::DeckEnd::CableStayed)
+    } else {
+        None
+    };
+    let opts = DeckPanelOptions { end_hint, ..*opts };
+    let Some(found) = bridgerecon_roi::deck_panels(strip, 0.5 * frame.dx, &opts)? else {
         return Ok(None);
     };
     let Some(path) = bridgerecon_tree::deck_row(root) else {

@@ -17,8 +17,10 @@
 //! The learned decoder's panel row is within 2 % of the true count on 5 of the 100
 //! synthetic test bridges and its extent a median 16 % off; this count, with
 //! the test split's boxes, is exact on all 38 cable-stayed and 11 suspension truss
-//! decks, on 28 of 39 cable-stayed and 8 of 12 suspension box girders
-//! (`bench/deck_panels.py runs/cpu11/data/test.pt`).
+//! decks, on 28 of 39 cable-stayed and 8 of 12 suspension box girders with the end
+//! read from the strip, and on 35 of 39 and 12 of 12 with the bridge's kind given
+//! ([`DeckPanelOptions::end_hint`], recon's from the decoded tree;
+//! `bench/deck_panels.py runs/cpu11/data/test.pt`).
 
 use crate::probe::{STRIP_LENGTH, STRIP_PLANES, STRIP_ROWS};
 use crate::{Result, RoiError};
@@ -39,6 +41,14 @@ pub struct DeckPanelOptions {
     pub min_confidence: f64,
     /// Where the deck's end is taken from.
     pub end_from: EndFrom,
+    /// The bridge's kind where it is known otherwise ([`DeckEnd::CableStayed`] or
+    /// [`DeckEnd::Suspension`]: recon reads it off the decoded tree, whose hangers
+    /// or stays say it): the box's inset for that kind, whatever the strip between
+    /// the insets shows. `None` (and the other ends): the strip tells. On the
+    /// synthetic test split the strip took 8 of 39 cable-stayed box girders for
+    /// suspension decks (no panels show going on along a girder) and 4 of 12
+    /// suspension box girders for uncovered ends, each then 3 panels off.
+    pub end_hint: Option<DeckEnd>,
 }
 
 /// Where [`deck_panels`] takes the deck's end from.
@@ -65,6 +75,7 @@ impl Default for DeckPanelOptions {
             inset_m: [6.0, 42.0],
             min_confidence: 1.5,
             end_from: EndFrom::Box,
+            end_hint: None,
         }
     }
 }
@@ -259,12 +270,11 @@ pub fn deck_panels(
     } else {
         0.0
     };
-    let end = if going_on > 0.5 {
-        DeckEnd::CableStayed
-    } else if coverage < 0.5 {
-        DeckEnd::Uncovered
-    } else {
-        DeckEnd::Suspension
+    let end = match opts.end_hint {
+        Some(known @ (DeckEnd::CableStayed | DeckEnd::Suspension)) => known,
+        _ if going_on > 0.5 => DeckEnd::CableStayed,
+        _ if coverage < 0.5 => DeckEnd::Uncovered,
+        _ => DeckEnd::Suspension,
     };
     let inset = if end == DeckEnd::Suspension {
         far
@@ -489,6 +499,27 @@ mod tests {
         .expect("strip")
         .expect("panels");
         assert_eq!(d.end, DeckEnd::Uncovered, "{d:?}");
+        assert_eq!(d.count, ((half - 6.0) / d.period_m).round() as u32);
+        // known to be a suspension bridge (its hangers decoded): the far inset, as the
+        // strip would not tell
+        let hinted = DeckPanelOptions {
+            end_hint: Some(DeckEnd::Suspension),
+            ..DeckPanelOptions::default()
+        };
+        let d = deck_panels(&strip(30, 358.0 / half, 0), half, &hinted)
+            .expect("strip")
+            .expect("panels");
+        assert_eq!((d.end, d.count), (DeckEnd::Suspension, 30), "{d:?}");
+        // and known to be cable-stayed, the near inset though the strip reads a
+        // suspension deck's end
+        let hinted = DeckPanelOptions {
+            end_hint: Some(DeckEnd::CableStayed),
+            ..DeckPanelOptions::default()
+        };
+        let d = deck_panels(&s, half, &hinted)
+            .expect("strip")
+            .expect("panels");
+        assert_eq!(d.end, DeckEnd::CableStayed, "{d:?}");
         assert_eq!(d.count, ((half - 6.0) / d.period_m).round() as u32);
     }
 
