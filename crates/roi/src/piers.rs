@@ -10,7 +10,7 @@
 //! abutment (where the deck ends) and from a tower (what rises through the deck:
 //! [`crate::cable_towers`] of the points above it).
 
-use crate::probe::deck_band;
+use crate::probe::deck_band_of;
 use crate::{Result, RoiError};
 
 /// Rows of [`deck_piers`] under the deck's band: eighths of the clearance, upwards.
@@ -47,17 +47,17 @@ pub fn deck_piers(local: &[[f32; 3]], half_x: f64, half_y: f64) -> Result<DeckPi
     }
     let nx = PIER_LENGTH;
     let mut cells = vec![0.0f32; PIER_ROWS * nx];
-    let Some((z_lo, z_hi)) = deck_band(local, half_x, half_y) else {
-        return Ok(DeckPiers {
-            band: [0.0, 0.0],
-            cells,
-        });
-    };
     let l64: Vec<[f64; 3]> = local
         .iter()
         .map(|p| [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])])
         .collect();
     let ground = crate::ground_mask(&l64, &crate::GroundOptions::default());
+    let Some((z_lo, z_hi)) = deck_band_of(&l64, &ground, half_x, half_y) else {
+        return Ok(DeckPiers {
+            band: [0.0, 0.0],
+            cells,
+        });
+    };
     let (under, band) = (z_lo + 0.5, z_hi - z_lo);
     for (p, g) in l64.iter().zip(ground) {
         let (u, z) = (p[0].abs() / half_x, p[2]);

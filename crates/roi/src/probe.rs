@@ -156,9 +156,20 @@ pub fn deck_band(local: &[[f32; 3]], half_x: f64, half_y: f64) -> Option<(f64, f
         .map(|p| [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])])
         .collect();
     let ground = crate::ground_mask(&l64, &crate::GroundOptions::default());
+    deck_band_of(&l64, &ground, half_x, half_y)
+}
+
+/// [`deck_band`] of `l64` with its [`crate::ground_mask`] `ground` (default options)
+/// given, for a caller that needs the mask too.
+pub(crate) fn deck_band_of(
+    l64: &[[f64; 3]],
+    ground: &[bool],
+    half_x: f64,
+    half_y: f64,
+) -> Option<(f64, f64)> {
     let (nz, nx) = (DECK_LEVEL_BINS, STRIP_LENGTH);
     let mut seen = vec![false; nz * nx];
-    for (p, g) in l64.iter().zip(ground) {
+    for (p, &g) in l64.iter().zip(ground) {
         let (t, u) = (p[2] + 0.5, p[0].abs() / half_x);
         if g || p[1].abs() > half_y || !(0.0..=1.0).contains(&t) || !(0.0..=1.0).contains(&u) {
             continue;

@@ -302,22 +302,15 @@ def set_rows(
             c["obb"],
         )
     if pier_rows and "piers" in c and "cables" in c:
-        pred, rec["pier_rows"] = rs.tree_set_pier_rows(
-            pred,
+        under = (
             np.asarray(c["piers"], dtype=np.float32).ravel().tolist(),
             tuple(float(z) for z in c["piers_band"]),
             np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
             c["cables_base"],
             c["obb"],
         )
-        pred, rec["abutment"] = rs.tree_set_abutment(
-            pred,
-            np.asarray(c["piers"], dtype=np.float32).ravel().tolist(),
-            tuple(float(z) for z in c["piers_band"]),
-            np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
-            c["cables_base"],
-            c["obb"],
-        )
+        pred, rec["pier_rows"] = rs.tree_set_pier_rows(pred, *under)
+        pred, rec["abutment"] = rs.tree_set_abutment(pred, *under)
     pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
     rec["clamped"] = len(clamps)
     return pred, rec
