@@ -24,6 +24,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("checkpoint")
     ap.add_argument("--count", type=int, default=None, help="test bridges (default: the config's)")
+    ap.add_argument(
+        "--split",
+        choices=("test", "val"),
+        default="test",
+        help="the split evaluated (val: the validation split, its config's count)",
+    )
     ap.add_argument("--cache", default=None, help="the run's data folder (test.pt cache)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--threads", type=int, default=1)
@@ -77,6 +83,7 @@ def main() -> int:
         deck_panels=not a.no_deck_panels,
         cable_fans=not a.no_cable_fans,
         pier_rows=not a.no_pier_rows,
+        split=a.split,
         fit_points=a.fit_points,
         fit_evaluations=a.fit_evaluations,
     )
@@ -84,6 +91,7 @@ def main() -> int:
     m["deck_panels"] = not a.no_deck_panels
     m["cable_fans"] = not a.no_cable_fans
     m["pier_rows"] = not a.no_pier_rows
+    m["split"] = a.split
     per = m.pop("per_bridge", None)
     if a.per_bridge:
         Path(a.per_bridge).write_text(json.dumps(per, indent=1))

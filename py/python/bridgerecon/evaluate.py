@@ -567,14 +567,22 @@ def evaluate_torch(
     fit_points: int = 0,
     fit_evaluations: int = 10000,
     pier_rows: bool = True,
+    split: str = "test",
 ) -> dict[str, Any]:
     """Test-split metrics of a torch model: free decoding (:func:`evaluate_samples`) plus
     the teacher-forced loss and node accuracy along the true trees; with
     ``fit_points`` > 0 also the decoded trees fitted to that many points of each
-    sample's cloud (``fitted``)."""
+    sample's cloud (``fitted``). ``split="val"``: the validation split instead (its
+    config's count; ``count`` is the test split's)."""
     from .train import run_epoch
 
-    samples = _test_split(cfg, count, cache_dir)
+    if split not in ("test", "val"):
+        raise ValueError(f"split: expected 'test' or 'val', got {split!r}")
+    samples = (
+        _test_split(cfg, count, cache_dir)
+        if split == "test"
+        else data.make_split(cfg, "val", cache_dir)
+    )
     if fit_points > 0:
         data.add_fit_clouds(samples, cfg, fit_points)
     m = evaluate_samples(
