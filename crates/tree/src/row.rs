@@ -76,16 +76,16 @@ fn node_for_copies<'a>(
         .ok_or_else(|| TreeError::invalid(at, "no node at this path"))
 }
 
-/// Gives the translate-1D at `path` `count` copies `distance` apart, and stretches
-/// its original along the row by `distance / old distance` from where the original
-/// starts along it (the least of its members' endpoints along the direction), so
-/// that each copy fills the new step as it filled the old: a member's endpoints move,
-/// its section (a cuboid's width and height, a cylinder's radius) stays; an irregular
-/// shape's placement gains the stretch; nested steps and reflection planes move
-/// with it. Errors when `path` names no translate-1D, or on a count of 0 or a step
-/// that is not positive and finite.
-pub fn set_row(root: &mut Node, at: &str, count: u32, distance: f64) -> Result<RowChange> {
-    let node = node_for_copies(root, at, count, distance, "row")?;
+/// The translate-1D at `at` — its child, count, step and direction — after checking
+/// that `count` copies `step` apart can be set on it ([`node_for_copies`]).
+#[allow(clippy::type_complexity)]
+fn translate_1d<'a>(
+    root: &'a mut Node,
+    at: &str,
+    count: u32,
+    step: f64,
+) -> Result<(&'a mut Node, &'a mut u32, &'a mut f64, &'a mut [f64; 3])> {
+    let node = node_for_copies(root, at, count, step, "row")?;
     let Node::Similar(
         child,
         SimilarParams::Translate1D {
@@ -97,6 +97,19 @@ pub fn set_row(root: &mut Node, at: &str, count: u32, distance: f64) -> Result<R
     else {
         return Err(TreeError::invalid(at, "not a translate-1D node"));
     };
+    Ok((child.as_mut(), c, d, dir))
+}
+
+/// Gives the translate-1D at `path` `count` copies `distance` apart, and stretches
+/// its original along the row by `distance / old distance` from where the original
+/// starts along it (the least of its members' endpoints along the direction), so
+/// that each copy fills the new step as it filled the old: a member's endpoints move,
+/// its section (a cuboid's width and height, a cylinder's radius) stays; an irregular
+/// shape's placement gains the stretch; nested steps and reflection planes move
+/// with it. Errors when `path` names no translate-1D, or on a count of 0 or a step
+/// that is not positive and finite.
+pub fn set_row(root: &mut Node, at: &str, count: u32, distance: f64) -> Result<RowChange> {
+    let (child, c, d, dir) = translate_1d(root, at, count, distance)?;
     let len = norm(*dir);
     if !(len > 0.0 && *d > 0.0) {
         return Err(TreeError::invalid(
@@ -690,18 +703,7 @@ pub fn set_pier_row(
             format!("a row's centre must be finite, got {centre_x}"),
         ));
     }
-    let node = node_for_copies(root, at, count, distance, "row")?;
-    let Node::Similar(
-        child,
-        SimilarParams::Translate1D {
-            count: c,
-            distance: d,
-            dir,
-        },
-    ) = node
-    else {
-        return Err(TreeError::invalid(at, "not a translate-1D node"));
-    };
+    let (child, c, d, dir) = translate_1d(root, at, count, distance)?;
     let Some(x) = extent_along(child, [1.0, 0.0, 0.0]) else {
         return Err(TreeError::invalid(at, "the row has no members"));
     };
