@@ -2232,6 +2232,100 @@ mod tests {
     /// mid-span (a post at each node, chords along), the deck ending 6 m inside the
     /// box: the decoded row of 30 panels of 0.1 box heights becomes 45 of 0.132, its
     /// panel member stretched to the new step.
+    /// The bridge of roi's pier tests in a box 400 m long, 40 m wide, 100 m high
+    /// (local x in [-2, 2]): a deck from z = -0.1 to 0, a tower's legs at |x| = 0.8
+    /// rising to z = 0.4, piers at 1.2 and 1.6, an abutment from 1.96 to the box's
+    /// end; the decoded tree has one pier at 1.3 and the abutment lying down at 1.7.
+    #[test]
+    fn the_piers_and_the_abutment_are_set_from_the_points_under_the_deck() {
+        let mut v: Vec<[f32; 3]> = Vec::new();
+        let mut column = |x0: f64, w: f64, z0: f64, z1: f64| {
+            for i in 0..=((w / 0.005) as usize) {
+                for k in 0..=(((z1 - z0) / 0.005) as usize) {
+                    for (sx, y) in [(1.0, 0.15), (-1.0, -0.15)] {
+                        let x = sx * (x0 - 0.5 * w + 0.005 * i as f64);
+                        v.push([x as f32, y as f32, (z0 + 0.005 * k as f64) as f32]);
+                    }
+                }
+            }
+        };
+        column(0.8, 0.06, -0.5, 0.4);
+        column(1.2, 0.03, -0.5, -0.12);
+        column(1.6, 0.03, -0.5, -0.12);
+        column(1.98, 0.04, -0.5, -0.1);
+        for i in 0..800 {
+            let x = -2.0 + 0.005 * i as f64;
+            for j in 0..9 {
+                let y = -0.2 + 0.05 * j as f64;
+                v.push([x as f32, y as f32, -0.5]);
+                for k in 0..5 {
+                    v.push([x as f32, y as f32, (-0.1 + 0.025 * k as f64) as f32]);
+                }
+            }
+        }
+        let frame = LocalFrame::from_obb7([0.0, 0.0, 0.0, 400.0, 40.0, 0.0, 100.0]).expect("frame");
+        let (hx, hy) = (2.0, 0.2);
+        let piers = bridgerecon_roi::deck_piers(&v, hx, hy).expect("piers");
+        let cables = bridgerecon_roi::deck_cables(&v, hx, hy, 100.0).expect("cables");
+        let cuboid = |a: [f64; 3], b: [f64; 3], w: f64, h: f64| Node::shape(Cuboid { a, b, w, h });
+        let deck = Node::similar(
+            cuboid([0.0, 0.0, -0.05], [0.1, 0.0, -0.05], 0.3, 0.1),
+            bridgerecon_tree::SimilarParams::Translate1D {
+                count: 20,
+                distance: 0.1,
+                dir: [1.0, 0.0, 0.0],
+            },
+        );
+        let pier = Node::similar(
+            cuboid([1.3, 0.15, -0.5], [1.3, 0.15, -0.12], 0.03, 0.03),
+            bridgerecon_tree::SimilarParams::Translate1D {
+                count: 1,
+                distance: 0.3,
+                dir: [1.0, 0.0, 0.0],
+            },
+        );
+        let abutment = cuboid([1.6, -0.1, -0.35], [1.8, -0.1, -0.35], 0.4, 0.2);
+        let mut root = Node::split(deck, Node::split(pier, abutment));
+        let rows = set_pier_rows(&mut root, &piers, &cables, &frame).expect("ok");
+        assert_eq!(rows.len(), 1, "{rows:?}");
+        let r = &rows[0];
+        assert_eq!((r.path.as_str(), r.count), ("/1/0", [1, 2]));
+        assert!(
+            (r.first_m[1] - 120.0).abs() < 0.5 && (r.step_m[1] - 40.0).abs() < 0.5,
+            "{r:?}"
+        );
+        assert!((r.tower_m - 80.0).abs() < 0.5, "{r:?}");
+        let a = set_abutment(&mut root, &piers, &cables, &frame)
+            .expect("ok")
+            .expect("an abutment");
+        assert_eq!(a.path, "/1/1");
+        let [lo, hi] = a.faces_m[1];
+        assert!(
+            (lo - 196.0).abs() < 0.5 && (hi - 200.0).abs() < 1e-9,
+            "{a:?}"
+        );
+        // the deck's own bottom: z = -0.1, 40 m above the box's bottom
+        assert!((a.top_m - 40.0).abs() < 1.0, "{a:?}");
+        let Some(Node::Shape(leaf)) = root.at("/1/1") else {
+            panic!("no block")
+        };
+        let bridgerecon_tree::Shape::Cuboid(c) = &leaf.shape else {
+            panic!("not a cuboid")
+        };
+        // upright from the box's bottom, its decoded extent across (0.4) kept
+        assert!(
+            c.a[2] == -0.5 && c.a[0] == c.b[0] && c.a[1] == c.b[1],
+            "{c:?}"
+        );
+        assert!(
+            (c.h - 0.4).abs() < 1e-9 && (c.w - 0.04).abs() < 0.005,
+            "{c:?}"
+        );
+        // the fit keeps both: their paths are among the rows read
+        let keep = read_rows(None, &[], &rows, Some(&a));
+        assert_eq!(keep, ["/1/0", "/1/1"]);
+    }
+
     #[test]
     fn the_decoded_panel_row_takes_the_strips_panels_in_local_units() {
         use bridgerecon_roi::{STRIP_LENGTH, STRIP_PLANES, STRIP_ROWS};
