@@ -23,6 +23,10 @@ from pathlib import Path
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
+import os
+
+if os.environ.get("BR_ALT"):
+    sys.path.insert(0, os.environ["BR_ALT"])
 
 import bridgerecon_rs as rs
 from bridgerecon.config import config_from_dict

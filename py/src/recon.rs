@@ -285,7 +285,11 @@ fn frame_arg(obb: &[f64]) -> PyResult<bridgerecon_tree::LocalFrame> {
 /// [decoded, set], "first_m", "step_m": [decoded, set], "anchors_m", "tower_m"}` per
 /// fan changed (`anchors_m`: the anchors seen, metres from the middle, from the
 /// tower out; `tower_m`: the tower anchors' x and the first and last one's height,
-/// metres, or None where the decoded ones were kept).
+/// metres, or None where the decoded ones were kept; `face_m`: [decoded, taken] the
+/// tower face the fan's range starts from, `face_from`: "cables", "strip" or
+/// "decoded", where it was taken from; `range_m`, `range_from`: the range the deck
+/// anchors were looked for in, metres, and "towers" (halfway to the next tower) or
+/// "decoded" (the decoded fans' reach)).
 #[pyfunction]
 fn tree_set_cable_fans<'py>(
     py: Python<'py>,
@@ -318,6 +322,10 @@ fn tree_set_cable_fans<'py>(
         e.set_item("step_m", ch.step_m.to_vec())?;
         e.set_item("anchors_m", ch.anchors_m.clone())?;
         e.set_item("tower_m", ch.tower_m.map(|t| t.to_vec()))?;
+        e.set_item("face_m", ch.face_m.to_vec())?;
+        e.set_item("face_from", ch.face_from)?;
+        e.set_item("range_m", ch.range_m.to_vec())?;
+        e.set_item("range_from", ch.range_from)?;
         out.append(e)?;
     }
     Ok((d.to_json_string(), out.into_any()))

@@ -77,6 +77,32 @@ def test_miscounted_fans_get_the_generators_stays_back(seed):
     assert max(off) < 0.25
 
 
+# seed 11: a fan of 13, 20: a fan of 28, each on a box girder
+@pytest.mark.parametrize("seed", [11, 20])
+def test_a_fan_decoded_short_is_read_out_to_where_its_stays_end(seed):
+    # the decoder's fans reaching not half as far as the true ones (the first stay
+    # and the step right): their stays are looked for to halfway to the next tower
+    # (the middle, the box's end), not to just beyond the decoded last one
+    d = rs.synth_training_sample(seed, **SAMPLE)
+    doc = json.loads(d["tree_json"])
+    fans = _fans(doc["root"])
+    truth = {p: n[2]["count"] for p, n in _fans(json.loads(d["tree_json"])["root"])}
+    for _, node in fans:
+        p = node[2]
+        n = p["count"]
+        p["count"] = m = n // 2 - 1
+        p["d1"] *= (m - 1) / (n - 1)
+    _, changes = rs.tree_set_cable_fans(
+        doc, d["cables"].ravel().tolist(), d["cables_base"], d["strip"].ravel().tolist(), d["obb"].tolist()
+    )
+    assert sorted(c["path"] for c in changes) == sorted(p for p, _ in fans)
+    for c in changes:
+        assert c["count"] == [truth[c["path"]] // 2 - 1, truth[c["path"]]], c
+        assert c["face_from"] == "cables" and c["range_from"] == "towers"
+        lo, hi = sorted(c["range_m"])
+        assert all(lo <= a <= hi for a in c["anchors_m"])
+
+
 def test_what_the_cloud_does_not_show_is_not_invented():
     # seed 8: a fan of 17, its deck anchors out to 236 m from the middle; with the
     # cloud's points beyond 192 m taken away (its far 6 stays' feet) the longest run

@@ -1791,6 +1791,22 @@ pub struct CableFanChange {
     /// `x` (metres from the middle) and the first and last ones' heights (metres from
     /// the box's middle); `None` where the decoded ones were kept.
     pub tower_m: Option<[f64; 3]>,
+    /// The tower face the fan's range starts from, metres from the middle: as
+    /// decoded and as taken (before [`bridgerecon_roi::focus_fan`] moves it).
+    pub face_m: [f64; 2],
+    /// Where [`CableFanChange::face_m`] was taken from: `"cables"` (a tower standing
+    /// through the cables' rows, [`bridgerecon_roi::cable_towers`]), `"sparse
+    /// cables"` (one standing through them in a sparse cloud,
+    /// [`bridgerecon_roi::TowerOptions::sparse`]), `"strip"` (the
+    /// strip's tower crossing, [`bridgerecon_roi::tower_crossing`]) or `"decoded"`.
+    pub face_from: &'static str,
+    /// The range the deck anchors were looked for in, metres from the middle.
+    pub range_m: [f64; 2],
+    /// Where [`CableFanChange::range_m`] reaches: `"towers"` (halfway to the next
+    /// tower the same way, the middle or the box's end) or `"decoded"` (30 % of the
+    /// decoded fans' reach beyond their last anchor, where the first showed fewer
+    /// than 3 anchors).
+    pub range_from: &'static str,
 }
 
 /// Each cable-stayed fan of the decoded tree ([`bridgerecon_tree::cable_fans`], in
@@ -1801,19 +1817,25 @@ pub struct CableFanChange {
 /// gather best, the deck anchors on the level read ([`bridgerecon_tree::set_fan_anchors`];
 /// the decoded ones kept where no focus is found). A fan's tower
 /// is the one standing through the cables' rows nearest the decoded one (within a
-/// quarter of the half length, [`bridgerecon_roi::cable_towers`]; else where the
-/// strip shows a tower crossing the deck, [`bridgerecon_roi::tower_crossing`]; else
-/// the decoded one), its cables anchored on the face towards the fan. Its anchors
-/// are looked for from 3 m off that face to 30 % of its decoded reach beyond its
-/// decoded last anchor, in its plane (the centre or the sides), every row projected
+/// quarter of the half length, [`bridgerecon_roi::cable_towers`]; else one standing
+/// through them as a sparse cloud shows a tower, [`bridgerecon_roi::TowerOptions::sparse`];
+/// else where the strip shows a tower crossing the deck,
+/// [`bridgerecon_roi::tower_crossing`]; else the decoded one), its cables anchored on
+/// the face towards the fan. Its anchors are looked for from 3 m off that face to
+/// halfway to the next decoded tower the same way (the middle inwards, the box's end
+/// outwards; where fewer than 3 anchors show there, to 30 % of its decoded reach
+/// beyond its decoded last anchor, as far as the farthest fan of the same tower the
+/// same way reaches), in its plane (the centre or the sides), every row projected
 /// from the tower anchors that gather its points best
-/// ([`bridgerecon_roi::focus_fan`]); the range reaches as far as the farthest fan
-/// of the same tower the same way reaches, and a fan decoded in a plane where the
-/// range holds under a quarter of the other plane's points is read in the other. A
-/// fan where fewer than 3 anchors show is left alone. On the validation split's 54
-/// fans of exact cable-stayed trees, 35 were right with the strip's towers, the
-/// decoded anchor heights and 3 rows; 41 with these (38 with 6 rows); 45 with the
-/// reach and plane rules; 48 with towers at most 20 m wide.
+/// ([`bridgerecon_roi::focus_fan`]); a fan decoded in a plane where the range holds
+/// under a quarter of the other plane's points is read in the other. A fan where
+/// fewer than 3 anchors show is left alone. On the validation split's 54 fans of
+/// exact cable-stayed trees, 35 were right with the strip's towers, the decoded
+/// anchor heights and 3 rows; 41 with these (38 with 6 rows); 45 with the reach and
+/// plane rules; 48 with towers at most 20 m wide. Of every fan read on the decoded
+/// trees (matched to the true tree's by path), 93 of 123 were right on the test
+/// split and 70 of 97 on validation with the decoded reach; 101 and 76 looked for
+/// to the next tower, 102 and 76 with the sparse towers too.
 pub fn set_cable_fans(
     root: &mut bridgerecon_tree::Node,
     cables: &bridgerecon_roi::DeckCables,
@@ -1825,6 +1847,13 @@ pub fn set_cable_fans(
     let half_y = 0.5 * frame.dy / frame.dz;
     let mut out = Vec::new();
     let towers = bridgerecon_roi::cable_towers(cables, half, dz, 1.5)?;
+    // where no tower shows so, one that shows in a sparse cloud's rows
+    let sparse = bridgerecon_roi::cable_towers_with(
+        cables,
+        half,
+        dz,
+        &bridgerecon_roi::TowerOptions::sparse(),
+    )?;
     // each fan folded: its tower, first and last deck anchor, direction along x and
     // the side of the middle it stands on
     let folded: Vec<[f64; 5]> = fans
@@ -1845,6 +1874,7 @@ pub fn set_cable_fans(
     for (fan, f) in fans.into_iter().zip(&folded) {
         let [tx0, d0, d1, outwards, sgn] = *f;
         let mut tx = tx0;
+        let mut face_from = "decoded";
         // the farthest reach of the fans of the same tower the same way (a tower's
         // fans reach as far in every plane)
         let far = folded
@@ -1861,16 +1891,23 @@ pub fn set_cable_fans(
                     }
                 },
             );
-        let seen = towers
-            .iter()
-            .filter(|t| (0.5 * (t[0] + t[1]) - tx).abs() <= 0.25 * half)
-            .min_by(|a, b| {
-                (0.5 * (a[0] + a[1]) - tx)
-                    .abs()
-                    .total_cmp(&(0.5 * (b[0] + b[1]) - tx).abs())
-            });
-        if let Some(t) = seen {
+        let nearest = |towers: &[[f64; 2]]| {
+            towers
+                .iter()
+                .filter(|t| (0.5 * (t[0] + t[1]) - tx0).abs() <= 0.25 * half)
+                .min_by(|a, b| {
+                    (0.5 * (a[0] + a[1]) - tx0)
+                        .abs()
+                        .total_cmp(&(0.5 * (b[0] + b[1]) - tx0).abs())
+                })
+                .copied()
+        };
+        let seen = nearest(&towers)
+            .map(|t| (t, "cables"))
+            .or_else(|| nearest(&sparse).map(|t| (t, "sparse cables")));
+        if let Some((t, from)) = seen {
             tx = if outwards > 0.0 { t[1] } else { t[0] };
+            face_from = from;
         } else if !strip.is_empty() && tx >= 0.0 {
             let near_m = tx * dz;
             let window = (0.2 * near_m).max(0.05 * 0.5 * frame.dx);
@@ -1883,53 +1920,53 @@ pub fn set_cable_fans(
                     t.faces_m[0]
                 };
                 tx = face / dz;
+                face_from = "strip";
             }
         }
+        // where the fan may reach: halfway to the next tower the same way (the
+        // decoded fans' towers; the middle inwards, the box's end outwards)
+        let next = folded
+            .iter()
+            .map(|g| g[0])
+            .filter(|g| (g - tx0) * outwards > 0.05 * half)
+            .fold(f64::NAN, |a, b| {
+                if a.is_nan() || (b - a) * outwards < 0.0 {
+                    b
+                } else {
+                    a
+                }
+            });
+        let limit = match (next.is_nan(), outwards > 0.0) {
+            (false, _) => 0.5 * (tx + next),
+            (true, true) => half,
+            (true, false) => 0.0,
+        };
         let near = tx + outwards * 3.0 / dz;
-        let range = [near.min(far).max(0.0), near.max(far).min(half)];
-        let q = bridgerecon_roi::FanQuery {
-            tower_x: tx,
-            tower_z: fan.tower_z,
-            deck_x: [d0, d1],
-            // the decoded deck anchors' height held within 0.5-6 m below the top of
-            // the deck's band, where the anchors are (0.7-5.4 m on the synthetic test
-            // split; the decoded ones are a median 10 m off)
-            anchor_z: fan
-                .deck_z
-                .clamp(cables.base_z - 6.0 / dz, cables.base_z - 0.5 / dz),
-            range,
-            centre: fan.deck_y.abs() < 0.25 * half_y,
-        };
-        // a fan decoded in a plane where the cloud shows (almost) no cable, the other
-        // showing them, is read in the other
-        let own = bridgerecon_roi::cable_points(cables, half, range, q.centre)?;
-        let other = bridgerecon_roi::cable_points(cables, half, range, !q.centre)?;
-        let q = if own < 0.25 * other {
+        let query = |far: f64| {
+            let range = [near.min(far).max(0.0), near.max(far).min(half)];
             bridgerecon_roi::FanQuery {
-                centre: !q.centre,
-                ..q
+                tower_x: tx,
+                tower_z: fan.tower_z,
+                deck_x: [d0, d1],
+                // the decoded deck anchors' height held within 0.5-6 m below the top
+                // of the deck's band, where the anchors are (0.7-5.4 m on the synthetic
+                // test split; the decoded ones are a median 10 m off)
+                anchor_z: fan
+                    .deck_z
+                    .clamp(cables.base_z - 6.0 / dz, cables.base_z - 0.5 / dz),
+                range,
+                centre: fan.deck_y.abs() < 0.25 * half_y,
             }
-        } else {
-            q
         };
-        // the tower anchors' heights (and the tower's place) from where the cables'
-        // points gather
-        let focused = bridgerecon_roi::focus_fan(
-            cables,
-            half,
-            dz,
-            &q,
-            &bridgerecon_roi::FocusOptions::default(),
-        )?;
-        let q = focused.unwrap_or(q);
-        let Some(found) = bridgerecon_roi::cable_anchors(
-            cables,
-            half,
-            dz,
-            &q,
-            &bridgerecon_roi::CableOptions::default(),
-        )?
-        else {
+        // the fan read over the tower's whole reach, else over the decoded one
+        let mut read = None;
+        for (far, from) in [(limit, "towers"), (far, "decoded")] {
+            if let Some(r) = read_fan(cables, half, dz, query(far))? {
+                read = Some((r, from));
+                break;
+            }
+        }
+        let Some(((q, focused, found), range_from)) = read else {
             continue;
         };
         let decoded_step = if fan.count > 1 {
@@ -1948,7 +1985,7 @@ pub fn set_cable_fans(
         // the tower anchors where the focus found them, the deck anchors at the level
         // they were read at
         let mut tower_m = None;
-        if focused.is_some() {
+        if focused {
             let span = q.deck_x[1] - q.deck_x[0];
             let z_at =
                 |a: f64| q.tower_z[0] + (a - q.deck_x[0]) / span * (q.tower_z[1] - q.tower_z[0]);
@@ -1969,9 +2006,58 @@ pub fn set_cable_fans(
             step_m: [decoded_step * dz, found.step * dz],
             anchors_m: found.anchors.iter().map(|a| a * dz).collect(),
             tower_m,
+            face_m: [tx0 * dz, tx * dz],
+            face_from,
+            range_m: [q.range[0] * dz, q.range[1] * dz],
+            range_from,
         });
     }
     Ok(out)
+}
+
+/// One fan of [`set_cable_fans`] read over the query's range: in the plane showing
+/// cables (the decoded one unless it holds under a quarter of the other's points),
+/// its tower anchors focused ([`bridgerecon_roi::focus_fan`]; the query's kept where
+/// no focus is found, the `bool` false), its deck anchors
+/// ([`bridgerecon_roi::cable_anchors`]). `None` where fewer than 3 anchors show.
+fn read_fan(
+    cables: &bridgerecon_roi::DeckCables,
+    half: f64,
+    dz: f64,
+    q: bridgerecon_roi::FanQuery,
+) -> Result<
+    Option<(
+        bridgerecon_roi::FanQuery,
+        bool,
+        bridgerecon_roi::CableAnchors,
+    )>,
+> {
+    let own = bridgerecon_roi::cable_points(cables, half, q.range, q.centre)?;
+    let other = bridgerecon_roi::cable_points(cables, half, q.range, !q.centre)?;
+    let q = if own < 0.25 * other {
+        bridgerecon_roi::FanQuery {
+            centre: !q.centre,
+            ..q
+        }
+    } else {
+        q
+    };
+    let focused = bridgerecon_roi::focus_fan(
+        cables,
+        half,
+        dz,
+        &q,
+        &bridgerecon_roi::FocusOptions::default(),
+    )?;
+    let q = focused.unwrap_or(q);
+    Ok(bridgerecon_roi::cable_anchors(
+        cables,
+        half,
+        dz,
+        &q,
+        &bridgerecon_roi::CableOptions::default(),
+    )?
+    .map(|found| (q, focused.is_some(), found)))
 }
 
 /// What [`set_pier_rows`] did to a row of piers.

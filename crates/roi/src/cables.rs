@@ -359,6 +359,45 @@ fn project(
     (hist, points)
 }
 
+/// Options of [`cable_towers_with`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TowerOptions {
+    /// A column stands in a tower when within this far each way, metres, the rows
+    /// hold a point.
+    pub window_m: f64,
+    /// The rows (of [`CABLE_ROWS`]) that must hold a point in a column's window.
+    pub min_rows: usize,
+    /// A run of such columns is a tower when, the window taken off each end, it is
+    /// at least this wide, metres (a tower's legs 4-10 m deep). Below 0 for a
+    /// sparse cloud, where a tower's points fill the rows only near its middle.
+    pub min_width_m: f64,
+}
+
+impl Default for TowerOptions {
+    fn default() -> Self {
+        TowerOptions {
+            window_m: 1.5,
+            min_rows: CABLE_ROWS,
+            min_width_m: 1.0,
+        }
+    }
+}
+
+impl TowerOptions {
+    /// For a sparse cloud (the points above a long bridge's deck a few hundred):
+    /// 11 rows of 12, a run down to half a metre narrower than its window. Cables
+    /// crossing the rows leave runs of about a metre less (a metre at most on the
+    /// synthetic test split's bridges), so this is for where no tower shows the
+    /// default way.
+    pub fn sparse() -> Self {
+        TowerOptions {
+            window_m: 1.5,
+            min_rows: CABLE_ROWS - 1,
+            min_width_m: -0.5,
+        }
+    }
+}
+
 /// The towers standing through the rows of `cables` ([`deck_cables`] of a box
 /// `2·half_x` long and `dz_m` metres high): runs of columns where, within
 /// `window_m` each way, both planes together hold a point in every row, 1 m to
@@ -373,16 +412,41 @@ pub fn cable_towers(
     dz_m: f64,
     window_m: f64,
 ) -> Result<Vec<[f64; 2]>> {
+    cable_towers_with(
+        cables,
+        half_x,
+        dz_m,
+        &TowerOptions {
+            window_m,
+            ..TowerOptions::default()
+        },
+    )
+}
+
+/// [`cable_towers`] with its rules as options: a column stands in a tower when at
+/// least `min_rows` rows hold a point within `window_m` of it, a run of such columns
+/// is a tower `min_width_m` to [`MAX_TOWER_M`] wide without the window (where the
+/// window taken off leaves less than nothing, the tower is the run's middle).
+pub fn cable_towers_with(
+    cables: &DeckCables,
+    half_x: f64,
+    dz_m: f64,
+    opts: &TowerOptions,
+) -> Result<Vec<[f64; 2]>> {
     let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
     check_cells(cables)?;
+    let window_m = opts.window_m;
     if !([half_x, dz_m].iter().all(|v| v.is_finite() && *v > 0.0)
         && window_m.is_finite()
-        && window_m >= 0.0)
+        && window_m >= 0.0
+        && opts.min_width_m.is_finite())
     {
         return Err(RoiError::Invalid(format!(
-            "cable towers need a positive half length and height and a window of at least 0, got {half_x}, {dz_m} and {window_m} m"
+            "cable towers need a positive half length and height, a window of at least 0 and a finite width, got {half_x}, {dz_m}, {window_m} and {} m",
+            opts.min_width_m
         )));
     }
+    let min_rows = opts.min_rows.clamp(1, nr);
     let cell_m = half_x * dz_m / nx as f64;
     let w = (window_m / cell_m).round() as usize;
     // per row, the prefix counts of columns holding a point in either plane
@@ -398,7 +462,7 @@ pub fn cable_towers(
         .collect();
     let full = |c: usize| {
         let (a, b) = (c.saturating_sub(w), (c + w + 1).min(nx));
-        filled.iter().all(|acc| acc[b] > acc[a])
+        filled.iter().filter(|acc| acc[b] > acc[a]).count() >= min_rows
     };
     let mut runs: Vec<[usize; 2]> = Vec::new();
     for c in (0..nx).filter(|&c| full(c)) {
@@ -408,22 +472,25 @@ pub fn cable_towers(
         }
     }
     let to_local = dz_m.recip();
-    // without the window: at least a metre wide and at most `MAX_TOWER_M`
+    // the faces without the window (the run's middle where that leaves nothing)
+    let faces = |r: &[usize; 2]| -> [f64; 2] {
+        let near = if r[0] == 0 { 0.0 } else { (r[0] + w) as f64 };
+        let far = (r[1] + 1) as f64 - w as f64;
+        if far >= near {
+            [near * cell_m, far * cell_m]
+        } else {
+            let mid = 0.5 * (r[0] + r[1] + 1) as f64 * cell_m;
+            [mid, mid]
+        }
+    };
     Ok(runs
         .into_iter()
         .filter(|r| {
-            let a = if r[0] == 0 { 0 } else { r[0] + w };
-            let width = ((r[1] + 1).saturating_sub(w).max(a) - a) as f64 * cell_m;
-            (1.0..=MAX_TOWER_M).contains(&width)
+            let near = if r[0] == 0 { 0.0 } else { (r[0] + w) as f64 };
+            let width = ((r[1] + 1) as f64 - w as f64 - near) * cell_m;
+            width >= opts.min_width_m && width <= MAX_TOWER_M
         })
-        .map(|r| {
-            let near = if r[0] == 0 {
-                0.0
-            } else {
-                (r[0] + w) as f64 * cell_m
-            };
-            [near * to_local, (r[1] + 1 - w) as f64 * cell_m * to_local]
-        })
+        .map(|r| faces(&r).map(|f| f * to_local))
         .collect())
 }
 
@@ -814,6 +881,38 @@ mod tests {
             focus_fan(&empty, 6.0, 100.0, &q, &FocusOptions::default()).expect("ok"),
             None
         );
+    }
+
+    #[test]
+    fn a_sparse_tower_shows_with_the_sparse_rules_only() {
+        // a tower seen by two points per metre row, alternately 0.6 m apart about
+        // x = 2.981 and x = 2.990 (1 m = 0.01), one row holding none: no column's
+        // window of 1.5 m holds a point in every row, and those holding one in 11 of
+        // them run 0.3 m shorter than the window's 3 m
+        let mut pts = bridge(12, None);
+        let base = deck_cables(&pts, 6.0, 0.5, 100.0).expect("cables").base_z as f32;
+        for row in (0..CABLE_ROWS).filter(|&r| r != 5) {
+            let x0 = if row % 2 == 0 { 2.978 } else { 2.987 };
+            for x in [x0, x0 + 0.006] {
+                pts.push([x, 0.3, base + 0.01 * (row as f32 + 0.5)]);
+            }
+        }
+        let c = deck_cables(&pts, 6.0, 0.5, 100.0).expect("cables");
+        assert!(cable_towers(&c, 6.0, 100.0, 1.5).expect("ok").is_empty());
+        let sparse = cable_towers_with(&c, 6.0, 100.0, &TowerOptions::sparse()).expect("ok");
+        assert_eq!(sparse.len(), 1, "{sparse:?}");
+        assert!((sparse[0][0] - 2.9855).abs() < 0.001, "{sparse:?}");
+        assert_eq!(sparse[0][0], sparse[0][1]);
+        // the cables alone show no tower the sparse way either
+        let c = deck_cables(&bridge(12, None), 6.0, 0.5, 100.0).expect("cables");
+        assert!(cable_towers_with(&c, 6.0, 100.0, &TowerOptions::sparse())
+            .expect("ok")
+            .is_empty());
+        let bad = TowerOptions {
+            min_width_m: f64::NAN,
+            ..TowerOptions::sparse()
+        };
+        assert!(cable_towers_with(&c, 6.0, 100.0, &bad).is_err());
     }
 
     #[test]

@@ -52,8 +52,9 @@ pub mod sphere;
 pub mod view;
 
 pub use cables::{
-    cable_anchors, cable_points, cable_towers, deck_cables, focus_fan, CableAnchors, CableOptions,
-    DeckCables, FanQuery, FocusOptions, CABLE_LENGTH, CABLE_PLANES, CABLE_ROWS, CABLE_ROW_M,
+    cable_anchors, cable_points, cable_towers, cable_towers_with, deck_cables, focus_fan,
+    CableAnchors, CableOptions, DeckCables, FanQuery, FocusOptions, TowerOptions, CABLE_LENGTH,
+    CABLE_PLANES, CABLE_ROWS, CABLE_ROW_M,
 };
 pub use deck::{
     deck_panels, tower_crossing, DeckEnd, DeckPanelOptions, DeckPanels, EndFrom, TowerCrossing,
