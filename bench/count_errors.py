@@ -11,7 +11,7 @@ and how many bridges would be within 2 % with the true counts given to the deck 
 both, or to every row that differs.
 
     .venv/bin/python bench/count_errors.py runs/cpu17/last.pt --cache runs/cpu11/data \
-        [--count 100] [--json out.json]
+        [--split val] [--count 100] [--json out.json]
 """
 
 import argparse
@@ -29,6 +29,7 @@ if os.environ.get("BR_ALT"):
     sys.path.insert(0, os.environ["BR_ALT"])
 
 import bridgerecon_rs as rs
+from bridgerecon import data
 from bridgerecon.config import config_from_dict
 from bridgerecon.evaluate import (
     TorchHeads,
@@ -85,7 +86,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("checkpoint")
     ap.add_argument("--cache", required=True, help="the test split's cache folder")
-    ap.add_argument("--count", type=int, default=100)
+    ap.add_argument("--count", type=int, default=100, help="test bridges")
+    ap.add_argument("--split", choices=["test", "val"], default="test")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     ck = torch.load(a.checkpoint, weights_only=False)
@@ -94,7 +96,10 @@ def main() -> int:
     model.load_state_dict(ck["model"])
     model.eval()
     heads = TorchHeads(model)
-    samples = _test_split(cfg, a.count, a.cache)
+    if a.split == "test":
+        samples = _test_split(cfg, a.count, a.cache)
+    else:
+        samples = data.make_split(cfg, "val", a.cache)
     per = []
     for s0 in range(0, len(samples), 16):
         chunk = samples[s0 : s0 + 16]

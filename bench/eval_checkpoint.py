@@ -56,6 +56,12 @@ def main() -> int:
         "the deck)",
     )
     ap.add_argument(
+        "--no-box-girder",
+        action="store_true",
+        help="leave a box girder's segment to the fit (no section from the deck's band "
+        "and strip)",
+    )
+    ap.add_argument(
         "--fit-points",
         type=int,
         default=0,
@@ -83,6 +89,7 @@ def main() -> int:
         deck_panels=not a.no_deck_panels,
         cable_fans=not a.no_cable_fans,
         pier_rows=not a.no_pier_rows,
+        box_girder=not a.no_box_girder,
         split=a.split,
         fit_points=a.fit_points,
         fit_evaluations=a.fit_evaluations,
@@ -91,6 +98,7 @@ def main() -> int:
     m["deck_panels"] = not a.no_deck_panels
     m["cable_fans"] = not a.no_cable_fans
     m["pier_rows"] = not a.no_pier_rows
+    m["box_girder"] = not a.no_box_girder
     m["split"] = a.split
     per = m.pop("per_bridge", None)
     if a.per_bridge:

@@ -93,7 +93,9 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// `fill=False` adds no cuboids for the groups of points the model leaves
 /// unexplained; with a given box the decoded panel row gets the count and length the
 /// deck strip shows (`tree_set_deck_panels`; `deck_panels=False` keeps it),
-/// `deck_panels_estimated=True` does that with an estimated box too; with a given
+/// `deck_panels_estimated=True` does that with an estimated box too; where the
+/// panels are set, a box girder's segment gets the deck's section the cloud shows
+/// (`box_girder=False` leaves it to the fit); with a given
 /// box the decoded cable-stayed fans get the deck anchors that the points above the
 /// deck show (`tree_set_cable_fans`; `cable_fans=False` keeps them,
 /// `cable_fans_estimated=True` does it with an estimated box too); with a given box
@@ -101,7 +103,7 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
 /// (`tree_set_pier_rows`; `pier_rows=False` keeps it, `pier_rows_estimated=True` does
 /// it with an estimated box too).
 #[pyfunction]
-#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true, snap_reflect_angle=0.8, refine_top=true, refine_axis=true, deck_panels=true, deck_panels_estimated=false, cable_fans=true, cable_fans_estimated=false, pier_rows=true, pier_rows_estimated=false))]
+#[pyo3(signature = (workspace, out, model=None, views=None, points=None, obb="learned", num_points=None, seed=0, mask_points=None, fit=true, fit_evaluations=None, tighten=true, search=true, ground=true, refine_box=true, irregular_faces=128, compare_boxes=true, snap_angle=0.2, refine_length=true, second_fit=false, duplicate_tolerance=0.02, fill=true, snap_reflect_angle=0.8, refine_top=true, refine_axis=true, deck_panels=true, deck_panels_estimated=false, box_girder=true, cable_fans=true, cable_fans_estimated=false, pier_rows=true, pier_rows_estimated=false))]
 #[allow(clippy::too_many_arguments)]
 fn reconstruct<'py>(
     py: Python<'py>,
@@ -132,6 +134,7 @@ fn reconstruct<'py>(
     refine_axis: bool,
     deck_panels: bool,
     deck_panels_estimated: bool,
+    box_girder: bool,
     cable_fans: bool,
     cable_fans_estimated: bool,
     pier_rows: bool,
@@ -167,6 +170,7 @@ fn reconstruct<'py>(
         refine_axis: if refine_axis { d.refine_axis } else { None },
         deck_panels: if deck_panels { d.deck_panels } else { None },
         deck_panels_estimated,
+        box_girder,
         cable_fans,
         cable_fans_estimated,
         pier_rows,
@@ -202,15 +206,21 @@ fn reconstruct<'py>(
 /// suspension bridge's hanger and main-cable rows set to hang at every panel node up
 /// to the tower, `recon::set_hangers`: `{"path", "count", "tower_m", "tower_from"}`
 /// each), or `None` (the tree unchanged) when the strip shows no panels or the tree
-/// has no such row.
+/// has no such row. With `band` (the deck's band, `(z_lo, z_hi)` local: a training
+/// sample's `piers_band`), a panel row whose member is a single cuboid also gets the
+/// box girder's segment the cloud shows (`recon::set_box_girder`: one step long,
+/// level, the section's depth and width), `"segment": {"path", "length_m",
+/// "depth_m", "width_m", "z_m"}` ([decoded, set] each; None where not set), which the
+/// fit then keeps whole (`bridgerecon.evaluate.read_rows`).
 #[pyfunction]
-#[pyo3(signature = (doc, strip, obb, end = "box"))]
+#[pyo3(signature = (doc, strip, obb, end = "box", band = None))]
 fn tree_set_deck_panels<'py>(
     py: Python<'py>,
     doc: &Bound<'py, PyAny>,
     strip: Vec<f32>,
     obb: Vec<f64>,
     end: &str,
+    band: Option<(f64, f64)>,
 ) -> PyResult<(String, Bound<'py, PyAny>)> {
     let end_from = match end {
         "box" => bridgerecon_roi::EndFrom::Box,
@@ -223,9 +233,14 @@ fn tree_set_deck_panels<'py>(
     };
     let mut d = crate::tree::doc_arg(doc, "doc")?;
     let frame = frame_arg(&obb)?;
+    if let Some(b) = band.filter(|b| !(b.0.is_finite() && b.1.is_finite() && b.1 > b.0)) {
+        return Err(errors::invalid(format!(
+            "band: expected a finite (z_lo, z_hi) with z_lo < z_hi, got {b:?}"
+        )));
+    }
     let change = py
         .detach(|| {
-            bridgerecon_recon::set_deck_panels(
+            let mut change = bridgerecon_recon::set_deck_panels(
                 &mut d.root,
                 &strip,
                 &frame,
@@ -233,7 +248,12 @@ fn tree_set_deck_panels<'py>(
                     end_from,
                     ..bridgerecon_roi::DeckPanelOptions::default()
                 },
-            )
+            )?;
+            if let (Some(c), Some(band)) = (change.as_mut(), band) {
+                c.segment =
+                    bridgerecon_recon::set_box_girder(&mut d.root, &c.path, &strip, band, &frame)?;
+            }
+            Ok::<_, ReconError>(change)
         })
         .map_err(recon_err)?;
     let info = match change {
@@ -256,6 +276,19 @@ fn tree_set_deck_panels<'py>(
                 hangers.append(d)?;
             }
             e.set_item("hangers", hangers)?;
+            let segment = match &c.segment {
+                Some(g) => {
+                    let d = PyDict::new(py);
+                    d.set_item("path", &g.path)?;
+                    d.set_item("length_m", g.length_m.to_vec())?;
+                    d.set_item("depth_m", g.depth_m.to_vec())?;
+                    d.set_item("width_m", g.width_m.to_vec())?;
+                    d.set_item("z_m", g.z_m.to_vec())?;
+                    d.into_any()
+                }
+                None => py.None().into_bound(py),
+            };
+            e.set_item("segment", segment)?;
             e.into_any()
         }
         None => py.None().into_bound(py),

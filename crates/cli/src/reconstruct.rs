@@ -84,6 +84,12 @@ pub struct ReconstructArgs {
     /// (off by default: no closer on the 20 table bridges).
     #[arg(long, conflicts_with = "no_cable_fans")]
     pub cable_fans_estimated: bool,
+    /// Leave a box girder's segment to the fit: by default, where the deck's panels
+    /// are set, the panel row's segment is made one panel long, level, and as deep
+    /// and wide as the deck's band and strip show, and the fit keeps it
+    /// (`report.json`: `deck_panels.segment`).
+    #[arg(long)]
+    pub no_box_girder: bool,
     /// Keep the decoder's row of auxiliary piers and its abutment with a given box
     /// (--obb FILE) too: by default the row gets the count, first place and step of
     /// the piers that the points under the deck show beyond the outermost tower,
@@ -315,6 +321,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         deck_panels_estimated: a.deck_panels_estimated,
         cable_fans: !a.no_cable_fans,
         cable_fans_estimated: a.cable_fans_estimated,
+        box_girder: !a.no_box_girder,
         pier_rows: !a.no_pier_rows,
         pier_rows_estimated: a.pier_rows_estimated,
         refine_top: if a.no_refine_top {

@@ -76,8 +76,9 @@ pub use piers::{
     PierRow, PIER_DECK_ROWS, PIER_LENGTH, PIER_ROWS, PIER_UNDER_ROWS,
 };
 pub use probe::{
-    close_ups, deck_band, deck_band_core, deck_strip, probe_points, profile_view, CloseUps,
-    PROBE_POSITIONS, PROFILE_BINS, PROFILE_BINS_X, STRIP_LENGTH, STRIP_PLANES, STRIP_ROWS,
+    close_ups, deck_band, deck_band_core, deck_section, deck_strip, probe_points, profile_view,
+    CloseUps, DeckSection, PROBE_POSITIONS, PROFILE_BINS, PROFILE_BINS_X, STRIP_LENGTH,
+    STRIP_PLANES, STRIP_ROWS,
 };
 pub use refine::{
     refine_axis, refine_length, refine_top, refine_yaw, AxisOptions, AxisRefinement, LengthOptions,

@@ -62,7 +62,8 @@ pub use node::{
 };
 pub use row::{
     cable_fans, deck_fans, deck_row, pier_rows, set_cable_fan, set_fan_anchors, set_fan_step,
-    set_pier_row, set_row, single_cuboids, CableFan, DeckFan, FanChange, PierRowAt, RowChange,
+    set_pier_row, set_row, set_row_segment, single_cuboids, CableFan, DeckFan, FanChange,
+    PierRowAt, RowChange, SegmentChange,
 };
 pub use search::{plain_distance, search_structure, SearchOptions, SearchReport, SearchTry};
 

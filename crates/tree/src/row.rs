@@ -143,6 +143,70 @@ pub fn set_row(root: &mut Node, at: &str, count: u32, distance: f64) -> Result<R
     Ok(change)
 }
 
+/// What [`set_row_segment`] changed: the row's member, `[a(3), b(3), w, h]` before
+/// and after.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegmentChange {
+    /// The member's tree path (the row's child).
+    pub path: String,
+    /// The cuboid before and after.
+    pub cuboid: [[f64; 8]; 2],
+}
+
+/// The translate-1D at `at`, its member a single cuboid (a box girder's segment), made
+/// the segment the row's step implies: from where the member starts along the row
+/// (the least of its endpoints along the direction) one step along it (along `x`: a
+/// deck's row, [`deck_row`], runs along the box), level,
+/// centred across on `y` and up on `z` and `y[1] − y[0]` wide and `z[1] − z[0]`
+/// deep. `Ok(None)` when the member is not a cuboid; an error when `at` names no
+/// translate-1D or the row has no direction or step, or the section is empty.
+pub fn set_row_segment(
+    root: &mut Node,
+    at: &str,
+    y: [f64; 2],
+    z: [f64; 2],
+) -> Result<Option<SegmentChange>> {
+    if !(y.iter().chain(&z).all(|v| v.is_finite()) && y[1] > y[0] && z[1] > z[0]) {
+        return Err(TreeError::invalid(
+            at,
+            format!(
+                "a segment needs a section of positive width and depth, got y {y:?} and z {z:?}"
+            ),
+        ));
+    }
+    let Some(Node::Similar(child, SimilarParams::Translate1D { distance, dir, .. })) =
+        root.at_mut(at)
+    else {
+        return Err(TreeError::invalid(at, "not a translate-1D node"));
+    };
+    let len = norm(*dir);
+    if !(len > 0.0 && distance.is_finite() && *distance > 0.0) {
+        return Err(TreeError::invalid(at, "the row has no direction or step"));
+    }
+    let Node::Shape(leaf) = child.as_mut() else {
+        return Ok(None);
+    };
+    let Shape::Cuboid(c) = &mut leaf.shape else {
+        return Ok(None);
+    };
+    let u = [dir[0] / len, dir[1] / len, dir[2] / len];
+    let dot = |p: [f64; 3]| p[0] * u[0] + p[1] * u[1] + p[2] * u[2];
+    let start = dot(c.a).min(dot(c.b));
+    let before = c.to_vec8();
+    let (yc, zc) = (0.5 * (y[0] + y[1]), 0.5 * (z[0] + z[1]));
+    // a deck's row runs along x (tree::deck_row): the endpoints at `t` along it, on
+    // the section's centre line
+    let on = |t: f64| [t * u[0], yc, zc];
+    c.a = on(start);
+    c.b = on(start + *distance);
+    c.w = y[1] - y[0];
+    c.h = z[1] - z[0];
+    Ok(Some(SegmentChange {
+        path: path::child(at, "s"),
+        cuboid: [before, c.to_vec8()],
+    }))
+}
+
 /// The least projection on `u` of the endpoints (an irregular's placed box corners)
 /// of the subtree's members, each similar node's copies included only as its
 /// original.
@@ -812,6 +876,51 @@ mod tests {
                 {"type": "translate1d", "count": 1, "distance": 0.3, "dir": [1.0, 0.0, 0.0]}]],
             {"type": "reflect", "offset": 0.0, "normal": [1.0, 0.0, 0.0]}]}"#;
         TreeDoc::from_json_str(json).expect("tree").root
+    }
+
+    #[test]
+    fn a_girder_segment_is_made_one_step_long_level_and_of_the_section_given() {
+        // a segment decoded 0.7 steps long, tilted, deep and off-centre, in a row of 6
+        // stepping towards -x from x = 0.05
+        let json = r#"{"format": "bridgerecon-tree", "version": 1, "root":
+          ["split",
+            ["similar",
+              ["shape", {"type": "cuboid", "a": [0.05, 0.03, -0.2], "b": [-0.02, -0.01, -0.25], "w": 0.3, "h": 0.08}],
+              {"type": "translate1d", "count": 6, "distance": 0.1, "dir": [-1.0, 0.0, 0.0]}],
+            ["similar",
+              ["split",
+                ["shape", {"type": "cuboid", "a": [0.0, 0.0, 0.0], "b": [0.1, 0.0, 0.0], "w": 0.1, "h": 0.1}],
+                ["shape", {"type": "cuboid", "a": [0.0, 0.1, 0.0], "b": [0.1, 0.1, 0.0], "w": 0.1, "h": 0.1}]],
+              {"type": "translate1d", "count": 3, "distance": 0.1, "dir": [1.0, 0.0, 0.0]}]]}"#;
+        let mut t = TreeDoc::from_json_str(json).expect("tree").root;
+        let ch = set_row_segment(&mut t, "/0", [-0.12, 0.08], [-0.24, -0.22])
+            .expect("set")
+            .expect("a cuboid");
+        assert_eq!(ch.path, "/0/s");
+        assert_eq!(
+            ch.cuboid[0],
+            [0.05, 0.03, -0.2, -0.02, -0.01, -0.25, 0.3, 0.08]
+        );
+        // from x = 0.05 (its end farthest back along -x) one step along -x
+        let want = [0.05, -0.02, -0.23, -0.05, -0.02, -0.23, 0.2, 0.02];
+        for (g, w) in ch.cuboid[1].iter().zip(want) {
+            assert!((g - w).abs() < 1e-12, "{:?}", ch.cuboid[1]);
+        }
+        let Some(Node::Shape(leaf)) = t.at("/0/s") else {
+            panic!("a leaf")
+        };
+        let Shape::Cuboid(c) = &leaf.shape else {
+            panic!("a cuboid")
+        };
+        assert_eq!(c.to_vec8(), ch.cuboid[1]);
+        // a row of a split is not a segment; a split or a bad section is named
+        assert_eq!(
+            set_row_segment(&mut t, "/1", [-0.1, 0.1], [-0.2, -0.1]).expect("ok"),
+            None
+        );
+        assert!(set_row_segment(&mut t, "/1/s", [-0.1, 0.1], [-0.2, -0.1]).is_err());
+        assert!(set_row_segment(&mut t, "/0", [0.1, -0.1], [-0.2, -0.1]).is_err());
+        assert!(set_row_segment(&mut t, "/0", [-0.1, 0.1], [f64::NAN, -0.1]).is_err());
     }
 
     #[test]

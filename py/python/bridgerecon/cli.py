@@ -206,6 +206,7 @@ def _evaluate(a: argparse.Namespace) -> int:
         deck_panels=not a.no_deck_panels,
         cable_fans=not a.no_cable_fans,
         pier_rows=not a.no_pier_rows,
+        box_girder=not a.no_box_girder,
         fit_points=a.fit_points,
         fit_evaluations=a.fit_evaluations,
     )
@@ -312,6 +313,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="keep the decoded row of piers and abutment (recon's --no-pier-rows): no "
         "piers or abutment from the points under the deck",
+    )
+    e.add_argument(
+        "--no-box-girder",
+        action="store_true",
+        help="leave a box girder's segment to the fit (recon's --no-box-girder): no "
+        "section from the deck's band and strip",
     )
     e.add_argument(
         "--fit-points",

@@ -277,12 +277,15 @@ def set_rows(
     deck_panels: bool = True,
     cable_fans: bool = True,
     pier_rows: bool = True,
+    box_girder: bool = True,
 ) -> tuple[str, dict[str, Any]]:
     """What recon does to a decoded tree (JSON) between decoding and the fit, for the
     sample ``c`` (its box the true one): repeated leaves dropped, directions near a
     box axis turned onto it, the rows read from the sample's deck strip, the points
     above its deck and under it (see :func:`evaluate_samples`), then translations
-    whose copies leave the box cut. Returns the tree and what each step did
+    whose copies leave the box cut; with ``box_girder``, a box girder's segment set to
+    the deck's section where the panels are set (the sample's ``piers_band``, recon's
+    ``set_box_girder``). Returns the tree and what each step did
     (``duplicates``, ``snapped``, ``deck_panels``, ``cable_fans``, ``pier_rows``,
     ``abutment``, ``clamped``)."""
     rec: dict[str, Any] = {}
@@ -290,8 +293,12 @@ def set_rows(
     pred, rec["snapped"] = rs.tree_snap_directions(pred, SNAP_ANGLE, SNAP_REFLECT_ANGLE)
     strip = c.get("strip")
     if deck_panels and strip is not None and np.size(strip):
+        band = c.get("piers_band") if box_girder else None
         pred, rec["deck_panels"] = rs.tree_set_deck_panels(
-            pred, np.asarray(strip, dtype=np.float32).ravel().tolist(), c["obb"]
+            pred,
+            np.asarray(strip, dtype=np.float32).ravel().tolist(),
+            c["obb"],
+            band=None if band is None else tuple(float(z) for z in band),
         )
     if cable_fans and "cables" in c:
         pred, rec["cable_fans"] = rs.tree_set_cable_fans(
@@ -329,6 +336,7 @@ def evaluate_samples(
     cable_fans: bool = True,
     fit_evaluations: int = 10000,
     pier_rows: bool = True,
+    box_girder: bool = True,
 ) -> dict[str, Any]:
     """Decodes every sample and aggregates the issue's metrics (see module docs);
     like recon, decoded leaves repeated at least 4 times in their split group within
@@ -344,7 +352,9 @@ def evaluate_samples(
     sample with the points under its deck (``piers``) has its row of auxiliary piers
     given the piers those show (``bridgerecon_rs.tree_set_pier_rows``) and its
     abutment the place where the deck ends (``bridgerecon_rs.tree_set_abutment``), as
-    recon does. A sample with a ``fit_cloud`` (:func:`bridgerecon.data.add_fit_clouds`) also has the decoded tree's
+    recon does; with ``box_girder`` (and the deck's panels) a box girder's segment is
+    set to the deck's section the cloud shows and kept whole by the fit, as recon does.
+    A sample with a ``fit_cloud`` (:func:`bridgerecon.data.add_fit_clouds`) also has the decoded tree's
     numbers fitted to it after the clamp, as recon does before its structure search
     (``bridgerecon_rs.tree_fit_to_points``, at most ``fit_evaluations`` evaluations,
     the ground left out, bounded by the sample's box): its Chamfer and counts are
@@ -376,6 +386,7 @@ def evaluate_samples(
                         deck_panels=deck_panels,
                         cable_fans=cable_fans,
                         pier_rows=pier_rows,
+                        box_girder=box_girder,
                     )
                     rec.update(steps)
                     cmp = rs.tree_compare(pred, c["tree_json"])
@@ -492,12 +503,14 @@ def read_rows(
     abutment: dict | None = None,
 ) -> list[str]:
     """The paths of what the cloud gave its numbers (recon's ``read_rows``): the panel
-    row and its hangers (``tree_set_deck_panels``' change), the cable fans
+    row, its hangers and its box girder's segment (``tree_set_deck_panels``' change), the cable fans
     (``tree_set_cable_fans``' changes), the row of piers (``tree_set_pier_rows``'
     change), the abutment (``tree_set_abutment``'s)."""
     rows = []
     if deck_panels:
         rows += [deck_panels["path"], *(h["path"] for h in deck_panels.get("hangers", []))]
+        if deck_panels.get("segment"):
+            rows.append(deck_panels["segment"]["path"])
     rows += [f["path"] for f in cable_fans or []]
     rows += [r["path"] for r in pier_rows or []]
     return rows + ([abutment["path"]] if abutment else [])
@@ -568,6 +581,7 @@ def evaluate_torch(
     fit_evaluations: int = 10000,
     pier_rows: bool = True,
     split: str = "test",
+    box_girder: bool = True,
 ) -> dict[str, Any]:
     """Test-split metrics of a torch model: free decoding (:func:`evaluate_samples`) plus
     the teacher-forced loss and node accuracy along the true trees; with
@@ -593,6 +607,7 @@ def evaluate_torch(
         cable_fans=cable_fans,
         fit_evaluations=fit_evaluations,
         pier_rows=pier_rows,
+        box_girder=box_girder,
     )
     for s in samples:  # the cache's samples stay as they were
         s.pop("fit_cloud", None)
@@ -611,6 +626,7 @@ def evaluate_bundle(
     fit_points: int = 0,
     fit_evaluations: int = 10000,
     pier_rows: bool = True,
+    box_girder: bool = True,
 ) -> dict[str, Any]:
     """Test-split metrics of a bundle, run in onnxruntime (``fit_points`` as in
     :func:`evaluate_torch`)."""
@@ -624,4 +640,5 @@ def evaluate_bundle(
         cable_fans=cable_fans,
         fit_evaluations=fit_evaluations,
         pier_rows=pier_rows,
+        box_girder=box_girder,
     )
