@@ -15,26 +15,12 @@ the tower face and where it came from, the range), and how many were right.
 import argparse
 import collections
 import json
-import os
 import sys
 from pathlib import Path
 
-import torch
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
-if os.environ.get("BR_ALT"):
-    sys.path.insert(0, os.environ["BR_ALT"])
 
-from bridgerecon import data
-from bridgerecon.config import config_from_dict
-from bridgerecon.evaluate import (
-    TorchHeads,
-    _test_split,
-    decode,
-    encoder_inputs,
-    set_rows,
-)
-from bridgerecon.models import BridgeNet
+from bridgerecon.evaluate import checkpoint_heads, decoded, set_rows, split_samples
 
 
 def main() -> int:
@@ -45,28 +31,17 @@ def main() -> int:
     ap.add_argument("--count", type=int, default=100, help="test bridges")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
-    ck = torch.load(a.checkpoint, weights_only=False)
-    cfg = config_from_dict(ck["config"], a.checkpoint)
-    model = BridgeNet(cfg.model)
-    model.load_state_dict(ck["model"])
-    model.eval()
-    heads = TorchHeads(model)
-    if a.split == "test":
-        samples = _test_split(cfg, a.count, a.cache)
-    else:
-        samples = data.make_split(cfg, "val", a.cache)
+    cfg, heads = checkpoint_heads(a.checkpoint)
+    samples = split_samples(cfg, a.split, a.count, a.cache)
     fans = []
-    for s0 in range(0, len(samples), 16):
-        chunk = samples[s0 : s0 + 16]
-        codes, *_ = heads("encoder", *encoder_inputs(chunk))
-        for c, d in zip(chunk, decode(heads, codes)):
-            if d["root"] is None or "cables" not in c:
-                continue
-            _, rec = set_rows(json.dumps(d["root"]), c)
-            _, trec = set_rows(c["tree_json"], c)
-            theirs = {f["path"]: f for f in trec.get("cable_fans", [])}
-            for f in rec.get("cable_fans", []):
-                fans.append({"seed": c["seed"], "path": f["path"], "read": f, "truth": theirs.get(f["path"])})
+    for c, d in decoded(heads, samples):
+        if d["root"] is None or "cables" not in c:
+            continue
+        _, rec = set_rows(json.dumps(d["root"]), c)
+        _, trec = set_rows(c["tree_json"], c)
+        theirs = {f["path"]: f for f in trec.get("cable_fans", [])}
+        for f in rec.get("cable_fans", []):
+            fans.append({"seed": c["seed"], "path": f["path"], "read": f, "truth": theirs.get(f["path"])})
     matched = [f for f in fans if f["truth"] is not None]
     right = [f for f in matched if f["read"]["count"][1] == f["truth"]["count"][0]]
     truth_right = sum(f["truth"]["count"][1] == f["truth"]["count"][0] for f in matched)

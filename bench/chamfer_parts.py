@@ -26,24 +26,20 @@ from pathlib import Path
 
 import numpy as np
 import plyfile
-import torch
 from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
 
 import bridgerecon_rs as rs
 from bridgerecon import data
-from bridgerecon.config import config_from_dict
 from bridgerecon.evaluate import (
     IDENTITY_OBB,
-    TorchHeads,
-    _test_split,
-    decode,
-    encoder_inputs,
+    checkpoint_heads,
+    decoded,
     read_rows,
     set_rows,
+    split_samples,
 )
-from bridgerecon.models import BridgeNet
 
 SAMPLES = 100_000
 
@@ -98,29 +94,21 @@ def main() -> int:
     ap.add_argument("--fit-points", type=int, default=12000)
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
-    ck = torch.load(a.checkpoint, weights_only=False)
-    cfg = config_from_dict(ck["config"], a.checkpoint)
-    model = BridgeNet(cfg.model)
-    model.load_state_dict(ck["model"])
-    model.eval()
-    heads = TorchHeads(model)
-    samples = _test_split(cfg, a.count, a.cache)
+    cfg, heads = checkpoint_heads(a.checkpoint)
+    samples = split_samples(cfg, "test", a.count, a.cache)
     data.add_fit_clouds(samples, cfg, a.fit_points)
     per = []
-    for s0 in range(0, len(samples), 16):
-        chunk = samples[s0 : s0 + 16]
-        codes, *_ = heads("encoder", *encoder_inputs(chunk))
-        for c, d in zip(chunk, decode(heads, codes)):
-            if d["root"] is None:
-                continue
-            pred, rec = set_rows(json.dumps(d["root"]), c)
-            keep = read_rows(rec.get("deck_panels"), rec.get("cable_fans"), rec.get("pier_rows"), rec.get("abutment"))
-            fitted, _ = rs.tree_fit_to_points(pred, c["fit_cloud"], c["obb"], max_evaluations=10000, keep=keep)
-            exact = bool(rs.tree_compare(fitted, c["tree_json"])["structure_match"])
-            with tempfile.TemporaryDirectory() as tmp:
-                p = parts(fitted, c["tree_json"], Path(tmp))
-            per.append({"seed": c["seed"], "exact": exact, "parts": p, "total": sum(x + y for x, y in p.values())})
-            print(c["seed"], f"{per[-1]['total']:.4f}", flush=True, file=sys.stderr)
+    for c, d in decoded(heads, samples):
+        if d["root"] is None:
+            continue
+        pred, rec = set_rows(json.dumps(d["root"]), c)
+        keep = read_rows(rec.get("deck_panels"), rec.get("cable_fans"), rec.get("pier_rows"), rec.get("abutment"))
+        fitted, _ = rs.tree_fit_to_points(pred, c["fit_cloud"], c["obb"], max_evaluations=10000, keep=keep)
+        exact = bool(rs.tree_compare(fitted, c["tree_json"])["structure_match"])
+        with tempfile.TemporaryDirectory() as tmp:
+            p = parts(fitted, c["tree_json"], Path(tmp))
+        per.append({"seed": c["seed"], "exact": exact, "parts": p, "total": sum(x + y for x, y in p.values())})
+        print(c["seed"], f"{per[-1]['total']:.4f}", flush=True, file=sys.stderr)
 
     def table(rows, title):
         fam = collections.defaultdict(lambda: [0.0, 0.0])

@@ -20,25 +20,11 @@ import json
 import sys
 from pathlib import Path
 
-import torch
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
-import os
 
-if os.environ.get("BR_ALT"):
-    sys.path.insert(0, os.environ["BR_ALT"])
 
 import bridgerecon_rs as rs
-from bridgerecon import data
-from bridgerecon.config import config_from_dict
-from bridgerecon.evaluate import (
-    TorchHeads,
-    _test_split,
-    decode,
-    encoder_inputs,
-    set_rows,
-)
-from bridgerecon.models import BridgeNet
+from bridgerecon.evaluate import checkpoint_heads, decoded, set_rows, split_samples
 
 
 def similar_nodes(node, path="", out=None):
@@ -90,26 +76,14 @@ def main() -> int:
     ap.add_argument("--split", choices=["test", "val"], default="test")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
-    ck = torch.load(a.checkpoint, weights_only=False)
-    cfg = config_from_dict(ck["config"], a.checkpoint)
-    model = BridgeNet(cfg.model)
-    model.load_state_dict(ck["model"])
-    model.eval()
-    heads = TorchHeads(model)
-    if a.split == "test":
-        samples = _test_split(cfg, a.count, a.cache)
-    else:
-        samples = data.make_split(cfg, "val", a.cache)
+    cfg, heads = checkpoint_heads(a.checkpoint)
     per = []
-    for s0 in range(0, len(samples), 16):
-        chunk = samples[s0 : s0 + 16]
-        codes, *_ = heads("encoder", *encoder_inputs(chunk))
-        for c, d in zip(chunk, decode(heads, codes)):
-            if d["root"] is None:
-                continue
-            pred, _ = set_rows(json.dumps(d["root"]), c)
-            n, off = rows_off(pred, c["tree_json"])
-            per.append({"seed": c["seed"], "components": n, "truth": c["components"], "rows": off})
+    for c, d in decoded(heads, split_samples(cfg, a.split, a.count, a.cache)):
+        if d["root"] is None:
+            continue
+        pred, _ = set_rows(json.dumps(d["root"]), c)
+        n, off = rows_off(pred, c["tree_json"])
+        per.append({"seed": c["seed"], "components": n, "truth": c["components"], "rows": off})
 
     def within(b, give):
         n = b["components"] + sum(r[4] for r in b["rows"] if give(r))

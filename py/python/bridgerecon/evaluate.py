@@ -568,6 +568,39 @@ def _test_split(cfg: Config, count: int | None, cache_dir=None) -> list[dict[str
     return data.make_split(cfg, "test", cache_dir)
 
 
+def split_samples(
+    cfg: Config, split: str, count: int | None = None, cache_dir=None
+) -> list[dict[str, Any]]:
+    """The samples of the ``"test"`` split (its first ``count``) or the ``"val"`` split
+    (its config's count), from ``cache_dir`` where cached."""
+    if split == "test":
+        return _test_split(cfg, count, cache_dir)
+    if split == "val":
+        return data.make_split(cfg, "val", cache_dir)
+    raise ValueError(f"split: expected 'test' or 'val', got {split!r}")
+
+
+def checkpoint_heads(path: str | Path) -> tuple[Config, TorchHeads]:
+    """A training checkpoint's config and its networks as :class:`TorchHeads`."""
+    from .config import config_from_dict
+    from .models import BridgeNet
+
+    ck = torch.load(path, weights_only=False)
+    cfg = config_from_dict(ck["config"], str(path))
+    model = BridgeNet(cfg.model)
+    model.load_state_dict(ck["model"])
+    return cfg, TorchHeads(model.eval())
+
+
+def decoded(heads, samples: list[dict[str, Any]], batch: int = 16):
+    """``(sample, decoded tree)`` for every sample (:func:`decode`, free decoding), in
+    batches of ``batch``."""
+    for s0 in range(0, len(samples), batch):
+        chunk = samples[s0 : s0 + batch]
+        codes, *_ = heads("encoder", *encoder_inputs(chunk))
+        yield from zip(chunk, decode(heads, codes))
+
+
 def evaluate_torch(
     model,
     cfg: Config,
@@ -590,13 +623,7 @@ def evaluate_torch(
     config's count; ``count`` is the test split's)."""
     from .train import run_epoch
 
-    if split not in ("test", "val"):
-        raise ValueError(f"split: expected 'test' or 'val', got {split!r}")
-    samples = (
-        _test_split(cfg, count, cache_dir)
-        if split == "test"
-        else data.make_split(cfg, "val", cache_dir)
-    )
+    samples = split_samples(cfg, split, count, cache_dir)
     if fit_points > 0:
         data.add_fit_clouds(samples, cfg, fit_points)
     m = evaluate_samples(
