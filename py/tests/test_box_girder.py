@@ -6,14 +6,8 @@ import json
 import bridgerecon_rs as rs
 import numpy as np
 import pytest
+from bridgerecon.data import node_at
 from treewalk import SAMPLE
-
-
-def _row(root, path):
-    n = root
-    for step in path.strip("/").split("/"):
-        n = n[1] if step in ("0", "s") else n[2]
-    return n
 
 
 def _set(d, doc, band):
@@ -31,14 +25,14 @@ def test_a_decoded_girder_segment_gets_the_decks_section_back(seed):
     dz, band = d["obb"][6], tuple(d["piers_band"])
     truth, ch = _set(d, d["tree_json"], band)
     path = ch["path"]
-    true_row = _row(json.loads(d["tree_json"])["root"], path)
+    true_row = node_at(json.loads(d["tree_json"])["root"], path)
     seg = true_row[1][1]
     assert true_row[1][0] == "shape" and seg["type"] == "cuboid"
     step = true_row[2]["distance"]
     # as a decoder gives it: 2.4 times as deep, 8 m too wide, 3 m off across, tilted
     # 2 m, 0.7 steps long, starting 0.4 m off
     doc = json.loads(d["tree_json"])
-    mine = _row(doc["root"], path)[1][1]
+    mine = node_at(doc["root"], path)[1][1]
     sgn = np.sign(seg["b"][0] - seg["a"][0])
     x0 = seg["a"][0] + sgn * 0.4 / dz
     mine["a"] = [x0, seg["a"][1] + 3.0 / dz, seg["a"][2] + 1.0 / dz]
@@ -50,7 +44,7 @@ def test_a_decoded_girder_segment_gets_the_decks_section_back(seed):
     step = ch["distance"][1]  # the panel length the strip shows
     assert g["path"] == path + "/s"
     assert g["depth_m"][0] == pytest.approx(2.4 * seg["h"] * dz)
-    got = _row(json.loads(out)["root"], path)[1][1]
+    got = node_at(json.loads(out)["root"], path)[1][1]
     # one (read) step long from where it started, level, centred across and up on the
     # truth
     assert got["a"][0] == pytest.approx(x0) and abs(got["b"][0] - got["a"][0]) == pytest.approx(step)
@@ -62,7 +56,7 @@ def test_a_decoded_girder_segment_gets_the_decks_section_back(seed):
     assert abs(got["w"] - seg["w"]) * dz < 1.5
     assert abs(got["a"][1] - seg["a"][1]) * dz < 1.0
     # the true girder is left about where it is
-    t = _row(json.loads(truth)["root"], path)[1][1]
+    t = node_at(json.loads(truth)["root"], path)[1][1]
     assert abs(t["h"] - seg["h"]) * dz < 1.2 * cell and abs(t["a"][2] - seg["a"][2]) * dz < 0.5 * cell + 0.2
 
 
@@ -73,7 +67,7 @@ def test_a_band_missing_the_girders_underside_keeps_its_top_and_the_least_depth(
     dz, band = d["obb"][6], tuple(d["piers_band"])
     truth = json.loads(d["tree_json"])
     _, ch = _set(d, d["tree_json"], band)
-    seg = _row(truth["root"], ch["path"])[1][1]
+    seg = node_at(truth["root"], ch["path"])[1][1]
     g = ch["segment"]
     top = g["z_m"][1] + 0.5 * g["depth_m"][1]
     assert g["depth_m"][1] == pytest.approx(2.0)

@@ -6,14 +6,8 @@ import json
 import bridgerecon_rs as rs
 import numpy as np
 import pytest
+from bridgerecon.data import node_at
 from treewalk import SAMPLE, translations
-
-
-def _row(root, path):
-    node = root
-    for step in path.strip("/").split("/"):
-        node = node[1] if step in ("0", "s") else node[2]
-    return node
 
 
 # seed 1: a cable-stayed truss deck of 102 panels a side, 3: 25 panels; 0: a suspension
@@ -30,14 +24,14 @@ def test_a_miscounted_panel_row_gets_the_generators_count_back(seed, end):
     doc = json.loads(d["tree_json"])
     _, info = rs.tree_set_deck_panels(doc, strip, d["obb"].tolist())
     assert info is not None
-    row = _row(doc["root"], info["path"])
+    row = node_at(doc["root"], info["path"])
     assert row[0] == "similar" and row[2]["type"] == "translate1d"
     assert row[2]["count"] == d["panels_per_half"]
     row[2]["count"] = d["panels_per_half"] + 7
 
     out, info = rs.tree_set_deck_panels(doc, strip, d["obb"].tolist())
     assert info["count"] == [d["panels_per_half"] + 7, d["panels_per_half"]]
-    true_step = _row(truth["root"], info["path"])[2]["distance"]
+    true_step = node_at(truth["root"], info["path"])[2]["distance"]
     assert info["distance"][1] == pytest.approx(true_step, rel=5e-3)
     assert info["period_m"] == pytest.approx(true_step * truth["obb"]["dz"], rel=5e-3)
     assert info["end"] == end
@@ -112,7 +106,7 @@ def test_miscounted_hangers_hang_from_every_panel_node_again(seed):
     # (their sag with the square of the step: the same parabola)
     doc = json.loads(d["tree_json"])
     for path, _ in rows:
-        p = _row(doc["root"], path)[2] if path != "/" else doc["root"][2]
+        p = node_at(doc["root"], path)[2] if path != "/" else doc["root"][2]
         p["count"] += 6
         p["d1"] *= 1.3
         p["d2"] *= 1.3

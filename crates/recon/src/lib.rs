@@ -1463,44 +1463,20 @@ fn run_box(
         _ if opts.deck_panels_estimated => Some(EndFrom::Strip),
         _ => None,
     };
-    let deck_panels = match (&opts.deck_panels, end_from) {
-        (Some(dp), Some(end_from)) => {
-            let strip = if close.strip.is_empty() {
-                let local: Vec<[f32; 3]> = cropped
-                    .iter()
-                    .map(|&q| frame.to_local(q).map(|x| x as f32))
-                    .collect();
-                bridgerecon_roi::deck_strip(
-                    &local,
-                    0.5 * frame.dx / frame.dz,
-                    0.5 * frame.dy / frame.dz,
-                )?
-            } else {
-                close.strip.clone()
-            };
-            let dp = DeckPanelOptions { end_from, ..*dp };
-            let mut change = set_deck_panels(&mut root, &strip, &frame, &dp)?;
-            if let Some(ch) = change.as_mut().filter(|_| opts.box_girder) {
-                let local: Vec<[f32; 3]> = cropped
-                    .iter()
-                    .map(|&q| frame.to_local(q).map(|x| x as f32))
-                    .collect();
-                let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
-                if let Some(band) = bridgerecon_roi::deck_band(&local, hx, hy) {
-                    ch.segment = set_box_girder(&mut root, &ch.path, &strip, band, &frame)?;
-                }
-            }
-            change
-        }
-        _ => None,
-    };
+    let panels = opts.deck_panels.as_ref().zip(end_from);
     let given = matches!(opts.obb, ObbMode::Given(_));
+    // (which fans the tree holds the panels do not change: their directions stay)
     let fans_here = opts.cable_fans
         && (given || opts.cable_fans_estimated)
         && !bridgerecon_tree::cable_fans(&root).is_empty();
     let piers_here = opts.pier_rows && (given || opts.pier_rows_estimated);
     let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
-    let local: Vec<[f32; 3]> = if fans_here || piers_here {
+    // the crop in the local frame and its deck strip, made once for the readings
+    // that need them (the strip is the close-ups' where the encoder took one)
+    let local: Vec<[f32; 3]> = if fans_here
+        || piers_here
+        || (panels.is_some() && (opts.box_girder || close.strip.is_empty()))
+    {
         cropped
             .iter()
             .map(|&q| frame.to_local(q).map(|x| x as f32))
@@ -1508,20 +1484,32 @@ fn run_box(
     } else {
         Vec::new()
     };
+    let made_strip = if close.strip.is_empty() && (panels.is_some() || fans_here) {
+        Some(bridgerecon_roi::deck_strip(&local, hx, hy)?)
+    } else {
+        None
+    };
+    let strip: &[f32] = made_strip.as_deref().unwrap_or(&close.strip);
+    let deck_panels = match panels {
+        Some((dp, end_from)) => {
+            let dp = DeckPanelOptions { end_from, ..*dp };
+            let mut change = set_deck_panels(&mut root, strip, &frame, &dp)?;
+            if let Some(ch) = change.as_mut().filter(|_| opts.box_girder) {
+                if let Some(band) = bridgerecon_roi::deck_band(&local, hx, hy) {
+                    ch.segment = set_box_girder(&mut root, &ch.path, strip, band, &frame)?;
+                }
+            }
+            change
+        }
+        None => None,
+    };
     let cables = if fans_here || piers_here {
         Some(bridgerecon_roi::deck_cables(&local, hx, hy, frame.dz)?)
     } else {
         None
     };
     let cable_fans = match &cables {
-        Some(cables) if fans_here => {
-            let strip = if close.strip.is_empty() {
-                bridgerecon_roi::deck_strip(&local, hx, hy)?
-            } else {
-                close.strip.clone()
-            };
-            set_cable_fans(&mut root, cables, &strip, &frame)?
-        }
+        Some(cables) if fans_here => set_cable_fans(&mut root, cables, strip, &frame)?,
         _ => Vec::new(),
     };
     let (pier_rows, abutment) = match &cables {

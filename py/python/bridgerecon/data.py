@@ -104,7 +104,7 @@ def split_seeds(cfg: Config, split: str) -> list[int]:
     return [base + i for i in range(count)]
 
 
-def _node_at(root: Any, path: str) -> Any:
+def node_at(root: Any, path: str) -> Any:
     """The JSON node at a tree path ("/", "/0/s/1": split child 0/1, similar child s)."""
     node = root
     for part in [p for p in path.split("/") if p]:
@@ -139,7 +139,7 @@ def flatten_targets(tree_json: str, resolution: int) -> dict[str, Any]:
             if f["shape_kind"] == 2:
                 if root is None:
                     root = rs.tree_from_json(tree_json)["root"]
-                shape = _node_at(root, f["path"])[1]
+                shape = node_at(root, f["path"])[1]
                 nx, ny, nz = shape["resolution"]
                 if (nx, ny, nz) != (resolution,) * 3:
                     raise ValueError(

@@ -292,13 +292,13 @@ def set_rows(
     pred, rec["duplicates"] = rs.tree_drop_duplicate_leaves(pred, duplicate_tolerance)
     pred, rec["snapped"] = rs.tree_snap_directions(pred, SNAP_ANGLE, SNAP_REFLECT_ANGLE)
     strip = c.get("strip")
+    band = tuple(float(z) for z in c["piers_band"]) if "piers_band" in c else None
     if deck_panels and strip is not None and np.size(strip):
-        band = c.get("piers_band") if box_girder else None
         pred, rec["deck_panels"] = rs.tree_set_deck_panels(
             pred,
             np.asarray(strip, dtype=np.float32).ravel().tolist(),
             c["obb"],
-            band=None if band is None else tuple(float(z) for z in band),
+            band=band if box_girder else None,
         )
     if cable_fans and "cables" in c:
         pred, rec["cable_fans"] = rs.tree_set_cable_fans(
@@ -311,7 +311,7 @@ def set_rows(
     if pier_rows and "piers" in c and "cables" in c:
         under = (
             np.asarray(c["piers"], dtype=np.float32).ravel().tolist(),
-            tuple(float(z) for z in c["piers_band"]),
+            band,
             np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
             c["cables_base"],
             c["obb"],
