@@ -367,15 +367,17 @@ fn tree_set_cable_fans<'py>(
 /// tree_set_pier_rows(doc, piers, piers_band, cables, cables_base, obb) -> (str, list)
 ///
 /// recon's `set_pier_rows`: the decoded tree's first row of piers (a translate-1D
-/// along the box other than the deck's panel row, its members reaching under the
-/// deck's band) given the count, first place and step of the auxiliary piers that
-/// the points under the deck show beyond the outermost tower. `piers` is
+/// of blocks along the box other than the deck's panel row, its members reaching
+/// below the top of the deck's band) given the count, first place and step of the
+/// auxiliary piers that the points under the deck show beyond the outermost tower;
+/// a tree without a row gets one put in before its abutment, a row where the cloud
+/// shows no pier past the tower is taken out. `piers` is
 /// `deck_piers`' (12, 2048) counts of the box `obb` (tx ty rz dx dy tz dz in metres),
 /// `piers_band` their band's heights (a training sample's `piers` and `piers_band`),
 /// `cables` and `cables_base` its `deck_cables` (they mark the towers). Returns the
-/// tree's JSON and one `{"path", "count": [decoded, set], "first_m", "step_m":
-/// [decoded, set], "tower_m", "piers_m"}` per row changed (at most one; metres from
-/// the middle, folded).
+/// tree's JSON and one `{"path", "edit": "set" | "added" | "removed", "count":
+/// [decoded, set], "first_m", "step_m": [decoded, set], "tower_m", "piers_m"}` per
+/// row changed (at most one; metres from the middle, folded; 0 for no row).
 #[pyfunction]
 fn tree_set_pier_rows<'py>(
     py: Python<'py>,
@@ -396,6 +398,22 @@ fn tree_set_pier_rows<'py>(
     for ch in &changes {
         let e = PyDict::new(py);
         e.set_item("path", &ch.path)?;
+        e.set_item(
+            "edit",
+            match ch.edit {
+                bridgerecon_recon::PierRowEdit::Set => "set",
+                bridgerecon_recon::PierRowEdit::Added => "added",
+                bridgerecon_recon::PierRowEdit::Removed => "removed",
+            },
+        )?;
+        e.set_item(
+            "edit",
+            match ch.edit {
+                bridgerecon_recon::PierRowEdit::Set => "set",
+                bridgerecon_recon::PierRowEdit::Added => "added",
+                bridgerecon_recon::PierRowEdit::Removed => "removed",
+            },
+        )?;
         e.set_item("count", ch.count.to_vec())?;
         e.set_item("first_m", ch.first_m.to_vec())?;
         e.set_item("step_m", ch.step_m.to_vec())?;

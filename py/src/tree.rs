@@ -210,6 +210,28 @@ fn tree_stats<'py>(doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
+/// tree_pier_rows(doc) -> list
+///
+/// `tree::pier_rows`: the rows of blocks along the box other than the deck's panel
+/// row (a bridge's auxiliary piers), in pre-order, each `{"path", "count",
+/// "distance", "centre_x", "lowest_z"}` (local units: the step, the original's
+/// centre along x, its members' lowest endpoint).
+#[pyfunction]
+fn tree_pier_rows<'py>(doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyList>> {
+    let root = doc_arg(doc, "doc")?.root;
+    let out = PyList::empty(doc.py());
+    for r in tree::pier_rows(&root) {
+        let d = PyDict::new(doc.py());
+        d.set_item("path", &r.path)?;
+        d.set_item("count", r.count)?;
+        d.set_item("distance", r.distance)?;
+        d.set_item("centre_x", r.centre_x)?;
+        d.set_item("lowest_z", r.lowest_z)?;
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
 /// tree_compare(pred, gt) -> dict
 ///
 /// Evaluation of a predicted tree against ground truth: `node_type_accuracy`
@@ -426,6 +448,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tree_assemble, m)?)?;
     m.add_function(wrap_pyfunction!(tree_stats, m)?)?;
     m.add_function(wrap_pyfunction!(tree_compare, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_pier_rows, m)?)?;
     m.add_function(wrap_pyfunction!(tree_merge_distances, m)?)?;
     m.add_function(wrap_pyfunction!(tree_clamp_to_box, m)?)?;
     m.add_function(wrap_pyfunction!(tree_snap_directions, m)?)?;

@@ -198,3 +198,76 @@ def test_deck_piers_bin_the_points_under_the_deck_along_the_folded_half():
     assert deck_rows[:, at(0.25)].sum() > 0 and under[:, at(0.25)].sum() == 0
     with pytest.raises(br.InvalidInputError):
         br.deck_piers(local[:, :2], obb)
+
+
+def parent_split(root, path):
+    """The split at ``path``'s parent and which side ``path`` is (``1`` or ``2``)."""
+    steps = [s for s in path.split("/") if s]
+    node = root
+    for s in steps[:-1]:
+        node = node[1] if s == "s" else node[1 + int(s)]
+    return node, 1 + int(steps[-1])
+
+
+def test_a_row_missing_from_the_tree_is_put_in_and_one_too_many_taken_out():
+    """The true tree less its row of piers gets it back from the cloud; a pierless
+    bridge's tree given another's row has it taken out; true trees keep their
+    structure."""
+    put = taken = with_row = without = 0
+    unit = None
+    for seed in SEEDS:
+        d = sample(seed)
+        truth = json.loads(d["tree_json"])
+        found = pier_row(truth)
+        if found is not None:
+            with_row += 1
+            path, node = found
+            unit = node
+            # tree_pier_rows finds the true row by its geometry alone (no family labels)
+            (found_row,) = [r for r in br.tree_pier_rows(d["tree_json"]) if r["path"] == path]
+            assert found_row["count"] == node[2]["count"] and found_row["lowest_z"] < -0.45
+            assert found_row["distance"] == node[2]["distance"]
+            # the true tree keeps its structure: its row is given what the cloud shows
+            _, changes = read(d, truth)
+            assert [c["edit"] for c in changes] in ([], ["set"]), (seed, changes)
+            # the row left out: the split before the abutment becomes the abutment
+            bad = json.loads(d["tree_json"])
+            split, side = parent_split(bad["root"], path)
+            split[:] = split[3 - side]
+            fixed, changes = read(d, bad)
+            if changes and changes[0]["edit"] == "added":
+                put += 1
+                (ch,) = changes
+                assert ch["path"] == path, (seed, ch)
+                # where the reading is the truth's, the tree has the truth's structure
+                # and components again
+                if ch["count"][1] == node[2]["count"]:
+                    cmp = br.tree_compare(fixed, d["tree_json"])
+                    assert cmp["structure_match"], seed
+                    assert br.tree_stats(fixed)["components"] == d["components"], seed
+            else:
+                assert changes == [] and json.loads(fixed)["root"] == bad["root"], (seed, changes)
+    assert unit is not None
+    for seed in SEEDS:
+        d = sample(seed)
+        truth = json.loads(d["tree_json"])
+        if pier_row(truth) is not None:
+            continue
+        without += 1
+        # a row of another bridge's piers put in before the abutment
+        bad = json.loads(d["tree_json"])
+        path = next(p for p, n in leaf_paths(bad["root"]) if n[1].get("family") == "abutment")
+        split, side = parent_split(bad["root"], path)
+        split[side] = ["split", json.loads(json.dumps(unit)), split[side]]
+        fixed, changes = read(d, bad)
+        if changes and changes[0]["edit"] == "removed":
+            taken += 1
+            assert changes[0]["path"] == path + "/0", (seed, changes)
+            assert json.loads(fixed)["root"] == truth["root"], seed
+        # the true tree itself keeps its structure
+        fixed, changes = read(d, truth)
+        assert changes == [] and json.loads(fixed)["root"] == truth["root"], (seed, changes)
+    assert (with_row, without) == (26, 14)
+    # measured: put in 22 of 26 (the others read no even row), taken out 8 of 14 (the
+    # others show a fragment or a pier-like column past the tower, or too little deck)
+    assert put >= 20 and taken >= 6, f"put in {put} of {with_row}, taken out {taken} of {without}"

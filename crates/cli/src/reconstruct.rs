@@ -93,8 +93,10 @@ pub struct ReconstructArgs {
     /// Keep the decoder's row of auxiliary piers and its abutment with a given box
     /// (--obb FILE) too: by default the row gets the count, first place and step of
     /// the piers that the points under the deck show beyond the outermost tower,
-    /// standing evenly from it, and the abutment is set upright where they show the
-    /// deck ending (`report.json`: `pier_rows`, `abutment`).
+    /// standing evenly from it (a tree without a row gets one put in before its
+    /// abutment; a row where the cloud shows no pier is taken out), and the abutment
+    /// is set upright where they show the deck ending (`report.json`: `pier_rows`
+    /// with each row's `edit`: set, added or removed; `abutment`).
     #[arg(long)]
     pub no_pier_rows: bool,
     /// Set the row of piers and the abutment from the points under the deck with an

@@ -273,12 +273,13 @@ pub struct ReconOptions {
     pub cable_fans_estimated: bool,
     /// After the cable fans, the decoded tree's row of auxiliary piers gets the
     /// count, first place and step of the piers that the points under the deck show
-    /// beyond the outermost tower ([`set_pier_rows`]: of the 64 synthetic test
-    /// bridges with piers, the decoder's count is right on 24, the commonest miss 1
-    /// pier of 2, these on 53), and its abutment the place where they show the deck
-    /// ending ([`set_abutment`]), with a given box ([`ObbMode::Given`]: the box's end
-    /// bounds the piers' spacing); off keeps the decoded row and abutment. With an
-    /// estimated box only when [`ReconOptions::pier_rows_estimated`].
+    /// beyond the outermost tower, a tree without a row gets one put in and a row
+    /// where no pier shows is taken out ([`set_pier_rows`]: on the 100 synthetic test
+    /// bridges the rows come out right on 93 against 32 as decoded), and its
+    /// abutment the place where they show the deck ending ([`set_abutment`]), with a
+    /// given box ([`ObbMode::Given`]: the box's end bounds the piers' spacing); off
+    /// keeps the decoded row and abutment. With an estimated box only when
+    /// [`ReconOptions::pier_rows_estimated`].
     pub pier_rows: bool,
     /// [`ReconOptions::pier_rows`] for an estimated box too. Off by default: on the 20
     /// table bridges' estimated boxes the piers alone came out no closer (3.507 m /
@@ -385,7 +386,12 @@ pub fn read_rows(
         })
         .collect();
     v.extend(fans.iter().map(|f| f.path.clone()));
-    v.extend(piers.iter().map(|p| p.path.clone()));
+    v.extend(
+        piers
+            .iter()
+            .filter(|p| p.edit != PierRowEdit::Removed)
+            .map(|p| p.path.clone()),
+    );
     v.extend(abutment.map(|a| a.path.clone()));
     v
 }
@@ -2147,14 +2153,19 @@ fn read_fan(
 /// What [`set_pier_rows`] did to a row of piers.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PierRowChange {
-    /// The row's tree path ([`bridgerecon_tree::pier_rows`]).
+    /// The row's tree path ([`bridgerecon_tree::pier_rows`]; where it was, for a row
+    /// taken out).
     pub path: String,
-    /// Its copy count as decoded and as set.
+    /// Whether the decoded row was given the piers shown (`set`), the row was put in
+    /// where the decoded tree had none (`added`) or the decoded row taken out where
+    /// the cloud shows none (`removed`).
+    pub edit: PierRowEdit,
+    /// Its copy count as decoded and as set (0: no row).
     pub count: [u32; 2],
     /// Its first pier's centre, metres from the middle (folded), as decoded and as
-    /// set.
+    /// set (0: no row).
     pub first_m: [f64; 2],
-    /// The step between its piers, metres, as decoded and as set.
+    /// The step between its piers, metres, as decoded and as set (0: no row).
     pub step_m: [f64; 2],
     /// The outermost tower's centre the piers stand evenly from, metres.
     pub tower_m: f64,
@@ -2162,34 +2173,111 @@ pub struct PierRowChange {
     pub piers_m: Vec<f64>,
 }
 
-/// The decoded tree's first row of piers ([`bridgerecon_tree::pier_rows`], in the
-/// local frame of `frame`, its members reaching under the deck's band) given the
-/// count, first place and step of the auxiliary piers that the points under the
-/// deck show beyond the outermost tower ([`bridgerecon_roi::pier_columns`] on
-/// `piers`, [`bridgerecon_roi::deck_piers`] of the same box, the towers marked with
-/// `cables`, [`bridgerecon_roi::deck_cables`]; [`bridgerecon_roi::pier_row`], the
-/// decoded towers standing in for those the cables do not mark):
-/// [`bridgerecon_tree::set_pier_row`]. Left alone where no pier shows so. The
-/// box's end bounds the piers' spacing (one more step reaches no farther), so the
-/// box should be the bridge's. On the synthetic test split, the piers read so are
-/// the true ones (count and every place within 2.5 m) on 93 of 100 bridges, none
-/// read on 5 of the other 7.
+/// What [`set_pier_rows`] did to the tree's structure ([`PierRowChange::edit`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PierRowEdit {
+    Set,
+    Added,
+    Removed,
+}
+
+/// The deck's bottom ([`bridgerecon_roi::deck_band_core`]) must stand this far
+/// above the box's bottom (metres) for a row of piers to be put in under it.
+const MIN_PIER_CLEARANCE_M: f64 = 3.0;
+/// A row of piers put in has caps this deep (metres), and columns no thinner.
+const PIER_CAP_M: f64 = 1.5;
+/// A tower off the middle stands beyond this share of the half length.
+const SIDE_TOWER_SHARE: f64 = 0.1;
+const MIN_PIER_SIZE_M: f64 = 0.5;
+/// A row of piers is put in only where each pier's column holds at least this share
+/// of the points of the fullest column under the deck.
+const MIN_ADDED_PIER_SHARE: f64 = 0.01;
+/// The decoded row of piers is taken out where no column stands past the outermost
+/// tower and the deck's band is seen over at least this share of the metres there
+/// ([`bridgerecon_roi::no_piers_beyond`]).
+const PIERLESS_DECK_SEEN: f64 = 0.3;
+
+/// The decoded tree's row of auxiliary piers ([`bridgerecon_tree::pier_rows`], in
+/// the local frame of `frame`, its members reaching under the deck's band) read from
+/// the points under the deck beyond the outermost tower ([`bridgerecon_roi::pier_columns`]
+/// on `piers`, [`bridgerecon_roi::deck_piers`] of the same box, the towers marked
+/// with `cables`, [`bridgerecon_roi::deck_cables`]; [`bridgerecon_roi::pier_row`],
+/// the decoded towers standing in for those the cables do not mark):
+/// - where piers show evenly, the decoded row gets their count, first place and step
+///   ([`bridgerecon_tree::set_pier_row`]); a tree without a row gets one put in
+///   before its abutment ([`PierRowEdit::Added`]: [`bridgerecon_tree::pier_row_node`],
+///   the columns as wide as those seen, at the deck's edges
+///   ([`bridgerecon_tree::deck_half_width`]), from the box's bottom to a cap under
+///   the deck);
+/// - where no column stands past the outermost tower and the deck over that
+///   stretch is in view ([`bridgerecon_roi::no_piers_beyond`]), the decoded row is
+///   taken out ([`PierRowEdit::Removed`]).
+///
+/// Left alone otherwise. The box's end bounds the piers' spacing (one more step
+/// reaches no farther), so the box should be the bridge's. Where the cloud shows no
+/// tower off the middle in the columns, the towers a sparse cloud's rows above the
+/// deck show ([`bridgerecon_roi::TowerOptions::sparse`]) mark theirs, and only then
+/// do the decoded towers stand in (a decoded tower's mirrored copy can land on a
+/// pier). A row is put in only where each pier's column holds a hundredth of the
+/// fullest column's points, and taken out only where each tower the columns show
+/// off the middle is a decoded one (a pier the cables cross can read as a tower).
+///
+/// On the synthetic test split's decoded trees (`bench/pier_rows.py`), the rows
+/// come out right (count and every pier within 2.5 m of the truth, none for none) on
+/// 93 of 100 bridges, against 32 as decoded (54 set, 5 put in, 4 taken out); on
+/// validation 56 of 64 against 18. The exact-structure rate of the test trees goes
+/// from 0.84 to 0.90, validation's from 0.70 to 0.75. On the first 200 training
+/// seeds' true trees no structure changes; the 131 rows taken out of them come back
+/// on 115, a row put into the 69 pierless ones comes out on 28.
 pub fn set_pier_rows(
     root: &mut bridgerecon_tree::Node,
     piers: &bridgerecon_roi::DeckPiers,
     cables: &bridgerecon_roi::DeckCables,
     frame: &LocalFrame,
 ) -> Result<Vec<PierRowChange>> {
-    let Some(row) = bridgerecon_tree::pier_rows(root)
-        .into_iter()
-        .find(|r| r.lowest_z < piers.band[0])
-    else {
+    let rows = bridgerecon_tree::pier_rows(root);
+    let row = rows.iter().find(|r| r.lowest_z < piers.band[1]);
+    if row.is_none() && !rows.is_empty() {
         return Ok(Vec::new());
-    };
+    }
     let half = 0.5 * frame.dx / frame.dz;
+    let dz = frame.dz;
     let opts = bridgerecon_roi::PierOptions::default();
-    let columns = bridgerecon_roi::pier_columns(piers, cables, half, frame.dz, &opts)?;
-    let towers: Vec<f64> = assemble(root, &LocalFrame::IDENTITY, &AssembleOptions::exact())?
+    let mut columns = bridgerecon_roi::pier_columns(piers, cables, half, dz, &opts)?;
+    // a tower that stands on nothing seen under the deck, where none does, from a
+    // sparse cloud's rows above it (as the fans read it)
+    let off_middle = |c: &bridgerecon_roi::PierColumn| c.centre() > SIDE_TOWER_SHARE * half;
+    if !columns
+        .iter()
+        .any(|c| c.kind == bridgerecon_roi::ColumnKind::Tower && off_middle(c))
+    {
+        let sparse = bridgerecon_roi::cable_towers_with(
+            cables,
+            half,
+            dz,
+            &bridgerecon_roi::TowerOptions::sparse(),
+        )?;
+        // the column it stands on (within the tower reach) is the tower's, else one
+        // with no points stands in
+        let reach = opts.tower_reach_m / dz;
+        for faces in sparse {
+            let on = columns
+                .iter_mut()
+                .filter(|c| c.faces[0] - reach <= faces[1] && faces[0] <= c.faces[1] + reach)
+                .max_by(|a, b| a.points.total_cmp(&b.points));
+            match on {
+                Some(c) => c.kind = bridgerecon_roi::ColumnKind::Tower,
+                None => columns.push(bridgerecon_roi::PierColumn {
+                    faces,
+                    points: 0.0,
+                    kind: bridgerecon_roi::ColumnKind::Tower,
+                }),
+            }
+        }
+        columns.sort_by(|a, b| a.faces[0].total_cmp(&b.faces[0]));
+    }
+    let decoded: Vec<f64> = assemble(root, &LocalFrame::IDENTITY, &AssembleOptions::exact())?
         .iter()
         .filter_map(|c| match &c.local {
             bridgerecon_tree::Shape::Irregular(g) => {
@@ -2199,27 +2287,142 @@ pub fn set_pier_rows(
             _ => None,
         })
         .collect();
-    let Some(found) = bridgerecon_roi::pier_row(&columns, &towers, half, frame.dz, &opts) else {
-        return Ok(Vec::new());
+    // the decoded towers stand in only where the cloud shows no tower off the middle
+    // (a decoded tower's mirrored copy can land on a pier)
+    let side_towers: Vec<bridgerecon_roi::PierColumn> = columns
+        .iter()
+        .copied()
+        .filter(|c| c.kind == bridgerecon_roi::ColumnKind::Tower && off_middle(c))
+        .collect();
+    let towers = if side_towers.is_empty() {
+        decoded.clone()
+    } else {
+        Vec::new()
     };
-    let sign = if row.centre_x < 0.0 { -1.0 } else { 1.0 };
-    let ch = bridgerecon_tree::set_pier_row(
-        root,
-        &row.path,
-        found.count,
-        sign * found.first,
-        found.step,
-    )
-    .map_err(|e| ReconError::Invalid(format!("setting a row of piers: {e}")))?;
-    let dz = frame.dz;
-    Ok(vec![PierRowChange {
-        path: row.path,
-        count: ch.count,
-        first_m: [row.centre_x.abs() * dz, found.first * dz],
-        step_m: [row.distance * dz, found.step * dz],
-        tower_m: found.tower * dz,
-        piers_m: found.piers.iter().map(|p| p * dz).collect(),
-    }])
+    let found = bridgerecon_roi::pier_row(&columns, &towers, half, dz, &opts);
+    let edit_err = |e: bridgerecon_tree::TreeError| {
+        ReconError::Invalid(format!("setting a row of piers: {e}"))
+    };
+    match (row, found) {
+        (Some(row), Some(found)) => {
+            let sign = if row.centre_x < 0.0 { -1.0 } else { 1.0 };
+            let ch = bridgerecon_tree::set_pier_row(
+                root,
+                &row.path,
+                found.count,
+                sign * found.first,
+                found.step,
+            )
+            .map_err(edit_err)?;
+            Ok(vec![PierRowChange {
+                path: row.path.clone(),
+                edit: PierRowEdit::Set,
+                count: ch.count,
+                first_m: [row.centre_x.abs() * dz, found.first * dz],
+                step_m: [row.distance * dz, found.step * dz],
+                tower_m: found.tower * dz,
+                piers_m: found.piers.iter().map(|p| p * dz).collect(),
+            }])
+        }
+        (None, Some(found)) => {
+            // a row is put in only where each pier holds a share of the points the
+            // fullest column does (not a fragment beside a well-seen tower)
+            let most = columns.iter().map(|c| c.points).fold(0.0, f64::max);
+            let held = |x: f64| {
+                columns
+                    .iter()
+                    .find(|c| c.centre() == x)
+                    .is_some_and(|c| c.points >= MIN_ADDED_PIER_SHARE * most)
+            };
+            if !found.piers.iter().all(|&x| held(x)) {
+                return Ok(Vec::new());
+            }
+            let Some((at, bounds)) = abutment_leaf(root, half) else {
+                return Ok(Vec::new());
+            };
+            let bottom = bridgerecon_roi::deck_band_core((piers.band[0], piers.band[1])).0;
+            let Some(y) = bridgerecon_tree::deck_half_width(root) else {
+                return Ok(Vec::new());
+            };
+            if !bottom.is_finite() || (bottom + 0.5) * dz < MIN_PIER_CLEARANCE_M {
+                return Ok(Vec::new());
+            }
+            let sign = if bounds[0][0] + bounds[1][0] < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            let spec = bridgerecon_tree::PierRowSpec {
+                count: found.count,
+                first_x: sign * found.first,
+                step: found.step,
+                size: found.width.max(MIN_PIER_SIZE_M / dz),
+                y,
+                bottom_z: -0.5,
+                cap: [bottom - PIER_CAP_M / dz, bottom],
+            };
+            let node = bridgerecon_tree::pier_row_node(&spec, &at).map_err(edit_err)?;
+            let path = bridgerecon_tree::insert_before(root, &at, node).map_err(edit_err)?;
+            Ok(vec![PierRowChange {
+                path,
+                edit: PierRowEdit::Added,
+                count: [0, found.count],
+                first_m: [0.0, found.first * dz],
+                step_m: [0.0, found.step * dz],
+                tower_m: found.tower * dz,
+                piers_m: found.piers.iter().map(|p| p * dz).collect(),
+            }])
+        }
+        (Some(row), None) => {
+            // each tower the cloud shows off the middle is a decoded one (a pier the
+            // cables cross can read as a tower)
+            let reach = opts.decoded_tower_reach * half;
+            if side_towers
+                .iter()
+                .any(|c| !decoded.iter().any(|&t| (c.centre() - t).abs() <= reach))
+            {
+                return Ok(Vec::new());
+            }
+            if !bridgerecon_roi::no_piers_beyond(
+                piers,
+                &columns,
+                &towers,
+                half,
+                dz,
+                PIERLESS_DECK_SEEN,
+                &opts,
+            )? {
+                return Ok(Vec::new());
+            }
+            // only a row standing beside another part (a split's child) comes out
+            if !matches!(row.path.rsplit_once('/'), Some((_, "0" | "1"))) {
+                return Ok(Vec::new());
+            }
+            bridgerecon_tree::remove_from_split(root, &row.path).map_err(edit_err)?;
+            Ok(vec![PierRowChange {
+                path: row.path.clone(),
+                edit: PierRowEdit::Removed,
+                count: [row.count, 0],
+                first_m: [row.centre_x.abs() * dz, 0.0],
+                step_m: [row.distance * dz, 0.0],
+                tower_m: 0.0,
+                piers_m: Vec::new(),
+            }])
+        }
+        (None, None) => Ok(Vec::new()),
+    }
+}
+
+/// The decoded tree's abutment: of its single blocks ([`bridgerecon_tree::single_cuboids`])
+/// reaching down to within a tenth of the box's height of its bottom, in the outer
+/// half (`half`: the box's half length, local units), the farthest along the bridge;
+/// its path and bounding box.
+fn abutment_leaf(root: &bridgerecon_tree::Node, half: f64) -> Option<(String, [[f64; 3]; 2])> {
+    let centre = |b: &[[f64; 3]; 2]| 0.5 * (b[0][0] + b[1][0]);
+    bridgerecon_tree::single_cuboids(root)
+        .into_iter()
+        .filter(|(_, b)| b[0][2] <= -0.4 && centre(b).abs() >= 0.5 * half)
+        .max_by(|a, b| centre(&a.1).abs().total_cmp(&centre(&b.1).abs()))
 }
 
 /// What [`set_abutment`] did.
@@ -2259,11 +2462,7 @@ pub fn set_abutment(
         return Ok(None);
     };
     let centre = |b: &[[f64; 3]; 2]| 0.5 * (b[0][0] + b[1][0]);
-    let Some((path, bounds)) = bridgerecon_tree::single_cuboids(root)
-        .into_iter()
-        .filter(|(_, b)| b[0][2] <= -0.4 && centre(b).abs() >= 0.5 * half)
-        .max_by(|a, b| centre(&a.1).abs().total_cmp(&centre(&b.1).abs()))
-    else {
+    let Some((path, bounds)) = abutment_leaf(root, half) else {
         return Ok(None);
     };
     // the abutment carries the deck: up to the deck's own bottom
@@ -2398,16 +2597,17 @@ mod tests {
     use bridgerecon_geom::Cuboid;
     use bridgerecon_tree::Node;
 
-    /// A 1200 m box 100 m high whose deck strip shows 45 panels of 13.2 m from
-    /// mid-span (a post at each node, chords along), the deck ending 6 m inside the
-    /// box: the decoded row of 30 panels of 0.1 box heights becomes 45 of 0.132, its
-    /// panel member stretched to the new step.
     /// The bridge of roi's pier tests in a box 400 m long, 40 m wide, 100 m high
     /// (local x in [-2, 2]): a deck from z = -0.1 to 0, a tower's legs at |x| = 0.8
-    /// rising to z = 0.4, piers at 1.2 and 1.6, an abutment from 1.96 to the box's
-    /// end; the decoded tree has one pier at 1.3 and the abutment lying down at 1.7.
-    #[test]
-    fn the_piers_and_the_abutment_are_set_from_the_points_under_the_deck() {
+    /// rising to z = 0.4, piers (3 m) at `piers`, an abutment from 1.96 to the box's
+    /// end; its points under the deck and above it, and the box's frame.
+    fn pier_bridge(
+        piers: &[f64],
+    ) -> (
+        bridgerecon_roi::DeckPiers,
+        bridgerecon_roi::DeckCables,
+        LocalFrame,
+    ) {
         let mut v: Vec<[f32; 3]> = Vec::new();
         let mut column = |x0: f64, w: f64, z0: f64, z1: f64| {
             for i in 0..=((w / 0.005) as usize) {
@@ -2420,8 +2620,9 @@ mod tests {
             }
         };
         column(0.8, 0.06, -0.5, 0.4);
-        column(1.2, 0.03, -0.5, -0.12);
-        column(1.6, 0.03, -0.5, -0.12);
+        for &x in piers {
+            column(x, 0.03, -0.5, -0.12);
+        }
         column(1.98, 0.04, -0.5, -0.1);
         for i in 0..800 {
             let x = -2.0 + 0.005 * i as f64;
@@ -2437,15 +2638,50 @@ mod tests {
         let (hx, hy) = (2.0, 0.2);
         let piers = bridgerecon_roi::deck_piers(&v, hx, hy).expect("piers");
         let cables = bridgerecon_roi::deck_cables(&v, hx, hy, 100.0).expect("cables");
-        let cuboid = |a: [f64; 3], b: [f64; 3], w: f64, h: f64| Node::shape(Cuboid { a, b, w, h });
-        let deck = Node::similar(
+        (piers, cables, frame)
+    }
+
+    fn cuboid(a: [f64; 3], b: [f64; 3], w: f64, h: f64) -> Node {
+        Node::shape(Cuboid { a, b, w, h })
+    }
+
+    /// A decoded deck of 20 slabs 0.3 wide (0.15 each side of the middle).
+    fn slab_deck() -> Node {
+        Node::similar(
             cuboid([0.0, 0.0, -0.05], [0.1, 0.0, -0.05], 0.3, 0.1),
             bridgerecon_tree::SimilarParams::Translate1D {
                 count: 20,
                 distance: 0.1,
                 dir: [1.0, 0.0, 0.0],
             },
+        )
+    }
+
+    /// A decoded tower: a block of occupancy at |x| = 0.8 (mirrored about x = 0).
+    fn decoded_towers() -> Node {
+        let g = bridgerecon_tree::Irregular::new(
+            bridgerecon_geom::Aabb {
+                min: [0.77, -0.15, -0.5],
+                max: [0.83, 0.15, 0.4],
+            },
+            [2, 2, 2],
+            vec![1.0; 8],
         );
+        Node::similar(
+            Node::shape(bridgerecon_tree::Shape::Irregular(g)),
+            bridgerecon_tree::SimilarParams::Reflect {
+                offset: 0.0,
+                normal: [1.0, 0.0, 0.0],
+            },
+        )
+    }
+
+    /// The bridge of [`pier_bridge`] with piers at 1.2 and 1.6; the decoded tree has
+    /// one pier at 1.3 and the abutment lying down at 1.7.
+    #[test]
+    fn the_piers_and_the_abutment_are_set_from_the_points_under_the_deck() {
+        let (piers, cables, frame) = pier_bridge(&[1.2, 1.6]);
+        let deck = slab_deck();
         let pier = Node::similar(
             cuboid([1.3, 0.15, -0.5], [1.3, 0.15, -0.12], 0.03, 0.03),
             bridgerecon_tree::SimilarParams::Translate1D {
@@ -2496,6 +2732,124 @@ mod tests {
         assert_eq!(keep, ["/1/0", "/1/1"]);
     }
 
+    /// Piers at 1.2 and 1.6 under a decoded tree without a row of piers: a row of 2
+    /// is put in before the abutment, a unit of two columns at the deck's edges from
+    /// the box's bottom to a cap under the deck, 40 m apart from 120 m.
+    #[test]
+    fn a_row_of_piers_is_put_in_where_the_cloud_shows_one_and_the_tree_has_none() {
+        let (piers, cables, frame) = pier_bridge(&[1.2, 1.6]);
+        let abutment = cuboid([1.7, -0.1, -0.35], [1.9, -0.1, -0.35], 0.4, 0.2);
+        let mut root = Node::split(slab_deck(), Node::split(decoded_towers(), abutment));
+        let rows = set_pier_rows(&mut root, &piers, &cables, &frame).expect("ok");
+        assert_eq!(rows.len(), 1, "{rows:?}");
+        let r = &rows[0];
+        assert_eq!(
+            (r.path.as_str(), r.edit, r.count),
+            ("/1/1/0", PierRowEdit::Added, [0, 2])
+        );
+        assert!(
+            (r.first_m[1] - 120.0).abs() < 0.5 && (r.step_m[1] - 40.0).abs() < 0.5,
+            "{r:?}"
+        );
+        let at = bridgerecon_tree::pier_rows(&root);
+        assert_eq!(at.len(), 1, "{at:?}");
+        assert_eq!((at[0].path.as_str(), at[0].count), ("/1/1/0", 2));
+        assert!((at[0].centre_x - 1.2).abs() < 0.005, "{at:?}");
+        // the abutment moved one level down, still found as the abutment
+        assert!(matches!(root.at("/1/1/1"), Some(Node::Shape(_))));
+        let parts = assemble(&root, &LocalFrame::IDENTITY, &AssembleOptions::exact()).expect("ok");
+        // 2 piers of 2 columns and a cap, as the synthetic families build them
+        let cuboids: Vec<Cuboid> = parts
+            .iter()
+            .filter_map(|c| match c.local {
+                bridgerecon_tree::Shape::Cuboid(q)
+                    if q.a[0] > 1.0 && q.a[0] < 1.65 && q.a[2].min(q.b[2]) < -0.09 =>
+                {
+                    Some(q)
+                }
+                _ => None,
+            })
+            .collect();
+        assert_eq!(cuboids.len(), 6, "{cuboids:?}");
+        let band_bottom = bridgerecon_roi::deck_band_core((piers.band[0], piers.band[1])).0;
+        for q in &cuboids {
+            if q.a[2] == q.b[2] {
+                // the cap: across the deck, 1.5 m deep, its top at the deck's bottom
+                assert!((q.a[1] + q.b[1]).abs() < 1e-9 && (q.b[1] - q.a[1]).abs() > 0.3);
+                assert!((q.a[2] + 0.5 * q.h - band_bottom).abs() < 1e-9, "{q:?}");
+                assert!((q.h - 0.015).abs() < 1e-9, "{q:?}");
+            } else {
+                // a column: upright at the deck's edge (0.15), about as wide as seen
+                assert_eq!(q.a[2].min(q.b[2]), -0.5, "{q:?}");
+                assert!((q.a[1].abs() - 0.15).abs() < 0.01, "{q:?}");
+                assert!((q.w - 0.03).abs() < 0.01 && q.w == q.h, "{q:?}");
+            }
+        }
+        // the fit keeps the row put in
+        assert_eq!(read_rows(None, &[], &rows, None), ["/1/1/0"]);
+    }
+
+    /// No pier under the deck beyond the tower, the deck in view: the decoded row
+    /// of piers comes out and the abutment takes its split's place; a row of
+    /// cables along the bridge is not taken for one.
+    #[test]
+    fn the_decoded_row_of_piers_comes_out_where_the_cloud_shows_none() {
+        let (piers, cables, frame) = pier_bridge(&[]);
+        let row = |leaf: Node| {
+            Node::similar(
+                leaf,
+                bridgerecon_tree::SimilarParams::Translate1D {
+                    count: 2,
+                    distance: 0.3,
+                    dir: [1.0, 0.0, 0.0],
+                },
+            )
+        };
+        let pier = row(cuboid([1.3, 0.15, -0.5], [1.3, 0.15, -0.12], 0.03, 0.03));
+        let abutment = cuboid([1.7, -0.1, -0.35], [1.9, -0.1, -0.35], 0.4, 0.2);
+        let mut root = Node::split(
+            slab_deck(),
+            Node::split(decoded_towers(), Node::split(pier, abutment.clone())),
+        );
+        let rows = set_pier_rows(&mut root, &piers, &cables, &frame).expect("ok");
+        assert_eq!(rows.len(), 1, "{rows:?}");
+        assert_eq!(
+            (rows[0].path.as_str(), rows[0].edit, rows[0].count),
+            ("/1/1/0", PierRowEdit::Removed, [2, 0])
+        );
+        assert_eq!(
+            root,
+            Node::split(slab_deck(), Node::split(decoded_towers(), abutment.clone()))
+        );
+        // a row taken out is no row the fit keeps
+        assert!(read_rows(None, &[], &rows, None).is_empty());
+        // cables along the bridge under the deck's band: left alone
+        let cable = row(Node::shape(bridgerecon_geom::Cylinder {
+            a: [1.3, 0.15, -0.5],
+            b: [1.3, 0.15, -0.12],
+            r: 0.01,
+        }));
+        let mut root = Node::split(decoded_towers(), Node::split(cable, abutment));
+        let before = root.clone();
+        let rows = set_pier_rows(&mut root, &piers, &cables, &frame).expect("ok");
+        assert!(rows.is_empty(), "{rows:?}");
+        assert_eq!(root, before);
+        // the tower the cloud shows is no decoded one: a pier may read as a tower,
+        // the decoded row stays
+        let pier = row(cuboid([1.3, 0.15, -0.5], [1.3, 0.15, -0.12], 0.03, 0.03));
+        let abutment = cuboid([1.7, -0.1, -0.35], [1.9, -0.1, -0.35], 0.4, 0.2);
+        let mut root = Node::split(slab_deck(), Node::split(pier, abutment));
+        let before = root.clone();
+        assert!(set_pier_rows(&mut root, &piers, &cables, &frame)
+            .expect("ok")
+            .is_empty());
+        assert_eq!(root, before);
+    }
+
+    /// A 1200 m box 100 m high whose deck strip shows 45 panels of 13.2 m from
+    /// mid-span (a post at each node, chords along), the deck ending 6 m inside the
+    /// box: the decoded row of 30 panels of 0.1 box heights becomes 45 of 0.132, its
+    /// panel member stretched to the new step.
     #[test]
     fn the_decoded_panel_row_takes_the_strips_panels_in_local_units() {
         use bridgerecon_roi::{STRIP_LENGTH, STRIP_PLANES, STRIP_ROWS};

@@ -72,8 +72,8 @@ pub use mask::{
 pub use obb::{obb_loss, Obb2, Obb7};
 pub use photo::grey_view;
 pub use piers::{
-    deck_end, deck_piers, pier_columns, pier_row, ColumnKind, DeckPiers, PierColumn, PierOptions,
-    PierRow, PIER_DECK_ROWS, PIER_LENGTH, PIER_ROWS, PIER_UNDER_ROWS,
+    deck_end, deck_piers, no_piers_beyond, pier_columns, pier_row, ColumnKind, DeckPiers,
+    PierColumn, PierOptions, PierRow, PIER_DECK_ROWS, PIER_LENGTH, PIER_ROWS, PIER_UNDER_ROWS,
 };
 pub use probe::{
     close_ups, deck_band, deck_band_core, deck_section, deck_strip, probe_points, profile_view,

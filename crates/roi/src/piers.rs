@@ -326,6 +326,8 @@ pub struct PierRow {
     pub first: f64,
     pub step: f64,
     pub count: u32,
+    /// The median width of their columns along the length.
+    pub width: f64,
     /// The piers' centres.
     pub piers: Vec<f64>,
 }
@@ -343,6 +345,128 @@ pub fn pier_row(
     dz_m: f64,
     opts: &PierOptions,
 ) -> Option<PierRow> {
+    let towers = tower_columns(columns, decoded_towers, half_x, opts);
+    let tower = towers.iter().map(PierColumn::centre).fold(0.0, f64::max);
+    let beyond = towers.iter().map(|c| c.faces[1]).fold(0.0, f64::max);
+    let mut piers: Vec<f64> = columns
+        .iter()
+        .filter(|c| c.kind == ColumnKind::Pier && c.centre() > beyond)
+        .filter(|c| !towers.iter().any(|t| t.faces == c.faces))
+        .map(PierColumn::centre)
+        .collect();
+    let (tol_m, end) = (opts.spacing_tol_m / dz_m, half_x + opts.end_tol_m / dz_m);
+    while let Some(&last) = piers.last() {
+        let n = piers.len();
+        let d = (last - tower) / n as f64;
+        let even = piers.iter().enumerate().all(|(k, &p)| {
+            (p - (tower + (k + 1) as f64 * d)).abs() <= (opts.spacing_tol * d).max(tol_m)
+        });
+        if d > 0.0 && even && tower + (n + 1) as f64 * d <= end {
+            let step = if n >= 2 {
+                (last - piers[0]) / (n - 1) as f64
+            } else {
+                d
+            };
+            let width = |p: f64| {
+                columns
+                    .iter()
+                    .find(|c| c.centre() == p)
+                    .map_or(0.0, |c| c.faces[1] - c.faces[0])
+            };
+            let mut widths: Vec<f64> = piers.iter().map(|&p| width(p)).collect();
+            widths.sort_by(f64::total_cmp);
+            return Some(PierRow {
+                tower,
+                first: piers[0],
+                step,
+                count: u32::try_from(n).ok()?,
+                width: widths[widths.len() / 2],
+                piers,
+            });
+        }
+        piers.pop();
+    }
+    None
+}
+
+/// Whether the points under the deck show that no pier stands beyond the outermost
+/// tower of `columns` ([`pier_columns`] of `piers`, a box `2·half_x` long in local
+/// units and `dz_m` metres high; `decoded_towers` as [`pier_row`]'s): there is a
+/// tower, no column of [`PierOptions::min_points`] stands between its far face and
+/// the deck's end ([`deck_end`], else the box's end) but a tower's, nor as many
+/// points anywhere under the deck there (1 m in from either end), and the deck's
+/// band is seen over at least
+/// `seen` of the metre cells between them (the clearance under it was in view).
+pub fn no_piers_beyond(
+    piers: &DeckPiers,
+    columns: &[PierColumn],
+    decoded_towers: &[f64],
+    half_x: f64,
+    dz_m: f64,
+    seen: f64,
+    opts: &PierOptions,
+) -> Result<bool> {
+    check_piers(piers)?;
+    let towers = tower_columns(columns, decoded_towers, half_x, opts);
+    let Some(beyond) = towers.iter().map(|c| c.faces[1]).reduce(f64::max) else {
+        return Ok(false);
+    };
+
+    let end = deck_end(columns).map_or(half_x, |c| c.faces[0]);
+    if end <= beyond {
+        return Ok(false);
+    }
+    let standing = columns.iter().any(|c| {
+        c.kind != ColumnKind::Tower
+            && c.kind != ColumnKind::End
+            && c.points >= opts.min_points
+            && c.faces[1] > beyond
+            && c.faces[0] < end
+            && !towers.iter().any(|t| t.faces == c.faces)
+    });
+    if standing {
+        return Ok(false);
+    }
+    let nx = PIER_LENGTH;
+    let cell = half_x / nx as f64;
+    let step = ((1.0 / (cell * dz_m)).round() as usize).max(1);
+    let (a, b) = (
+        ((beyond / cell) as usize).min(nx - 1),
+        ((end / cell) as usize).min(nx),
+    );
+    // nor as many points anywhere under the deck there (a pier seen only high up)
+    let margin = ((1.0 / dz_m) / cell).ceil() as usize;
+    let under: f64 = (0..PIER_UNDER_ROWS)
+        .map(|r| {
+            (a + margin..b.saturating_sub(margin))
+                .map(|c| f64::from(piers.cells[r * nx + c]))
+                .sum::<f64>()
+        })
+        .sum();
+    if under >= opts.min_points {
+        return Ok(false);
+    }
+    let metres: Vec<bool> = (a..b.max(a + 1))
+        .collect::<Vec<_>>()
+        .chunks(step)
+        .map(|cs| {
+            cs.iter().any(|&c| {
+                (PIER_UNDER_ROWS..PIER_ROWS).any(|r| piers.cells[r * nx + c.min(nx - 1)] > 0.0)
+            })
+        })
+        .collect();
+    let share = metres.iter().filter(|&&x| x).count() as f64 / metres.len().max(1) as f64;
+    Ok(share >= seen)
+}
+
+/// The tower columns of `columns` and, for a decoded tower whose column the cables
+/// do not mark, the column with the most points near it ([`pier_row`]).
+fn tower_columns(
+    columns: &[PierColumn],
+    decoded_towers: &[f64],
+    half_x: f64,
+    opts: &PierOptions,
+) -> Vec<PierColumn> {
     let mut towers: Vec<PierColumn> = columns
         .iter()
         .copied()
@@ -365,38 +489,7 @@ pub fn pier_row(
             });
         }
     }
-    let tower = towers.iter().map(PierColumn::centre).fold(0.0, f64::max);
-    let beyond = towers.iter().map(|c| c.faces[1]).fold(0.0, f64::max);
-    let mut piers: Vec<f64> = columns
-        .iter()
-        .filter(|c| c.kind == ColumnKind::Pier && c.centre() > beyond)
-        .filter(|c| !towers.iter().any(|t| t.faces == c.faces))
-        .map(PierColumn::centre)
-        .collect();
-    let (tol_m, end) = (opts.spacing_tol_m / dz_m, half_x + opts.end_tol_m / dz_m);
-    while let Some(&last) = piers.last() {
-        let n = piers.len();
-        let d = (last - tower) / n as f64;
-        let even = piers.iter().enumerate().all(|(k, &p)| {
-            (p - (tower + (k + 1) as f64 * d)).abs() <= (opts.spacing_tol * d).max(tol_m)
-        });
-        if d > 0.0 && even && tower + (n + 1) as f64 * d <= end {
-            let step = if n >= 2 {
-                (last - piers[0]) / (n - 1) as f64
-            } else {
-                d
-            };
-            return Some(PierRow {
-                tower,
-                first: piers[0],
-                step,
-                count: u32::try_from(n).ok()?,
-                piers,
-            });
-        }
-        piers.pop();
-    }
-    None
+    towers
 }
 
 #[cfg(test)]
@@ -498,6 +591,53 @@ mod tests {
         assert!((row.first - 1.4).abs() < 0.005 && (row.step - 0.6).abs() < 0.005);
         // no pier: no row (the abutment at the box's end is none)
         assert_eq!(read(&[]).1, None);
+        // the piers' columns 3 m (0.03) wide
+        assert!((read(&[1.2, 1.6]).1.expect("a row").width - 0.03).abs() < 0.003);
+    }
+
+    /// Nothing under the deck between the tower and the abutment, the deck seen over
+    /// it: no pier stands there; a pier, a fragment of 5 points low or high, a deck
+    /// out of view or no tower says otherwise (a fragment of fewer points does not).
+    #[test]
+    fn no_pier_beyond_the_tower_is_told_from_one_unseen() {
+        let opts = PierOptions::default();
+        let beyond = |pts: &[[f32; 3]], seen: f64| {
+            let p = deck_piers(pts, 2.0, 0.2).expect("piers");
+            let c = crate::deck_cables(pts, 2.0, 0.2, 100.0).expect("cables");
+            let cols = pier_columns(&p, &c, 2.0, 100.0, &opts).expect("columns");
+            no_piers_beyond(&p, &cols, &[], 2.0, 100.0, seen, &opts).expect("ok")
+        };
+        let bare = bridge(&[]);
+        assert!(beyond(&bare, 0.9));
+        assert!(!beyond(&bridge(&[1.4]), 0.0));
+        let with = |n: usize| {
+            let mut v = bare.clone();
+            v.extend((0..n).map(|k| [1.4f32, 0.15, -0.45 + 0.01 * k as f32]));
+            v
+        };
+        assert!(beyond(&with(4), 0.9));
+        assert!(!beyond(&with(5), 0.0));
+        // a pier seen only high up, under the deck
+        let mut high = bare.clone();
+        high.extend((0..6).map(|k| [1.4f32, 0.15, -0.2 + 0.01 * k as f32]));
+        assert!(!beyond(&high, 0.0));
+        // the deck's band missing beyond x = 1.2: seen over a third of the stretch
+        let part: Vec<[f32; 3]> = bare
+            .iter()
+            .copied()
+            .filter(|p| p[0].abs() < 1.2 || p[2] < -0.2 || p[0].abs() > 1.9)
+            .collect();
+        assert!(beyond(&part, 0.3));
+        assert!(!beyond(&part, 0.5));
+        // no tower: nothing to stand beyond
+        let flat: Vec<[f32; 3]> = bare.iter().copied().filter(|p| p[2] <= 0.0).collect();
+        assert!(!beyond(&flat, 0.0));
+        let p = deck_piers(&bare, 2.0, 0.2).expect("piers");
+        let bad = DeckPiers {
+            cells: vec![0.0; 3],
+            ..p
+        };
+        assert!(no_piers_beyond(&bad, &[], &[], 2.0, 100.0, 0.5, &opts).is_err());
     }
 
     #[test]

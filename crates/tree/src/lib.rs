@@ -61,9 +61,10 @@ pub use node::{
     MAX_COPIES, MIN_DIR_NORM,
 };
 pub use row::{
-    cable_fans, deck_fans, deck_row, pier_rows, set_cable_fan, set_fan_anchors, set_fan_step,
-    set_pier_row, set_row, set_row_segment, single_cuboids, CableFan, DeckFan, FanChange,
-    PierRowAt, RowChange, SegmentChange,
+    cable_fans, deck_fans, deck_half_width, deck_row, insert_before, pier_row_node, pier_rows,
+    remove_from_split, set_cable_fan, set_fan_anchors, set_fan_step, set_pier_row, set_row,
+    set_row_segment, single_cuboids, CableFan, DeckFan, FanChange, PierRowAt, PierRowSpec,
+    RowChange, SegmentChange,
 };
 pub use search::{plain_distance, search_structure, SearchOptions, SearchReport, SearchTry};
 

@@ -707,10 +707,20 @@ fn extent_along(n: &Node, u: [f64; 3]) -> Option<[f64; 2]> {
     Some([lo, hi])
 }
 
-/// The translate-1D rows along the box's length (within 0.2 rad of `±x`) other
-/// than the deck's panel row ([`deck_row`]) and not within another such row, in
-/// pre-order: a bridge's auxiliary piers (DESIGN.md; on the synthetic families the
-/// only such rows).
+/// Whether every leaf of a subtree is a cuboid.
+fn blocks_only(n: &Node) -> bool {
+    match n {
+        Node::Split(l, r) => blocks_only(l) && blocks_only(r),
+        Node::Similar(ch, _) => blocks_only(ch),
+        Node::Shape(leaf) => matches!(leaf.shape, Shape::Cuboid(_)),
+    }
+}
+
+/// The translate-1D rows of blocks (every leaf a cuboid) along the box's length
+/// (within 0.2 rad of `±x`) other than the deck's panel row ([`deck_row`]) and not
+/// within another such row (of any members), in pre-order: a bridge's auxiliary
+/// piers (DESIGN.md; on the synthetic families the only such rows; a decoded row of
+/// cables along the bridge is not one).
 pub fn pier_rows(root: &Node) -> Vec<PierRowAt> {
     let deck = deck_row(root);
     let mut inside: Vec<String> = Vec::new();
@@ -728,7 +738,7 @@ pub fn pier_rows(root: &Node) -> Vec<PierRowAt> {
             return;
         }
         inside.push(at.to_string());
-        if deck.as_deref() == Some(at) {
+        if deck.as_deref() == Some(at) || !blocks_only(child) {
             return;
         }
         let (Some(x), Some(z)) = (
@@ -781,6 +791,147 @@ pub fn set_pier_row(
     *c = count;
     *d = distance;
     Ok(change)
+}
+
+/// The greatest `|y|` the deck's panel row's original ([`deck_row`]) reaches, its
+/// members' sections included (cuboid corners, cylinder endpoints plus radius,
+/// irregular boxes' corners): the deck's half width. `None` without a panel row.
+pub fn deck_half_width(root: &Node) -> Option<f64> {
+    fn reach(n: &Node) -> Option<f64> {
+        match n {
+            Node::Split(l, r) => match (reach(l), reach(r)) {
+                (Some(a), Some(b)) => Some(a.max(b)),
+                (a, b) => a.or(b),
+            },
+            Node::Similar(ch, _) => reach(ch),
+            Node::Shape(leaf) => match &leaf.shape {
+                Shape::Cuboid(c) => c
+                    .corners()
+                    .map(|k| k.iter().map(|p| p[1].abs()).fold(0.0, f64::max)),
+                Shape::Cylinder(c) => Some(c.a[1].abs().max(c.b[1].abs()) + c.r),
+                Shape::Irregular(g) => {
+                    Some(g.corners().iter().map(|p| p[1].abs()).fold(0.0, f64::max))
+                }
+            },
+        }
+    }
+    let at = deck_row(root)?;
+    match root.at(&at)? {
+        Node::Similar(child, _) => reach(child),
+        _ => None,
+    }
+}
+
+/// A row of auxiliary piers as the synthetic families build one (DESIGN.md), local
+/// units: [`PierRowSpec::count`] copies [`PierRowSpec::step`] apart along `x`, away
+/// from the middle, of a unit of two square columns (mirrored across `y = 0`) and the
+/// cap across them under the deck.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PierRowSpec {
+    pub count: u32,
+    /// The first pier's centre along `x` (its sign picks the half) and the step.
+    pub first_x: f64,
+    pub step: f64,
+    /// The columns' section (square) and their centres' `|y|`.
+    pub size: f64,
+    pub y: f64,
+    /// The columns' foot, the cap's bottom and top (`bottom < cap[0] < cap[1]`).
+    pub bottom_z: f64,
+    pub cap: [f64; 2],
+}
+
+/// The row of [`PierRowSpec`] as a tree: `translate1d(split(reflect_y(column), cap))`.
+/// Errors (naming `at`, where it is to go) on a count of 0, a step or size that is
+/// not positive and finite, or heights out of order.
+pub fn pier_row_node(spec: &PierRowSpec, at: &str) -> Result<Node> {
+    let PierRowSpec {
+        count,
+        first_x: x,
+        step,
+        size,
+        y,
+        bottom_z,
+        cap,
+    } = *spec;
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    let ok = count > 0 && positive(step) && positive(size) && x.is_finite() && y.is_finite();
+    if !ok {
+        return Err(TreeError::invalid(
+            at,
+            format!("a row of piers needs copies, a positive step and size, got {count}, {step} and {size}"),
+        ));
+    }
+    if !(bottom_z.is_finite() && bottom_z < cap[0] && cap[0] < cap[1] && cap[1].is_finite()) {
+        return Err(TreeError::invalid(
+            at,
+            format!("a row of piers needs its foot under its cap, got {bottom_z} and {cap:?}"),
+        ));
+    }
+    let column = bridgerecon_geom::Cuboid {
+        a: [x, y.abs(), bottom_z],
+        b: [x, y.abs(), cap[0]],
+        w: size,
+        h: size,
+    };
+    let reach = y.abs() + 0.5 * size;
+    let cap_z = 0.5 * (cap[0] + cap[1]);
+    let beam = bridgerecon_geom::Cuboid {
+        a: [x, -reach, cap_z],
+        b: [x, reach, cap_z],
+        w: size,
+        h: cap[1] - cap[0],
+    };
+    let unit = Node::split(
+        Node::similar(
+            Node::shape(column),
+            SimilarParams::Reflect {
+                offset: 0.0,
+                normal: [0.0, 1.0, 0.0],
+            },
+        ),
+        Node::shape(beam),
+    );
+    Ok(Node::similar(
+        unit,
+        SimilarParams::Translate1D {
+            count,
+            distance: step,
+            dir: [if x < 0.0 { -1.0 } else { 1.0 }, 0.0, 0.0],
+        },
+    ))
+}
+
+/// Puts `node` before the node at `at`: that node becomes `split(node, it)`. Returns
+/// the path of `node` (`at/0`). Errors when `at` names no node.
+pub fn insert_before(root: &mut Node, at: &str, node: Node) -> Result<String> {
+    let Some(slot) = root.at_mut(at) else {
+        return Err(TreeError::invalid(at, "no node at this path"));
+    };
+    let old = slot.clone();
+    *slot = Node::split(node, old);
+    Ok(path::child(at, "0"))
+}
+
+/// Takes the node at `at`, a split's child, out of the tree: the split becomes its
+/// other child. Returns the node taken. Errors when `at`'s parent is not a split.
+pub fn remove_from_split(root: &mut Node, at: &str) -> Result<Node> {
+    let (parent, side) = match at.rsplit_once('/') {
+        Some((p, s)) if s == "0" || s == "1" => (if p.is_empty() { path::ROOT } else { p }, s),
+        _ => return Err(TreeError::invalid(at, "not a split's child")),
+    };
+    let Some(slot) = root.at_mut(parent) else {
+        return Err(TreeError::invalid(at, "no node at this path"));
+    };
+    let Node::Split(l, r) = slot else {
+        return Err(TreeError::invalid(at, "not a split's child"));
+    };
+    let (taken, kept) = if side == "0" {
+        ((**l).clone(), (**r).clone())
+    } else {
+        ((**r).clone(), (**l).clone())
+    };
+    *slot = kept;
+    Ok(taken)
 }
 
 /// The cuboid leaves that no translation copies (reflections may), in pre-order,
@@ -958,6 +1109,118 @@ mod tests {
         assert_eq!((r.path.as_str(), r.count, r.distance), ("/s/1", 1, 0.3));
         assert!((r.centre_x - 1.3).abs() < 1e-12 && (r.lowest_z + 0.5).abs() < 1e-12);
         assert!(pier_rows(&deck()).is_empty());
+    }
+
+    /// The row of [`deck_and_piers`] built from its numbers is the same tree; taken
+    /// out of the split and put back before the deck's half's other part, it is found
+    /// where it went; a row of cables is no row of piers.
+    #[test]
+    fn a_row_of_piers_is_built_taken_out_and_put_in() {
+        let t = deck_and_piers();
+        let Some(Node::Similar(half, _)) = t.at("/") else {
+            panic!("no half")
+        };
+        let Node::Split(_, row) = &**half else {
+            panic!("no split")
+        };
+        let spec = PierRowSpec {
+            count: 1,
+            first_x: 1.3,
+            step: 0.3,
+            size: 0.04,
+            y: 0.2,
+            bottom_z: -0.5,
+            cap: [-0.32, -0.31],
+        };
+        let built = pier_row_node(&spec, "/s/1").expect("row");
+        // the cap reaches the columns' outer faces; the tree's also stands 0.02 past
+        // them in the test tree, which this one does not: compare the rest
+        let Node::Similar(unit, sp) = &built else {
+            panic!("not a row")
+        };
+        let Node::Similar(orig_unit, orig_sp) = &**row else {
+            panic!("not a row")
+        };
+        assert_eq!(sp, orig_sp);
+        let (Node::Split(col, cap), Node::Split(orig_col, _)) = (&**unit, &**orig_unit) else {
+            panic!("not a unit")
+        };
+        assert_eq!(col, orig_col);
+        let Node::Shape(crate::Leaf {
+            shape: Shape::Cuboid(c),
+            ..
+        }) = &**cap
+        else {
+            panic!("no cap")
+        };
+        assert_eq!(
+            (c.a, c.b, c.w),
+            ([1.3, -0.22, -0.315], [1.3, 0.22, -0.315], 0.04)
+        );
+        assert!((c.h - 0.01).abs() < 1e-12);
+        // to the other half: the copies step along -x
+        let left = pier_row_node(
+            &PierRowSpec {
+                first_x: -1.3,
+                count: 2,
+                ..spec
+            },
+            "/",
+        )
+        .expect("row");
+        assert!(matches!(
+            left,
+            Node::Similar(_, SimilarParams::Translate1D { count: 2, dir, .. }) if dir == [-1.0, 0.0, 0.0]
+        ));
+        for bad in [
+            PierRowSpec { count: 0, ..spec },
+            PierRowSpec { step: 0.0, ..spec },
+            PierRowSpec {
+                size: f64::NAN,
+                ..spec
+            },
+            PierRowSpec {
+                cap: [-0.3, -0.32],
+                ..spec
+            },
+            PierRowSpec {
+                bottom_z: -0.31,
+                ..spec
+            },
+        ] {
+            let e = pier_row_node(&bad, "/s/1").expect_err("bad row");
+            assert_eq!(e.path(), "/s/1", "{e}");
+        }
+        // out and back in
+        let mut u = t.clone();
+        let taken = remove_from_split(&mut u, "/s/1").expect("taken");
+        assert_eq!(&taken, &**row);
+        assert!(pier_rows(&u).is_empty());
+        assert!(matches!(u.at("/s"), Some(Node::Similar(..))));
+        // before an abutment beside the deck
+        let block = Node::shape(bridgerecon_geom::Cuboid {
+            a: [1.8, 0.0, -0.5],
+            b: [1.8, 0.0, -0.3],
+            w: 0.1,
+            h: 0.5,
+        });
+        let mut v = Node::split(deck(), block.clone());
+        let at = insert_before(&mut v, "/1", taken.clone()).expect("put in");
+        assert_eq!(at, "/1/0");
+        assert_eq!(v, Node::split(deck(), Node::split(taken, block)));
+        assert_eq!(pier_rows(&v)[0].path, "/1/0");
+        assert!(remove_from_split(&mut u, "/s/0/s").is_err());
+        assert!(remove_from_split(&mut u, "/").is_err());
+        assert!(insert_before(&mut u, "/1/1/1", built).is_err());
+        // the deck's half width: its chord at y = 0.2, 0.02 wide
+        assert!((deck_half_width(&t).expect("a deck") - 0.21).abs() < 1e-12);
+        // cylinders along the bridge are cables, not piers
+        let json = r#"{"format": "bridgerecon-tree", "version": 1, "root":
+          ["similar",
+            ["shape", {"type": "cylinder", "a": [1.3, 0.2, -0.5], "b": [1.3, 0.2, -0.32], "r": 0.01}],
+            {"type": "translate1d", "count": 3, "distance": 0.3, "dir": [1.0, 0.0, 0.0]}]}"#;
+        let cables = TreeDoc::from_json_str(json).expect("tree").root;
+        assert!(pier_rows(&Node::split(deck(), cables)).is_empty());
     }
 
     #[test]
