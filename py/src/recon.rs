@@ -406,14 +406,6 @@ fn tree_set_pier_rows<'py>(
                 bridgerecon_recon::PierRowEdit::Removed => "removed",
             },
         )?;
-        e.set_item(
-            "edit",
-            match ch.edit {
-                bridgerecon_recon::PierRowEdit::Set => "set",
-                bridgerecon_recon::PierRowEdit::Added => "added",
-                bridgerecon_recon::PierRowEdit::Removed => "removed",
-            },
-        )?;
         e.set_item("count", ch.count.to_vec())?;
         e.set_item("first_m", ch.first_m.to_vec())?;
         e.set_item("step_m", ch.step_m.to_vec())?;
