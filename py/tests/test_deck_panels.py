@@ -133,3 +133,24 @@ def test_miscounted_hangers_hang_from_every_panel_node_again(seed):
         if c["kind"] != "irregular"
     )
     assert worst < 0.01
+
+
+@pytest.mark.parametrize("seed", [0, 19])
+def test_hanger_rows_decoded_a_panel_out_still_count_from_the_first_node(seed):
+    # the rows' originals decoded 0.7 of a panel farther out (their reach 1.7 panels:
+    # counted from the node nearest it, the rows came back a copy short)
+    d = rs.synth_training_sample(seed, **SAMPLE)
+    truth = json.loads(d["tree_json"])
+    rows = _fans(truth["root"])
+    doc = json.loads(d["tree_json"])
+    for path, p in rows:
+        leaf = node_at(doc["root"], path)[1][1]
+        dx = 0.7 * min(p["d1"], p["d2"])
+        leaf["a"][0] += dx
+        leaf["b"][0] += dx
+        node_at(doc["root"], path)[2]["count"] += 3
+    _, info = rs.tree_set_deck_panels(doc, d["strip"].ravel().tolist(), d["obb"].tolist())
+    hung = {h["path"]: h for h in info["hangers"]}
+    assert sorted(hung) == sorted(p for p, _ in rows)
+    for path, p in rows:
+        assert hung[path]["count"] == [p["count"] + 3, p["count"]]

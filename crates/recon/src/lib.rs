@@ -1750,14 +1750,19 @@ pub struct HangerChange {
 /// ([`bridgerecon_tree::deck_fans`]: translate-2D rows along the deck) set to hang at
 /// every panel node: each endpoint's step along the deck becomes the panel `panel`
 /// (local units, the panel row's step as [`set_deck_panels`] set it;
-/// [`bridgerecon_tree::set_fan_step`]), and the count runs from the panel node the
-/// row starts at to the last node at least half a panel short of the tower (the first
-/// decoded tower, an irregular leaf, beyond the row's start, placed where the strip
-/// shows it crossing the deck). A row without a tower beyond it is left alone.
+/// [`bridgerecon_tree::set_fan_step`]), and the count runs from the first panel node
+/// off the middle (the centre hanger a leaf of its own; the main cable's first
+/// segment starts at the middle) to the last node at least half a panel short of the
+/// tower (the first decoded tower, an irregular leaf, beyond the row's start, placed
+/// where the strip shows it crossing the deck). A row without a tower beyond it is
+/// left alone.
 ///
 /// On the 23 exact-structure suspension trees of the synthetic test split the
 /// decoded rows' counts are right on 6 of 46, these on 40 (the tower placed from the
-/// strip for 42 of them; measured on the networks of `models/default`).
+/// strip for 42 of them; measured on the networks of `models/default`). Of every
+/// row set on the decoded trees, 42 of 46 right on the test split and 20 of 26 on
+/// validation, against 40 and 19 counted from the panel node nearest the decoded
+/// row's start (a decoded start 1.5 panels out or more began a panel late).
 pub fn set_hangers(
     root: &mut bridgerecon_tree::Node,
     strip: &[f32],
@@ -1794,10 +1799,9 @@ pub fn set_hangers(
                 Some(t) => (t.centre_m / frame.dz, "strip"),
                 None => (decoded, "tree"),
             };
-        // the nodes i·panel short of tower − panel / 2, from the row's first
+        // the nodes i·panel short of tower − panel / 2, from the first off the middle
         let last = ((tower - 0.5 * panel) / panel).ceil() as i64 - 1;
-        let first = ((fan.first_x / panel).round() as i64).max(1);
-        let Ok(count) = u32::try_from(last - first + 1) else {
+        let Ok(count) = u32::try_from(last) else {
             continue;
         };
         if count == 0 {
