@@ -191,7 +191,7 @@ fn reconstruct<'py>(
     json_to_py(py, &report.to_json_string())
 }
 
-/// tree_set_deck_panels(doc, strip, obb, end="box") -> (str, dict | None)
+/// tree_set_deck_panels(doc, strip, obb, end="box", band=None, cables=None, cables_base=0.0) -> (str, dict | None)
 ///
 /// What recon does after snapping the decoded directions
 /// (`recon::set_deck_panels`): the tree's panel row (the first translate-1D along
@@ -205,7 +205,9 @@ fn reconstruct<'py>(
 /// set], "period_m", "confidence", "half_deck_m", "end", "hangers"}` (`hangers`: a
 /// suspension bridge's hanger and main-cable rows set to hang at every panel node up
 /// to the tower, `recon::set_hangers`: `{"path", "count", "tower_m", "tower_from"}`
-/// each), or `None` (the tree unchanged) when the strip shows no panels or the tree
+/// each; with `cables`, the points above the deck, `deck_cables` as in
+/// `tree_set_cable_fans`, a tower standing through them places the rows' end where
+/// the strip shows none), or `None` (the tree unchanged) when the strip shows no panels or the tree
 /// has no such row. With `band` (the deck's band, `(z_lo, z_hi)` local: a training
 /// sample's `piers_band`), a panel row whose member is a single cuboid also gets the
 /// box girder's segment the cloud shows (`recon::set_box_girder`: one step long,
@@ -213,7 +215,8 @@ fn reconstruct<'py>(
 /// "depth_m", "width_m", "z_m"}` ([decoded, set] each; None where not set), which the
 /// fit then keeps whole (`bridgerecon.evaluate.read_rows`).
 #[pyfunction]
-#[pyo3(signature = (doc, strip, obb, end = "box", band = None))]
+#[pyo3(signature = (doc, strip, obb, end = "box", band = None, cables = None, cables_base = 0.0))]
+#[allow(clippy::too_many_arguments)]
 fn tree_set_deck_panels<'py>(
     py: Python<'py>,
     doc: &Bound<'py, PyAny>,
@@ -221,7 +224,18 @@ fn tree_set_deck_panels<'py>(
     obb: Vec<f64>,
     end: &str,
     band: Option<(f64, f64)>,
+    cables: Option<Vec<f32>>,
+    cables_base: f64,
 ) -> PyResult<(String, Bound<'py, PyAny>)> {
+    if !cables_base.is_finite() {
+        return Err(errors::invalid(format!(
+            "cables_base: expected a finite height, got {cables_base}"
+        )));
+    }
+    let cables = cables.map(|cells| bridgerecon_roi::DeckCables {
+        base_z: cables_base,
+        cells,
+    });
     let end_from = match end {
         "box" => bridgerecon_roi::EndFrom::Box,
         "strip" => bridgerecon_roi::EndFrom::Strip,
@@ -243,6 +257,7 @@ fn tree_set_deck_panels<'py>(
             let mut change = bridgerecon_recon::set_deck_panels(
                 &mut d.root,
                 &strip,
+                cables.as_ref(),
                 &frame,
                 &bridgerecon_roi::DeckPanelOptions {
                     end_from,

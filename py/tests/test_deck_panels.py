@@ -154,3 +154,41 @@ def test_hanger_rows_decoded_a_panel_out_still_count_from_the_first_node(seed):
     assert sorted(hung) == sorted(p for p, _ in rows)
     for path, p in rows:
         assert hung[path]["count"] == [p["count"] + 3, p["count"]]
+
+
+def _move_towers(node, factor):
+    """Every irregular leaf (a tower) off the middle moved to ``factor`` of its x."""
+    if node[0] == "shape":
+        s = node[1]
+        c = 0.5 * (s["min"][0] + s["max"][0]) if s["type"] == "irregular" else 0.0
+        if c > 0:
+            s["min"][0] += (factor - 1) * c
+            s["max"][0] += (factor - 1) * c
+        return
+    for ch in node[1:]:
+        if isinstance(ch, list):
+            _move_towers(ch, factor)
+
+
+@pytest.mark.parametrize("seed", [0, 19])
+def test_hangers_end_before_the_tower_standing_above_the_deck(seed):
+    # the towers decoded at 80 % of their place, out of the strip's search: the rows
+    # end before the decoded tower (too short) without the points above the deck,
+    # before the tower standing through them with
+    d = rs.synth_training_sample(seed, **SAMPLE, deck_cables=True)
+    span = json.loads(d["params_json"])["main_span"]
+    rows = _fans(json.loads(d["tree_json"])["root"])
+    doc = json.loads(d["tree_json"])
+    _move_towers(doc["root"], 0.8)
+    strip = d["strip"].ravel().tolist()
+    _, alone = rs.tree_set_deck_panels(doc, strip, d["obb"].tolist())
+    cables = np.asarray(d["cables"], dtype=np.float32).ravel().tolist()
+    _, seen = rs.tree_set_deck_panels(doc, strip, d["obb"].tolist(), cables=cables, cables_base=d["cables_base"])
+    for path, p in rows:
+        a = next(h for h in alone["hangers"] if h["path"] == path)
+        b = next(h for h in seen["hangers"] if h["path"] == path)
+        assert a["tower_from"] == "tree" and a["count"][1] < p["count"]
+        assert b["tower_from"] == "cables" and b["count"][1] == p["count"]
+        assert b["tower_m"] == pytest.approx(0.5 * span, abs=3.0)
+    with pytest.raises(rs.InvalidInputError, match="cables_base"):
+        rs.tree_set_deck_panels(doc, strip, d["obb"].tolist(), cables=cables, cables_base=float("nan"))

@@ -1476,11 +1476,14 @@ fn run_box(
         && (given || opts.cable_fans_estimated)
         && !bridgerecon_tree::cable_fans(&root).is_empty();
     let piers_here = opts.pier_rows && (given || opts.pier_rows_estimated);
+    // a suspension bridge's hangers end before a tower the rows above the deck show
+    let hangers_here = panels.is_some() && !bridgerecon_tree::deck_fans(&root).is_empty();
     let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
     // the crop in the local frame and its deck strip, made once for the readings
     // that need them (the strip is the close-ups' where the encoder took one)
     let local: Vec<[f32; 3]> = if fans_here
         || piers_here
+        || hangers_here
         || (panels.is_some() && (opts.box_girder || close.strip.is_empty()))
     {
         cropped
@@ -1496,10 +1499,15 @@ fn run_box(
         None
     };
     let strip: &[f32] = made_strip.as_deref().unwrap_or(&close.strip);
+    let cables = if fans_here || piers_here || hangers_here {
+        Some(bridgerecon_roi::deck_cables(&local, hx, hy, frame.dz)?)
+    } else {
+        None
+    };
     let deck_panels = match panels {
         Some((dp, end_from)) => {
             let dp = DeckPanelOptions { end_from, ..*dp };
-            let mut change = set_deck_panels(&mut root, strip, &frame, &dp)?;
+            let mut change = set_deck_panels(&mut root, strip, cables.as_ref(), &frame, &dp)?;
             if let Some(ch) = change.as_mut().filter(|_| opts.box_girder) {
                 if let Some(band) = bridgerecon_roi::deck_band(&local, hx, hy) {
                     ch.segment = set_box_girder(&mut root, &ch.path, strip, band, &frame)?;
@@ -1508,11 +1516,6 @@ fn run_box(
             change
         }
         None => None,
-    };
-    let cables = if fans_here || piers_here {
-        Some(bridgerecon_roi::deck_cables(&local, hx, hy, frame.dz)?)
-    } else {
-        None
     };
     let cable_fans = match &cables {
         Some(cables) if fans_here => set_cable_fans(&mut root, cables, strip, &frame)?,
@@ -1741,8 +1744,10 @@ pub struct HangerChange {
     /// The tower it ends before, metres from the middle.
     pub tower_m: f64,
     /// Where the tower was placed: `"strip"` (where a tower crosses the deck's band,
-    /// [`bridgerecon_roi::tower_crossing`], near the decoded one) or `"tree"` (the
-    /// decoded tower, where the strip shows none).
+    /// [`bridgerecon_roi::tower_crossing`], near the decoded one), `"cables"` (where
+    /// the strip shows none, the tower standing through the rows above the deck
+    /// nearest the decoded one, within a quarter of the half length:
+    /// [`bridgerecon_roi::cable_towers`]) or `"tree"` (the decoded tower).
     pub tower_from: &'static str,
 }
 
@@ -1766,6 +1771,7 @@ pub struct HangerChange {
 pub fn set_hangers(
     root: &mut bridgerecon_tree::Node,
     strip: &[f32],
+    cables: Option<&bridgerecon_roi::DeckCables>,
     frame: &LocalFrame,
     panel: f64,
 ) -> Result<Vec<HangerChange>> {
@@ -1773,6 +1779,15 @@ pub fn set_hangers(
     if fans.is_empty() || !(panel.is_finite() && panel > 0.0) {
         return Ok(Vec::new());
     }
+    let half = 0.5 * frame.dx / frame.dz;
+    // the towers standing through the rows above the deck, their centres
+    let standing: Vec<f64> = match cables {
+        Some(c) => bridgerecon_roi::cable_towers(c, half, frame.dz, 1.5)?
+            .iter()
+            .map(|t| 0.5 * (t[0] + t[1]))
+            .collect(),
+        None => Vec::new(),
+    };
     let towers: Vec<f64> = assemble(root, &LocalFrame::IDENTITY, &AssembleOptions::exact())?
         .iter()
         .filter_map(|c| match &c.local {
@@ -1794,10 +1809,20 @@ pub fn set_hangers(
             continue;
         };
         let near_m = decoded * frame.dz;
+        let rows = || {
+            standing
+                .iter()
+                .copied()
+                .filter(|&x| x > fan.first_x && (x - decoded).abs() <= 0.25 * half)
+                .min_by(|a, b| (a - decoded).abs().total_cmp(&(b - decoded).abs()))
+        };
         let (tower, from) =
             match bridgerecon_roi::tower_crossing(strip, 0.5 * frame.dx, near_m, 0.2 * near_m)? {
                 Some(t) => (t.centre_m / frame.dz, "strip"),
-                None => (decoded, "tree"),
+                None => match rows() {
+                    Some(x) => (x, "cables"),
+                    None => (decoded, "tree"),
+                },
             };
         // the nodes i·panel short of tower − panel / 2, from the first off the middle
         let last = ((tower - 0.5 * panel) / panel).ceil() as i64 - 1;
@@ -1831,6 +1856,7 @@ pub fn set_hangers(
 pub fn set_deck_panels(
     root: &mut bridgerecon_tree::Node,
     strip: &[f32],
+    cables: Option<&bridgerecon_roi::DeckCables>,
     frame: &LocalFrame,
     opts: &DeckPanelOptions,
 ) -> Result<Option<DeckPanelChange>> {
@@ -1852,7 +1878,7 @@ pub fn set_deck_panels(
     };
     let change = bridgerecon_tree::set_row(root, &path, found.count, found.period_m / frame.dz)
         .map_err(|e| ReconError::Invalid(format!("setting the deck's panel row: {e}")))?;
-    let hangers = set_hangers(root, strip, frame, change.distance[1])?;
+    let hangers = set_hangers(root, strip, cables, frame, change.distance[1])?;
     Ok(Some(DeckPanelChange {
         path,
         count: change.count,
@@ -2907,9 +2933,15 @@ mod tests {
                 h: 0.1,
             }),
         );
-        let got = set_deck_panels(&mut root, &strip, &frame, &DeckPanelOptions::default())
-            .expect("ok")
-            .expect("panels");
+        let got = set_deck_panels(
+            &mut root,
+            &strip,
+            None,
+            &frame,
+            &DeckPanelOptions::default(),
+        )
+        .expect("ok")
+        .expect("panels");
         assert_eq!(got.path, "/0");
         assert_eq!(got.count, [30, 45]);
         assert!((got.period_m - 13.2).abs() < 0.05, "{got:?}");
@@ -2927,6 +2959,7 @@ mod tests {
         let none = set_deck_panels(
             &mut root,
             &vec![0.0; strip.len()],
+            None,
             &frame,
             &DeckPanelOptions::default(),
         );

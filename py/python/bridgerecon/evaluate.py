@@ -299,6 +299,8 @@ def set_rows(
             np.asarray(strip, dtype=np.float32).ravel().tolist(),
             c["obb"],
             band=band if box_girder else None,
+            cables=np.asarray(c["cables"], dtype=np.float32).ravel().tolist() if "cables" in c else None,
+            cables_base=float(c.get("cables_base", 0.0)),
         )
     if cable_fans and "cables" in c:
         pred, rec["cable_fans"] = rs.tree_set_cable_fans(
