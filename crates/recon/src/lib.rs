@@ -1759,15 +1759,18 @@ pub struct HangerChange {
 /// off the middle (the centre hanger a leaf of its own; the main cable's first
 /// segment starts at the middle) to the last node at least half a panel short of the
 /// tower (the first decoded tower, an irregular leaf, beyond the row's start, placed
-/// where the strip shows it crossing the deck). A row without a tower beyond it is
-/// left alone.
+/// where the strip shows it crossing the deck, else, with `cables` (the points above
+/// the same box's deck, [`bridgerecon_roi::deck_cables`]), at the tower standing
+/// through their rows nearest it within a quarter of the half length). A row without
+/// a tower beyond it is left alone.
 ///
 /// On the 23 exact-structure suspension trees of the synthetic test split the
 /// decoded rows' counts are right on 6 of 46, these on 40 (the tower placed from the
 /// strip for 42 of them; measured on the networks of `models/default`). Of every
-/// row set on the decoded trees, 42 of 46 right on the test split and 20 of 26 on
-/// validation, against 40 and 19 counted from the panel node nearest the decoded
-/// row's start (a decoded start 1.5 panels out or more began a panel late).
+/// row set on the decoded trees without `cables`, 42 of 46 right on the test split
+/// and 20 of 26 on validation, against 40 and 19 counted from the panel node nearest the decoded
+/// row's start (a decoded start 1.5 panels out or more began a panel late); 44 and 22
+/// with the towers standing above the deck (two bridges' decoded towers 25-40 m off).
 pub fn set_hangers(
     root: &mut bridgerecon_tree::Node,
     strip: &[f32],
@@ -1848,7 +1851,8 @@ pub fn set_hangers(
 /// `frame`) given the count and length of the panels on the deck strip `strip`
 /// ([`bridgerecon_roi::deck_panels`], the strip of the same box), its original
 /// stretched to the new length ([`bridgerecon_tree::set_row`]), then a suspension
-/// bridge's hanger and main-cable rows hung from its panel nodes ([`set_hangers`]).
+/// bridge's hanger and main-cable rows hung from its panel nodes ([`set_hangers`],
+/// `cables` placing their towers where the strip shows none).
 /// `None` (the tree unchanged) when the strip shows no panels or the tree has no
 /// such row. Recon's
 /// decode stage and the Python evaluation (`bridgerecon_rs.tree_set_deck_panels`)
