@@ -12,7 +12,6 @@ the tower face and where it came from, the range), and how many were right.
         [--split val] [--count 100] [--json out.json]
 """
 
-import argparse
 import collections
 import json
 import sys
@@ -20,19 +19,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
 
-from bridgerecon.evaluate import checkpoint_heads, decoded, set_rows, split_samples
+from bridgerecon.evaluate import decoded, set_rows
+from split_args import load_split, split_parser
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("checkpoint")
-    ap.add_argument("--cache", required=True, help="the splits' cache folder")
-    ap.add_argument("--split", choices=["test", "val"], default="test")
-    ap.add_argument("--count", type=int, default=100, help="test bridges")
-    ap.add_argument("--json", default=None)
+    ap = split_parser(__doc__)
     a = ap.parse_args()
-    cfg, heads = checkpoint_heads(a.checkpoint)
-    samples = split_samples(cfg, a.split, a.count, a.cache)
+    _, heads, samples = load_split(a)
     fans = []
     for c, d in decoded(heads, samples):
         if d["root"] is None or "cables" not in c:
