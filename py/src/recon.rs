@@ -202,7 +202,9 @@ fn reconstruct<'py>(
 /// the evaluation's samples) or `"strip"` (an estimated box: the last panel seen;
 /// `roi::EndFrom`). Returns
 /// the tree's JSON and `{"path", "count": [decoded, set], "distance": [decoded,
-/// set], "period_m", "confidence", "half_deck_m", "end", "hangers"}` (`hangers`: a
+/// set], "period_m", "confidence", "period_from", "half_deck_m", "end", "hangers"}`
+/// (`period_from`: `"joints"` where a box girder's segment joints gave the period, the
+/// row's member a single cuboid, else `"spectrum"`) (`hangers`: a
 /// suspension bridge's hanger and main-cable rows set to hang at every panel node up
 /// to the tower, `recon::set_hangers`: `{"path", "count", "tower_m", "tower_from"}`
 /// each; with `cables`, the points above the deck, `deck_cables` as in
@@ -279,6 +281,7 @@ fn tree_set_deck_panels<'py>(
             e.set_item("distance", c.distance.to_vec())?;
             e.set_item("period_m", c.period_m)?;
             e.set_item("confidence", c.confidence)?;
+            e.set_item("period_from", c.period_from)?;
             e.set_item("half_deck_m", c.half_deck_m)?;
             e.set_item("end", c.end)?;
             let hangers = PyList::empty(py);

@@ -52,6 +52,29 @@ def test_a_miscounted_panel_row_gets_the_generators_count_back(seed, end):
     assert worst < 0.01
 
 
+# seeds 4 and 64: box girders whose strip's spectrum reads one segment off (9 for 10,
+# 10 for 9); 7: one where the spectrum shows no period. A girder's segments show at
+# their joints only, and a row whose member is a single cuboid is read there.
+@pytest.mark.parametrize("seed", [4, 7, 64])
+def test_a_box_girders_segments_are_counted_by_their_joints(seed):
+    d = rs.synth_training_sample(seed, **SAMPLE)
+    strip, obb = d["strip"].ravel().tolist(), d["obb"].tolist()
+    truth = json.loads(d["tree_json"])
+    n = d["panels_per_half"]
+    doc = json.loads(d["tree_json"])
+    _, info = rs.tree_set_deck_panels(doc, strip, obb)
+    assert info["period_from"] == "joints"
+    assert info["count"] == [n, n]
+    row = node_at(truth["root"], info["path"])
+    assert row[1][0] == "shape" and row[1][1]["type"] == "cuboid"
+    assert info["period_m"] == pytest.approx(row[2]["distance"] * truth["obb"]["dz"], rel=5e-3)
+    # the same strip under a row whose member is a subtree (as a truss panel is):
+    # the spectrum's reading, off
+    node_at(doc["root"], info["path"])[1] = ["split", row[1], row[1]]
+    _, other = rs.tree_set_deck_panels(doc, strip, obb)
+    assert other is None or (other["period_from"] == "spectrum" and other["count"][1] != n)
+
+
 def test_no_panels_or_no_row_leaves_the_tree_and_bad_input_is_named():
     d = rs.synth_training_sample(3, **SAMPLE)
     obb = d["obb"].tolist()

@@ -1648,6 +1648,10 @@ pub struct DeckPanelChange {
     pub period_m: f64,
     /// The period's strength ([`bridgerecon_roi::DeckPanels::confidence`]).
     pub confidence: f64,
+    /// Where the period was read: `"joints"` (a box girder's segment joints, the
+    /// row's member a single cuboid; [`bridgerecon_roi::DeckPanelOptions::segment_joints`])
+    /// or `"spectrum"` (the strip's spectrum).
+    pub period_from: &'static str,
     /// The half deck the count fills, metres.
     pub half_deck_m: f64,
     /// How the deck's end was placed: `"cable_stayed"`, `"suspension"`,
@@ -1873,11 +1877,22 @@ pub fn set_deck_panels(
     } else {
         None
     };
-    let opts = DeckPanelOptions { end_hint, ..*opts };
-    let Some(found) = bridgerecon_roi::deck_panels(strip, 0.5 * frame.dx, &opts)? else {
+    let Some(path) = bridgerecon_tree::deck_row(root) else {
         return Ok(None);
     };
-    let Some(path) = bridgerecon_tree::deck_row(root) else {
+    // a row of one cuboid is a box girder's segments: their joints show the period
+    let segment_joints = matches!(
+        root.at(&path),
+        Some(bridgerecon_tree::Node::Similar(member, _))
+            if matches!(member.as_ref(), bridgerecon_tree::Node::Shape(leaf)
+                if matches!(leaf.shape, bridgerecon_tree::Shape::Cuboid(_)))
+    );
+    let opts = DeckPanelOptions {
+        end_hint,
+        segment_joints,
+        ..*opts
+    };
+    let Some(found) = bridgerecon_roi::deck_panels(strip, 0.5 * frame.dx, &opts)? else {
         return Ok(None);
     };
     let change = bridgerecon_tree::set_row(root, &path, found.count, found.period_m / frame.dz)
@@ -1889,6 +1904,11 @@ pub fn set_deck_panels(
         distance: change.distance,
         period_m: found.period_m,
         confidence: found.confidence,
+        period_from: if found.from_joints {
+            "joints"
+        } else {
+            "spectrum"
+        },
         half_deck_m: found.half_deck_m,
         end: found.end.name(),
         hangers,

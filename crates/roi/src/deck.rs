@@ -20,7 +20,12 @@
 //! decks, on 28 of 39 cable-stayed and 8 of 12 suspension box girders with the end
 //! read from the strip, and on 35 of 39 and 12 of 12 with the bridge's kind given
 //! ([`DeckPanelOptions::end_hint`], recon's from the decoded tree;
-//! `bench/deck_panels.py runs/cpu11/data/test.pt`).
+//! `bench/deck_panels.py runs/cpu11/data/test.pt`). A box girder's segments show
+//! only at their joints, and on the 4 cable-stayed girders left the spectrum took
+//! the stays' anchors' step (or a harmonic of it) for the segments'; read from the
+//! joints ([`DeckPanelOptions::segment_joints`]) the count is exact on all 39 and
+//! 12 (on the validation split's 27 and 3 too, one of them from the spectrum where
+//! its joints showed too weakly).
 
 use crate::probe::{STRIP_LENGTH, STRIP_PLANES, STRIP_ROWS};
 use crate::{Result, RoiError};
@@ -49,6 +54,17 @@ pub struct DeckPanelOptions {
     /// suspension decks (no panels show going on along a girder) and 4 of 12
     /// suspension box girders for uncovered ends, each then 3 panels off.
     pub end_hint: Option<DeckEnd>,
+    /// The deck's panel is one member, a box girder's segment (recon reads it off
+    /// the decoded tree: the panel row's member a single cuboid): the period is
+    /// first read from the segments' joints ([`joint_period`]), the spectrum's where
+    /// they show too weakly ([`DeckPanelOptions::min_joint_confidence`]).
+    pub segment_joints: bool,
+    /// Below this strength (the joints' contrast over the mean of the strip's
+    /// high-passed middle rows, [`joint_period`]) the joints do not show. On the
+    /// synthetic test and validation splits' box girders the joints' period was
+    /// right (within 1 %) on every deck whose strength was at least 1.9, the one
+    /// below (1.1) wrong.
+    pub min_joint_confidence: f64,
 }
 
 /// Where [`deck_panels`] takes the deck's end from.
@@ -76,6 +92,8 @@ impl Default for DeckPanelOptions {
             min_confidence: 1.5,
             end_from: EndFrom::Box,
             end_hint: None,
+            segment_joints: false,
+            min_joint_confidence: 1.5,
         }
     }
 }
@@ -120,6 +138,9 @@ pub struct DeckPanels {
     pub half_deck_m: f64,
     /// Which inset was used.
     pub end: DeckEnd,
+    /// Whether the period was read from a box girder's segment joints
+    /// ([`DeckPanelOptions::segment_joints`]; else from the strip's spectrum).
+    pub from_joints: bool,
 }
 
 /// The deck's panel length and count on `strip` ([`crate::deck_strip`] of a box whose
@@ -159,89 +180,21 @@ pub fn deck_panels(
     // the period is scored on the covered part, short of its end (where a deck's
     // last panel may be cut)
     let c_end = ((0.9 * (last + 1) as f64) as usize).max(16).min(nx);
-    let signal: Vec<Vec<f64>> = cols
-        .iter()
-        .map(|p| {
-            let f = &p[..c_end];
-            let mean = f.iter().sum::<f64>() / c_end as f64;
-            let g: Vec<f64> = f.iter().map(|x| x - mean).collect();
-            let norm = g.iter().map(|x| x * x).sum::<f64>().sqrt() + 1e-9;
-            g.into_iter().map(|x| x / norm).collect()
-        })
-        .collect();
-    // the planes' summed DFT magnitude at `freq` cycles per cell, phase-locked at the
-    // middle (cell centres at c + 0.5)
-    let amplitude = |freq: f64| -> f64 {
-        let w = std::f64::consts::TAU * freq;
-        signal
-            .iter()
-            .map(|g| {
-                let (mut re, mut im) = (0.0, 0.0);
-                for (c, x) in g.iter().enumerate() {
-                    let (sn, cs) = (w * (c as f64 + 0.5)).sin_cos();
-                    re += x * cs;
-                    im -= x * sn;
-                }
-                (re * re + im * im).sqrt()
-            })
-            .sum::<f64>()
-    };
-    let score = |period: f64| -> f64 {
-        (1..=opts.harmonics.max(1))
-            .map(|k| amplitude(k as f64 / period) / k as f64)
-            .sum()
-    };
-    const STEPS: usize = 3000;
     let (p_lo, p_hi) = ((lo / cell_m).max(2.5), hi / cell_m);
     if p_hi <= p_lo || p_lo * 2.0 > c_end as f64 {
         return Ok(None);
     }
-    let periods: Vec<f64> = (0..STEPS)
-        .map(|i| p_lo * (p_hi / p_lo).powf(i as f64 / (STEPS - 1) as f64))
-        .collect();
-    let scores: Vec<f64> = {
-        use rayon::prelude::*;
-        periods.par_iter().map(|&p| score(p)).collect()
-    };
-    let (best, top) =
-        scores
-            .iter()
-            .enumerate()
-            .fold((0, f64::NEG_INFINITY), |(bi, bs), (i, &s)| {
-                if s > bs {
-                    (i, s)
-                } else {
-                    (bi, bs)
-                }
-            });
-    let mut sorted = scores.clone();
-    sorted.sort_unstable_by(f64::total_cmp);
-    let median = sorted[sorted.len() / 2];
-    let confidence = if median > 0.0 { top / median } else { 0.0 };
-    if confidence.is_nan() || confidence < opts.min_confidence {
-        return Ok(None);
-    }
-    // refined within ±0.2 %
-    let period = (0..=80)
-        .map(|i| periods[best] * (0.004 * (i as f64 / 80.0 - 0.5)).exp())
-        .map(|p| (p, score(p)))
-        .fold((periods[best], f64::NEG_INFINITY), |b, (p, s)| {
-            if s > b.1 {
-                (p, s)
-            } else {
-                b
-            }
-        })
-        .0;
-    // a pattern that repeats twice a panel (a V's two diagonals) scores at half the
-    // panel too: the doubled period is the panel when the strip holds its odd
-    // harmonics (3 / (2P) against 1 / P: a median 0.09 where P is the panel, 0.84
-    // where 2P is, 0.21 and 0.57 at the 95th and 5th percentiles; training split)
-    let period = if 2.0 * period <= p_hi && amplitude(1.5 / period) >= 0.4 * amplitude(1.0 / period)
-    {
-        2.0 * period
+    let joints = if opts.segment_joints {
+        joint_period(strip, p_lo, p_hi, c_end).filter(|j| j.1 >= opts.min_joint_confidence)
     } else {
-        period
+        None
+    };
+    let (period, confidence, from_joints) = match joints {
+        Some((period, confidence)) => (period, confidence, true),
+        None => match spectrum_period(&cols, c_end, p_lo, p_hi, opts) {
+            Some((period, confidence)) => (period, confidence, false),
+            None => return Ok(None),
+        },
     };
     let period_m = period * cell_m;
 
@@ -296,7 +249,195 @@ pub fn deck_panels(
         confidence,
         half_deck_m,
         end,
+        from_joints,
     }))
+}
+
+/// Periods tried between the shortest and longest panel (log-spaced).
+const STEPS: usize = 3000;
+
+/// The panel period (cells) and its strength on the strip's column sums `cols` (per
+/// channel) up to `c_end`: the period whose Fourier components at it and its first
+/// [`DeckPanelOptions::harmonics`] harmonics, phase-locked to the middle, are the
+/// strongest over `p_lo..p_hi` cells, refined, doubled where a V's two diagonals make
+/// it half the panel. `None` below [`DeckPanelOptions::min_confidence`].
+fn spectrum_period(
+    cols: &[[f64; STRIP_LENGTH]],
+    c_end: usize,
+    p_lo: f64,
+    p_hi: f64,
+    opts: &DeckPanelOptions,
+) -> Option<(f64, f64)> {
+    let signal: Vec<Vec<f64>> = cols
+        .iter()
+        .map(|p| {
+            let f = &p[..c_end];
+            let mean = f.iter().sum::<f64>() / c_end as f64;
+            let g: Vec<f64> = f.iter().map(|x| x - mean).collect();
+            let norm = g.iter().map(|x| x * x).sum::<f64>().sqrt() + 1e-9;
+            g.into_iter().map(|x| x / norm).collect()
+        })
+        .collect();
+    // the planes' summed DFT magnitude at `freq` cycles per cell, phase-locked at the
+    // middle (cell centres at c + 0.5)
+    let amplitude = |freq: f64| -> f64 {
+        let w = std::f64::consts::TAU * freq;
+        signal
+            .iter()
+            .map(|g| {
+                let (mut re, mut im) = (0.0, 0.0);
+                for (c, x) in g.iter().enumerate() {
+                    let (sn, cs) = (w * (c as f64 + 0.5)).sin_cos();
+                    re += x * cs;
+                    im -= x * sn;
+                }
+                (re * re + im * im).sqrt()
+            })
+            .sum::<f64>()
+    };
+    let score = |period: f64| -> f64 {
+        (1..=opts.harmonics.max(1))
+            .map(|k| amplitude(k as f64 / period) / k as f64)
+            .sum()
+    };
+    let periods: Vec<f64> = (0..STEPS)
+        .map(|i| p_lo * (p_hi / p_lo).powf(i as f64 / (STEPS - 1) as f64))
+        .collect();
+    let scores: Vec<f64> = {
+        use rayon::prelude::*;
+        periods.par_iter().map(|&p| score(p)).collect()
+    };
+    let (best, top) =
+        scores
+            .iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |(bi, bs), (i, &s)| {
+                if s > bs {
+                    (i, s)
+                } else {
+                    (bi, bs)
+                }
+            });
+    let mut sorted = scores.clone();
+    sorted.sort_unstable_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let confidence = if median > 0.0 { top / median } else { 0.0 };
+    if confidence.is_nan() || confidence < opts.min_confidence {
+        return None;
+    }
+    // refined within ±0.2 %
+    let period = (0..=80)
+        .map(|i| periods[best] * (0.004 * (i as f64 / 80.0 - 0.5)).exp())
+        .map(|p| (p, score(p)))
+        .fold((periods[best], f64::NEG_INFINITY), |b, (p, s)| {
+            if s > b.1 {
+                (p, s)
+            } else {
+                b
+            }
+        })
+        .0;
+    // a pattern that repeats twice a panel (a V's two diagonals) scores at half the
+    // panel too: the doubled period is the panel when the strip holds its odd
+    // harmonics (3 / (2P) against 1 / P: a median 0.09 where P is the panel, 0.84
+    // where 2P is, 0.21 and 0.57 at the 95th and 5th percentiles; training split)
+    let period = if 2.0 * period <= p_hi && amplitude(1.5 / period) >= 0.4 * amplitude(1.0 / period)
+    {
+        2.0 * period
+    } else {
+        period
+    };
+    Some((period, confidence))
+}
+
+/// The period (cells) of a box girder's segment joints on `strip` up to `c_end`, and
+/// its strength. Where one member repeats along the deck, the strip shows its
+/// panels only where one copy meets the next: the joints' faces across the girder,
+/// narrow peaks in the middle of the elevation (between the girder's top and bottom,
+/// which fill every column), where the stays' anchors, a tower's faces and the
+/// cloud's gaps are wider or stand at other steps. The elevation's middle rows
+/// (3/16 to 13/16 of the band), less their running median over 15 cells (kept
+/// where positive), are read at every `k·P` from the middle (`k ≥ 1`, the best of 3
+/// cells each) against halfway between (`(k − ½)·P`): the period with the largest
+/// mean contrast over `p_lo..p_hi` cells (a period twice the joints' has joints
+/// halfway too, half of it nothing at every other), refined to the joints' centres
+/// by least squares through the middle. Its strength is that contrast over the mean
+/// of the high-passed rows. `None` where the rows are empty or fewer than 2 joints
+/// fit.
+fn joint_period(strip: &[f32], p_lo: f64, p_hi: f64, c_end: usize) -> Option<(f64, f64)> {
+    let nx = STRIP_LENGTH;
+    let (r0, r1) = (STRIP_ROWS * 3 / 16, STRIP_ROWS * 13 / 16);
+    let c_end = c_end.min(nx);
+    let v: Vec<f64> = (0..c_end)
+        .map(|c| (r0..r1).map(|r| f64::from(strip[r * nx + c])).sum::<f64>() / (r1 - r0) as f64)
+        .collect();
+    const HALF: usize = 7;
+    let hp: Vec<f64> = (0..c_end)
+        .map(|c| {
+            let mut w = v[c.saturating_sub(HALF)..(c + HALF + 1).min(c_end)].to_vec();
+            w.sort_unstable_by(f64::total_cmp);
+            (v[c] - w[w.len() / 2]).max(0.0)
+        })
+        .collect();
+    let mean = hp.iter().sum::<f64>() / c_end.max(1) as f64;
+    if mean.is_nan() || mean <= 0.0 {
+        return None;
+    }
+    let near = |x: f64, r: isize| {
+        let c = x.round() as isize;
+        (c - r..=c + r).filter(|&i| i >= 0 && (i as usize) < c_end)
+    };
+    let peak = |x: f64| near(x, 1).map(|i| hp[i as usize]).fold(0.0, f64::max);
+    // joints k = 1 .. n - 1 inside the covered part
+    let joints = |p: f64| (c_end as f64 / p) as usize;
+    let contrast = |p: f64| -> f64 {
+        let n = joints(p);
+        if n < 3 {
+            return f64::NEG_INFINITY;
+        }
+        let d: f64 = (1..n)
+            .map(|k| peak(k as f64 * p) - peak((k as f64 - 0.5) * p))
+            .sum();
+        d / (n - 1) as f64
+    };
+    let (best, top) = {
+        use rayon::prelude::*;
+        (0..STEPS)
+            .into_par_iter()
+            .map(|i| {
+                let p = p_lo * (p_hi / p_lo).powf(i as f64 / (STEPS - 1) as f64);
+                (p, contrast(p))
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .fold(
+                (p_lo, f64::NEG_INFINITY),
+                |b, (p, c)| if c > b.1 { (p, c) } else { b },
+            )
+    };
+    if !top.is_finite() {
+        return None;
+    }
+    // each joint's centre (a cell's centre at c + 0.5), weighted by its mass
+    let (mut kx, mut kk) = (0.0, 0.0);
+    for k in 1..joints(best) {
+        let (mut m, mut mx) = (0.0, 0.0);
+        for i in near(k as f64 * best, 2) {
+            m += hp[i as usize];
+            mx += hp[i as usize] * (i as f64 + 0.5);
+        }
+        if m > 0.0 {
+            kx += m * k as f64 * (mx / m);
+            kk += m * (k * k) as f64;
+        }
+    }
+    let refined = if kk > 0.0 { kx / kk } else { best };
+    let period = if (refined / best - 1.0).abs() <= 0.03 {
+        refined
+    } else {
+        best
+    };
+    Some((period, top / mean))
 }
 
 /// Each whole panel `[k·period, k·period + L)` (cells, `L = ⌊period⌋`) of the strip
@@ -521,6 +662,75 @@ mod tests {
             .expect("panels");
         assert_eq!(d.end, DeckEnd::CableStayed, "{d:?}");
         assert_eq!(d.count, ((half - 6.0) / d.period_m).round() as u32);
+    }
+
+    /// A box girder's strip: `n` segments over `deck_frac` of the half length, their
+    /// top and bottom filling every column, the sides faintly the middle rows; with
+    /// `joints`, each joint's faces one column through the middle rows; the stays'
+    /// anchors, 4 columns wide on the girder's top rows and across both plans, every
+    /// `anchor_step` cells.
+    fn girder_strip(n: usize, deck_frac: f64, joints: bool, anchor_step: f64) -> Vec<f32> {
+        let (nx, nr) = (STRIP_LENGTH, STRIP_ROWS);
+        let mut s = vec![0.0f32; STRIP_PLANES * nr * nx];
+        let end = deck_frac * nx as f64;
+        let p = end / n as f64;
+        for c in 0..(end as usize).min(nx) {
+            for plane in 0..STRIP_PLANES {
+                for r in 0..nr {
+                    let edge = r < 2 || r >= nr - 2;
+                    s[(plane * nr + r) * nx + c] = if edge || plane > 0 { 0.8 } else { 0.2 };
+                }
+            }
+            let x = c as f64 + 0.5;
+            if joints && (x / p).fract() < 1.0 / p {
+                for r in 2..nr - 2 {
+                    s[r * nx + c] = 1.0;
+                }
+            }
+            if ((x / anchor_step).fract() * anchor_step) < 4.0 {
+                for r in nr - 6..nr {
+                    s[r * nx + c] = 1.0;
+                }
+                for plane in 1..STRIP_PLANES {
+                    for r in 0..nr {
+                        s[(plane * nr + r) * nx + c] = 1.0;
+                    }
+                }
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn a_box_girders_segments_are_counted_by_their_joints_not_the_stays_anchors() {
+        // a 500 m box; 494 m of deck in 38 segments of 13 m (13.3 cells), the stays'
+        // anchors every 55 cells
+        let half = 500.0;
+        let s = girder_strip(38, 494.0 / half, true, 55.0);
+        let spectrum = deck_panels(&s, half, &DeckPanelOptions::default())
+            .expect("strip")
+            .expect("panels");
+        // the spectrum alone reads the anchors' step (53.7 m, longer than any panel)
+        // by its third harmonic: 28 panels of 17.9 m
+        assert_ne!(spectrum.count, 38, "{spectrum:?}");
+        assert!(!spectrum.from_joints);
+        let girder = DeckPanelOptions {
+            segment_joints: true,
+            ..DeckPanelOptions::default()
+        };
+        let d = deck_panels(&s, half, &girder)
+            .expect("strip")
+            .expect("panels");
+        assert!(d.from_joints, "{d:?}");
+        assert_eq!(d.count, 38, "{d:?}");
+        assert!((d.period_m - 13.0).abs() < 0.05, "{d:?}");
+        assert!(d.confidence >= girder.min_joint_confidence, "{d:?}");
+        // no joints showing: the spectrum's reading, as without the option
+        let s = girder_strip(38, 494.0 / half, false, 55.0);
+        let d = deck_panels(&s, half, &girder).expect("strip");
+        let plain = deck_panels(&s, half, &DeckPanelOptions::default()).expect("strip");
+        assert_eq!(d, plain);
+        assert!(d.is_none_or(|d| !d.from_joints), "{d:?}");
     }
 
     #[test]
