@@ -340,7 +340,10 @@ fn frame_arg(obb: &[f64]) -> PyResult<bridgerecon_tree::LocalFrame> {
 /// tower face the fan's range starts from, `face_from`: "cables", "strip" or
 /// "decoded", where it was taken from; `range_m`, `range_from`: the range the deck
 /// anchors were looked for in, metres, and "towers" (halfway to the next tower) or
-/// "decoded" (the decoded fans' reach)).
+/// "decoded" (the decoded fans' reach); `fit`: the fan's mean distance from the
+/// anchors seen, in steps, and the share of its anchors seen; `count_from`:
+/// "anchors", its own reading, or "regular fans", the longest regular fan's count,
+/// which every fan of a cable-stayed bridge shares, `recon::set_cable_fans`).
 #[pyfunction]
 fn tree_set_cable_fans<'py>(
     py: Python<'py>,
@@ -377,6 +380,8 @@ fn tree_set_cable_fans<'py>(
         e.set_item("face_from", ch.face_from)?;
         e.set_item("range_m", ch.range_m.to_vec())?;
         e.set_item("range_from", ch.range_from)?;
+        e.set_item("fit", ch.fit.to_vec())?;
+        e.set_item("count_from", ch.count_from)?;
         out.append(e)?;
     }
     Ok((d.to_json_string(), out.into_any()))

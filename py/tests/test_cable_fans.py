@@ -134,6 +134,48 @@ def test_what_the_cloud_does_not_show_is_not_invented():
     assert [abs(c["count"][1] - 25) <= 1 for c in changes] == [True]
 
 
+# seed 1: two towers' fans of 16, the far tower's read short (their outer stays
+# missed); 27: two of 6, the far one's anchors irregular (a fifth of them seen)
+@pytest.mark.parametrize("seed", [1, 27])
+def test_the_fans_of_a_bridge_share_the_count_of_its_longest_regular_fan(seed):
+    d = rs.synth_training_sample(seed, **SAMPLE)
+    truth = dict(_fans(json.loads(d["tree_json"])["root"]))
+    assert len(truth) >= 2 and len({n[2]["count"] for n in truth.values()}) == 1
+    dz = d["obb"][6]
+    _, changes = rs.tree_set_cable_fans(
+        d["tree_json"], d["cables"].ravel().tolist(), d["cables_base"], d["strip"].ravel().tolist(), d["obb"].tolist()
+    )
+    assert sorted(c["path"] for c in changes) == sorted(truth)
+    shared = [c for c in changes if c["count_from"] == "regular fans"]
+    own = [c for c in changes if c["count_from"] == "anchors"]
+    assert shared and own
+    for c in own:  # the template: regular, its own count
+        dev, seen = c["fit"]
+        assert dev <= 0.15 and seen >= 0.75, c
+    for c in changes:
+        t = truth[c["path"]][2]
+        assert c["count"][1] == t["count"], c
+        assert c["step_m"][1] == pytest.approx(t["d2"] * dz, rel=0.03)
+    # an irregular fan takes the template's step with its count
+    for c in shared:
+        dev, seen = c["fit"]
+        if dev > 0.15 or seen < 0.75:
+            assert c["step_m"][1] == pytest.approx(own[0]["step_m"][1], rel=1e-9)
+
+
+def test_no_regular_fan_no_shared_count():
+    # seed 44: four dense fans of 25 (stays 3.9 m apart), every one read irregular:
+    # each keeps its own reading
+    d = rs.synth_training_sample(44, **SAMPLE)
+    _, changes = rs.tree_set_cable_fans(
+        d["tree_json"], d["cables"].ravel().tolist(), d["cables_base"], d["strip"].ravel().tolist(), d["obb"].tolist()
+    )
+    assert len(changes) == 4
+    assert all(c["count_from"] == "anchors" for c in changes)
+    assert all(c["fit"][0] > 0.15 or c["fit"][1] < 0.75 for c in changes)
+    assert len({c["count"][1] for c in changes}) > 1
+
+
 def test_no_cables_no_change_and_bad_input_is_named():
     d = rs.synth_training_sample(8, **SAMPLE)
     obb = d["obb"].tolist()

@@ -1951,6 +1951,13 @@ pub struct CableFanChange {
     /// decoded fans' reach beyond their last anchor, where the first showed fewer
     /// than 3 anchors).
     pub range_from: &'static str,
+    /// How well the fan fitted the anchors seen
+    /// ([`bridgerecon_roi::CableAnchors::fit`]): the mean distance in steps and the
+    /// share of its anchors seen.
+    pub fit: [f64; 2],
+    /// Where its count came from: `"anchors"` (its own reading) or `"regular fans"`
+    /// (the longest regular fan's, [`share_fan_count`]).
+    pub count_from: &'static str,
 }
 
 /// Each cable-stayed fan of the decoded tree ([`bridgerecon_tree::cable_fans`], in
@@ -1992,6 +1999,7 @@ pub fn set_cable_fans(
     let (half, dz) = (0.5 * frame.dx / frame.dz, frame.dz);
     let half_y = 0.5 * frame.dy / frame.dz;
     let mut out = Vec::new();
+    let mut read_fans = Vec::new();
     let towers = bridgerecon_roi::cable_towers(cables, half, dz, 1.5)?;
     // where no tower shows so, one that shows in a sparse cloud's rows
     let sparse = sparse_towers(cables, half, dz)?;
@@ -2115,6 +2123,42 @@ pub fn set_cable_fans(
         } else {
             0.0
         };
+        let fit = found.fit();
+        read_fans.push(ReadFan {
+            fan,
+            q,
+            focused,
+            found,
+            fit,
+            count_from: "anchors",
+            tx,
+            tx0,
+            d0,
+            sgn,
+            outwards,
+            decoded_step,
+            face_from,
+            range_from,
+        });
+    }
+    share_fan_count(&mut read_fans);
+    for r in read_fans {
+        let ReadFan {
+            fan,
+            q,
+            focused,
+            found,
+            fit,
+            count_from,
+            tx,
+            tx0,
+            d0,
+            sgn,
+            outwards,
+            decoded_step,
+            face_from,
+            range_from,
+        } = r;
         let ch = bridgerecon_tree::set_cable_fan(
             root,
             &fan.path,
@@ -2151,9 +2195,64 @@ pub fn set_cable_fans(
             face_from,
             range_m: [q.range[0] * dz, q.range[1] * dz],
             range_from,
+            fit: [fit.0, fit.1],
+            count_from,
         });
     }
     Ok(out)
+}
+
+/// A fan [`set_cable_fans`] read, before it is set.
+struct ReadFan {
+    fan: bridgerecon_tree::CableFan,
+    q: bridgerecon_roi::FanQuery,
+    focused: bool,
+    found: bridgerecon_roi::CableAnchors,
+    fit: (f64, f64),
+    count_from: &'static str,
+    tx: f64,
+    tx0: f64,
+    d0: f64,
+    sgn: f64,
+    outwards: f64,
+    decoded_step: f64,
+    face_from: &'static str,
+    range_from: &'static str,
+}
+
+/// A fan read is regular when its fitted fan lies within this many steps of its
+/// anchors on average ([`bridgerecon_roi::CableAnchors::fit`])...
+pub const REGULAR_FAN_DEVIATION: f64 = 0.15;
+/// ... and at least this share of its anchors showed. On the synthetic validation
+/// split the fans read right were within 0.064 steps, 0.91 seen; the dense fans read
+/// wrong 0.22 steps off or more, 0.64 seen or less.
+pub const REGULAR_FAN_SEEN: f64 = 0.75;
+
+/// A cable-stayed bridge's fans hold as many stays each (every fan of the synthetic
+/// bridges; every tower's two fans of a balanced cantilever): where the fans read
+/// disagree, each takes the count of the longest regular one
+/// ([`REGULAR_FAN_DEVIATION`], [`REGULAR_FAN_SEEN`]) — a fan whose cloud misses its
+/// outer anchors reads short and regular, a dense fan's doublets read long and
+/// irregular. An irregular fan also takes that fan's step (its own is the doublets'),
+/// a regular one keeps its own. Nothing changes where no fan is regular. On the
+/// synthetic test split 104 → 109 of 119 fans read right, on validation 76 → 78 of 90.
+fn share_fan_count(fans: &mut [ReadFan]) {
+    let regular = |r: &ReadFan| r.fit.0 <= REGULAR_FAN_DEVIATION && r.fit.1 >= REGULAR_FAN_SEEN;
+    let Some((count, step)) = fans
+        .iter()
+        .filter(|r| regular(r))
+        .map(|r| (r.found.count, r.found.step))
+        .reduce(|a, b| if b.0 > a.0 { b } else { a })
+    else {
+        return;
+    };
+    for r in fans.iter_mut().filter(|r| r.found.count != count) {
+        if !regular(r) {
+            r.found.step = step;
+        }
+        r.found.count = count;
+        r.count_from = "regular fans";
+    }
 }
 
 /// One fan of [`set_cable_fans`] read over the query's range: in the plane showing

@@ -153,6 +153,43 @@ pub struct CableAnchors {
     pub points: f64,
 }
 
+impl CableAnchors {
+    /// How well the regular fan fits the anchors seen: the mean distance of an anchor
+    /// from the fan's nearest one, in steps, and the share of the fan's anchors with
+    /// one seen within a quarter step (the fan running from [`CableAnchors::first`]
+    /// the way the anchors go). A fan read right fits its anchors within a few
+    /// hundredths of a step, nearly all seen; a dense fan's stays, 1.5–3 m apart,
+    /// show as doublets and peaks past its ends, a fifth of a step off and under two
+    /// thirds seen (the synthetic test and validation splits). `(0, 0)` for a fan
+    /// without anchors or step.
+    pub fn fit(&self) -> (f64, f64) {
+        let (Some(&a0), Some(&a1)) = (self.anchors.first(), self.anchors.last()) else {
+            return (0.0, 0.0);
+        };
+        if self.step.is_nan() || self.step <= 0.0 || self.count == 0 {
+            return (0.0, 0.0);
+        }
+        let dir = if a1 < a0 { -1.0 } else { 1.0 };
+        let at = |k: u32| self.first + dir * f64::from(k) * self.step;
+        let off = |x: f64| {
+            (0..self.count)
+                .map(|k| (at(k) - x).abs())
+                .fold(f64::INFINITY, f64::min)
+        };
+        let dev = self.anchors.iter().map(|&a| off(a)).sum::<f64>()
+            / self.anchors.len() as f64
+            / self.step;
+        let seen = (0..self.count)
+            .filter(|&k| {
+                self.anchors
+                    .iter()
+                    .any(|&a| (a - at(k)).abs() < 0.25 * self.step)
+            })
+            .count();
+        (dev, seen as f64 / f64::from(self.count))
+    }
+}
+
 /// The deck anchors of the fan `q` in `cables` ([`deck_cables`] of a box
 /// `2·half_x` long and `dz_m` metres high): every cell of the fan's plane in the
 /// lowest `rows` projected from its cable's tower anchor (at `tower_x`, its height
@@ -830,6 +867,39 @@ mod tests {
             range: [3.1, 6.0],
             centre: true,
         }
+    }
+
+    #[test]
+    fn a_fans_fit_tells_a_regular_reading_from_doublets() {
+        let fan = |anchors: Vec<f64>, first: f64, step: f64, count: u32| CableAnchors {
+            anchors,
+            first,
+            step,
+            count,
+            points: 0.0,
+        };
+        // 10 anchors 2 apart from 5 outwards, one missed, each within 0.1
+        let seen: Vec<f64> = (0..10)
+            .filter(|&k| k != 6)
+            .map(|k| 5.0 + 2.0 * f64::from(k) + if k % 2 == 0 { 0.1 } else { -0.1 })
+            .collect();
+        let (dev, share) = fan(seen, 5.0, 2.0, 10).fit();
+        assert!((dev - 0.05).abs() < 1e-12, "{dev}");
+        assert!((share - 0.9).abs() < 1e-12, "{share}");
+        // the same anchors inwards (from the tower at 30 towards the middle)
+        let inwards: Vec<f64> = (0..10).map(|k| 25.0 - 2.0 * f64::from(k)).collect();
+        assert_eq!(fan(inwards, 25.0, 2.0, 10).fit(), (0.0, 1.0));
+        // a dense fan's reading (synthetic test bridge 2000016: 28 stays 2.06 m
+        // apart, 35 anchors read, doublets among them, a fan of 36 at 1.81 m fitted)
+        let dense = vec![
+            166.2, 163.9, 161.8, 159.5, 157.2, 155.0, 152.7, 150.2, 148.1, 145.9, 143.5, 141.1,
+            139.4, 138.5, 137.5, 136.5, 135.5, 133.9, 131.5, 129.1, 127.0, 124.4, 122.1, 119.1,
+            117.5, 116.5, 115.6, 113.1, 111.9, 111.1, 110.0, 108.9, 105.4, 104.6, 103.0,
+        ];
+        let (dev, share) = fan(dense, 163.5, 1.81, 36).fit();
+        assert!(dev > 0.25 && share < 0.5, "{dev} {share}");
+        assert_eq!(fan(Vec::new(), 0.0, 1.0, 3).fit(), (0.0, 0.0));
+        assert_eq!(fan(vec![1.0, 2.0], 1.0, 0.0, 2).fit(), (0.0, 0.0));
     }
 
     #[test]
