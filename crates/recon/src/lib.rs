@@ -1856,7 +1856,10 @@ pub fn set_hangers(
 /// ([`bridgerecon_roi::deck_panels`], the strip of the same box), its original
 /// stretched to the new length ([`bridgerecon_tree::set_row`]), then a suspension
 /// bridge's hanger and main-cable rows hung from its panel nodes ([`set_hangers`],
-/// `cables` placing their towers where the strip shows none).
+/// `cables` placing their towers where the strip shows none). A row whose member is
+/// a single cuboid (a box girder's segment) is read by its joints
+/// ([`bridgerecon_roi::DeckPanelOptions::segment_joints`]), the deck's end by the
+/// tree's kind ([`bridgerecon_roi::DeckPanelOptions::end_hint`]).
 /// `None` (the tree unchanged) when the strip shows no panels or the tree has no
 /// such row. Recon's
 /// decode stage and the Python evaluation (`bridgerecon_rs.tree_set_deck_panels`)
@@ -1956,7 +1959,7 @@ pub struct CableFanChange {
     /// share of its anchors seen.
     pub fit: [f64; 2],
     /// Where its count came from: `"anchors"` (its own reading) or `"regular fans"`
-    /// (the longest regular fan's, [`share_fan_count`]).
+    /// (the longest regular fan's, `share_fan_count`).
     pub count_from: &'static str,
 }
 

@@ -56,11 +56,11 @@ pub struct DeckPanelOptions {
     pub end_hint: Option<DeckEnd>,
     /// The deck's panel is one member, a box girder's segment (recon reads it off
     /// the decoded tree: the panel row's member a single cuboid): the period is
-    /// first read from the segments' joints ([`joint_period`]), the spectrum's where
+    /// first read from the segments' joints (`joint_period`), the spectrum's where
     /// they show too weakly ([`DeckPanelOptions::min_joint_confidence`]).
     pub segment_joints: bool,
     /// Below this strength (the joints' contrast over the mean of the strip's
-    /// high-passed middle rows, [`joint_period`]) the joints do not show. On the
+    /// high-passed middle rows, `joint_period`) the joints do not show. On the
     /// synthetic test and validation splits' box girders the joints' period was
     /// right (within 1 %) on every deck whose strength was at least 1.9, the one
     /// below (1.1) wrong.
