@@ -1991,7 +1991,10 @@ pub struct CableFanChange {
 /// split and 70 of 97 on validation with the decoded reach; 101 and 76 looked for
 /// to the next tower, 102 and 76 with the sparse towers too; with the towers' runs
 /// held to those a column fills alone ([`bridgerecon_roi::TowerOptions::min_column_rows`]),
-/// 104 of 119 on the test split (102 without) and 76 of 90 on validation.
+/// 104 of 119 on the test split (102 without) and 76 of 90 on validation. Every fan
+/// is read first; where they disagree, each takes the count of the longest regular
+/// one (`share_fan_count`, [`REGULAR_FAN_DEVIATION`], [`REGULAR_FAN_SEEN`]): 109 of
+/// 119 and 78 of 90.
 pub fn set_cable_fans(
     root: &mut bridgerecon_tree::Node,
     cables: &bridgerecon_roi::DeckCables,
@@ -2128,43 +2131,40 @@ pub fn set_cable_fans(
         };
         let fit = found.fit();
         read_fans.push(ReadFan {
-            fan,
+            change: CableFanChange {
+                path: fan.path,
+                count: [fan.count, found.count],
+                first_m: [d0 * dz, found.first * dz],
+                step_m: [decoded_step * dz, found.step * dz],
+                anchors_m: found.anchors.iter().map(|a| a * dz).collect(),
+                tower_m: None,
+                face_m: [tx0 * dz, tx * dz],
+                face_from,
+                range_m: [q.range[0] * dz, q.range[1] * dz],
+                range_from,
+                fit: [fit.0, fit.1],
+                count_from: "anchors",
+            },
             q,
             focused,
             found,
-            fit,
-            count_from: "anchors",
-            tx,
-            tx0,
-            d0,
             sgn,
             outwards,
-            decoded_step,
-            face_from,
-            range_from,
         });
     }
     share_fan_count(&mut read_fans);
     for r in read_fans {
         let ReadFan {
-            fan,
+            mut change,
             q,
             focused,
             found,
-            fit,
-            count_from,
-            tx,
-            tx0,
-            d0,
             sgn,
             outwards,
-            decoded_step,
-            face_from,
-            range_from,
         } = r;
         let ch = bridgerecon_tree::set_cable_fan(
             root,
-            &fan.path,
+            &change.path,
             found.count,
             sgn * found.first,
             found.step,
@@ -2180,47 +2180,37 @@ pub fn set_cable_fans(
             let last = found.first + outwards * f64::from(found.count - 1) * found.step;
             let z = [z_at(found.first).min(0.5), z_at(last).min(0.5)];
             if span.abs() > 1e-12 && z[1] >= z[0] && z[0] > q.anchor_z {
-                bridgerecon_tree::set_fan_anchors(root, &fan.path, sgn * q.tower_x, z, q.anchor_z)
-                    .map_err(|e| {
-                        ReconError::Invalid(format!("setting a cable fan's anchors: {e}"))
-                    })?;
+                bridgerecon_tree::set_fan_anchors(
+                    root,
+                    &change.path,
+                    sgn * q.tower_x,
+                    z,
+                    q.anchor_z,
+                )
+                .map_err(|e| ReconError::Invalid(format!("setting a cable fan's anchors: {e}")))?;
                 tower_m = Some([q.tower_x * dz, z[0] * dz, z[1] * dz]);
             }
         }
-        out.push(CableFanChange {
-            path: fan.path,
-            count: ch.count,
-            first_m: [d0 * dz, found.first * dz],
-            step_m: [decoded_step * dz, found.step * dz],
-            anchors_m: found.anchors.iter().map(|a| a * dz).collect(),
-            tower_m,
-            face_m: [tx0 * dz, tx * dz],
-            face_from,
-            range_m: [q.range[0] * dz, q.range[1] * dz],
-            range_from,
-            fit: [fit.0, fit.1],
-            count_from,
-        });
+        change.count = ch.count;
+        change.first_m[1] = found.first * dz;
+        change.step_m[1] = found.step * dz;
+        change.tower_m = tower_m;
+        out.push(change);
     }
     Ok(out)
 }
 
-/// A fan [`set_cable_fans`] read, before it is set.
+/// A fan [`set_cable_fans`] read, before it is set: its change as read (the count,
+/// first anchor, step and tower anchors filled in when set), the query it was read
+/// with, whether its tower anchors were focused, the anchors, and which side of the
+/// middle and which way along it the fan goes.
 struct ReadFan {
-    fan: bridgerecon_tree::CableFan,
+    change: CableFanChange,
     q: bridgerecon_roi::FanQuery,
     focused: bool,
     found: bridgerecon_roi::CableAnchors,
-    fit: (f64, f64),
-    count_from: &'static str,
-    tx: f64,
-    tx0: f64,
-    d0: f64,
     sgn: f64,
     outwards: f64,
-    decoded_step: f64,
-    face_from: &'static str,
-    range_from: &'static str,
 }
 
 /// A fan read is regular when its fitted fan lies within this many steps of its
@@ -2240,7 +2230,9 @@ pub const REGULAR_FAN_SEEN: f64 = 0.75;
 /// a regular one keeps its own. Nothing changes where no fan is regular. On the
 /// synthetic test split 104 → 109 of 119 fans read right, on validation 76 → 78 of 90.
 fn share_fan_count(fans: &mut [ReadFan]) {
-    let regular = |r: &ReadFan| r.fit.0 <= REGULAR_FAN_DEVIATION && r.fit.1 >= REGULAR_FAN_SEEN;
+    let regular = |r: &ReadFan| {
+        r.change.fit[0] <= REGULAR_FAN_DEVIATION && r.change.fit[1] >= REGULAR_FAN_SEEN
+    };
     let Some((count, step)) = fans
         .iter()
         .filter(|r| regular(r))
@@ -2254,7 +2246,7 @@ fn share_fan_count(fans: &mut [ReadFan]) {
             r.found.step = step;
         }
         r.found.count = count;
-        r.count_from = "regular fans";
+        r.change.count_from = "regular fans";
     }
 }
 
