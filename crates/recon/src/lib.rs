@@ -40,7 +40,8 @@
 //!    raised, the counts and steps read in stage 6 kept, [`read_rows`];
 //!    [`ReconOptions::fit`] `None` turns it off).
 //! 8. **search** — where the node classifier was unsure, its runner-up type is
-//!    decoded, fitted and kept when the cloud prefers it
+//!    decoded, fitted and kept when the cloud prefers it, then parts that explain no
+//!    points are pruned, the rows read in stage 6 kept whole
 //!    ([`bridgerecon_tree::search_structure`]; [`ReconOptions::search`] `None` turns
 //!    it off).
 //!
@@ -951,6 +952,13 @@ pub fn reconstruct_with_progress(
     } = run;
     counts = c;
     warnings.extend(w);
+    // the rows read from the cloud: the fits and the search keep them
+    let keep = read_rows(
+        deck_panels.as_ref(),
+        &cable_fans,
+        &pier_rows,
+        abutment.as_ref(),
+    );
     // the kept box's fit goes on with the rest of the budget (same spacing)
     if let (Some(n), Some((local, fo)), Some(f0)) = (screen, &fit_input, &mut fit) {
         let rest = fo.max_evaluations.saturating_sub(f0.evaluations);
@@ -960,12 +968,6 @@ pub fn reconstruct_with_progress(
                 max_evaluations: rest,
                 ..*fo
             };
-            let keep = read_rows(
-                deck_panels.as_ref(),
-                &cable_fans,
-                &pier_rows,
-                abutment.as_ref(),
-            );
             let f1 = bridgerecon_tree::fit_subtree(
                 &mut root,
                 local,
@@ -1008,12 +1010,6 @@ pub fn reconstruct_with_progress(
                     ));
                 };
                 let first = screen.map_or(o2.max_evaluations, |n| n.min(o2.max_evaluations));
-                let keep = read_rows(
-                    deck_panels.as_ref(),
-                    &cable_fans,
-                    &pier_rows,
-                    abutment.as_ref(),
-                );
                 let pass = |alt: &mut bridgerecon_tree::Node, n: usize| {
                     let o = FitOptions {
                         max_evaluations: n,
@@ -1052,6 +1048,7 @@ pub fn reconstruct_with_progress(
                     fo,
                     fr,
                     so,
+                    &keep,
                 )
             })
         };

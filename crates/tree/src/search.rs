@@ -134,7 +134,15 @@ fn candidates(choices: &[Choice], min: f32) -> Vec<(String, usize, usize, f32)> 
 /// module docs. `points` is the cloud in the bridge-local frame, `fit_opts` the fit's
 /// options (its `bounds`, when set, also clamp the alternatives' translations, as
 /// recon clamps the decoded tree) and `fit` the report of the fit that gave `root`
-/// (its spacing and final cost). Alternatives that fail to decode or fit are
+/// (its spacing and final cost). `kept` names the subtrees whose numbers were read
+/// from the cloud (recon's rows: the deck's panels, the fans, the hangers, the piers):
+/// no alternative is tried, and nothing pruned, at a node that holds one or lies
+/// inside one. Thin members whose fitted places miss the cloud by a
+/// little (a fan's stays, a truss's web) explain few points and cost `D` more than
+/// their absence; on the 20 table bridges with the true boxes given the pruning had
+/// taken 2 fans and 5 truss decks' members (or whole planes of them) out of rows
+/// the cloud had counted, 14 of the 20 within 2 % of the truth's components before
+/// it and 11 after. Alternatives that fail to decode or fit are
 /// recorded with a note and skipped: the search itself does not fail.
 #[allow(clippy::too_many_arguments)]
 pub fn search_structure(
@@ -148,6 +156,7 @@ pub fn search_structure(
     fit_opts: &FitOptions,
     fit: &FitReport,
     opts: &SearchOptions,
+    kept: &[String],
 ) -> SearchReport {
     let n0 = component_count(root) as usize;
     let mut report = SearchReport {
@@ -182,6 +191,10 @@ pub fn search_structure(
         // the node must still be what the classifier saw (an accepted change above
         // it removes its candidates, so this holds; checked all the same)
         if root.at(&p).map(|n| n.node_type() as usize) != Some(from) {
+            continue;
+        }
+        // a row read from the cloud stays whole
+        if kept.iter().any(|k| under(k, &p) || under(&p, k)) {
             continue;
         }
         let mut t = SearchTry {
@@ -251,6 +264,7 @@ pub fn search_structure(
             fit_opts,
             &plain,
             opts.prune_support,
+            kept,
             &mut report,
         );
     }
@@ -329,7 +343,8 @@ fn split_children(n: &Node, at: &str, out: &mut Vec<String>) {
     }
 }
 
-/// Removes, most helpful first, the children of splits whose removal lowers `D`
+/// Removes, most helpful first, the children of splits (none holding or inside a
+/// subtree of `kept`) whose removal lowers `D`
 /// and that explain at most `support` of the cloud (see
 /// [`SearchOptions::prune_support`]): every removal is ranked by `D` without it
 /// alone, then checked in turn against the tree with the removals kept so far (the
@@ -340,12 +355,14 @@ fn prune_pass(
     fit_opts: &FitOptions,
     cm: &CostModel,
     support: f64,
+    kept: &[String],
     report: &mut SearchReport,
 ) {
     let mut cur = report.plain_after;
     let within = fit_opts.truncate;
     let mut cands = Vec::new();
     split_children(root, path::ROOT, &mut cands);
+    cands.retain(|q| !kept.iter().any(|k| under(k, q) || under(q, k)));
     let Some((_, reference)) = cm.cost_and_distances(root) else {
         return;
     };
@@ -481,7 +498,7 @@ mod tests {
 
     /// Decodes, fits, searches; returns the tree, the fit's and the search's reports.
     fn run(toy: &mut Toy, points: &[[f64; 3]]) -> (Node, FitReport, SearchReport) {
-        run_with(toy, points, true)
+        run_with(toy, points, true, &[])
     }
 
     /// The classifier says split (0.6) where the cloud holds one deck: the runner-up
@@ -526,6 +543,11 @@ mod tests {
         )
         .unwrap();
         assert!((again.cost_before - r.cost_after).abs() < 1e-12);
+        // a row read from the cloud inside the node (its right part): the node is
+        // not tried, nor the part pruned
+        let (root, _, k) = run_with(&mut toy, &pts, true, &["/1".to_string()]);
+        assert!(k.tries.is_empty() && k.pruned.is_empty(), "{k:?}");
+        assert!(matches!(root, Node::Split(..)));
     }
 
     /// When the cloud holds both parts, the shape alternative costs more and the
@@ -603,16 +625,28 @@ mod tests {
         .unwrap();
         assert!((cm.cost(&root).unwrap() - r.cost_after).abs() < 1e-12);
         // without pruning the tree stays as fitted
-        let (off_root, _, off) = run_with(&mut toy, &pts, false);
+        let (off_root, _, off) = run_with(&mut toy, &pts, false, &[]);
         assert!(off.pruned.is_empty());
         assert_eq!(off.cost_after, off.cost_before);
         assert!(matches!(off_root, Node::Split(..)));
+        // the stray part read from the cloud (a row recon set), or the whole tree
+        // holding it: kept
+        for kept in ["/1", "/"] {
+            let (kept_root, _, k) = run_with(&mut toy, &pts, true, &[kept.to_string()]);
+            assert!(k.pruned.is_empty(), "{kept}: {k:?}");
+            assert_eq!((k.components_before, k.components_after), (2, 2));
+            assert!(matches!(kept_root, Node::Split(..)));
+        }
+        // a row elsewhere does not keep it
+        let (_, _, k) = run_with(&mut toy, &pts, true, &["/0".to_string()]);
+        assert_eq!(k.pruned, ["/1"]);
     }
 
     fn run_with(
         toy: &mut Toy,
         points: &[[f64; 3]],
         prune: bool,
+        kept: &[String],
     ) -> (Node, FitReport, SearchReport) {
         let code = [0.0, 0.0];
         let dopts = DecodeOptions::default();
@@ -637,6 +671,7 @@ mod tests {
                 prune,
                 ..SearchOptions::default()
             },
+            kept,
         );
         (root, fit, r)
     }
@@ -715,7 +750,7 @@ mod tests {
                 components_before: 2,
                 components_after: 2,
             };
-            prune_pass(&mut root, &pts, &fopts, &cm, support, &mut r);
+            prune_pass(&mut root, &pts, &fopts, &cm, support, &[], &mut r);
             (root, r)
         };
         // what the post alone explains: its points above the deck
