@@ -156,11 +156,11 @@ def test_the_fans_of_a_bridge_share_the_count_of_its_longest_regular_fan(seed):
         t = truth[c["path"]][2]
         assert c["count"][1] == t["count"], c
         assert c["step_m"][1] == pytest.approx(t["d2"] * dz, rel=0.03)
-    # an irregular fan takes the template's step with its count
-    for c in shared:
-        dev, seen = c["fit"]
-        if dev > 0.15 or seen < 0.75:
-            assert c["step_m"][1] == pytest.approx(own[0]["step_m"][1], rel=1e-9)
+    # an irregular fan (seed 27's far one) takes the template's step with its count
+    irregular = [c for c in shared if c["fit"][0] > 0.15 or c["fit"][1] < 0.75]
+    assert len(irregular) == (1 if seed == 27 else 0), shared
+    for c in irregular:
+        assert c["step_m"][1] == pytest.approx(own[0]["step_m"][1], rel=1e-9)
 
 
 def test_no_regular_fan_no_shared_count():

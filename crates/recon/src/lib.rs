@@ -2188,8 +2188,8 @@ pub fn set_cable_fans(
                 tower_m = Some([q.tower_x * dz, z[0] * dz, z[1] * dz]);
             }
         }
+        // the shared count may have changed the count and step (not the first anchor)
         change.count = ch.count;
-        change.first_m[1] = found.first * dz;
         change.step_m[1] = found.step * dz;
         change.tower_m = tower_m;
         out.push(change);
@@ -2247,11 +2247,6 @@ fn share_fan_count(fans: &mut [ReadFan]) {
     }
 }
 
-/// One fan of [`set_cable_fans`] read over the query's range: in the plane showing
-/// cables (the decoded one unless it holds under a quarter of the other's points),
-/// its tower anchors focused ([`bridgerecon_roi::focus_fan`]; the query's kept where
-/// no focus is found, the `bool` false), its deck anchors
-/// ([`bridgerecon_roi::cable_anchors`]). `None` where fewer than 3 anchors show.
 /// The towers standing through the rows of `cables` as a sparse cloud shows them
 /// ([`bridgerecon_roi::TowerOptions::sparse`]): for where none shows the default way.
 fn sparse_towers(
@@ -2267,6 +2262,11 @@ fn sparse_towers(
     )?)
 }
 
+/// One fan of [`set_cable_fans`] read over the query's range: in the plane showing
+/// cables (the decoded one unless it holds under a quarter of the other's points),
+/// its tower anchors focused ([`bridgerecon_roi::focus_fan`]; the query's kept where
+/// no focus is found, the `bool` false), its deck anchors
+/// ([`bridgerecon_roi::cable_anchors`]). `None` where fewer than 3 anchors show.
 fn read_fan(
     cables: &bridgerecon_roi::DeckCables,
     half: f64,

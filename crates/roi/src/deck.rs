@@ -61,9 +61,10 @@ pub struct DeckPanelOptions {
     pub segment_joints: bool,
     /// Below this strength (the joints' contrast over the mean of the strip's
     /// high-passed middle rows, `joint_period`) the joints do not show. On the
-    /// synthetic test and validation splits' box girders the joints' period was
-    /// right (within 1 %) on every deck whose strength was at least 1.9, the one
-    /// below (1.1) wrong.
+    /// synthetic test and validation splits' box girders the joints' period is
+    /// right (within 1 %) on every deck read so (strengths 2.19 and more on the
+    /// test split, 1.87 and more on validation); the one validation girder under
+    /// 1.5 (1000035) is read by the spectrum, right.
     pub min_joint_confidence: f64,
 }
 
@@ -367,7 +368,6 @@ fn spectrum_period(
 fn joint_period(strip: &[f32], p_lo: f64, p_hi: f64, c_end: usize) -> Option<(f64, f64)> {
     let nx = STRIP_LENGTH;
     let (r0, r1) = (STRIP_ROWS * 3 / 16, STRIP_ROWS * 13 / 16);
-    let c_end = c_end.min(nx);
     let v: Vec<f64> = (0..c_end)
         .map(|c| (r0..r1).map(|r| f64::from(strip[r * nx + c])).sum::<f64>() / (r1 - r0) as f64)
         .collect();

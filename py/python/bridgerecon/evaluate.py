@@ -293,28 +293,31 @@ def set_rows(
     pred, rec["snapped"] = rs.tree_snap_directions(pred, SNAP_ANGLE, SNAP_REFLECT_ANGLE)
     strip = c.get("strip")
     band = tuple(float(z) for z in c["piers_band"]) if "piers_band" in c else None
-    if deck_panels and strip is not None and np.size(strip):
+    # the sample's cells as the bindings take them, once
+    strip_cells = np.asarray(strip, dtype=np.float32).ravel().tolist() if strip is not None else []
+    cables = np.asarray(c["cables"], dtype=np.float32).ravel().tolist() if "cables" in c else None
+    if deck_panels and strip_cells:
         pred, rec["deck_panels"] = rs.tree_set_deck_panels(
             pred,
-            np.asarray(strip, dtype=np.float32).ravel().tolist(),
+            strip_cells,
             c["obb"],
             band=band if box_girder else None,
-            cables=np.asarray(c["cables"], dtype=np.float32).ravel().tolist() if "cables" in c else None,
+            cables=cables,
             cables_base=float(c.get("cables_base", 0.0)),
         )
-    if cable_fans and "cables" in c:
+    if cable_fans and cables is not None:
         pred, rec["cable_fans"] = rs.tree_set_cable_fans(
             pred,
-            np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
+            cables,
             c["cables_base"],
-            np.asarray(strip, dtype=np.float32).ravel().tolist() if strip is not None else [],
+            strip_cells,
             c["obb"],
         )
-    if pier_rows and "piers" in c and "cables" in c:
+    if pier_rows and "piers" in c and cables is not None:
         under = (
             np.asarray(c["piers"], dtype=np.float32).ravel().tolist(),
             band,
-            np.asarray(c["cables"], dtype=np.float32).ravel().tolist(),
+            cables,
             c["cables_base"],
             c["obb"],
         )
