@@ -237,6 +237,7 @@ fn tree_set_deck_panels<'py>(
     let cables = cables.map(|cells| bridgerecon_roi::DeckCables {
         base_z: cables_base,
         cells,
+        fine: Vec::new(),
     });
     let end_from = match end {
         "box" => bridgerecon_roi::EndFrom::Box,
@@ -322,7 +323,7 @@ fn frame_arg(obb: &[f64]) -> PyResult<bridgerecon_tree::LocalFrame> {
     bridgerecon_tree::LocalFrame::from_obb7(o).map_err(|e| errors::invalid(e.to_string()))
 }
 
-/// tree_set_cable_fans(doc, cables, cables_base, strip, obb) -> (str, list[dict])
+/// tree_set_cable_fans(doc, cables, cables_base, strip, obb, *, cables_fine=None) -> (str, list[dict])
 ///
 /// What recon does after the deck's panels (`recon::set_cable_fans`): each
 /// cable-stayed fan of the tree (a translate-2D whose deck anchors step along the
@@ -332,7 +333,9 @@ fn frame_arg(obb: &[f64]) -> PyResult<bridgerecon_tree::LocalFrame> {
 /// `deck_cables`' (2, 12, 2048) counts of the box `obb` (tx ty rz dx dy tz dz in
 /// metres), `cables_base` their base height (a training sample's `cables` and
 /// `cables_base`), `strip` its deck strip (places a tower the cables' rows do not
-/// show; empty: the decoded one). Returns the tree's JSON and one `{"path", "count":
+/// show; empty: the decoded one), `cables_fine` the same points in quarter-metre rows (a
+/// training sample's `cables_fine`, (2, 48, 2048); None: the fans are read from the
+/// metre rows, which blur a dense fan's outer stays into one another). Returns the tree's JSON and one `{"path", "count":
 /// [decoded, set], "first_m", "step_m": [decoded, set], "anchors_m", "tower_m"}` per
 /// fan changed (`anchors_m`: the anchors seen, metres from the middle, from the
 /// tower out; `tower_m`: the tower anchors' x and the first and last one's height,
@@ -345,6 +348,7 @@ fn frame_arg(obb: &[f64]) -> PyResult<bridgerecon_tree::LocalFrame> {
 /// "anchors", its own reading, or "regular fans", the longest regular fan's count,
 /// which every fan of a cable-stayed bridge shares, `recon::set_cable_fans`).
 #[pyfunction]
+#[pyo3(signature = (doc, cables, cables_base, strip, obb, *, cables_fine = None))]
 fn tree_set_cable_fans<'py>(
     py: Python<'py>,
     doc: &Bound<'py, PyAny>,
@@ -352,6 +356,7 @@ fn tree_set_cable_fans<'py>(
     cables_base: f64,
     strip: Vec<f32>,
     obb: Vec<f64>,
+    cables_fine: Option<Vec<f32>>,
 ) -> PyResult<(String, Bound<'py, PyAny>)> {
     let mut d = crate::tree::doc_arg(doc, "doc")?;
     let frame = frame_arg(&obb)?;
@@ -363,6 +368,7 @@ fn tree_set_cable_fans<'py>(
     let c = bridgerecon_roi::DeckCables {
         base_z: cables_base,
         cells: cables,
+        fine: cables_fine.unwrap_or_default(),
     };
     let changes = py
         .detach(|| bridgerecon_recon::set_cable_fans(&mut d.root, &c, &strip, &frame))
@@ -495,6 +501,7 @@ fn under_deck(
         bridgerecon_roi::DeckCables {
             base_z: cables_base,
             cells: cables,
+            fine: Vec::new(),
         },
     ))
 }

@@ -52,8 +52,10 @@ fn array<'py, T: numpy::Element>(
 ///   float32, roi's deck_strip of them.
 /// * with `deck_cables`: `cables` (2, 12, 2048) float32, roi's deck_cables of every
 ///   cropped point (point counts above the deck: centre and side planes, metre rows
-///   upwards, columns along the folded half length), and `cables_base` (float: the
-///   local height its rows start at).
+///   upwards, columns along the folded half length), `cables_fine` (2, 48, 2048)
+///   float32 (the same points in quarter-metre rows, which the fans are read from),
+///   and `cables_base` (float: the local height
+///   its rows start at).
 /// * with `deck_piers`: `piers` (12, 2048) float32, roi's deck_piers of every cropped
 ///   point (point counts under and in the deck's band: eighths of the clearance, then
 ///   quarters of the band, upwards; columns along the folded half length), and
@@ -123,6 +125,8 @@ fn synth_training_sample<'py>(
     if deck_cables {
         let (c, r, x) = (roi::CABLE_PLANES, roi::CABLE_ROWS, roi::CABLE_LENGTH);
         d.set_item("cables", array(py, t.cables.cells, &[c, r, x])?)?;
+        let f = roi::CABLE_FINE_ROWS * r;
+        d.set_item("cables_fine", array(py, t.cables.fine, &[c, f, x])?)?;
         d.set_item("cables_base", t.cables.base_z)?;
     }
     if deck_piers {

@@ -1991,7 +1991,8 @@ pub struct CableFanChange {
 /// 104 of 119 on the test split (102 without) and 76 of 90 on validation. Every fan
 /// is read first; where they disagree, each takes the count of the longest regular
 /// one (`share_fan_count`, [`REGULAR_FAN_DEVIATION`], [`REGULAR_FAN_SEEN`]): 109 of
-/// 119 and 78 of 90.
+/// 119 and 78 of 90; read from the quarter-metre rows of `cables`
+/// ([`bridgerecon_roi::DeckCables::fine`], where it has them), 111 of 119 and 80 of 90.
 pub fn set_cable_fans(
     root: &mut bridgerecon_tree::Node,
     cables: &bridgerecon_roi::DeckCables,
@@ -2218,13 +2219,20 @@ pub const REGULAR_FAN_DEVIATION: f64 = 0.15;
 /// wrong 0.22 steps off or more, 0.64 seen or less.
 pub const REGULAR_FAN_SEEN: f64 = 0.75;
 
+/// A regular fan given the shared count keeps its own step only within this share of
+/// the template's: a bridge's fans of one count span about as far (every fan of a
+/// synthetic bridge the same). A few peaks close together (a tower's leg, projected
+/// sharply from the quarter-metre rows) can read as a short regular fan, its step a
+/// tenth of the template's or less.
+pub const SHARED_STEP_SPREAD: f64 = 0.25;
+
 /// A cable-stayed bridge's fans hold as many stays each (every fan of the synthetic
 /// bridges; every tower's two fans of a balanced cantilever): where the fans read
 /// disagree, each takes the count of the longest regular one
 /// ([`REGULAR_FAN_DEVIATION`], [`REGULAR_FAN_SEEN`]) — a fan whose cloud misses its
 /// outer anchors reads short and regular, a dense fan's doublets read long and
 /// irregular. An irregular fan also takes that fan's step (its own is the doublets'),
-/// a regular one keeps its own. Nothing changes where no fan is regular. On the
+/// a regular one keeps its own where within [`SHARED_STEP_SPREAD`] of it. Nothing changes where no fan is regular. On the
 /// synthetic test split 104 → 109 of 119 fans read right, on validation 76 → 78 of 90.
 fn share_fan_count(fans: &mut [ReadFan]) {
     let regular = |r: &ReadFan| {
@@ -2239,7 +2247,7 @@ fn share_fan_count(fans: &mut [ReadFan]) {
         return;
     };
     for r in fans.iter_mut().filter(|r| r.found.count != count) {
-        if !regular(r) {
+        if !regular(r) || (r.found.step / step - 1.0).abs() > SHARED_STEP_SPREAD {
             r.found.step = step;
         }
         r.found.count = count;

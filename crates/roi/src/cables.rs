@@ -4,9 +4,11 @@
 //! Above a deck's band ([`crate::deck_band`]) only cables, hangers and towers rise.
 //! [`deck_cables`] bins the points of the first [`CABLE_ROWS`] metres above the band
 //! along the folded half length, in two planes across it (the centre plane and the
-//! sides). A stay cable runs straight from its tower anchor to its deck anchor, so a
+//! sides), in metre rows and in quarter-metre ones ([`DeckCables::fine`]). A stay cable runs straight from its tower anchor to its deck anchor, so a
 //! point of it at height `z` lies on the line from its tower anchor to its deck
-//! anchor; [`cable_anchors`] projects each cell from its cable's tower anchor onto
+//! anchor; [`cable_anchors`] projects each cell (of the quarter-metre rows: from a
+//! metre row's middle the outer stays of a dense fan blur into one another) from its
+//! cable's tower anchor onto
 //! the deck anchors' level, where each cable's points gather at its anchor, and
 //! reads the anchors as the peaks of that projection along the fan's range. Where
 //! the tower anchors are is read first: [`cable_towers`] finds the towers (what
@@ -17,7 +19,8 @@
 //! cable-stayed trees of the synthetic test split; read with the decoded towers and
 //! tower anchors from the lowest 3 rows, on 58; with the towers and anchors read
 //! first and every row (`recon::set_cable_fans`), on 80 (on the true trees' fans, 98
-//! and 110 of 122).
+//! and 110 of 122). Of every fan read on the decoded test trees, 109 of 119 were right
+//! from the metre rows and 111 from the quarter-metre rows (validation 78 and 80 of 90).
 
 use crate::probe::deck_band;
 use crate::{Result, RoiError};
@@ -32,6 +35,9 @@ pub const CABLE_LENGTH: usize = 2048;
 pub const CABLE_PLANES: usize = 2;
 /// The height of a [`deck_cables`] row, metres.
 pub const CABLE_ROW_M: f64 = 1.0;
+/// The fine rows of each [`deck_cables`] row ([`DeckCables::fine`]): a quarter of a
+/// metre high.
+pub const CABLE_FINE_ROWS: usize = 4;
 
 /// The points above a deck ([`deck_cables`]).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -41,6 +47,14 @@ pub struct DeckCables {
     /// `CABLE_PLANES · CABLE_ROWS × CABLE_LENGTH` point counts, plane-major, rows
     /// upwards; all zeros for no deck.
     pub cells: Vec<f32>,
+    /// The same points counted in [`CABLE_FINE_ROWS`] rows a quarter of a metre
+    /// high per row (`CABLE_PLANES · CABLE_ROWS · CABLE_FINE_ROWS × CABLE_LENGTH`,
+    /// plane-major, upwards), which [`cable_anchors`] and [`focus_fan`] project; or
+    /// empty, when they project the rows. A stay crosses a row over `cot θ` metres of
+    /// the deck (2–2.7 m for the outer stays of a synthetic fan, as far apart as a
+    /// dense fan's), so projected from its row's middle its points spread over as
+    /// much; from a fine row's, over a quarter of it.
+    pub fine: Vec<f32>,
 }
 
 /// The points of `local` (the bridge-local normalised frame of a box `2·half_x` long,
@@ -59,8 +73,13 @@ pub fn deck_cables(local: &[[f32; 3]], half_x: f64, half_y: f64, dz_m: f64) -> R
     }
     let (nx, nr) = (CABLE_LENGTH, CABLE_ROWS);
     let mut cells = vec![0.0f32; CABLE_PLANES * nr * nx];
+    let mut fine = vec![0.0f32; CABLE_PLANES * nr * CABLE_FINE_ROWS * nx];
     let Some((_, base_z)) = deck_band(local, half_x, half_y) else {
-        return Ok(DeckCables { base_z: 0.0, cells });
+        return Ok(DeckCables {
+            base_z: 0.0,
+            cells,
+            fine,
+        });
     };
     for p in local {
         let (x, y, z) = (f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
@@ -72,8 +91,14 @@ pub fn deck_cables(local: &[[f32; 3]], half_x: f64, half_y: f64, dz_m: f64) -> R
         let plane = usize::from(y.abs() >= 0.25 * half_y);
         let (r, c) = (h as usize, ((u * nx as f64) as usize).min(nx - 1));
         cells[(plane * nr + r) * nx + c] += 1.0;
+        let f = ((h * CABLE_FINE_ROWS as f64) as usize).min(nr * CABLE_FINE_ROWS - 1);
+        fine[(plane * nr * CABLE_FINE_ROWS + f) * nx + c] += 1.0;
     }
-    Ok(DeckCables { base_z, cells })
+    Ok(DeckCables {
+        base_z,
+        cells,
+        fine,
+    })
 }
 
 /// One fan of [`cable_anchors`], in the local frame (`x` folded to `x >= 0`).
@@ -361,9 +386,16 @@ fn project(
     let plane = usize::from(!q.centre);
     let (cell_x, cell_z) = (half_x / nx as f64, CABLE_ROW_M / dz_m);
     let mut points = 0.0;
-    for r in 0..rows.min(nr) {
-        let z = cables.base_z + (r as f64 + 0.5) * cell_z;
-        let row = &cables.cells[(plane * nr + r) * nx..(plane * nr + r + 1) * nx];
+    // the fine rows where there are, else the rows
+    let (per_row, grid) = if cables.fine.is_empty() {
+        (1, &cables.cells)
+    } else {
+        (CABLE_FINE_ROWS, &cables.fine)
+    };
+    let pr = nr * per_row;
+    for r in 0..rows.min(nr) * per_row {
+        let z = cables.base_z + (r as f64 + 0.5) / per_row as f64 * cell_z;
+        let row = &grid[(plane * pr + r) * nx..(plane * pr + r + 1) * nx];
         for (c, &v) in row.iter().enumerate() {
             if v <= 0.0 {
                 continue;
@@ -748,6 +780,13 @@ fn check_cells(cables: &DeckCables) -> Result<()> {
             cables.cells.len()
         )));
     }
+    if !(cables.fine.is_empty() || cables.fine.len() == CABLE_FINE_ROWS * cables.cells.len()) {
+        return Err(RoiError::Invalid(format!(
+            "deck cables' fine rows: expected none or {} x {nx} cells, got {}",
+            CABLE_PLANES * nr * CABLE_FINE_ROWS,
+            cables.fine.len()
+        )));
+    }
     Ok(())
 }
 
@@ -922,6 +961,82 @@ mod tests {
             cable_anchors(&c, 6.0, 100.0, &side, &CableOptions::default()).expect("ok"),
             None
         );
+    }
+
+    /// A fan of `n` flat stays in the centre plane of a box 100 m high and 600 m half
+    /// long (local units of 100 m): deck anchors at z = -0.1 every 2 m from 10 m off
+    /// the tower at x = 3, every tower anchor at z = 0.15 (25 m up); `every` m along
+    /// each stay a point; the deck from z = -0.3 to -0.1.
+    fn dense_fan(n: usize, every: f64) -> Vec<[f32; 3]> {
+        let mut v = Vec::new();
+        for i in 0..600 {
+            let x = i as f32 * 0.01;
+            for k in 0..20 {
+                v.push([x, 0.3, -0.3 + 0.01 * k as f32]);
+            }
+        }
+        for i in 0..n {
+            let (a, b) = ([3.0f64, 0.15], [3.1 + 0.02 * i as f64, -0.1]);
+            let len = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+            let steps = (len / (every / 100.0)) as usize;
+            for s in 0..=steps {
+                let t = s as f64 / steps as f64;
+                let p = [b[0] + t * (a[0] - b[0]), b[1] + t * (a[1] - b[1])];
+                v.push([p[0] as f32, 0.0, p[1] as f32]);
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn a_dense_fans_flat_stays_are_read_from_the_fine_rows_not_the_rows() {
+        let n = 30;
+        let c = deck_cables(&dense_fan(n, 0.3), 6.0, 0.5, 100.0).expect("cables");
+        // the fine rows hold the same points as the rows
+        assert_eq!(c.fine.len(), CABLE_FINE_ROWS * c.cells.len());
+        let rows = CABLE_PLANES * CABLE_ROWS;
+        for r in 0..rows {
+            for k in (0..CABLE_LENGTH).step_by(7) {
+                let fine: f32 = (0..CABLE_FINE_ROWS)
+                    .map(|f| c.fine[(r * CABLE_FINE_ROWS + f) * CABLE_LENGTH + k])
+                    .sum();
+                assert_eq!(fine, c.cells[r * CABLE_LENGTH + k], "row {r}, column {k}");
+            }
+        }
+        let q = FanQuery {
+            tower_x: 3.0,
+            tower_z: [0.15, 0.15],
+            deck_x: [3.1, 3.1 + 0.02 * (n - 1) as f64],
+            anchor_z: -0.1,
+            range: [3.03, 3.9],
+            centre: true,
+        };
+        let opts = CableOptions::default();
+        let got = cable_anchors(&c, 6.0, 100.0, &q, &opts)
+            .expect("ok")
+            .expect("anchors");
+        assert_eq!(got.count as usize, n, "{got:?}");
+        assert_eq!(got.anchors.len(), n, "{got:?}");
+        assert!((got.first - 3.1).abs() < 0.003, "{got:?}");
+        assert!((got.step - 0.02).abs() < 0.0003, "{got:?}");
+        // the rows alone: the outer stays (2.7 m along the deck per metre up) blur
+        // into one another
+        let rows_only = DeckCables {
+            fine: Vec::new(),
+            ..c.clone()
+        };
+        let blurred = cable_anchors(&rows_only, 6.0, 100.0, &q, &opts).expect("ok");
+        assert!(
+            blurred.as_ref().is_none_or(|b| b.count as usize != n),
+            "{blurred:?}"
+        );
+        // fine rows not laid out as the rows are an error
+        let short = DeckCables {
+            fine: vec![0.0; 3],
+            ..c
+        };
+        assert!(cable_anchors(&short, 6.0, 100.0, &q, &opts).is_err());
+        assert!(focus_fan(&short, 6.0, 100.0, &q, &FocusOptions::default()).is_err());
     }
 
     #[test]
@@ -1105,6 +1220,7 @@ mod tests {
         let short = DeckCables {
             base_z: 0.0,
             cells: vec![0.0; 10],
+            fine: Vec::new(),
         };
         assert!(cable_anchors(&short, 6.0, 100.0, &q, &CableOptions::default()).is_err());
         let nan = FanQuery {

@@ -53,8 +53,8 @@ pub mod view;
 
 pub use cables::{
     cable_anchors, cable_points, cable_towers, cable_towers_with, deck_cables, focus_fan,
-    CableAnchors, CableOptions, DeckCables, FanQuery, FocusOptions, TowerOptions, CABLE_LENGTH,
-    CABLE_PLANES, CABLE_ROWS, CABLE_ROW_M,
+    CableAnchors, CableOptions, DeckCables, FanQuery, FocusOptions, TowerOptions, CABLE_FINE_ROWS,
+    CABLE_LENGTH, CABLE_PLANES, CABLE_ROWS, CABLE_ROW_M,
 };
 pub use deck::{
     deck_panels, tower_crossing, DeckEnd, DeckPanelOptions, DeckPanels, EndFrom, TowerCrossing,

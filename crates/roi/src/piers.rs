@@ -661,6 +661,7 @@ mod tests {
         let c = crate::DeckCables {
             base_z: 0.0,
             cells: vec![0.0; crate::CABLE_PLANES * crate::CABLE_ROWS * crate::CABLE_LENGTH],
+            fine: Vec::new(),
         };
         let opts = PierOptions::default();
         let cols = pier_columns(&p, &c, 2.0, 100.0, &opts).expect("columns");

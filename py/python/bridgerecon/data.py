@@ -162,7 +162,8 @@ def make_sample(seed: int, cfg: Config, cables: bool = False) -> dict[str, Any] 
     """One sample, generated in memory by ``rs.synth_training_sample``; None when its
     tree cannot be read back (``rs.FormatError``: trees nested deeper than the tree
     reader's JSON recursion limit of 128 occur in the long truss families). With
-    ``cables`` it also has ``cables`` (2, 12, 2048) and ``cables_base``, the points
+    ``cables`` it also has ``cables`` (2, 12, 2048), ``cables_fine`` (2, 48, 2048: the
+    same points in quarter-metre rows) and ``cables_base``, the points
     above its deck (``rs.deck_cables``; what the evaluation reads the cable fans'
     anchors from, as recon does from its cloud; the networks do not see them), and
     ``piers`` (12, 2048) and ``piers_band``, the points under and in its deck's band
@@ -204,6 +205,7 @@ def make_sample(seed: int, cfg: Config, cables: bool = False) -> dict[str, Any] 
             out["strip"] = np.asarray(d["strip"], dtype=np.float32)
     if cables:
         out["cables"] = np.asarray(d["cables"], dtype=np.float32)
+        out["cables_fine"] = np.asarray(d["cables_fine"], dtype=np.float32)
         out["cables_base"] = float(d["cables_base"])
         out["piers"] = np.asarray(d["piers"], dtype=np.float32)
         out["piers_band"] = np.asarray(d["piers_band"], dtype=np.float64)
@@ -272,8 +274,8 @@ def make_split(
             for sample in blob["samples"]:  # cached before the counts existed
                 if "counts" not in sample:
                     sample["counts"] = count_targets(sample["tree_json"])
-            missing = [s for s in blob["samples"] if cables and "piers" not in s]
-            if missing:  # cached before the cables (or the piers) existed
+            missing = [s for s in blob["samples"] if cables and not ("piers" in s and "cables_fine" in s)]
+            if missing:  # cached before the cables (the piers, the fine rows) existed
                 with ThreadPoolExecutor(max_workers=2) as ex:
                     fresh = list(ex.map(lambda s: make_sample(s["seed"], cfg, True), missing))
                 for old, new in zip(missing, fresh):
@@ -282,7 +284,7 @@ def make_split(
                             f"{path}: sample {old['seed']} no longer generates the cached "
                             "points; delete the cache to make it again"
                         )
-                    for k in ("cables", "cables_base", "piers", "piers_band"):
+                    for k in ("cables", "cables_fine", "cables_base", "piers", "piers_band"):
                         old[k] = new[k]
                 tmp = path.with_suffix(".tmp")
                 torch.save(blob, tmp)

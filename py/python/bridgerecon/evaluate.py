@@ -312,6 +312,9 @@ def set_rows(
             c["cables_base"],
             strip_cells,
             c["obb"],
+            cables_fine=(
+                np.asarray(c["cables_fine"], dtype=np.float32).ravel().tolist() if "cables_fine" in c else None
+            ),
         )
     if pier_rows and "piers" in c and cables is not None:
         under = (
