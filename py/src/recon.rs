@@ -333,11 +333,11 @@ fn frame_arg(obb: &[f64]) -> PyResult<bridgerecon_tree::LocalFrame> {
 /// `deck_cables`' (2, 12, 2048) counts of the box `obb` (tx ty rz dx dy tz dz in
 /// metres), `cables_base` their base height (a training sample's `cables` and
 /// `cables_base`), `strip` its deck strip (places a tower the cables' rows do not
-/// show; empty: the decoded one), `cables_fine` the same points in quarter-metre rows (a
-/// training sample's `cables_fine`, (2, 48, 2048); None: the fans are read from the
-/// metre rows, which blur a dense fan's outer stays into one another). Returns the tree's JSON and one `{"path", "count":
-/// [decoded, set], "first_m", "step_m": [decoded, set], "anchors_m", "tower_m"}` per
-/// fan changed (`anchors_m`: the anchors seen, metres from the middle, from the
+/// show; empty: the decoded one), `cables_fine` the same points in quarter-metre
+/// rows (a training sample's `cables_fine`, (2, 48, 2048); None: the fans are read
+/// from the metre rows, which blur a dense fan's outer stays into one another).
+/// Returns the tree's JSON and one `{"path", "count": [decoded, set], "first_m",
+/// "step_m": [decoded, set], "anchors_m", "tower_m"}` per fan changed (`anchors_m`: the anchors seen, metres from the middle, from the
 /// tower out; `tower_m`: the tower anchors' x and the first and last one's height,
 /// metres, or None where the decoded ones were kept; `face_m`: [decoded, taken] the
 /// tower face the fan's range starts from, `face_from`: "cables", "strip" or

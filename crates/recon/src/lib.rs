@@ -2232,8 +2232,9 @@ pub const SHARED_STEP_SPREAD: f64 = 0.25;
 /// ([`REGULAR_FAN_DEVIATION`], [`REGULAR_FAN_SEEN`]) — a fan whose cloud misses its
 /// outer anchors reads short and regular, a dense fan's doublets read long and
 /// irregular. An irregular fan also takes that fan's step (its own is the doublets'),
-/// a regular one keeps its own where within [`SHARED_STEP_SPREAD`] of it. Nothing changes where no fan is regular. On the
-/// synthetic test split 104 → 109 of 119 fans read right, on validation 76 → 78 of 90.
+/// a regular one keeps its own where within [`SHARED_STEP_SPREAD`] of it. Nothing
+/// changes where no fan is regular. On the synthetic test split 104 → 109 of 119 fans
+/// read right, on validation 76 → 78 of 90.
 fn share_fan_count(fans: &mut [ReadFan]) {
     let regular = |r: &ReadFan| {
         r.change.fit[0] <= REGULAR_FAN_DEVIATION && r.change.fit[1] >= REGULAR_FAN_SEEN

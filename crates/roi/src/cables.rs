@@ -4,13 +4,13 @@
 //! Above a deck's band ([`crate::deck_band`]) only cables, hangers and towers rise.
 //! [`deck_cables`] bins the points of the first [`CABLE_ROWS`] metres above the band
 //! along the folded half length, in two planes across it (the centre plane and the
-//! sides), in metre rows and in quarter-metre ones ([`DeckCables::fine`]). A stay cable runs straight from its tower anchor to its deck anchor, so a
-//! point of it at height `z` lies on the line from its tower anchor to its deck
-//! anchor; [`cable_anchors`] projects each cell (of the quarter-metre rows: from a
-//! metre row's middle the outer stays of a dense fan blur into one another) from its
-//! cable's tower anchor onto
-//! the deck anchors' level, where each cable's points gather at its anchor, and
-//! reads the anchors as the peaks of that projection along the fan's range. Where
+//! sides), in metre rows and in quarter-metre ones ([`DeckCables::fine`]). A stay
+//! cable runs straight from its tower anchor to its deck anchor, so a point of it at
+//! height `z` lies on the line from its tower anchor to its deck anchor;
+//! [`cable_anchors`] projects each cell (of the quarter-metre rows: from a metre
+//! row's middle the outer stays of a dense fan blur into one another) from its
+//! cable's tower anchor onto the deck anchors' level, where each cable's points
+//! gather at its anchor, and reads the anchors as the peaks of that projection along the fan's range. Where
 //! the tower anchors are is read first: [`cable_towers`] finds the towers (what
 //! stands through every row), [`focus_fan`] the tower anchors' heights from which the
 //! cells gather best.
