@@ -77,9 +77,7 @@ def test_miscounted_fans_get_the_generators_stays_back(seed):
     # the tower anchors read from where the cables' points gather
     assert all(c["tower_m"] is not None for c in changes)
     # every component back, each stay's deck anchor within a quarter step of its place
-    # and its tower anchor within 0.07 box heights, 0.04 on average (seed 11's fan of
-    # 13 is focused as a semi-fan from the quarter-metre rows: its top stay's anchor
-    # 13.5 m low, 0.066 box heights; 4.8 m from the metre rows)
+    # and its tower anchor within 0.06 box heights, 0.04 on average
     step = {p: n[2]["d2"] * dz for p, n in true_fans.items()}
     cmp = rs.tree_compare(out, d["tree_json"])
     assert cmp["structure_match"] and cmp["pred_components"] == d["components"]
@@ -91,7 +89,7 @@ def test_miscounted_fans_get_the_generators_stays_back(seed):
             e = np.hypot(*(np.asarray(g["world"]["b"][:2]) - c["world"]["b"][:2]))
             off.append(e / step[c["path"].rsplit("/s", 1)[0] or "/"])
             tops.append(np.linalg.norm(np.subtract(g["world"]["a"], c["world"]["a"])))
-            assert tops[-1] < 0.07 * dz, (c["path"], c["copy"], tops[-1])
+            assert tops[-1] < 0.06 * dz, (c["path"], c["copy"], tops[-1])
     assert max(off) < 0.25
     assert np.mean(tops) < 0.04 * dz
 
