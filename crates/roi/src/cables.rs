@@ -266,6 +266,7 @@ pub fn cable_anchors(
         rise_share: opts.max_rise_share,
         range: [lo, hi],
         bin,
+        fine: true,
     };
     let (hist, points) = project(cables, half_x, dz_m, q, &reading);
     // first with a metre's smoothing and the least gap, then with both set by the
@@ -341,14 +342,16 @@ pub fn cable_anchors(
     }))
 }
 
-/// What [`project`] reads: the lowest `rows` rows, each cable up to `rise_share` of
-/// its rise, binned every `bin` local units over `range` (sorted).
+/// What [`project`] reads: the lowest `rows` rows (of [`DeckCables::fine`] where
+/// `fine` and there are), each cable up to `rise_share` of its rise, binned every
+/// `bin` local units over `range` (sorted).
 #[derive(Debug, Clone, Copy)]
 struct Reading {
     rows: usize,
     rise_share: f64,
     range: [f64; 2],
     bin: f64,
+    fine: bool,
 }
 
 /// The cells of `q`'s plane in the lowest `rows` rows of `cables`, each projected
@@ -371,6 +374,7 @@ fn project(
         rise_share,
         range: [lo, hi],
         bin,
+        fine,
     } = *r;
     let nb = (((hi - lo) / bin).ceil() as usize).max(1);
     let span_x = q.deck_x[1] - q.deck_x[0];
@@ -386,11 +390,10 @@ fn project(
     let plane = usize::from(!q.centre);
     let (cell_x, cell_z) = (half_x / nx as f64, CABLE_ROW_M / dz_m);
     let mut points = 0.0;
-    // the fine rows where there are, else the rows
-    let (per_row, grid) = if cables.fine.is_empty() {
-        (1, &cables.cells)
-    } else {
+    let (per_row, grid) = if fine && !cables.fine.is_empty() {
         (CABLE_FINE_ROWS, &cables.fine)
+    } else {
+        (1, &cables.cells)
     };
     let pr = nr * per_row;
     for r in 0..rows.min(nr) * per_row {
@@ -706,24 +709,19 @@ pub fn focus_fan(
         deck_x: ends,
         ..*q
     };
-    let reading = Reading {
-        rows,
-        rise_share: opts.max_rise_share,
-        range: [lo, hi],
-        bin,
-    };
-    let score_on = |c: &DeckCables, v: [f64; 3]| -> f64 {
-        let (h, _) = project(c, half_x, dz_m, &at(v), &reading);
+    // the grid scored on the metre rows (their blur keeps the right heights' basin
+    // wide), the descent on the fine rows where there are
+    let score = |v: [f64; 3], fine: bool| -> f64 {
+        let reading = Reading {
+            rows,
+            rise_share: opts.max_rise_share,
+            range: [lo, hi],
+            bin,
+            fine,
+        };
+        let (h, _) = project(cables, half_x, dz_m, &at(v), &reading);
         h.iter().map(|c| c * c).sum()
     };
-    let score = |v: [f64; 3]| score_on(cables, v);
-    // the grid on the metre rows (their blur keeps the right heights' basin wide),
-    // the descent on the fine rows where there are
-    let rows_only = DeckCables {
-        fine: Vec::new(),
-        ..cables.clone()
-    };
-    let coarse = !cables.fine.is_empty();
     let n = opts.heights.max(2);
     let dh = (z_max - z_min) / (n - 1) as f64;
     let nt = opts.tower_steps.max(1);
@@ -743,16 +741,7 @@ pub fn focus_fan(
             ]
         })
         .collect();
-    let scored: Vec<f64> = grid
-        .par_iter()
-        .map(|&v| {
-            if coarse {
-                score_on(&rows_only, v)
-            } else {
-                score(v)
-            }
-        })
-        .collect();
+    let scored: Vec<f64> = grid.par_iter().map(|&v| score(v, false)).collect();
     let Some((mut best, mut best_s)) = grid
         .iter()
         .zip(&scored)
@@ -764,9 +753,7 @@ pub fn focus_fan(
     if best_s <= 0.0 {
         return Ok(None);
     }
-    if coarse {
-        best_s = score(best);
-    }
+    best_s = score(best, true);
     let mut step = [0.5 * dt, 0.5 * dh, 0.5 * dh];
     for _ in 0..opts.rounds {
         let mut moved = true;
@@ -781,7 +768,7 @@ pub fn focus_fan(
                     if step[k] <= 0.0 || off || v[1] < z_min || v[2] > z_max || v[2] < v[1] {
                         continue;
                     }
-                    let s = score(v);
+                    let s = score(v, true);
                     if s > best_s {
                         (best, best_s, moved) = (v, s, true);
                     }
