@@ -61,7 +61,8 @@ pub struct DeckCables {
 /// `2·half_y` wide and `dz_m` metres high: local unit = `dz_m` metres) in the
 /// [`CABLE_ROWS`] metres above the deck's band ([`crate::deck_band`]), counted in
 /// cells of [`CABLE_ROW_M`] height and `half_x / CABLE_LENGTH` along the folded half
-/// length `|x|`, in the centre plane (`|y| < half_y / 4`) or the sides.
+/// length `|x|`, in the centre plane (`|y| < half_y / 4`) or the sides; and again in
+/// quarter-metre rows ([`DeckCables::fine`]).
 pub fn deck_cables(local: &[[f32; 3]], half_x: f64, half_y: f64, dz_m: f64) -> Result<DeckCables> {
     if !([half_x, half_y, dz_m]
         .iter()
