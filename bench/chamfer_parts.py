@@ -13,7 +13,7 @@ over the families are the bridge's Chamfer / height. Prints the mean over the br
 per family, and the same over the exact-structure trees.
 
     .venv/bin/python bench/chamfer_parts.py runs/cpu17/last.pt --cache runs/cpu11/data \
-        [--count 100] [--fit-points 12000] [--json out.json]
+        [--count 100] [--fit-points 24000] [--json out.json]
 """
 
 import argparse
@@ -91,7 +91,7 @@ def main() -> int:
     ap.add_argument("checkpoint")
     ap.add_argument("--cache", required=True, help="the test split's cache folder")
     ap.add_argument("--count", type=int, default=100)
-    ap.add_argument("--fit-points", type=int, default=12000)
+    ap.add_argument("--fit-points", type=int, default=24000)
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     cfg, heads = checkpoint_heads(a.checkpoint)
@@ -102,7 +102,13 @@ def main() -> int:
         if d["root"] is None:
             continue
         pred, rec = set_rows(json.dumps(d["root"]), c)
-        keep = read_rows(rec.get("deck_panels"), rec.get("cable_fans"), rec.get("pier_rows"), rec.get("abutment"))
+        keep = read_rows(
+            rec.get("deck_panels"),
+            rec.get("cable_fans"),
+            rec.get("pier_rows"),
+            rec.get("abutment"),
+            rec.get("mirror_planes"),
+        )
         fitted, _ = rs.tree_fit_to_points(pred, c["fit_cloud"], c["obb"], max_evaluations=10000, keep=keep)
         exact = bool(rs.tree_compare(fitted, c["tree_json"])["structure_match"])
         with tempfile.TemporaryDirectory() as tmp:

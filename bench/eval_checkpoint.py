@@ -66,7 +66,7 @@ def main() -> int:
         type=int,
         default=0,
         help="also fit each decoded tree to this many points of its sample's cloud, as "
-        "reconstruct does (recon's 12000; 0: no fit), and report the fitted trees' figures",
+        "reconstruct does (recon's 24000; 0: no fit), and report the fitted trees' figures",
     )
     ap.add_argument(
         "--fit-evaluations", type=int, default=10000, help="the fit's cost evaluations at most"

@@ -481,6 +481,43 @@ fn tree_set_abutment<'py>(
     Ok((d.to_json_string(), out))
 }
 
+/// tree_set_mirror_planes(doc, points, obb) -> (str, list[dict])
+///
+/// recon's `set_mirror_planes`: the decoded tree's reflections across the bridge near
+/// its middle set onto the box's mid-plane, those along it onto the plane about which
+/// `points` ((N, 3), bridge-local, as `tree_fit_to_points` takes them) are their own
+/// mirror image. Returns the tree's
+/// JSON and, per plane moved, `{"path", "axis": "x" | "y", "plane_m": [decoded, set]}`
+/// (metres from the box's middle); `tree_fit_to_points` keeps them when their paths
+/// are in its `keep`.
+#[pyfunction]
+fn tree_set_mirror_planes<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    points: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+) -> PyResult<(String, Bound<'py, PyList>)> {
+    let mut d = crate::tree::doc_arg(doc, "doc")?;
+    let frame = frame_arg(&obb)?;
+    let pts = crate::geom::points_arg(points, "points")?;
+    if pts.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(errors::invalid("points: NaN or Inf in the cloud"));
+    }
+    let local: Vec<[f32; 3]> = pts.iter().map(|p| p.map(|x| x as f32)).collect();
+    let changes = py
+        .detach(|| bridgerecon_recon::set_mirror_planes(&mut d.root, &local, &frame))
+        .map_err(recon_err)?;
+    let out = PyList::empty(py);
+    for ch in &changes {
+        let e = PyDict::new(py);
+        e.set_item("path", &ch.path)?;
+        e.set_item("axis", ch.axis)?;
+        e.set_item("plane_m", ch.plane_m.to_vec())?;
+        out.append(e)?;
+    }
+    Ok((d.to_json_string(), out))
+}
+
 /// The points under and above a deck from a training sample's arrays, checked.
 fn under_deck(
     piers: Vec<f32>,
@@ -506,8 +543,9 @@ fn under_deck(
     ))
 }
 
-/// tree_fit_to_points(doc, points, obb, *, cloud_points=12000, max_evaluations=10000,
-///     max_section_growth=inf, min_row_fill=None, ground=True, keep=()) -> (str, dict)
+/// tree_fit_to_points(doc, points, obb, *, cloud_points=24000, max_evaluations=10000,
+///     max_section_growth=inf, min_row_fill=None, ground=True, keep=(),
+///     truncate=None, model_truncate=None, area_weighted=None) -> (str, dict)
 ///
 /// What recon does with a decoded tree before its structure search: the tree's
 /// numbers fitted to a cloud (`tree::fit_to_points`: coordinate descent on the
@@ -520,15 +558,19 @@ fn under_deck(
 /// (`FitOptions::min_row_fill`, None: its default; 0: no limit); the translations at
 /// the tree paths in `keep` keep their copy counts and steps
 /// (`tree::fit_to_points_keeping`: recon keeps those the cloud gave, the paths of
-/// `tree_set_deck_panels`' row and hangers and `tree_set_cable_fans`' fans). Returns
+/// `tree_set_deck_panels`' row and hangers and `tree_set_cable_fans`' fans);
+/// `truncate`, `model_truncate` and `area_weighted` set the cost's final truncation,
+/// the model side's truncation and its area weighting (`FitOptions`; None: the
+/// defaults recon fits with). Returns
 /// the fitted tree's JSON and {"cost_before", "cost_after", "evaluations",
 /// "accepted", "cloud_points", "spacing", "surface_points", "components_before",
 /// "components_after", "ground_points"}. Raises InvalidInputError on a tree of more
 /// than 50,000 components (recon keeps the decoder's numbers there), an empty cloud
 /// or bad options.
 #[pyfunction]
-#[pyo3(signature = (doc, points, obb, *, cloud_points=12_000, max_evaluations=10_000,
-    max_section_growth=f64::INFINITY, min_row_fill=None, ground=true, keep=Vec::new()))]
+#[pyo3(signature = (doc, points, obb, *, cloud_points=bridgerecon_tree::FitOptions::default().cloud_points, max_evaluations=10_000,
+    max_section_growth=f64::INFINITY, min_row_fill=None, ground=true, keep=Vec::new(),
+    truncate=None, model_truncate=None, area_weighted=None))]
 #[allow(clippy::too_many_arguments)]
 fn tree_fit_to_points<'py>(
     py: Python<'py>,
@@ -541,6 +583,9 @@ fn tree_fit_to_points<'py>(
     min_row_fill: Option<f64>,
     ground: bool,
     keep: Vec<String>,
+    truncate: Option<f64>,
+    model_truncate: Option<f64>,
+    area_weighted: Option<bool>,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     let mut d = crate::tree::doc_arg(doc, "doc")?;
     let pts = crate::geom::points_arg(points, "points")?;
@@ -564,6 +609,20 @@ fn tree_fit_to_points<'py>(
     if pts.iter().flatten().any(|v| !v.is_finite()) {
         return Err(errors::invalid("points: NaN or Inf in the cloud"));
     }
+    let defaults = bridgerecon_tree::FitOptions::default();
+    let truncate = truncate.unwrap_or(defaults.truncate);
+    let model_truncate = model_truncate.unwrap_or(defaults.model_truncate);
+    if !(truncate.is_finite() && truncate > 0.0 && truncate <= defaults.truncate_start) {
+        return Err(errors::invalid(format!(
+            "truncate: expected a number in (0, {}], got {truncate}",
+            defaults.truncate_start
+        )));
+    }
+    if !(model_truncate.is_finite() && model_truncate >= 0.0) {
+        return Err(errors::invalid(format!(
+            "model_truncate: expected a finite number >= 0, got {model_truncate}"
+        )));
+    }
     let n = bridgerecon_tree::component_count(&d.root);
     if n > bridgerecon_recon::FIT_MAX_COMPONENTS {
         return Err(errors::invalid(format!(
@@ -581,8 +640,11 @@ fn tree_fit_to_points<'py>(
                 max_evaluations,
                 max_section_growth,
                 min_row_fill,
+                truncate,
+                model_truncate,
+                area_weighted: area_weighted.unwrap_or(defaults.area_weighted),
                 bounds: Some(bridgerecon_tree::frame_bounds(&frame)),
-                ..bridgerecon_tree::FitOptions::default()
+                ..defaults
             };
             bridgerecon_tree::fit_to_points_keeping(&mut d.root, &local, &opts, &keep)
                 .map(|r| (r, ground_points))
@@ -658,6 +720,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tree_set_cable_fans, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_pier_rows, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_abutment, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_set_mirror_planes, m)?)?;
     m.add_function(wrap_pyfunction!(tree_fit_to_points, m)?)?;
     m.add_function(wrap_pyfunction!(model_run, m)?)?;
     Ok(())

@@ -99,6 +99,12 @@ pub struct ReconstructArgs {
     /// with each row's `edit`: set, added or removed; `abutment`).
     #[arg(long)]
     pub no_pier_rows: bool,
+    /// Keep the decoder's mirror planes: by default the tree's reflections across the
+    /// bridge near its middle are set onto the box's mid-plane, those along it onto the
+    /// plane about which the cloud is its own mirror image, and the fit keeps them
+    /// (`report.json`: `mirror_planes`, each plane's `plane_m` decoded and set).
+    #[arg(long)]
+    pub no_mirror_planes: bool,
     /// Set the row of piers and the abutment from the points under the deck with an
     /// estimated box too (off by default: no closer on the 20 table bridges).
     #[arg(long, conflicts_with = "no_pier_rows")]
@@ -325,6 +331,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         cable_fans_estimated: a.cable_fans_estimated,
         box_girder: !a.no_box_girder,
         pier_rows: !a.no_pier_rows,
+        mirror_planes: !a.no_mirror_planes,
         pier_rows_estimated: a.pier_rows_estimated,
         refine_top: if a.no_refine_top {
             None

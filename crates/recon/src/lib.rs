@@ -282,6 +282,9 @@ pub struct ReconOptions {
     /// keeps the decoded row and abutment. With an estimated box only when
     /// [`ReconOptions::pier_rows_estimated`].
     pub pier_rows: bool,
+    /// The decoded tree's mirror planes set where the cloud mirrors itself
+    /// ([`set_mirror_planes`]) and kept by the fit; off keeps the decoded planes.
+    pub mirror_planes: bool,
     /// [`ReconOptions::pier_rows`] for an estimated box too. Off by default: on the 20
     /// table bridges' estimated boxes the piers alone came out no closer (3.507 m /
     /// 0.0216 against 3.464 m / 0.0209, closer on 6, farther on 7; table77).
@@ -358,6 +361,7 @@ impl Default for ReconOptions {
             cable_fans: true,
             cable_fans_estimated: false,
             pier_rows: true,
+            mirror_planes: true,
             pier_rows_estimated: false,
             compare_boxes: true,
             screen_evaluations: 1000,
@@ -371,12 +375,14 @@ impl Default for ReconOptions {
 /// segment ([`set_box_girder`]), the cable fans ([`set_cable_fans`]), the row of
 /// piers ([`set_pier_rows`]), and the abutment ([`set_abutment`]). The fit keeps
 /// their counts and steps, the segment's and the abutment's every number
-/// ([`bridgerecon_tree::fit_to_points_keeping`]).
+/// ([`bridgerecon_tree::fit_to_points_keeping`]); and the mirror planes read from the
+/// cloud's symmetry ([`set_mirror_planes`]), which it keeps where they are.
 pub fn read_rows(
     deck: Option<&DeckPanelChange>,
     fans: &[CableFanChange],
     piers: &[PierRowChange],
     abutment: Option<&AbutmentChange>,
+    mirrors: &[MirrorChange],
 ) -> Vec<String> {
     let mut v: Vec<String> = deck
         .into_iter()
@@ -394,6 +400,7 @@ pub fn read_rows(
             .map(|p| p.path.clone()),
     );
     v.extend(abutment.map(|a| a.path.clone()));
+    v.extend(mirrors.iter().map(|m| m.path.clone()));
     v
 }
 
@@ -545,6 +552,9 @@ pub struct ReconReport {
     /// What [`ReconOptions::pier_rows`] did to the kept box's decoded abutment
     /// ([`set_abutment`]; `null`: off, or no abutment found).
     pub abutment: Option<AbutmentChange>,
+    /// The mirror planes [`ReconOptions::mirror_planes`] moved (empty: off, or none
+    /// moved).
+    pub mirror_planes: Vec<MirrorChange>,
     /// What the fit to the cloud did (`null` when it was off).
     pub fit: Option<FitReport>,
     /// What the second fit did and which was kept (`null`: no second fit).
@@ -946,6 +956,7 @@ pub fn reconstruct_with_progress(
         cable_fans,
         pier_rows,
         abutment,
+        mirror_planes,
         warnings: w,
         view_names,
         ..
@@ -958,6 +969,7 @@ pub fn reconstruct_with_progress(
         &cable_fans,
         &pier_rows,
         abutment.as_ref(),
+        &mirror_planes,
     );
     // the kept box's fit goes on with the rest of the budget (same spacing)
     if let (Some(n), Some((local, fo)), Some(f0)) = (screen, &fit_input, &mut fit) {
@@ -1180,6 +1192,7 @@ pub fn reconstruct_with_progress(
         cable_fans,
         pier_rows,
         abutment,
+        mirror_planes,
         fit,
         second_fit,
         search,
@@ -1294,6 +1307,7 @@ struct BoxRun {
     cable_fans: Vec<CableFanChange>,
     pier_rows: Vec<PierRowChange>,
     abutment: Option<AbutmentChange>,
+    mirror_planes: Vec<MirrorChange>,
     warnings: Vec<String>,
     view_names: Vec<String>,
 }
@@ -1478,7 +1492,8 @@ fn run_box(
     let (hx, hy) = (0.5 * frame.dx / frame.dz, 0.5 * frame.dy / frame.dz);
     // the crop in the local frame and its deck strip, made once for the readings
     // that need them (the strip is the close-ups' where the encoder took one)
-    let local: Vec<[f32; 3]> = if fans_here
+    let local: Vec<[f32; 3]> = if opts.mirror_planes
+        || fans_here
         || piers_here
         || hangers_here
         || (panels.is_some() && (opts.box_girder || close.strip.is_empty()))
@@ -1500,6 +1515,13 @@ fn run_box(
         Some(bridgerecon_roi::deck_cables(&local, hx, hy, frame.dz)?)
     } else {
         None
+    };
+    // the mirror planes first: the readings below set the originals of what they
+    // mirror
+    let mirror_planes = if opts.mirror_planes {
+        set_mirror_planes(&mut root, &local, &frame)?
+    } else {
+        Vec::new()
     };
     let deck_panels = match panels {
         Some((dp, end_from)) => {
@@ -1588,6 +1610,7 @@ fn run_box(
                 &cable_fans,
                 &pier_rows,
                 abutment.as_ref(),
+                &mirror_planes,
             );
             Some(
                 bridgerecon_tree::fit_to_points_keeping(&mut root, local, &fo, &keep).map_err(
@@ -1627,9 +1650,78 @@ fn run_box(
         cable_fans,
         pier_rows,
         abutment,
+        mirror_planes,
         warnings,
         view_names,
     })
+}
+
+/// A mirror plane [`set_mirror_planes`] moved.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MirrorChange {
+    /// The reflection's tree path.
+    pub path: String,
+    /// `"x"`: a plane across the bridge (normal along it); `"y"`: along it.
+    pub axis: &'static str,
+    /// Where the plane lies along the axis, metres from the box's middle, as
+    /// decoded and as set.
+    pub plane_m: [f64; 2],
+}
+
+/// The decoded reflections across the bridge within this share of the half length of
+/// the box's mid-plane are moved onto it (a tower's own mirror, a quarter of the
+/// half length out or more on the synthetic bridges, is another plane; the whole
+/// bridge's came out up to 0.08 of it off on the test split).
+pub const MIRROR_WITHIN_X: f64 = 0.15;
+
+/// The decoded tree's mirror planes (in the local frame of `frame`) set where the
+/// bridge's are: the reflections across the bridge near its middle
+/// ([`MIRROR_WITHIN_X`]) onto the box's mid-plane across it (the box's ends are the
+/// bridge's: given, or read from the cloud's, [`bridgerecon_roi::refine_length`]),
+/// every reflection along the bridge (a deck's girders, cable planes and tower legs
+/// either side) onto the plane about which the cloud `local` (bridge-local points of
+/// the crop) is its own mirror image ([`bridgerecon_roi::mirror_offset`], unsmoothed,
+/// within a quarter of the half width of the box's middle). The fit keeps them
+/// ([`read_rows`]). A bridge's mirror is a regressed number of the tree: the
+/// synthetic test split's decoded planes lay up to 0.17 box heights (across) and 0.27
+/// (along) off, the mirrored half of a bridge 40–80 m from its cloud, which the fit
+/// did not bring back (bridge 2000074's mirrored abutment and towers 40 m off after
+/// it). Across the bridge the cloud is no measure of the plane where one end of it is
+/// sparsely covered: read from the points above the deck, the plane came out a mean
+/// 0.26 m off the truth on the first 40 test bridges, but 15–24 m off on 3 of the 100
+/// (2000031, 2000051, 2000058, whose far ends hold a few points); along it, 0.02 m
+/// (0.2 m at most). Planes already where they belong are left alone.
+pub fn set_mirror_planes(
+    root: &mut bridgerecon_tree::Node,
+    local: &[[f32; 3]],
+    frame: &LocalFrame,
+) -> Result<Vec<MirrorChange>> {
+    let dz = frame.dz;
+    let (half, half_y) = (0.5 * frame.dx / dz, 0.5 * frame.dy / dz);
+    let along = bridgerecon_roi::MirrorOptions {
+        sigma_m: 0.0,
+        ..bridgerecon_roi::MirrorOptions::default()
+    };
+    let at_y = bridgerecon_roi::mirror_offset(local, 1, half_y, 0.25 * half_y, dz, &along)?;
+    let mut out = Vec::new();
+    for (axis, name, at, within) in [
+        (0, "x", Some(0.0), MIRROR_WITHIN_X * half),
+        (1, "y", at_y, half_y),
+    ] {
+        let Some(at) = at else {
+            continue;
+        };
+        out.extend(
+            bridgerecon_tree::set_mirror_planes(root, axis, at, within)
+                .into_iter()
+                .map(|m| MirrorChange {
+                    path: m.path,
+                    axis: name,
+                    plane_m: [m.from * dz, m.to * dz],
+                }),
+        );
+    }
+    Ok(out)
 }
 
 /// What [`set_deck_panels`] did.
@@ -2889,7 +2981,7 @@ mod tests {
             "{c:?}"
         );
         // the fit keeps both: their paths are among the rows read
-        let keep = read_rows(None, &[], &rows, Some(&a));
+        let keep = read_rows(None, &[], &rows, Some(&a), &[]);
         assert_eq!(keep, ["/1/0", "/1/1"]);
     }
 
@@ -2947,7 +3039,7 @@ mod tests {
             }
         }
         // the fit keeps the row put in
-        assert_eq!(read_rows(None, &[], &rows, None), ["/1/1/0"]);
+        assert_eq!(read_rows(None, &[], &rows, None, &[]), ["/1/1/0"]);
     }
 
     /// No pier under the deck beyond the tower, the deck in view: the decoded row
@@ -2983,7 +3075,7 @@ mod tests {
             Node::split(slab_deck(), Node::split(decoded_towers(), abutment.clone()))
         );
         // a row taken out is no row the fit keeps
-        assert!(read_rows(None, &[], &rows, None).is_empty());
+        assert!(read_rows(None, &[], &rows, None, &[]).is_empty());
         // cables along the bridge under the deck's band: left alone
         let cable = row(Node::shape(bridgerecon_geom::Cylinder {
             a: [1.3, 0.15, -0.5],

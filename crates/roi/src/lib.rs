@@ -43,6 +43,7 @@ pub mod error;
 pub mod estimate;
 pub mod ground;
 pub mod mask;
+pub mod mirror;
 pub mod obb;
 pub mod photo;
 pub mod piers;
@@ -69,6 +70,7 @@ pub use mask::{
     occupancy_mask, occupancy_masks, occupancy_to_bytes, splat_accumulate, splat_mask, splat_masks,
     CameraView, EmptyViewPolicy, Mask, MaskSet, RoiWarning,
 };
+pub use mirror::{mirror_offset, MirrorOptions};
 pub use obb::{obb_loss, Obb2, Obb7};
 pub use photo::grey_view;
 pub use piers::{

@@ -409,6 +409,120 @@ pub fn snap_directions_with(root: &mut Node, translate_angle: f64, reflect_angle
     turned
 }
 
+/// A reflection's plane that [`set_mirror_planes`] moved: its path, the axis of its
+/// normal (0 = x, 1 = y) and its place along that axis before and after (local units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MirrorPlane {
+    pub path: String,
+    pub axis: usize,
+    pub from: f64,
+    pub to: f64,
+}
+
+/// Every reflection of `root` whose normal is the frame axis `axis` (±, as
+/// [`snap_directions_with`] turns them) and whose plane lies within `within` of `at`
+/// (local units along the axis) moved onto `at` (a plane further off, as a tower's
+/// own mirror, is another plane); returns the planes moved, in pre-order.
+pub fn set_mirror_planes(root: &mut Node, axis: usize, at: f64, within: f64) -> Vec<MirrorPlane> {
+    fn walk(
+        n: &mut Node,
+        path: &str,
+        axis: usize,
+        at: f64,
+        within: f64,
+        out: &mut Vec<MirrorPlane>,
+    ) {
+        match n {
+            Node::Split(l, r) => {
+                walk(l, &crate::path::child(path, "0"), axis, at, within, out);
+                walk(r, &crate::path::child(path, "1"), axis, at, within, out);
+            }
+            Node::Shape(_) => {}
+            Node::Similar(c, p) => {
+                if let SimilarParams::Reflect { offset, normal } = p {
+                    let on_axis = (0..3).all(|k| (k == axis) == (normal[k].abs() == 1.0));
+                    if on_axis {
+                        // the plane n·x = offset lies at offset·n along the axis
+                        let sign = normal[axis];
+                        let from = *offset * sign;
+                        if (from - at).abs() <= within && from != at {
+                            *offset = at * sign;
+                            out.push(MirrorPlane {
+                                path: path.to_string(),
+                                axis,
+                                from,
+                                to: at,
+                            });
+                        }
+                    }
+                }
+                walk(c, &crate::path::child(path, "s"), axis, at, within, out);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    if axis < 3 && at.is_finite() && within >= 0.0 {
+        walk(root, crate::path::ROOT, axis, at, within, &mut out);
+    }
+    out
+}
+
+#[cfg(test)]
+mod mirror_tests {
+    use super::*;
+    use bridgerecon_geom::primitives::Cuboid;
+
+    fn mirrored(inner: f64, normal: [f64; 3], outer: f64) -> Node {
+        let beam = Node::shape(Shape::Cuboid(Cuboid {
+            a: [1.0, 0.2, 0.0],
+            b: [1.5, 0.2, 0.0],
+            w: 0.1,
+            h: 0.1,
+        }));
+        let tower = Node::similar(
+            beam,
+            SimilarParams::Reflect {
+                offset: inner,
+                normal,
+            },
+        );
+        Node::similar(
+            tower,
+            SimilarParams::Reflect {
+                offset: outer,
+                normal: [-1.0, 0.0, 0.0],
+            },
+        )
+    }
+
+    #[test]
+    fn planes_near_the_middle_move_onto_it_and_a_towers_own_stays() {
+        // the whole bridge's mirror decoded at x = 0.12 (normal −x: offset −0.12), a
+        // tower's at x = 1.3
+        let mut t = mirrored(1.3, [1.0, 0.0, 0.0], -0.12);
+        let moved = set_mirror_planes(&mut t, 0, 0.0, 0.3);
+        assert_eq!(moved.len(), 1);
+        assert_eq!(moved[0].path, "/");
+        assert!((moved[0].from - 0.12).abs() < 1e-12 && moved[0].to == 0.0);
+        match &t {
+            Node::Similar(c, SimilarParams::Reflect { offset, .. }) => {
+                assert_eq!(*offset, 0.0);
+                assert!(
+                    matches!(**c, Node::Similar(_, SimilarParams::Reflect { offset, .. }) if offset == 1.3)
+                );
+            }
+            _ => unreachable!(),
+        }
+        // across the deck: only the normal-y planes, and a plane already there is no change
+        let mut t = mirrored(0.07, [0.0, 1.0, 0.0], 0.0);
+        let moved = set_mirror_planes(&mut t, 1, 0.01, 0.5);
+        assert_eq!(moved.len(), 1);
+        assert_eq!(moved[0].path, "/s");
+        assert!(set_mirror_planes(&mut t, 1, 0.01, 0.5).is_empty());
+        assert!(set_mirror_planes(&mut t, 0, 0.0, 0.5).is_empty());
+    }
+}
+
 #[cfg(test)]
 mod snap_tests {
     use super::*;

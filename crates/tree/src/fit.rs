@@ -50,7 +50,13 @@ const SLAB_POINTS: usize = 200_000;
 /// Options of [`fit_to_points`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FitOptions {
-    /// The cloud is thinned (evenly, by index) to at most this many points.
+    /// The cloud is thinned (evenly, by index) to at most this many points. The
+    /// model's side of the cost is a mean distance to the cloud, so a sparse cloud
+    /// pulls a model's surfaces in towards its points: a tower 40 m off its true place
+    /// shrinks rather than moves. On 10 synthetic test bridges (the shipped networks'
+    /// decoded trees, the rows read kept) the fitted models' mean Chamfer / height was
+    /// 0.0236 from 12k points, 0.0216 from 24k, 0.0218 from 48k and 0.0217 from 96k
+    /// (fitting 2.4, 3.1, 4.6 and 7.6 s a bridge).
     pub cloud_points: usize,
     /// Model surface points aimed at for the first model (sets the spacing).
     pub surface_points: usize,
@@ -144,7 +150,7 @@ pub struct FitOptions {
 }
 
 impl Default for FitOptions {
-    /// 12k cloud points, 10k surface points at a spacing of at most 0.05, 5 rounds
+    /// 24k cloud points, 10k surface points at a spacing of at most 0.05, 5 rounds
     /// with τ from 0.25 down to 0.03 and steps from 0.08, the model's side a plain
     /// mean over its points truncated at 0.1, section sizes unbounded,
     /// at most 10000 evaluations (15 of the 20 synthetic test bridges converge at
@@ -153,7 +159,7 @@ impl Default for FitOptions {
     /// inference assembly with at most 200k components.
     fn default() -> Self {
         FitOptions {
-            cloud_points: 12_000,
+            cloud_points: 24_000,
             surface_points: 10_000,
             max_spacing: 0.05,
             area_weighted: false,
@@ -1410,8 +1416,9 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
 /// models' component counts a median 44 % off (none within 2 %) where the set
 /// trees' were 0.7 % off. A path that names a shape leaf keeps all its numbers (a
 /// block placed from the cloud, as an abutment buried in its embankment, which the
-/// fit would shrink to the part the cloud shows); a path that names neither keeps
-/// nothing.
+/// fit would shrink to the part the cloud shows); one that names a reflection keeps
+/// its plane (a mirror plane read from the cloud's symmetry); a path that names
+/// none of these keeps nothing.
 pub fn fit_to_points_keeping(
     root: &mut Node,
     points: &[[f64; 3]],
@@ -1573,6 +1580,7 @@ fn fit_scoped(
                                         | Param::Count
                                         | Param::CountSpan
                                         | Param::Step(_)
+                                        | Param::Offset
                                 )))
                     })
                     .map(move |p| (i, path.clone(), p))
@@ -2194,8 +2202,11 @@ mod tests {
             Node::split(deck, Node::similar(post, similar))
         };
         let cloud = cloud_of(&row(61));
+        // every other point of the cloud (on all 23k the 100 evaluations of two rounds
+        // end with 31 posts)
         let opts = FitOptions {
             rounds: 2,
+            cloud_points: 12_000,
             ..FitOptions::default()
         };
         let mut guess = row(4);
@@ -2285,9 +2296,12 @@ mod tests {
         let cloud = cloud_of(&wide);
         let slab = || cuboid([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], 0.1, 0.05);
         let size = |n: &Node| section_size(n).unwrap();
+        // every other point of the cloud (the test's budget of 400 evaluations is
+        // spent moving the slab, not widening it, on all 23k)
         let opts = FitOptions {
             max_evaluations: 400,
             max_section_growth: f64::INFINITY,
+            cloud_points: 12_000,
             ..FitOptions::default()
         };
         let mut free = slab();
@@ -2509,5 +2523,23 @@ mod tests {
         let (e0, e1) = (corner_error(&start), corner_error(&comps));
         assert!((e0 - 0.12).abs() < 1e-9);
         assert!(e1 < 0.5 * e0, "corner error {e0} -> {e1}: {r:?}");
+        // a kept reflection keeps its plane (read from the cloud): the plane decoded
+        // 0.05 off stays, free the fit moves it
+        let plane = |n: &Node| match n {
+            Node::Similar(_, SimilarParams::Reflect { offset, .. }) => *offset,
+            _ => panic!(),
+        };
+        let mut kept = pair(1.0, 1.0, 0.05);
+        fit_to_points_keeping(
+            &mut kept,
+            &cloud,
+            &FitOptions::default(),
+            &["/".to_string()],
+        )
+        .unwrap();
+        assert_eq!(plane(&kept), 0.05);
+        let mut free = pair(1.0, 1.0, 0.05);
+        fit_to_points(&mut free, &cloud, &FitOptions::default()).unwrap();
+        assert!(plane(&free) != 0.05);
     }
 }

@@ -47,7 +47,10 @@ pub use json::{TreeDoc, FORMAT, VERSION};
 pub use mesh::{mesh_irregulars, MeshOptions, OCCUPANCY_ISO};
 pub use stats::{shape_data_size, TreeStats};
 
-pub use clamp::{clamp_to_box, frame_bounds, snap_directions, snap_directions_with, Clamp};
+pub use clamp::{
+    clamp_to_box, frame_bounds, set_mirror_planes, snap_directions, snap_directions_with, Clamp,
+    MirrorPlane,
+};
 pub use component::Component;
 pub use dedup::{drop_duplicate_leaves, DUPLICATE_MIN_RUN};
 pub use error::{Result, TreeError};

@@ -325,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
         type=int,
         default=0,
         help="also fit each decoded tree to this many points of its sample's cloud as "
-        "reconstruct does (its 12000; 0: no fit) and report the fitted trees' figures "
+        "reconstruct does (its 24000; 0: no fit) and report the fitted trees' figures "
         "('fitted')",
     )
     e.add_argument(

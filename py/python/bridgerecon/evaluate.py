@@ -278,6 +278,7 @@ def set_rows(
     cable_fans: bool = True,
     pier_rows: bool = True,
     box_girder: bool = True,
+    mirror_planes: bool = True,
 ) -> tuple[str, dict[str, Any]]:
     """What recon does to a decoded tree (JSON) between decoding and the fit, for the
     sample ``c`` (its box the true one): repeated leaves dropped, directions near a
@@ -285,12 +286,17 @@ def set_rows(
     above its deck and under it (see :func:`evaluate_samples`), then translations
     whose copies leave the box cut; with ``box_girder``, a box girder's segment set to
     the deck's section where the panels are set (the sample's ``piers_band``, recon's
-    ``set_box_girder``). Returns the tree and what each step did
-    (``duplicates``, ``snapped``, ``deck_panels``, ``cable_fans``, ``pier_rows``,
-    ``abutment``, ``clamped``)."""
+    ``set_box_girder``); with ``mirror_planes`` and a sample that has its ``fit_cloud``
+    (``--fit-points``), first its mirror planes set: across the bridge onto the box's
+    middle, along it where that cloud mirrors itself (recon's ``set_mirror_planes``,
+    which reads the whole crop). Returns the tree and
+    what each step did (``duplicates``, ``snapped``, ``mirror_planes``,
+    ``deck_panels``, ``cable_fans``, ``pier_rows``, ``abutment``, ``clamped``)."""
     rec: dict[str, Any] = {}
     pred, rec["duplicates"] = rs.tree_drop_duplicate_leaves(pred, duplicate_tolerance)
     pred, rec["snapped"] = rs.tree_snap_directions(pred, SNAP_ANGLE, SNAP_REFLECT_ANGLE)
+    if mirror_planes and "fit_cloud" in c:
+        pred, rec["mirror_planes"] = rs.tree_set_mirror_planes(pred, c["fit_cloud"], c["obb"])
     strip = c.get("strip")
     band = tuple(float(z) for z in c["piers_band"]) if "piers_band" in c else None
     # the sample's cells as the bindings take them, once
@@ -426,6 +432,7 @@ def evaluate_samples(
                                 rec.get("cable_fans"),
                                 rec.get("pier_rows"),
                                 rec.get("abutment"),
+                                rec.get("mirror_planes"),
                             ),
                         )
                 except (rs.BridgeReconError, ValueError) as e:  # recorded per bridge
@@ -509,11 +516,13 @@ def read_rows(
     cable_fans: list | None,
     pier_rows: list | None = None,
     abutment: dict | None = None,
+    mirror_planes: list | None = None,
 ) -> list[str]:
     """The paths of what the cloud gave its numbers (recon's ``read_rows``): the panel
     row, its hangers and its box girder's segment (``tree_set_deck_panels``' change), the cable fans
     (``tree_set_cable_fans``' changes), the row of piers (``tree_set_pier_rows``'
-    change), the abutment (``tree_set_abutment``'s)."""
+    change), the abutment (``tree_set_abutment``'s), the mirror planes
+    (``tree_set_mirror_planes``')."""
     rows = []
     if deck_panels:
         rows += [deck_panels["path"], *(h["path"] for h in deck_panels.get("hangers", []))]
@@ -521,7 +530,8 @@ def read_rows(
             rows.append(deck_panels["segment"]["path"])
     rows += [f["path"] for f in cable_fans or []]
     rows += [r["path"] for r in pier_rows or []]
-    return rows + ([abutment["path"]] if abutment else [])
+    rows += [abutment["path"]] if abutment else []
+    return rows + [m["path"] for m in mirror_planes or []]
 
 
 def _fitted_summary(per: list[dict[str, Any]], n: int) -> dict[str, Any] | None:
