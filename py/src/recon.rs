@@ -484,7 +484,8 @@ fn tree_set_abutment<'py>(
 /// tree_set_mirror_planes(doc, points, obb) -> (str, list[dict])
 ///
 /// recon's `set_mirror_planes`: the decoded tree's reflections across the bridge near
-/// its middle set onto the box's mid-plane, those along it onto the plane about which
+/// its middle set onto the box's mid-plane (`obb` taken as given, as a training
+/// sample's), those along it onto the plane about which
 /// `points` ((N, 3), bridge-local, as `tree_fit_to_points` takes them) are their own
 /// mirror image. Returns the tree's
 /// JSON and, per plane moved, `{"path", "axis": "x" | "y", "plane_m": [decoded, set]}`
@@ -505,7 +506,7 @@ fn tree_set_mirror_planes<'py>(
     }
     let local: Vec<[f32; 3]> = pts.iter().map(|p| p.map(|x| x as f32)).collect();
     let changes = py
-        .detach(|| bridgerecon_recon::set_mirror_planes(&mut d.root, &local, &frame))
+        .detach(|| bridgerecon_recon::set_mirror_planes(&mut d.root, &local, &frame, true))
         .map_err(recon_err)?;
     let out = PyList::empty(py);
     for ch in &changes {

@@ -282,8 +282,9 @@ pub struct ReconOptions {
     /// keeps the decoded row and abutment. With an estimated box only when
     /// [`ReconOptions::pier_rows_estimated`].
     pub pier_rows: bool,
-    /// The decoded tree's mirror planes set where the cloud mirrors itself
-    /// ([`set_mirror_planes`]) and kept by the fit; off keeps the decoded planes.
+    /// The decoded tree's mirror planes set ([`set_mirror_planes`]: across the bridge
+    /// onto the box's mid-plane, along it where the cloud mirrors itself) and kept by
+    /// the fit; off keeps the decoded planes.
     pub mirror_planes: bool,
     /// [`ReconOptions::pier_rows`] for an estimated box too. Off by default: on the 20
     /// table bridges' estimated boxes the piers alone came out no closer (3.507 m /
@@ -375,8 +376,8 @@ impl Default for ReconOptions {
 /// segment ([`set_box_girder`]), the cable fans ([`set_cable_fans`]), the row of
 /// piers ([`set_pier_rows`]), and the abutment ([`set_abutment`]). The fit keeps
 /// their counts and steps, the segment's and the abutment's every number
-/// ([`bridgerecon_tree::fit_to_points_keeping`]); and the mirror planes read from the
-/// cloud's symmetry ([`set_mirror_planes`]), which it keeps where they are.
+/// ([`bridgerecon_tree::fit_to_points_keeping`]); and the mirror planes set
+/// ([`set_mirror_planes`]), which it keeps where they are.
 pub fn read_rows(
     deck: Option<&DeckPanelChange>,
     fans: &[CableFanChange],
@@ -1519,7 +1520,7 @@ fn run_box(
     // the mirror planes first: the readings below set the originals of what they
     // mirror
     let mirror_planes = if opts.mirror_planes {
-        set_mirror_planes(&mut root, &local, &frame)?
+        set_mirror_planes(&mut root, &local, &frame, given)?
     } else {
         Vec::new()
     };
@@ -1669,10 +1670,10 @@ pub struct MirrorChange {
 }
 
 /// The decoded reflections across the bridge within this share of the half length of
-/// the box's mid-plane are moved onto it (a tower's own mirror, a quarter of the
-/// half length out or more on the synthetic bridges, is another plane; the whole
-/// bridge's came out up to 0.08 of it off on the test split).
-pub const MIRROR_WITHIN_X: f64 = 0.15;
+/// the box's mid-plane are moved onto it: a tower's own mirror is another plane (0.49
+/// of the half length out or more in the synthetic test split's true trees), the
+/// whole bridge's came out up to 0.16 of it off in the decoded ones (2000091).
+pub const MIRROR_WITHIN_X: f64 = 0.25;
 
 /// The decoded tree's mirror planes (in the local frame of `frame`) set where the
 /// bridge's are: the reflections across the bridge near its middle
@@ -1690,11 +1691,16 @@ pub const MIRROR_WITHIN_X: f64 = 0.15;
 /// sparsely covered: read from the points above the deck, the plane came out a mean
 /// 0.26 m off the truth on the first 40 test bridges, but 15–24 m off on 3 of the 100
 /// (2000031, 2000051, 2000058, whose far ends hold a few points); along it, 0.02 m
-/// (0.2 m at most). Planes already where they belong are left alone.
+/// (0.2 m at most). Planes already where they belong are left alone. With `across`
+/// false (an estimated box: its middle is as good as its ends, and the decoder saw
+/// the cloud in it) the planes across the bridge stay as decoded: on the demo bridge
+/// in its estimated box the model came out 4.421 m from the truth with the planes set
+/// both ways, 3.876 m with those along it only, 4.110 m with none.
 pub fn set_mirror_planes(
     root: &mut bridgerecon_tree::Node,
     local: &[[f32; 3]],
     frame: &LocalFrame,
+    across: bool,
 ) -> Result<Vec<MirrorChange>> {
     let dz = frame.dz;
     let (half, half_y) = (0.5 * frame.dx / dz, 0.5 * frame.dy / dz);
@@ -1705,7 +1711,7 @@ pub fn set_mirror_planes(
     let at_y = bridgerecon_roi::mirror_offset(local, 1, half_y, 0.25 * half_y, dz, &along)?;
     let mut out = Vec::new();
     for (axis, name, at, within) in [
-        (0, "x", Some(0.0), MIRROR_WITHIN_X * half),
+        (0, "x", across.then_some(0.0), MIRROR_WITHIN_X * half),
         (1, "y", at_y, half_y),
     ] {
         let Some(at) = at else {

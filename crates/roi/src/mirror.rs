@@ -1,12 +1,13 @@
-//! Where a bridge's cloud is its own mirror image: the plane across the bridge (or
-//! along it) about which the cloud, reflected, best covers itself.
+//! Where a bridge's cloud is its own mirror image: the plane along the bridge (or
+//! across it) about which the cloud, reflected, best covers itself.
 //!
 //! A decoded tree's reflections carry their plane's offset as one more regressed
-//! number: on the synthetic test split the whole bridge's mirror (normal x) came
-//! out up to 0.17 box heights off its box's middle and the deck's mirrors across it
-//! (normal y) up to 0.27, which puts the mirrored half of the bridge 40–80 m from
-//! where the cloud shows it, more than the fit moves a plane. The cloud says where
-//! the plane is: [`mirror_offset`].
+//! number: on the synthetic test split the deck's mirrors (normal y: girders, cable
+//! planes, tower legs either side) came out up to 0.27 box heights off the box's
+//! middle, which puts the mirrored half 40–80 m from where the cloud shows it, more
+//! than the fit moves a plane. The cloud says where the plane is: [`mirror_offset`]
+//! (recon reads the plane along the bridge from it; across the bridge a cloud whose
+//! far end is sparsely covered is no measure, [`MirrorOptions`]).
 
 use crate::{Result, RoiError};
 
