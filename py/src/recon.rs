@@ -559,8 +559,8 @@ fn under_deck(
 /// (`FitOptions::min_row_fill`, None: its default; 0: no limit); the translations at
 /// the tree paths in `keep` keep their copy counts and steps
 /// (`tree::fit_to_points_keeping`: recon keeps those the cloud gave, the paths of
-/// `tree_set_deck_panels`' row and hangers and `tree_set_cable_fans`' fans);
-/// `truncate`, `model_truncate` and `area_weighted` set the cost's final truncation,
+/// `tree_set_deck_panels`' row and hangers and `tree_set_cable_fans`' fans; a kept
+/// reflection keeps its plane, as `tree_set_mirror_planes`' are kept); `truncate`, `model_truncate` and `area_weighted` set the cost's final truncation,
 /// the model side's truncation and its area weighting (`FitOptions`; None: the
 /// defaults recon fits with). Returns
 /// the fitted tree's JSON and {"cost_before", "cost_after", "evaluations",
