@@ -65,10 +65,10 @@ pub fn mirror_offset(
         )));
     }
     let bin = opts.bin_m / dz_m;
-    let reach = half + max_offset;
-    // n bins over [-reach, reach] (the last one partial)
-    let n = ((2.0 * reach / bin).ceil() as usize).max(1);
-    let e0 = -reach;
+    // an even number n of bins, symmetric about the middle, over at least
+    // [-half − max_offset, half + max_offset]
+    let n = 2 * (((half + max_offset) / bin).ceil() as usize).max(1);
+    let e0 = -0.5 * n as f64 * bin;
     let mut h = vec![0.0f64; n];
     let mut any = false;
     for p in local {
@@ -107,17 +107,16 @@ pub fn mirror_offset(
                 .sum();
         }
     }
-    // bin i's centre e0 + (i + ½)·bin mirrored about o = e0 + (n + m)·bin / 2 is bin
-    // j = n + m − 1 − i
+    // bin i's centre e0 + (i + ½)·bin mirrored about o = k·bin / 2 (e0 = −n·bin / 2)
+    // is bin j = n + k − 1 − i
     let kmax = (2.0 * max_offset / bin).floor() as i64;
     let mut best: Option<(f64, f64)> = None;
     // from the middle outwards, so that of equal overlaps the nearest wins
     for k in (0..=kmax).flat_map(|k| if k == 0 { vec![0] } else { vec![k, -k] }) {
         let o = 0.5 * k as f64 * bin;
-        let m = (2.0 * (o - e0) / bin).round() as i64 - n as i64;
         let score: f64 = (0..n)
             .filter_map(|i| {
-                let j = n as i64 + m - 1 - i as i64;
+                let j = n as i64 + k - 1 - i as i64;
                 (j >= 0 && (j as usize) < n).then(|| h[i].min(h[j as usize]))
             })
             .sum();

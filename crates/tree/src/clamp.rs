@@ -440,7 +440,13 @@ pub fn set_mirror_planes(root: &mut Node, axis: usize, at: f64, within: f64) -> 
             Node::Shape(_) => {}
             Node::Similar(c, p) => {
                 if let SimilarParams::Reflect { offset, normal } = p {
-                    let on_axis = (0..3).all(|k| (k == axis) == (normal[k].abs() == 1.0));
+                    let on_axis = (0..3).all(|k| {
+                        if k == axis {
+                            normal[k].abs() == 1.0
+                        } else {
+                            normal[k] == 0.0
+                        }
+                    });
                     if on_axis {
                         // the plane n·x = offset lies at offset·n along the axis
                         let sign = normal[axis];
