@@ -1704,11 +1704,14 @@ pub fn set_mirror_planes(
 ) -> Result<Vec<MirrorChange>> {
     let dz = frame.dz;
     let (half, half_y) = (0.5 * frame.dx / dz, 0.5 * frame.dy / dz);
-    let along = bridgerecon_roi::MirrorOptions {
-        sigma_m: 0.0,
-        ..bridgerecon_roi::MirrorOptions::default()
-    };
-    let at_y = bridgerecon_roi::mirror_offset(local, 1, half_y, 0.25 * half_y, dz, &along)?;
+    let at_y = bridgerecon_roi::mirror_offset(
+        local,
+        1,
+        half_y,
+        0.25 * half_y,
+        dz,
+        &bridgerecon_roi::MirrorOptions::default(),
+    )?;
     let mut out = Vec::new();
     for (axis, name, at, within) in [
         (0, "x", across.then_some(0.0), MIRROR_WITHIN_X * half),

@@ -31,7 +31,7 @@ impl Default for MirrorOptions {
     fn default() -> Self {
         MirrorOptions {
             bin_m: 0.5,
-            sigma_m: 1.0,
+            sigma_m: 0.0,
         }
     }
 }
@@ -41,7 +41,7 @@ impl Default for MirrorOptions {
 /// local unit = `dz_m` metres) are most their own mirror image, searched within
 /// `max_offset` of the box's mid-plane: the points' histogram along the axis over
 /// `[-half − max_offset, half + max_offset]` ([`MirrorOptions`]: bins of half a metre,
-/// smoothed over a metre) overlaps its reflection about each candidate plane (half-bin steps,
+/// unsmoothed by default) overlaps its reflection about each candidate plane (half-bin steps,
 /// the overlap being the sum of the smaller of each bin and its mirror), and the
 /// plane of the largest overlap wins (the nearest the middle of equal ones).
 /// `None` without points within the histogram. Errors on a non-positive or
@@ -166,10 +166,10 @@ mod tests {
                 o * 100.0
             );
         }
-        // unsmoothed too (the 9 m posts mirror themselves about planes 4.5 m off as
-        // well as about the middle; the towers tell them apart)
+        // smoothed over a metre too (unsmoothed, the 9 m posts mirror themselves about
+        // planes 4.5 m off as well as about the middle; the towers tell them apart)
         let raw = MirrorOptions {
-            sigma_m: 0.0,
+            sigma_m: 1.0,
             ..opts
         };
         let o = mirror_offset(&bridge(0.0), 0, 4.0, 0.2, 100.0, &raw)
