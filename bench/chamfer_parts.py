@@ -108,6 +108,7 @@ def main() -> int:
             rec.get("pier_rows"),
             rec.get("abutment"),
             rec.get("mirror_planes"),
+            rec.get("tower_heights"),
         )
         fitted, _ = rs.tree_fit_to_points(pred, c["fit_cloud"], c["obb"], max_evaluations=10000, keep=keep)
         exact = bool(rs.tree_compare(fitted, c["tree_json"])["structure_match"])

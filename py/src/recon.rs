@@ -155,7 +155,7 @@ fn reconstruct<'py>(
         num_points,
         seed,
         mask_points: mask_points.unwrap_or(d.mask_points),
-        fit: d.fit.filter(|_| fit).map(evaluations),
+        fit: d.fit.clone().filter(|_| fit).map(evaluations),
         second_fit: d
             .bounded_second_fit()
             .filter(|_| fit && second_fit)
@@ -519,6 +519,36 @@ fn tree_set_mirror_planes<'py>(
     Ok((d.to_json_string(), out))
 }
 
+/// tree_set_tall_heights(doc, min_span=0.5) -> (str, list[dict])
+///
+/// The irregular leaves (the towers) whose placed boxes span at least `min_span` of
+/// the box's height stretched to span all of it (local z from -0.5 to 0.5). Returns
+/// the tree's JSON and, per leaf changed, `{"path", "z": [low, high] before}`;
+/// `tree_fit_to_points` keeps their heights when `path + "@z"` is in its `keep`.
+#[pyfunction]
+#[pyo3(signature = (doc, min_span=0.5))]
+fn tree_set_tall_heights<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    min_span: f64,
+) -> PyResult<(String, Bound<'py, PyList>)> {
+    let mut d = crate::tree::doc_arg(doc, "doc")?;
+    if !(min_span.is_finite() && min_span > 0.0 && min_span <= 1.0) {
+        return Err(errors::invalid(format!(
+            "min_span: expected a number in (0, 1], got {min_span}"
+        )));
+    }
+    let changes = bridgerecon_tree::set_tall_heights(&mut d.root, -0.5, 0.5, min_span);
+    let out = PyList::empty(py);
+    for ch in &changes {
+        let e = PyDict::new(py);
+        e.set_item("path", &ch.path)?;
+        e.set_item("z", ch.from.to_vec())?;
+        out.append(e)?;
+    }
+    Ok((d.to_json_string(), out))
+}
+
 /// The points under and above a deck from a training sample's arrays, checked.
 fn under_deck(
     piers: Vec<f32>,
@@ -560,9 +590,17 @@ fn under_deck(
 /// the tree paths in `keep` keep their copy counts and steps
 /// (`tree::fit_to_points_keeping`: recon keeps those the cloud gave, the paths of
 /// `tree_set_deck_panels`' row and hangers and `tree_set_cable_fans`' fans; a kept
-/// reflection keeps its plane, as `tree_set_mirror_planes`' are kept); `truncate`, `model_truncate` and `area_weighted` set the cost's final truncation,
+/// reflection keeps its plane, as `tree_set_mirror_planes`' are kept; a leaf's path
+/// with `@z` keeps its height, as `tree_set_tall_heights`' towers); `truncate`,
+/// `model_truncate` and `area_weighted` set the cost's final truncation,
 /// the model side's truncation and its area weighting (`FitOptions`; None: the
-/// defaults recon fits with). Returns
+/// defaults recon fits with). `views` (a dict as `synth_training_sample` gives its
+/// cameras: `qvec` (V, 4), `tvec` (V, 3), `camera_model`, `camera_params`, `width`,
+/// `height`; world frame, `obb` takes them into the tree's) lets the model's surface
+/// points that no two cameras see leave the model's side of the cost
+/// (`FitOptions::views`; depth maps from all of `points`, ground included), with
+/// `visibility` a dict of `VisibilityOptions` (`resolution`, `min_views`, `margin`,
+/// `splat`, `hidden_weight`; None: the defaults recon fits with). Returns
 /// the fitted tree's JSON and {"cost_before", "cost_after", "evaluations",
 /// "accepted", "cloud_points", "spacing", "surface_points", "components_before",
 /// "components_after", "ground_points"}. Raises InvalidInputError on a tree of more
@@ -571,7 +609,7 @@ fn under_deck(
 #[pyfunction]
 #[pyo3(signature = (doc, points, obb, *, cloud_points=bridgerecon_tree::FitOptions::default().cloud_points, max_evaluations=10_000,
     max_section_growth=f64::INFINITY, min_row_fill=None, ground=true, keep=Vec::new(),
-    truncate=None, model_truncate=None, area_weighted=None))]
+    truncate=None, model_truncate=None, area_weighted=None, views=None, visibility=None))]
 #[allow(clippy::too_many_arguments)]
 fn tree_fit_to_points<'py>(
     py: Python<'py>,
@@ -587,10 +625,36 @@ fn tree_fit_to_points<'py>(
     truncate: Option<f64>,
     model_truncate: Option<f64>,
     area_weighted: Option<bool>,
+    views: Option<Bound<'py, PyDict>>,
+    visibility: Option<Bound<'py, PyDict>>,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     let mut d = crate::tree::doc_arg(doc, "doc")?;
     let pts = crate::geom::points_arg(points, "points")?;
     let frame = frame_arg(&obb)?;
+    let cameras = views.as_ref().map(views_arg).transpose()?;
+    let mut vis_opts = bridgerecon_tree::VisibilityOptions::default();
+    if let Some(v) = &visibility {
+        for (k, x) in v.iter() {
+            let k: String = k.extract()?;
+            let num = |what: &str| -> PyResult<f64> {
+                x.extract::<f64>()
+                    .map_err(|_| errors::invalid(format!("visibility[{k:?}]: expected {what}")))
+            };
+            match k.as_str() {
+                "resolution" => vis_opts.resolution = x.extract()?,
+                "min_views" => vis_opts.min_views = x.extract()?,
+                "margin" => vis_opts.margin = num("a number")?,
+                "splat" => vis_opts.splat = num("a number")?,
+                "hidden_weight" => vis_opts.hidden_weight = num("a number")?,
+                _ => {
+                    return Err(errors::invalid(format!(
+                        "visibility: unknown option {k:?} (resolution, min_views, margin, \
+                         splat, hidden_weight)"
+                    )))
+                }
+            }
+        }
+    }
     if cloud_points == 0 || max_evaluations == 0 {
         return Err(errors::invalid(
             "cloud_points and max_evaluations: expected at least 1",
@@ -634,9 +698,20 @@ fn tree_fit_to_points<'py>(
     let (rep, ground_points) = py
         .detach(|| {
             let ground = ground.then(bridgerecon_roi::GroundOptions::default);
+            // the depth maps see the ground too: it hides what it buries
+            let views = match &cameras {
+                Some(c) => Some(std::sync::Arc::new(bridgerecon_tree::Visibility::new(
+                    &c.iter().map(|(a, b)| (a, b)).collect::<Vec<_>>(),
+                    &frame,
+                    &pts,
+                    &vis_opts,
+                )?)),
+                None => None,
+            };
             let (local, ground_points) =
                 bridgerecon_recon::fit_cloud(pts, ground.as_ref(), cloud_points);
             let opts = bridgerecon_tree::FitOptions {
+                views,
                 cloud_points,
                 max_evaluations,
                 max_section_growth,
@@ -663,6 +738,71 @@ fn tree_fit_to_points<'py>(
     e.set_item("components_after", rep.components_after)?;
     e.set_item("ground_points", ground_points)?;
     Ok((d.to_json_string(), e))
+}
+
+/// The cameras of a `views=` dict: `qvec` (V, 4) and `tvec` (V, 3) (COLMAP poses,
+/// world → camera), `camera_model` (a COLMAP model name), `camera_params`, `width`
+/// and `height` (one intrinsic camera for all), as `synth_training_sample` gives them.
+fn views_arg(
+    v: &Bound<'_, PyDict>,
+) -> PyResult<Vec<(bridgerecon_geom::Camera, bridgerecon_geom::Image)>> {
+    let get = |k: &str| {
+        v.get_item(k)?
+            .ok_or_else(|| errors::invalid(format!("views: missing {k:?}")))
+    };
+    let rows = |k: &str, n: usize| -> PyResult<Vec<Vec<f64>>> {
+        let a: Vec<Vec<f64>> = get(k)?
+            .call_method0("tolist")
+            .and_then(|x| x.extract())
+            .or_else(|_| get(k)?.extract())
+            .map_err(|_| errors::invalid(format!("views[{k:?}]: expected (V, {n}) numbers")))?;
+        if let Some(r) = a
+            .iter()
+            .find(|r| r.len() != n || r.iter().any(|x| !x.is_finite()))
+        {
+            return Err(errors::invalid(format!(
+                "views[{k:?}]: expected rows of {n} finite numbers, got {r:?}"
+            )));
+        }
+        Ok(a)
+    };
+    let (q, t) = (rows("qvec", 4)?, rows("tvec", 3)?);
+    if q.len() != t.len() || q.is_empty() {
+        return Err(errors::invalid(format!(
+            "views: qvec and tvec need the same number of rows (at least 1), got {} and {}",
+            q.len(),
+            t.len()
+        )));
+    }
+    let name: String = get("camera_model")?.extract()?;
+    let model = bridgerecon_geom::CameraModel::from_name(&name)
+        .ok_or_else(|| errors::invalid(format!("views: unknown camera model {name:?}")))?;
+    let params: Vec<f64> = get("camera_params")?
+        .call_method0("tolist")
+        .and_then(|x| x.extract())
+        .or_else(|_| get("camera_params")?.extract())
+        .map_err(|_| errors::invalid("views[\"camera_params\"]: expected numbers"))?;
+    let (w, h): (u64, u64) = (get("width")?.extract()?, get("height")?.extract()?);
+    if w == 0 || h == 0 {
+        return Err(errors::invalid(format!("views: image size {w} x {h}")));
+    }
+    let camera = bridgerecon_geom::Camera::new(1, model, w, h, params)
+        .map_err(|e| errors::invalid(format!("views: {e}")))?;
+    Ok(q.into_iter()
+        .zip(t)
+        .enumerate()
+        .map(|(i, (q, t))| {
+            let image = bridgerecon_geom::Image {
+                id: i as u32 + 1,
+                qvec: [q[0], q[1], q[2], q[3]],
+                tvec: [t[0], t[1], t[2]],
+                camera_id: 1,
+                name: format!("view_{i:03}"),
+                points2d: Vec::new(),
+            };
+            (camera.clone(), image)
+        })
+        .collect())
 }
 
 /// model_verify(bundle) -> dict: checks manifest.json (format, version, inputs,
@@ -722,6 +862,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tree_set_pier_rows, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_abutment, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_mirror_planes, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_set_tall_heights, m)?)?;
     m.add_function(wrap_pyfunction!(tree_fit_to_points, m)?)?;
     m.add_function(wrap_pyfunction!(model_run, m)?)?;
     Ok(())

@@ -105,6 +105,18 @@ pub struct ReconstructArgs {
     /// (`report.json`: `mirror_planes`, each plane's `plane_m` decoded and set).
     #[arg(long)]
     pub no_mirror_planes: bool,
+    /// Leave the decoded towers' heights to the fit: by default every irregular leaf
+    /// reaching over half the box's height (a tower) is stretched to stand on the
+    /// box's floor and reach its top, and the fit keeps its height (`report.json`:
+    /// `tower_heights`, each tower's foot and top as decoded, metres from the box's
+    /// middle).
+    #[arg(long)]
+    pub no_tower_heights: bool,
+    /// Let every point of the model's surface count in the fit: by default the
+    /// points that no two registered cameras see (facing away from them, or outside
+    /// their images) leave the model's side of the fit's cost.
+    #[arg(long)]
+    pub no_visibility: bool,
     /// Set the row of piers and the abutment from the points under the deck with an
     /// estimated box too (off by default: no closer on the 20 table bridges).
     #[arg(long, conflicts_with = "no_pier_rows")]
@@ -266,7 +278,7 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
             .parse::<ObbMode>()
             .map_err(|e| anyhow::anyhow!("--obb: {e}"))?,
         seed: a.seed,
-        fit,
+        fit: fit.clone(),
         second_fit: fit
             .filter(|_| a.second_fit)
             .map(|f| bridgerecon_tree::FitOptions {
@@ -332,6 +344,12 @@ pub fn run(a: ReconstructArgs) -> anyhow::Result<()> {
         box_girder: !a.no_box_girder,
         pier_rows: !a.no_pier_rows,
         mirror_planes: !a.no_mirror_planes,
+        tower_heights: !a.no_tower_heights,
+        visibility: if a.no_visibility {
+            None
+        } else {
+            ReconOptions::default().visibility
+        },
         pier_rows_estimated: a.pier_rows_estimated,
         refine_top: if a.no_refine_top {
             None

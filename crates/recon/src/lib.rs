@@ -79,7 +79,7 @@ use bridgerecon_roi::{
 use bridgerecon_tree::decode::{decode, DecodeOptions};
 use bridgerecon_tree::{
     assemble, AssembleOptions, FillOptions, FillReport, FitOptions, FitReport, LocalFrame,
-    MeshOptions, SearchOptions, SearchReport, TreeDoc,
+    MeshOptions, SearchOptions, SearchReport, TreeDoc, Visibility, VisibilityOptions,
 };
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -286,6 +286,16 @@ pub struct ReconOptions {
     /// onto the box's mid-plane, along it where the cloud mirrors itself) and kept by
     /// the fit; off keeps the decoded planes.
     pub mirror_planes: bool,
+    /// The decoded towers' heights set from the box ([`set_tower_heights`]: every
+    /// irregular leaf reaching over half the box's height stretched to span it) and
+    /// kept by the fit; off leaves them as decoded and lets the fit move them.
+    pub tower_heights: bool,
+    /// The fit's model side leaves out (or weighs down) the surface points that no
+    /// two of the workspace's registered cameras see
+    /// ([`bridgerecon_tree::FitOptions::views`]: facing away, outside every image,
+    /// or, with a finite margin, behind the cloud's surface); `None`: every point
+    /// counts. The depth maps read at most [`VISIBILITY_POINTS`] of the crop.
+    pub visibility: Option<VisibilityOptions>,
     /// [`ReconOptions::pier_rows`] for an estimated box too. Off by default: on the 20
     /// table bridges' estimated boxes the piers alone came out no closer (3.507 m /
     /// 0.0216 against 3.464 m / 0.0209, closer on 6, farther on 7; table77).
@@ -324,9 +334,9 @@ impl ReconOptions {
     /// [`ReconOptions::second_fit`] with sections grown at most 4 times, the
     /// first fit's other options.
     pub fn bounded_second_fit(&self) -> Option<FitOptions> {
-        self.fit.map(|f| FitOptions {
+        self.fit.as_ref().map(|f| FitOptions {
             max_section_growth: 4.0,
-            ..f
+            ..f.clone()
         })
     }
 }
@@ -363,6 +373,8 @@ impl Default for ReconOptions {
             cable_fans_estimated: false,
             pier_rows: true,
             mirror_planes: true,
+            tower_heights: true,
+            visibility: Some(fit_visibility()),
             pier_rows_estimated: false,
             compare_boxes: true,
             screen_evaluations: 1000,
@@ -371,19 +383,31 @@ impl Default for ReconOptions {
     }
 }
 
+/// The crop's points the fit's depth maps read at most ([`ReconOptions::visibility`],
+/// evenly thinned).
+pub const VISIBILITY_POINTS: usize = 200_000;
+
+/// The visibility the fit uses by default ([`ReconOptions::visibility`]).
+pub fn fit_visibility() -> VisibilityOptions {
+    VisibilityOptions::default()
+}
+
 /// The rows whose copy counts and steps were read from the cloud: the deck's panel
 /// row and the hanger rows set to it ([`set_deck_panels`]) and its box girder's
 /// segment ([`set_box_girder`]), the cable fans ([`set_cable_fans`]), the row of
 /// piers ([`set_pier_rows`]), and the abutment ([`set_abutment`]). The fit keeps
 /// their counts and steps, the segment's and the abutment's every number
 /// ([`bridgerecon_tree::fit_to_points_keeping`]); and the mirror planes set
-/// ([`set_mirror_planes`]), which it keeps where they are.
+/// ([`set_mirror_planes`]), which it keeps where they are; and the towers' heights
+/// set from the box ([`set_tower_heights`]), which it keeps (their paths with
+/// [`bridgerecon_tree::KEEP_HEIGHT`]).
 pub fn read_rows(
     deck: Option<&DeckPanelChange>,
     fans: &[CableFanChange],
     piers: &[PierRowChange],
     abutment: Option<&AbutmentChange>,
     mirrors: &[MirrorChange],
+    towers: &[TowerHeightChange],
 ) -> Vec<String> {
     let mut v: Vec<String> = deck
         .into_iter()
@@ -402,6 +426,11 @@ pub fn read_rows(
     );
     v.extend(abutment.map(|a| a.path.clone()));
     v.extend(mirrors.iter().map(|m| m.path.clone()));
+    v.extend(
+        towers
+            .iter()
+            .map(|t| format!("{}{}", t.path, bridgerecon_tree::KEEP_HEIGHT)),
+    );
     v
 }
 
@@ -556,6 +585,8 @@ pub struct ReconReport {
     /// The mirror planes [`ReconOptions::mirror_planes`] moved (empty: off, or none
     /// moved).
     pub mirror_planes: Vec<MirrorChange>,
+    /// The towers [`ReconOptions::tower_heights`] stretched (empty: off, or none).
+    pub tower_heights: Vec<TowerHeightChange>,
     /// What the fit to the cloud did (`null` when it was off).
     pub fit: Option<FitReport>,
     /// What the second fit did and which was kept (`null`: no second fit).
@@ -958,6 +989,7 @@ pub fn reconstruct_with_progress(
         pier_rows,
         abutment,
         mirror_planes,
+        tower_heights,
         warnings: w,
         view_names,
         ..
@@ -971,6 +1003,7 @@ pub fn reconstruct_with_progress(
         &pier_rows,
         abutment.as_ref(),
         &mirror_planes,
+        &tower_heights,
     );
     // the kept box's fit goes on with the rest of the budget (same spacing)
     if let (Some(n), Some((local, fo)), Some(f0)) = (screen, &fit_input, &mut fit) {
@@ -979,7 +1012,7 @@ pub fn reconstruct_with_progress(
             st.start("fit");
             let more = FitOptions {
                 max_evaluations: rest,
-                ..*fo
+                ..fo.clone()
             };
             let f1 = bridgerecon_tree::fit_subtree(
                 &mut root,
@@ -1001,7 +1034,8 @@ pub fn reconstruct_with_progress(
             cloud_points: fo.cloud_points,
             assemble: fo.assemble,
             bounds: fo.bounds,
-            ..*o2
+            views: fo.views.clone(),
+            ..o2.clone()
         })
         .filter(|o2| o2 != fo),
         _ => None,
@@ -1026,7 +1060,7 @@ pub fn reconstruct_with_progress(
                 let pass = |alt: &mut bridgerecon_tree::Node, n: usize| {
                     let o = FitOptions {
                         max_evaluations: n,
-                        ..o2
+                        ..o2.clone()
                     };
                     bridgerecon_tree::fit_subtree(alt, local, "/", Some(f0.spacing), &o, &keep)
                         .map_err(|e| ReconError::Invalid(format!("the second fit: {e}")))
@@ -1066,7 +1100,7 @@ pub fn reconstruct_with_progress(
             })
         };
         search = run_search(&mut root, fo, f0);
-        let mut kept_opts = *fo;
+        let mut kept_opts = fo.clone();
         if let Some((mut alt, o2, f2)) = second {
             let s2 = run_search(&mut alt, &o2, &f2);
             // the final plain distance D of each: the search's, else the fit's
@@ -1194,6 +1228,7 @@ pub fn reconstruct_with_progress(
         pier_rows,
         abutment,
         mirror_planes,
+        tower_heights,
         fit,
         second_fit,
         search,
@@ -1309,6 +1344,7 @@ struct BoxRun {
     pier_rows: Vec<PierRowChange>,
     abutment: Option<AbutmentChange>,
     mirror_planes: Vec<MirrorChange>,
+    tower_heights: Vec<TowerHeightChange>,
     warnings: Vec<String>,
     view_names: Vec<String>,
 }
@@ -1524,6 +1560,11 @@ fn run_box(
     } else {
         Vec::new()
     };
+    let tower_heights = if opts.tower_heights {
+        set_tower_heights(&mut root, &frame)
+    } else {
+        Vec::new()
+    };
     let deck_panels = match panels {
         Some((dp, end_from)) => {
             let dp = DeckPanelOptions { end_from, ..*dp };
@@ -1585,6 +1626,23 @@ fn run_box(
             // the terrain under the bridge is no member to fit: the ground is found
             // on the whole crop (a grid needs its density), then the rest thinned
             let all: Vec<[f64; 3]> = cropped.par_iter().map(|&p| frame.to_local(p)).collect();
+            // the depth maps see the ground too: it hides what it buries
+            let views = match &opts.visibility {
+                Some(vo) => {
+                    let rec = &ws.reconstruction;
+                    let images: Vec<_> = rec
+                        .images
+                        .values()
+                        .filter_map(|im| rec.cameras.get(&im.camera_id).map(|c| (c, im)))
+                        .collect();
+                    let stride = all.len().div_ceil(VISIBILITY_POINTS).max(1);
+                    let thin: Vec<[f64; 3]> = all.iter().step_by(stride).copied().collect();
+                    Some(std::sync::Arc::new(Visibility::new(
+                        &images, &frame, &thin, vo,
+                    )?))
+                }
+                None => None,
+            };
             let (local, ground_points) = fit_cloud(all, opts.ground.as_ref(), fo.cloud_points);
             counts.ground_points = ground_points;
             let fo = FitOptions {
@@ -1593,7 +1651,8 @@ fn run_box(
                     ..fo.assemble
                 },
                 bounds: fo.bounds.or(Some((lo, hi))),
-                ..*fo
+                views,
+                ..fo.clone()
             };
             Some((local, fo))
         }
@@ -1604,7 +1663,7 @@ fn run_box(
         Some((local, fo)) => {
             let fo = FitOptions {
                 max_evaluations: screen.map_or(fo.max_evaluations, |n| n.min(fo.max_evaluations)),
-                ..*fo
+                ..fo.clone()
             };
             let keep = read_rows(
                 deck_panels.as_ref(),
@@ -1612,6 +1671,7 @@ fn run_box(
                 &pier_rows,
                 abutment.as_ref(),
                 &mirror_planes,
+                &tower_heights,
             );
             Some(
                 bridgerecon_tree::fit_to_points_keeping(&mut root, local, &fo, &keep).map_err(
@@ -1652,9 +1712,44 @@ fn run_box(
         pier_rows,
         abutment,
         mirror_planes,
+        tower_heights,
         warnings,
         view_names,
     })
+}
+
+/// A tower [`set_tower_heights`] stretched.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TowerHeightChange {
+    /// The irregular leaf's tree path.
+    pub path: String,
+    /// Its placed box's foot and top, metres from the box's middle, as decoded (set:
+    /// the box's floor and top).
+    pub z_m: [f64; 2],
+}
+
+/// An irregular leaf reaching over this share of the box's height is a tower
+/// ([`set_tower_heights`]): the true towers of the synthetic test bridges span it all,
+/// no other member is irregular.
+pub const TOWER_MIN_SPAN: f64 = 0.5;
+
+/// The towers of a decoded tree (its irregular leaves over [`TOWER_MIN_SPAN`] of the
+/// box's height) stretched to stand on the box's floor and reach its top
+/// ([`bridgerecon_tree::set_tall_heights`]): a cable-stayed or suspension bridge's
+/// towers are its tallest members and stand on its lowest ground. The fit to the
+/// cloud shortens them at both ends, where few points are (on 10 synthetic test
+/// bridges their true trees, fitted, went from z -0.5 … 0.5 to -0.456 … 0.486).
+pub fn set_tower_heights(
+    root: &mut bridgerecon_tree::Node,
+    frame: &LocalFrame,
+) -> Vec<TowerHeightChange> {
+    bridgerecon_tree::set_tall_heights(root, -0.5, 0.5, TOWER_MIN_SPAN)
+        .into_iter()
+        .map(|t| TowerHeightChange {
+            path: t.path,
+            z_m: t.from.map(|z| z * frame.dz),
+        })
+        .collect()
 }
 
 /// A mirror plane [`set_mirror_planes`] moved.
@@ -2990,7 +3085,7 @@ mod tests {
             "{c:?}"
         );
         // the fit keeps both: their paths are among the rows read
-        let keep = read_rows(None, &[], &rows, Some(&a), &[]);
+        let keep = read_rows(None, &[], &rows, Some(&a), &[], &[]);
         assert_eq!(keep, ["/1/0", "/1/1"]);
     }
 
@@ -3048,7 +3143,7 @@ mod tests {
             }
         }
         // the fit keeps the row put in
-        assert_eq!(read_rows(None, &[], &rows, None, &[]), ["/1/1/0"]);
+        assert_eq!(read_rows(None, &[], &rows, None, &[], &[]), ["/1/1/0"]);
     }
 
     /// No pier under the deck beyond the tower, the deck in view: the decoded row
@@ -3084,7 +3179,7 @@ mod tests {
             Node::split(slab_deck(), Node::split(decoded_towers(), abutment.clone()))
         );
         // a row taken out is no row the fit keeps
-        assert!(read_rows(None, &[], &rows, None, &[]).is_empty());
+        assert!(read_rows(None, &[], &rows, None, &[], &[]).is_empty());
         // cables along the bridge under the deck's band: left alone
         let cable = row(Node::shape(bridgerecon_geom::Cylinder {
             a: [1.3, 0.15, -0.5],

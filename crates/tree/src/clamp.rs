@@ -409,6 +409,65 @@ pub fn snap_directions_with(root: &mut Node, translate_angle: f64, reflect_angle
     turned
 }
 
+/// An irregular leaf that [`set_tall_heights`] stretched: its path and its placed
+/// box's vertical extent before (local units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TallLeaf {
+    pub path: String,
+    pub from: [f64; 2],
+}
+
+/// Every irregular leaf of `root` whose placed box reaches over at least `min_span`
+/// of the height `[lo, hi]` (local z) stretched and moved along z to span it
+/// exactly; returns the leaves changed, in pre-order. The towers of a cable-stayed
+/// or suspension bridge stand on the floor of the bridge's box and make its top
+/// (all 200 towers of the 100 synthetic test bridges span it exactly), while a
+/// fit to the cloud shortens them at both ends: their feet and tops hold few
+/// points.
+pub fn set_tall_heights(root: &mut Node, lo: f64, hi: f64, min_span: f64) -> Vec<TallLeaf> {
+    fn walk(n: &mut Node, path: &str, lo: f64, hi: f64, min_span: f64, out: &mut Vec<TallLeaf>) {
+        match n {
+            Node::Split(l, r) => {
+                walk(l, &crate::path::child(path, "0"), lo, hi, min_span, out);
+                walk(r, &crate::path::child(path, "1"), lo, hi, min_span, out);
+            }
+            Node::Similar(c, _) => walk(c, &crate::path::child(path, "s"), lo, hi, min_span, out),
+            Node::Shape(l) => {
+                let Shape::Irregular(g) = &mut l.shape else {
+                    return;
+                };
+                let z = g.corners().map(|c| c[2]);
+                let (zlo, zhi) = z
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                        (a.min(v), b.max(v))
+                    });
+                let span = zhi - zlo;
+                if !(span > 0.0 && span >= min_span * (hi - lo))
+                    || ((zlo - lo).abs() < 1e-12 && (zhi - hi).abs() < 1e-12)
+                {
+                    return;
+                }
+                // z ↦ a (z − zlo) + lo
+                let a = (hi - lo) / span;
+                for x in g.placement.linear[2].iter_mut() {
+                    *x *= a;
+                }
+                g.placement.translation[2] = a * (g.placement.translation[2] - zlo) + lo;
+                out.push(TallLeaf {
+                    path: path.to_string(),
+                    from: [zlo, zhi],
+                });
+            }
+        }
+    }
+    let mut out = Vec::new();
+    if lo.is_finite() && hi.is_finite() && hi > lo {
+        walk(root, crate::path::ROOT, lo, hi, min_span, &mut out);
+    }
+    out
+}
+
 /// A reflection's plane that [`set_mirror_planes`] moved: its path, the axis of its
 /// normal (0 = x, 1 = y) and its place along that axis before and after (local units).
 #[derive(Debug, Clone, PartialEq)]
@@ -604,5 +663,78 @@ mod snap_tests {
         let mut again = before.clone();
         assert_eq!(snap_directions_with(&mut again, 0.0, 0.0), 0);
         assert_eq!(again, before);
+    }
+}
+
+#[cfg(test)]
+mod tall_tests {
+    use super::*;
+    use crate::node::Irregular;
+    use bridgerecon_geom::primitives::Cuboid;
+    use bridgerecon_geom::Aabb;
+
+    fn block(z0: f64, z1: f64) -> Node {
+        Node::shape(Shape::Irregular(Irregular::new(
+            Aabb {
+                min: [0.2, -0.1, z0],
+                max: [0.3, 0.1, z1],
+            },
+            [4, 4, 4],
+            vec![1.0; 64],
+        )))
+    }
+
+    fn z_of(n: &Node) -> [f64; 2] {
+        let Node::Shape(l) = n else { panic!() };
+        let Shape::Irregular(g) = &l.shape else {
+            panic!()
+        };
+        let z = g.corners().map(|c| c[2]);
+        [
+            z.iter().copied().fold(f64::INFINITY, f64::min),
+            z.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        ]
+    }
+
+    #[test]
+    fn a_tall_irregular_leaf_spans_the_box_and_others_stay() {
+        let beam = Node::shape(Shape::Cuboid(Cuboid {
+            a: [0.0, 0.0, -0.45],
+            b: [0.0, 0.0, 0.4],
+            w: 0.1,
+            h: 0.1,
+        }));
+        let mut t = Node::split(
+            Node::split(block(-0.42, 0.46), block(-0.5, -0.3)),
+            beam.clone(),
+        );
+        let ch = set_tall_heights(&mut t, -0.5, 0.5, 0.5);
+        assert_eq!(ch.len(), 1, "{ch:?}");
+        assert_eq!(ch[0].path, "/0/0");
+        assert!((ch[0].from[0] + 0.42).abs() < 1e-12 && (ch[0].from[1] - 0.46).abs() < 1e-12);
+        let Node::Split(l, r) = &t else { panic!() };
+        let Node::Split(tall, short) = &**l else {
+            panic!()
+        };
+        let z = z_of(tall);
+        assert!(
+            (z[0] + 0.5).abs() < 1e-12 && (z[1] - 0.5).abs() < 1e-12,
+            "{z:?}"
+        );
+        assert_eq!(z_of(short), [-0.5, -0.3]);
+        assert_eq!(**r, beam, "a cuboid is not a tower");
+        // x and y are as they were
+        let Node::Shape(lf) = &**tall else { panic!() };
+        let Shape::Irregular(g) = &lf.shape else {
+            panic!()
+        };
+        let c = g.corners();
+        assert!(c
+            .iter()
+            .all(|p| (p[0] - 0.2).abs() < 1e-12 || (p[0] - 0.3).abs() < 1e-12));
+        // done once: a second call changes nothing; a bad height changes nothing
+        assert!(set_tall_heights(&mut t, -0.5, 0.5, 0.5).is_empty());
+        assert!(set_tall_heights(&mut t, 0.5, -0.5, 0.5).is_empty());
+        assert!(set_tall_heights(&mut t, f64::NAN, 0.5, 0.5).is_empty());
     }
 }

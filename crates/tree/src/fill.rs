@@ -222,7 +222,7 @@ pub fn fill_unexplained(
     report.groups = big.len();
     let sub = FitOptions {
         max_evaluations: opts.evaluations,
-        ..*fit_opts
+        ..fit_opts.clone()
     };
     // the parts kept so far: the tree is `split(decoded, split(p1, split(p2, ... pn)))`,
     // so the decoded tree's paths all get the one prefix `/0`

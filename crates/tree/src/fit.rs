@@ -38,17 +38,24 @@
 use crate::assemble::expand_local;
 use crate::node::{Irregular, Node, Shape, SimilarParams, MAX_COPIES};
 use crate::period::{dot, period, Slab};
-use crate::{assemble, component_count, AssembleOptions, LocalFrame, Result, TreeError};
+use crate::{
+    assemble, component_count, AssembleOptions, LocalFrame, Result, TreeError, Visibility,
+};
 use bridgerecon_geom::{section_frame, PointIndex, RadiusIndex};
 use rayon::prelude::*;
 use std::sync::Arc;
 use std::sync::Mutex;
 
+/// A keep path ([`fit_to_points_keeping`]) that names a shape leaf followed by this
+/// keeps the leaf's vertical numbers only (its height read from the box:
+/// [`crate::set_tall_heights`]).
+pub const KEEP_HEIGHT: &str = "@z";
+
 /// The period and fill moves read at most this many cloud points (evenly thinned).
 const SLAB_POINTS: usize = 200_000;
 
 /// Options of [`fit_to_points`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct FitOptions {
     /// The cloud is thinned (evenly, by index) to at most this many points. The
     /// model's side of the cost is a mean distance to the cloud, so a sparse cloud
@@ -147,6 +154,11 @@ pub struct FitOptions {
     /// where the truth has 40; a row of 21 cross beams in `py/tests/test_fit.py`
     /// becomes 377 beams 0.02 apart).
     pub min_row_fill: f64,
+    /// The cameras the cloud was seen from ([`Visibility`]): a model surface point
+    /// none of them sees (behind the cloud's surface, facing away, outside every
+    /// image) leaves the model's side of the cost (its distance to the box still
+    /// counts). `None` (the default): every point counts.
+    pub views: Option<Arc<Visibility>>,
 }
 
 impl Default for FitOptions {
@@ -177,6 +189,7 @@ impl Default for FitOptions {
             },
             bounds: None,
             min_row_fill: 0.25,
+            views: None,
         }
     }
 }
@@ -656,13 +669,32 @@ fn boundary_cells(g: &Irregular) -> Vec<[isize; 3]> {
 
 /// Points on the lateral surface of a shape at `spacing` (at most `cap`), appended.
 pub(crate) fn surface_points(shape: &Shape, spacing: f64, cap: usize, out: &mut Vec<[f64; 3]>) {
+    surface_points_normals(shape, spacing, cap, out, None);
+}
+
+/// [`surface_points`], and with `normals` each point's outward unit normal (a
+/// cuboid's face normal, a cylinder's radial direction; zero for an irregular
+/// shape's cells and a degenerate member), appended in step.
+pub(crate) fn surface_points_normals(
+    shape: &Shape,
+    spacing: f64,
+    cap: usize,
+    out: &mut Vec<[f64; 3]>,
+    mut normals: Option<&mut Vec<[f64; 3]>>,
+) {
     let along = |a: [f64; 3], b: [f64; 3]| -> f64 {
         ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
+    };
+    let mut push = |p: [f64; 3], n: [f64; 3]| {
+        out.push(p);
+        if let Some(v) = normals.as_deref_mut() {
+            v.push(n);
+        }
     };
     match shape {
         Shape::Cuboid(c) => {
             let Some([u, v, _]) = section_frame(c.a, c.b) else {
-                out.push(c.a);
+                push(c.a, [0.0; 3]);
                 return;
             };
             let len = along(c.a, c.b);
@@ -675,13 +707,25 @@ pub(crate) fn surface_points(shape: &Shape, spacing: f64, cap: usize, out: &mut 
                     // walk the rectangle's perimeter
                     let s = (j as f64 + 0.5) / np as f64 * per;
                     let (x, y) = rect_point(s, c.w, c.h);
-                    out.push([0, 1, 2].map(|k| o[k] + x * u[k] + y * v[k]));
+                    let (nx, ny) = if s < c.w {
+                        (0.0, -1.0)
+                    } else if s < c.w + c.h {
+                        (1.0, 0.0)
+                    } else if s < 2.0 * c.w + c.h {
+                        (0.0, 1.0)
+                    } else {
+                        (-1.0, 0.0)
+                    };
+                    push(
+                        [0, 1, 2].map(|k| o[k] + x * u[k] + y * v[k]),
+                        [0, 1, 2].map(|k| nx * u[k] + ny * v[k]),
+                    );
                 }
             }
         }
         Shape::Cylinder(c) => {
             let Some([u, v, _]) = section_frame(c.a, c.b) else {
-                out.push(c.a);
+                push(c.a, [0.0; 3]);
                 return;
             };
             let len = along(c.a, c.b);
@@ -692,8 +736,12 @@ pub(crate) fn surface_points(shape: &Shape, spacing: f64, cap: usize, out: &mut 
                 let o = [0, 1, 2].map(|k| c.a[k] + t * (c.b[k] - c.a[k]));
                 for j in 0..np {
                     let th = std::f64::consts::TAU * j as f64 / np as f64;
-                    let (x, y) = (c.r * th.cos(), c.r * th.sin());
-                    out.push([0, 1, 2].map(|k| o[k] + x * u[k] + y * v[k]));
+                    let (cs, sn) = (th.cos(), th.sin());
+                    let (x, y) = (c.r * cs, c.r * sn);
+                    push(
+                        [0, 1, 2].map(|k| o[k] + x * u[k] + y * v[k]),
+                        [0, 1, 2].map(|k| cs * u[k] + sn * v[k]),
+                    );
                 }
             }
         }
@@ -704,7 +752,7 @@ pub(crate) fn surface_points(shape: &Shape, spacing: f64, cap: usize, out: &mut 
             for c in cells.iter().step_by(stride) {
                 let p = [0, 1, 2]
                     .map(|a| g.bbox.min[a] + (c[a] as f64 + 0.5) * e[a] / g.resolution[a] as f64);
-                out.push(g.placement.apply(p));
+                push(g.placement.apply(p), [0.0; 3]);
             }
         }
     }
@@ -822,7 +870,14 @@ pub(crate) fn under(path: &str, prefix: &str) -> bool {
 /// their truncated distances to the cloud, summed.
 struct Part {
     path: Arc<str>,
+    /// Those the cameras see first ([`FitOptions::views`]; all without).
     points: Vec<[f64; 3]>,
+    /// `points[..visible]` are on the model's side of the cost in full, the others
+    /// at [`Visibility::hidden_weight`].
+    visible: usize,
+    /// The points' count on the model's side: `visible` + the hidden weight × the
+    /// others.
+    count: f64,
     /// The weight of each of the points (1 unless [`FitOptions::area_weighted`]).
     weight: f64,
     /// Their truncated distances to the cloud, summed and weighted.
@@ -1018,7 +1073,7 @@ impl Base {
             n_model: model
                 .iter()
                 .filter(|p| keep(p))
-                .map(|p| p.weight * p.points.len() as f64)
+                .map(|p| p.weight * p.count)
                 .sum(),
         }
     }
@@ -1033,6 +1088,8 @@ struct Fitter<'a> {
     /// [`FitOptions::bounds`]: a truncated model distance adds the point's distance
     /// to the box.
     bounds: Option<([f64; 3], [f64; 3])>,
+    /// [`FitOptions::views`].
+    views: Option<&'a Visibility>,
 }
 
 /// The distance from `q` to the box `[lo, hi]` (0 inside).
@@ -1093,7 +1150,31 @@ impl Fitter<'_> {
             .into_par_iter()
             .map(|(path, shape)| {
                 let mut points = Vec::new();
-                surface_points(&shape, self.spacing, CAP_PER_COMPONENT, &mut points);
+                let visible = match self.views {
+                    None => {
+                        surface_points(&shape, self.spacing, CAP_PER_COMPONENT, &mut points);
+                        points.len()
+                    }
+                    Some(views) => {
+                        let mut normals = Vec::new();
+                        surface_points_normals(
+                            &shape,
+                            self.spacing,
+                            CAP_PER_COMPONENT,
+                            &mut points,
+                            Some(&mut normals),
+                        );
+                        // the seen points first, each side in its order
+                        let (mut seen, hidden): (Vec<_>, Vec<_>) = points
+                            .iter()
+                            .zip(&normals)
+                            .partition(|(p, n)| views.sees(p, n));
+                        let k = seen.len();
+                        seen.extend(hidden);
+                        points = seen.into_iter().map(|(p, _)| *p).collect();
+                        k
+                    }
+                };
                 let weight = if self.area_weighted && !points.is_empty() {
                     let w = lateral_area(&shape) / (points.len() as f64 * self.spacing.powi(2));
                     if w.is_finite() && w > 0.0 {
@@ -1104,9 +1185,13 @@ impl Fitter<'_> {
                 } else {
                     1.0
                 };
+                let hidden = self.views.map_or(1.0, Visibility::hidden_weight);
+                let count = visible as f64 + hidden * (points.len() - visible) as f64;
                 Part {
                     path,
                     points,
+                    visible,
+                    count,
                     weight,
                     sum: 0.0,
                 }
@@ -1119,6 +1204,7 @@ impl Fitter<'_> {
     /// `tau`; `None` when a point is not finite.
     fn sums(&self, parts: &[Part], tau: f64) -> Option<Vec<f64>> {
         let grid = self.cloud.truncated(tau);
+        let hidden = self.views.map_or(1.0, Visibility::hidden_weight);
         parts
             .par_iter()
             .map(|p| {
@@ -1126,11 +1212,20 @@ impl Fitter<'_> {
                     .iter()
                     .all(|q| q.iter().all(|x| x.is_finite()))
                     .then(|| {
+                        // a point no camera sees costs its distance at the hidden
+                        // weight (its distance to the box in full)
                         p.weight
                             * p.points
                                 .iter()
-                                .map(|q| {
-                                    let d = self.cloud.distance(grid.as_deref(), q, tau);
+                                .enumerate()
+                                .map(|(i, q)| {
+                                    let d = if i < p.visible {
+                                        self.cloud.distance(grid.as_deref(), q, tau)
+                                    } else if hidden > 0.0 {
+                                        hidden * self.cloud.distance(grid.as_deref(), q, tau)
+                                    } else {
+                                        0.0
+                                    };
                                     match &self.bounds {
                                         Some(b) if tau.is_finite() => d + outside(q, b),
                                         _ => d,
@@ -1246,11 +1341,7 @@ impl Fitter<'_> {
         components: usize,
         tau: f64,
     ) -> f64 {
-        let nm = base.n_model
-            + parts
-                .iter()
-                .map(|p| p.weight * p.points.len() as f64)
-                .sum::<f64>();
+        let nm = base.n_model + parts.iter().map(|p| p.weight * p.count).sum::<f64>();
         let model_term = if nm <= 0.0 {
             tau
         } else {
@@ -1284,6 +1375,7 @@ pub(crate) struct CostModel {
     tau: f64,
     /// Truncation of the model-to-cloud distances (`tau` unless set apart).
     model_tau: f64,
+    views: Option<Arc<Visibility>>,
 }
 
 impl CostModel {
@@ -1305,6 +1397,7 @@ impl CostModel {
             bounds: opts.bounds,
             tau,
             model_tau: tau.max(opts.model_truncate),
+            views: opts.views.clone(),
         })
     }
 
@@ -1334,6 +1427,7 @@ impl CostModel {
             area_weighted: self.area_weighted,
             assemble: self.assemble,
             bounds: self.bounds,
+            views: self.views.as_deref(),
         }
     }
 
@@ -1417,8 +1511,9 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
 /// trees' were 0.7 % off. A path that names a shape leaf keeps all its numbers (a
 /// block placed from the cloud, as an abutment buried in its embankment, which the
 /// fit would shrink to the part the cloud shows); one that names a reflection keeps
-/// its plane (a mirror plane read from the cloud's symmetry); a path that names
-/// none of these keeps nothing.
+/// its plane (a mirror plane read from the cloud's symmetry); a leaf's path followed
+/// by [`KEEP_HEIGHT`] keeps its vertical place and size (a tower's height read from
+/// the box); a path that names none of these keeps nothing.
 pub fn fit_to_points_keeping(
     root: &mut Node,
     points: &[[f64; 3]],
@@ -1528,6 +1623,7 @@ fn fit_scoped(
             ..opts.assemble
         },
         bounds: opts.bounds,
+        views: opts.views.as_deref(),
     };
     let no_assembly =
         || TreeError::invalid(crate::path::ROOT, "the tree does not assemble for fitting");
@@ -1567,8 +1663,13 @@ fn fit_scoped(
             .filter(|(_, (path, _))| under(path, scope))
             .flat_map(|(i, (path, n))| {
                 let kept = keep.contains(&path);
-                // a kept leaf keeps every number (it was read from the cloud)
+                // a kept leaf keeps every number (it was read from the cloud), one
+                // kept in height its vertical ones
                 let leaf = matches!(n, Node::Shape(_));
+                let height = leaf
+                    && keep
+                        .iter()
+                        .any(|k| k.strip_suffix(KEEP_HEIGHT) == Some(path.as_str()));
                 params_of(n)
                     .into_iter()
                     .filter(move |p| {
@@ -1582,6 +1683,14 @@ fn fit_scoped(
                                         | Param::Step(_)
                                         | Param::Offset
                                 )))
+                            && !(height
+                                && matches!(
+                                    p,
+                                    Param::Shift(2)
+                                        | Param::Scale(2)
+                                        | Param::Coord(2)
+                                        | Param::Coord(5)
+                                ))
                     })
                     .map(move |p| (i, path.clone(), p))
             })
@@ -1999,6 +2108,7 @@ mod tests {
             area_weighted: false,
             assemble: AssembleOptions::default(),
             bounds: None,
+            views: None,
         };
         // the truth beside two slabs a little off the deck, one of them under a split
         let tree = Node::split(
@@ -2079,7 +2189,7 @@ mod tests {
             &cloud,
             &FitOptions {
                 max_evaluations: 1,
-                ..opts
+                ..opts.clone()
             },
         )
         .unwrap()
@@ -2266,7 +2376,7 @@ mod tests {
             &cloud,
             &FitOptions {
                 max_spacing: 0.05,
-                ..few
+                ..few.clone()
             },
         )
         .unwrap();
@@ -2280,7 +2390,7 @@ mod tests {
             &cloud,
             &FitOptions {
                 max_spacing: 0.0,
-                ..few
+                ..few.clone()
             },
         )
         .unwrap_err();
@@ -2313,7 +2423,7 @@ mod tests {
             &cloud,
             &FitOptions {
                 max_section_growth: 4.0,
-                ..opts
+                ..opts.clone()
             },
         )
         .unwrap();
@@ -2329,7 +2439,7 @@ mod tests {
             &FitOptions {
                 max_section_growth: 4.0,
                 bounds: Some(([-3.0, -0.15, -1.0], [3.0, 0.15, 1.0])),
-                ..opts
+                ..opts.clone()
             },
         )
         .unwrap();
@@ -2339,7 +2449,7 @@ mod tests {
             &cloud,
             &FitOptions {
                 max_section_growth: 0.5,
-                ..opts
+                ..opts.clone()
             },
         )
         .unwrap_err();
@@ -2385,7 +2495,7 @@ mod tests {
             &cloud,
             &FitOptions {
                 bounds: Some(bounds),
-                ..opts
+                ..opts.clone()
             },
         )
         .unwrap();
@@ -2421,7 +2531,7 @@ mod tests {
             &cloud,
             &FitOptions {
                 model_truncate: 1.0,
-                ..opts
+                ..opts.clone()
             },
         )
         .unwrap();
@@ -2434,7 +2544,7 @@ mod tests {
         assert!(d2 < 0.25 * d0, "{d0} {d2} {r:?}");
         let bad = FitOptions {
             model_truncate: -1.0,
-            ..opts
+            ..opts.clone()
         };
         let e = fit_to_points(&mut guess.clone(), &cloud, &bad).unwrap_err();
         assert!(e.to_string().contains("model_truncate -1"), "{e}");
@@ -2538,6 +2648,38 @@ mod tests {
         )
         .unwrap();
         assert_eq!(plane(&kept), 0.05);
+        // a tower kept in height keeps its feet and top (set from the box) where the
+        // cloud shows only its middle, and still moves across: free, it shortens
+        let z_and_x = |n: &Node| {
+            let comps = assemble(n, &LocalFrame::default(), &AssembleOptions::exact()).unwrap();
+            let Shape::Irregular(g) = &comps[0].local else {
+                panic!()
+            };
+            let c = g.corners();
+            let lo = |k: usize| c.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min);
+            let hi = |k: usize| c.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max);
+            ([lo(2), hi(2)], lo(0))
+        };
+        let middle: Vec<[f64; 3]> = cloud
+            .iter()
+            .filter(|p| p[2] > 0.2 && p[2] < 0.6)
+            .copied()
+            .collect();
+        let mut tall = pair(1.05, 1.0, 0.0);
+        fit_to_points_keeping(
+            &mut tall,
+            &middle,
+            &FitOptions::default(),
+            &[format!("/s{KEEP_HEIGHT}")],
+        )
+        .unwrap();
+        let (z, x) = z_and_x(&tall);
+        assert_eq!(z, [0.0, 0.8], "kept in height");
+        assert!((x - 1.0).abs() < 0.03, "moved across: {x}");
+        let mut short = pair(1.05, 1.0, 0.0);
+        fit_to_points(&mut short, &middle, &FitOptions::default()).unwrap();
+        let (z, _) = z_and_x(&short);
+        assert!(z[1] - z[0] < 0.7, "free, it shortens: {z:?}");
         let mut free = pair(1.0, 1.0, 0.05);
         fit_to_points(&mut free, &cloud, &FitOptions::default()).unwrap();
         assert!(plane(&free) != 0.05);

@@ -34,6 +34,7 @@ mod row;
 mod search;
 mod stats;
 mod validate;
+mod visibility;
 
 pub use assemble::{
     assemble, assemble_doc, component_count, map_shape, merge_distances, move_endpoints,
@@ -48,8 +49,8 @@ pub use mesh::{mesh_irregulars, MeshOptions, OCCUPANCY_ISO};
 pub use stats::{shape_data_size, TreeStats};
 
 pub use clamp::{
-    clamp_to_box, frame_bounds, set_mirror_planes, snap_directions, snap_directions_with, Clamp,
-    MirrorPlane,
+    clamp_to_box, frame_bounds, set_mirror_planes, set_tall_heights, snap_directions,
+    snap_directions_with, Clamp, MirrorPlane, TallLeaf,
 };
 pub use component::Component;
 pub use dedup::{drop_duplicate_leaves, DUPLICATE_MIN_RUN};
@@ -57,6 +58,7 @@ pub use error::{Result, TreeError};
 pub use fill::{fill_unexplained, FillOptions, FillPart, FillReport};
 pub use fit::{
     fit_subtree, fit_to_points, fit_to_points_keeping, row_fills, FitOptions, FitReport,
+    KEEP_HEIGHT,
 };
 pub use frame::{reframe, LocalFrame};
 pub use node::{
@@ -70,6 +72,7 @@ pub use row::{
     RowChange, SegmentChange,
 };
 pub use search::{plain_distance, search_structure, SearchOptions, SearchReport, SearchTry};
+pub use visibility::{Visibility, VisibilityOptions};
 
 /// Tree-path syntax (see the crate docs): the root is `"/"`, children of a split are
 /// `/0` and `/1`, the child of a similar node is `/s`.

@@ -184,7 +184,7 @@ pub fn search_structure(
     report.candidates = queue.len();
     let sub_opts = FitOptions {
         max_evaluations: opts.evaluations,
-        ..*fit_opts
+        ..fit_opts.clone()
     };
     while report.tries.len() < opts.max_tries && !queue.is_empty() {
         let (p, from, to, prob) = queue.remove(0);
@@ -282,7 +282,7 @@ pub(crate) fn plain_model(
 ) -> Option<CostModel> {
     let plain_opts = FitOptions {
         component_cost: 0.0,
-        ..*fit_opts
+        ..fit_opts.clone()
     };
     CostModel::new(points, &plain_opts, spacing, truncate)
         .ok()

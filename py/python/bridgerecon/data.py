@@ -217,6 +217,17 @@ def fit_cloud(seed: int, cfg: Config, n: int) -> np.ndarray:
     bridge-local frame, float32; the same cloud ``make_sample``'s points are drawn from,
     drawn again at ``n``): what the evaluation fits a decoded tree to, as recon fits
     to its cropped cloud (the networks see ``cfg.model.num_points`` of them)."""
+    return fit_cloud_and_views(seed, cfg, n)[0]
+
+
+#: The keys of a sample's cameras (``synth_training_sample``'s), what
+#: ``tree_fit_to_points``' ``views=`` reads.
+VIEW_KEYS = ("qvec", "tvec", "camera_model", "camera_params", "width", "height")
+
+
+def fit_cloud_and_views(seed: int, cfg: Config, n: int) -> tuple[np.ndarray, dict[str, Any]]:
+    """:func:`fit_cloud` and the cameras its cloud was seen from (world frame,
+    :data:`VIEW_KEYS`)."""
     m = cfg.model
     d = rs.synth_training_sample(
         seed,
@@ -227,15 +238,17 @@ def fit_cloud(seed: int, cfg: Config, n: int) -> np.ndarray:
         tower_resolution=m.occupancy_resolution,
         preset=cfg.data.preset,
     )
-    return np.asarray(d["points"], dtype=np.float32)
+    return np.asarray(d["points"], dtype=np.float32), {k: d[k] for k in VIEW_KEYS}
 
 
 def add_fit_clouds(samples: list[dict[str, Any]], cfg: Config, n: int) -> None:
-    """Gives every sample its ``fit_cloud`` (:func:`fit_cloud`, ``n`` points)."""
+    """Gives every sample its ``fit_cloud`` (:func:`fit_cloud`, ``n`` points) and
+    ``fit_views``, the cameras it was seen from (:func:`fit_cloud_and_views`)."""
     with ThreadPoolExecutor(max_workers=2) as ex:  # the Rust call releases the GIL
-        clouds = list(ex.map(lambda s: fit_cloud(s["seed"], cfg, n), samples))
-    for s, c in zip(samples, clouds):
+        clouds = list(ex.map(lambda s: fit_cloud_and_views(s["seed"], cfg, n), samples))
+    for s, (c, v) in zip(samples, clouds):
         s["fit_cloud"] = c
+        s["fit_views"] = v
 
 
 #: The splits whose samples carry the points above their decks (``make_sample``'s

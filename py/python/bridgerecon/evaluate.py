@@ -279,6 +279,7 @@ def set_rows(
     pier_rows: bool = True,
     box_girder: bool = True,
     mirror_planes: bool = True,
+    tower_heights: bool = True,
 ) -> tuple[str, dict[str, Any]]:
     """What recon does to a decoded tree (JSON) between decoding and the fit, for the
     sample ``c`` (its box the true one): repeated leaves dropped, directions near a
@@ -289,14 +290,18 @@ def set_rows(
     ``set_box_girder``); with ``mirror_planes`` and a sample that has its ``fit_cloud``
     (``--fit-points``), first its mirror planes set: across the bridge onto the box's
     middle, along it where that cloud mirrors itself (recon's ``set_mirror_planes``,
-    which reads the whole crop). Returns the tree and
+    which reads the whole crop); with ``tower_heights``, then its towers stretched to
+    the box's height (recon's ``set_tower_heights``). Returns the tree and
     what each step did (``duplicates``, ``snapped``, ``mirror_planes``,
-    ``deck_panels``, ``cable_fans``, ``pier_rows``, ``abutment``, ``clamped``)."""
+    ``tower_heights``, ``deck_panels``, ``cable_fans``, ``pier_rows``, ``abutment``,
+    ``clamped``)."""
     rec: dict[str, Any] = {}
     pred, rec["duplicates"] = rs.tree_drop_duplicate_leaves(pred, duplicate_tolerance)
     pred, rec["snapped"] = rs.tree_snap_directions(pred, SNAP_ANGLE, SNAP_REFLECT_ANGLE)
     if mirror_planes and "fit_cloud" in c:
         pred, rec["mirror_planes"] = rs.tree_set_mirror_planes(pred, c["fit_cloud"], c["obb"])
+    if tower_heights:
+        pred, rec["tower_heights"] = rs.tree_set_tall_heights(pred)
     strip = c.get("strip")
     band = tuple(float(z) for z in c["piers_band"]) if "piers_band" in c else None
     # the sample's cells as the bindings take them, once
@@ -433,6 +438,7 @@ def evaluate_samples(
                                 rec.get("pier_rows"),
                                 rec.get("abutment"),
                                 rec.get("mirror_planes"),
+                                rec.get("tower_heights"),
                             ),
                         )
                 except (rs.BridgeReconError, ValueError) as e:  # recorded per bridge
@@ -517,12 +523,14 @@ def read_rows(
     pier_rows: list | None = None,
     abutment: dict | None = None,
     mirror_planes: list | None = None,
+    tower_heights: list | None = None,
 ) -> list[str]:
     """The paths of what the cloud gave its numbers (recon's ``read_rows``): the panel
     row, its hangers and its box girder's segment (``tree_set_deck_panels``' change), the cable fans
     (``tree_set_cable_fans``' changes), the row of piers (``tree_set_pier_rows``'
     change), the abutment (``tree_set_abutment``'s), the mirror planes
-    (``tree_set_mirror_planes``')."""
+    (``tree_set_mirror_planes``'), the towers kept in height (``tree_set_tall_heights``',
+    their paths with ``@z``)."""
     rows = []
     if deck_panels:
         rows += [deck_panels["path"], *(h["path"] for h in deck_panels.get("hangers", []))]
@@ -531,7 +539,8 @@ def read_rows(
     rows += [f["path"] for f in cable_fans or []]
     rows += [r["path"] for r in pier_rows or []]
     rows += [abutment["path"]] if abutment else []
-    return rows + [m["path"] for m in mirror_planes or []]
+    rows += [m["path"] for m in mirror_planes or []]
+    return rows + [t["path"] + "@z" for t in tower_heights or []]
 
 
 def _fitted_summary(per: list[dict[str, Any]], n: int) -> dict[str, Any] | None:
