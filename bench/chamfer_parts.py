@@ -110,7 +110,9 @@ def main() -> int:
             rec.get("mirror_planes"),
             rec.get("tower_heights"),
         )
-        fitted, _ = rs.tree_fit_to_points(pred, c["fit_cloud"], c["obb"], max_evaluations=10000, keep=keep)
+        fitted, _ = rs.tree_fit_to_points(
+            pred, c["fit_cloud"], c["obb"], max_evaluations=10000, keep=keep, views=c.get("fit_views")
+        )
         exact = bool(rs.tree_compare(fitted, c["tree_json"])["structure_match"])
         with tempfile.TemporaryDirectory() as tmp:
             p = parts(fitted, c["tree_json"], Path(tmp))

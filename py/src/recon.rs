@@ -599,8 +599,9 @@ fn under_deck(
 /// `height`; world frame, `obb` takes them into the tree's) lets the model's surface
 /// points that no two cameras see leave the model's side of the cost
 /// (`FitOptions::views`; depth maps from all of `points`, ground included), with
-/// `visibility` a dict of `VisibilityOptions` (`resolution`, `min_views`, `margin`,
-/// `splat`, `hidden_weight`; None: the defaults recon fits with). Returns
+/// `visibility` a dict of `VisibilityOptions` (`resolution`, `min_views`,
+/// `occlusion`, `margin`, `splat`, `hidden_weight`; None: the defaults recon fits
+/// with). Returns
 /// the fitted tree's JSON and {"cost_before", "cost_after", "evaluations",
 /// "accepted", "cloud_points", "spacing", "surface_points", "components_before",
 /// "components_after", "ground_points"}. Raises InvalidInputError on a tree of more
@@ -643,13 +644,14 @@ fn tree_fit_to_points<'py>(
             match k.as_str() {
                 "resolution" => vis_opts.resolution = x.extract()?,
                 "min_views" => vis_opts.min_views = x.extract()?,
+                "occlusion" => vis_opts.occlusion = x.extract()?,
                 "margin" => vis_opts.margin = num("a number")?,
                 "splat" => vis_opts.splat = num("a number")?,
                 "hidden_weight" => vis_opts.hidden_weight = num("a number")?,
                 _ => {
                     return Err(errors::invalid(format!(
-                        "visibility: unknown option {k:?} (resolution, min_views, margin, \
-                         splat, hidden_weight)"
+                        "visibility: unknown option {k:?} (resolution, min_views, occlusion, \
+                         margin, splat, hidden_weight)"
                     )))
                 }
             }

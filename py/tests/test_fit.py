@@ -235,3 +235,120 @@ def test_mirror_planes_refuse_bad_points():
         br.tree_set_mirror_planes(mirrored(0.0, 0.0), np.array([[0.0, np.nan, 0.0]]), BIG)
     with pytest.raises(br.InvalidInputError, match="obb"):
         br.tree_set_mirror_planes(mirrored(0.0, 0.0), np.zeros((4, 3)), BIG[:5])
+
+
+def looking_down(centres):
+    """``tree_fit_to_points``' ``views``: pinhole cameras at ``centres`` (world)
+    looking straight down (COLMAP: x right, y down, z forward; the world-to-camera
+    rotation a half turn about x, quaternion (0, 1, 0, 0))."""
+    c = np.asarray(centres, dtype=float)
+    return {
+        "qvec": np.tile([0.0, 1.0, 0.0, 0.0], (len(c), 1)),
+        "tvec": np.stack([-c[:, 0], c[:, 1], c[:, 2]], axis=1),
+        "camera_model": "PINHOLE",
+        "camera_params": np.array([150.0, 150.0, 200.0, 150.0]),
+        "width": 400,
+        "height": 300,
+    }
+
+
+def deck_only():
+    return {"format": "bridgerecon-tree", "version": 1, "root": cub((-4.0, 0.0, 0.2), (4.0, 0.0, 0.2), 1.5, 0.1)}
+
+
+def test_surfaces_no_camera_sees_count_less_in_the_fit(tmp_path):
+    # the cloud holds the deck's top only, as cameras above see it
+    pts = surface(deck_only(), 20000, 1, tmp_path)
+    top = pts[pts[:, 2] > 0.25 - 1e-6]
+    assert len(top) > 2000
+    views = looking_down([[-1.0, 0.0, 5.0], [1.0, 0.0, 5.0]])
+
+    def height(doc):
+        return json.loads(doc)["root"][1]["h"]
+
+    plain, _ = br.tree_fit_to_points(deck_only(), top, OBB, ground=False)
+    seen, _ = br.tree_fit_to_points(
+        deck_only(), top, OBB, ground=False, views=views, visibility={"hidden_weight": 0.0}
+    )
+    half, _ = br.tree_fit_to_points(deck_only(), top, OBB, ground=False, views=views)
+    # every point counting, the deck thins towards its top; its sides and underside
+    # left out, it keeps its depth; at half weight (the default) it thins less
+    assert height(plain) < 0.06, plain
+    assert height(seen) > 0.09, seen
+    assert height(plain) <= height(half) <= height(seen)
+    # cameras that see none of it (looking down from far off to the side) weigh every
+    # point alike: the model's side is the plain mean again
+    away, _ = br.tree_fit_to_points(
+        deck_only(), top, OBB, ground=False, views=looking_down([[60.0, 0.0, 5.0], [61.0, 0.0, 5.0]])
+    )
+    assert height(away) == pytest.approx(height(plain))
+
+
+@pytest.mark.parametrize(
+    "change, word",
+    [
+        ({"tvec": np.zeros((3, 3))}, "same number of rows"),
+        ({"qvec": np.zeros((2, 3))}, "qvec"),
+        ({"camera_model": "FISHEYE_42"}, "unknown camera model"),
+        ({"camera_params": np.array([1.0, 2.0])}, "parameters"),
+        ({"width": 0}, "image size"),
+        ({"visibility": {"hidden_weight": 2.0}}, "hidden_weight"),
+        ({"visibility": {"sharpness": 1.0}}, "unknown option"),
+    ],
+)
+def test_bad_views_are_refused_by_name(change, word):
+    views = looking_down([[-1.0, 0.0, 5.0], [1.0, 0.0, 5.0]])
+    vis = change.pop("visibility", None)
+    views.update(change)
+    with pytest.raises(br.InvalidInputError, match=word):
+        br.tree_fit_to_points(deck_only(), np.zeros((10, 3)), OBB, views=views, visibility=vis)
+    with pytest.raises(br.InvalidInputError, match="tvec"):
+        v = looking_down([[0.0, 0.0, 5.0]])
+        del v["tvec"]
+        br.tree_fit_to_points(deck_only(), np.zeros((10, 3)), OBB, views=v)
+
+
+def tower(z0, z1):
+    """An irregular block (a solid 4³ grid) 0.1 wide from z0 to z1."""
+    return [
+        "shape",
+        {"type": "irregular", "min": [2.0, -0.05, z0], "max": [2.1, 0.05, z1], "resolution": [4, 4, 4],
+         "occupancy": [1.0] * 64},
+    ]
+
+
+def test_towers_are_stretched_to_the_box_and_keep_their_height(tmp_path):
+    doc = {"format": "bridgerecon-tree", "version": 1,
+           "root": ["split", deck_only()["root"], ["split", tower(-0.42, 0.45), tower(-0.5, -0.3)]]}
+    set_, changes = br.tree_set_tall_heights(doc)
+    # the tall one only, its foot and top as decoded
+    assert [c["path"] for c in changes] == ["/1/0"]
+    assert changes[0]["z"] == pytest.approx([-0.42, 0.45])
+    root = json.loads(set_)["root"]
+    t = root[2][1][1]
+    lin, tr = np.asarray(t["placement"]["linear"]), np.asarray(t["placement"]["translation"])
+    z = [lin[2] @ np.array([x, y, zz]) + tr[2] for x in (2.0, 2.1) for y in (-0.05, 0.05) for zz in (-0.42, 0.45)]
+    assert min(z) == pytest.approx(-0.5) and max(z) == pytest.approx(0.5)
+    assert "placement" not in root[2][2][1], "the short block stays as it was"
+    # a second call changes nothing; a bad share is refused
+    assert br.tree_set_tall_heights(set_)[1] == []
+    with pytest.raises(br.InvalidInputError, match="min_span"):
+        br.tree_set_tall_heights(doc, min_span=0.0)
+    # the fit keeps the height of a tower kept with "@z" where the cloud shows its
+    # middle only; left free it shortens
+    truth = {"format": "bridgerecon-tree", "version": 1, "root": tower(-0.5, 0.5)}
+    pts = surface(truth, 20000, 2, tmp_path)
+    middle = pts[np.abs(pts[:, 2]) < 0.2]
+    one = {"format": "bridgerecon-tree", "version": 1, "root": tower(-0.5, 0.5)}
+
+    def span(doc):
+        g = json.loads(doc)["root"][1]
+        p = g.get("placement", {"linear": np.eye(3).tolist(), "translation": [0, 0, 0]})
+        lin, tr = np.asarray(p["linear"]), np.asarray(p["translation"])
+        z = [lin[2] @ np.array([x, y, zz]) + tr[2] for x in (2.0, 2.1) for y in (-0.05, 0.05) for zz in (-0.5, 0.5)]
+        return max(z) - min(z)
+
+    kept, _ = br.tree_fit_to_points(one, middle, OBB, ground=False, keep=["/@z"])
+    free, _ = br.tree_fit_to_points(one, middle, OBB, ground=False)
+    assert span(kept) == pytest.approx(1.0)
+    assert span(free) < 0.8

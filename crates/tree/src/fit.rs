@@ -2062,6 +2062,71 @@ mod tests {
         points_of(root, 0.01)
     }
 
+    /// A beam's cloud holds its top face only (what cameras above see). Every point
+    /// of its surface counting, the fit thins the beam towards that face; with the
+    /// cameras' visibility its sides and underside, facing away from them, leave the
+    /// model's side of the cost and the beam keeps its section.
+    #[test]
+    fn surfaces_the_cameras_cannot_see_leave_the_model_side() {
+        use bridgerecon_geom::{Camera, CameraModel, Image};
+        let beam = || {
+            Node::shape(Shape::Cuboid(Cuboid {
+                a: [-1.0, 0.0, 0.0],
+                b: [1.0, 0.0, 0.0],
+                w: 0.1,
+                h: 0.1,
+            }))
+        };
+        let top: Vec<[f64; 3]> = (0..201)
+            .flat_map(|i| {
+                (0..11).map(move |j| [-1.0 + 0.01 * i as f64, -0.05 + 0.01 * j as f64, 0.05])
+            })
+            .collect();
+        let cam = Camera::new(
+            1,
+            CameraModel::Pinhole,
+            400,
+            300,
+            vec![150.0, 150.0, 200.0, 150.0],
+        )
+        .expect("camera");
+        let images: Vec<(Camera, Image)> = [[-0.3, 0.0, 4.0], [0.3, 0.0, 4.0]]
+            .iter()
+            .map(|&c| {
+                let im = Image::look_at(1, 1, "v", c, [0.0; 3], [0.0, 1.0, 0.0]).expect("pose");
+                (cam.clone(), im)
+            })
+            .collect();
+        let refs: Vec<(&Camera, &Image)> = images.iter().map(|(c, i)| (c, i)).collect();
+        let views = Visibility::new(
+            &refs,
+            &LocalFrame::default(),
+            &top,
+            &crate::VisibilityOptions {
+                hidden_weight: 0.0,
+                ..crate::VisibilityOptions::default()
+            },
+        )
+        .expect("views");
+        let section = |n: &Node| match n {
+            Node::Shape(Leaf {
+                shape: Shape::Cuboid(c),
+                ..
+            }) => (c.w * c.h).sqrt(),
+            _ => panic!(),
+        };
+        let mut plain = beam();
+        fit_to_points(&mut plain, &top, &FitOptions::default()).expect("plain fit");
+        let mut seen = beam();
+        let opts = FitOptions {
+            views: Some(Arc::new(views)),
+            ..FitOptions::default()
+        };
+        let r = fit_to_points(&mut seen, &top, &opts).expect("fit with views");
+        assert!(section(&plain) < 0.06, "plain: {plain:?}");
+        assert!(section(&seen) > 0.08, "with views: {seen:?} {r:?}");
+    }
+
     fn posts(root: &Node) -> (u32, f64, f64, f64) {
         let Node::Split(deck, row) = root else {
             panic!()

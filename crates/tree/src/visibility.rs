@@ -27,8 +27,17 @@ pub struct VisibilityOptions {
     /// A point is seen when at least this many cameras see it (a cloud point needs
     /// two views to be triangulated).
     pub min_views: usize,
-    /// A point behind the cloud's depth at its pixel by at most this (local units)
-    /// still counts as seen: the cloud's noise, and a surface the cloud shows.
+    /// Whether a point behind the cloud's surface (by more than
+    /// [`VisibilityOptions::margin`] at its pixel of a depth map) is hidden from that
+    /// camera. Off by default: on 20 synthetic test bridges the fitted models came
+    /// out farther with it (mean Chamfer / height 0.0274 against 0.0262 without
+    /// visibility, every hidden point left out): the members under a truss deck, out
+    /// of every camera's sight behind its points, wandered off with nothing to hold
+    /// them.
+    pub occlusion: bool,
+    /// With [`VisibilityOptions::occlusion`], a point behind the cloud's depth at its
+    /// pixel by at most this (local units) still counts as seen: the cloud's noise,
+    /// and a surface the cloud shows.
     pub margin: f64,
     /// Each cloud point covers a disc of this many times the cloud's median spacing
     /// (its nearest neighbour's distance) in the depth maps.
@@ -39,15 +48,16 @@ pub struct VisibilityOptions {
 }
 
 impl Default for VisibilityOptions {
-    /// 200-pixel depth maps, two views, a margin of 0.01 box heights, splats of
-    /// 1.5 spacings.
+    /// Two views, no occlusion (else 200-pixel depth maps, a margin of 0.01 box
+    /// heights, splats of 1.5 spacings).
     fn default() -> Self {
         VisibilityOptions {
             resolution: 200,
             min_views: 2,
+            occlusion: false,
             margin: 0.01,
             splat: 1.5,
-            hidden_weight: 0.25,
+            hidden_weight: 0.5,
         }
     }
 }
@@ -65,7 +75,7 @@ struct View {
     width: usize,
     height: usize,
     /// Per pixel (row-major) the nearest cloud depth, `f32::INFINITY` where no
-    /// point falls.
+    /// point falls; empty without occlusion.
     depth: Vec<f32>,
 }
 
@@ -92,6 +102,7 @@ impl View {
         }
         let c = self.to_cam(p);
         match self.pixel(c) {
+            Some(_) if self.depth.is_empty() => true,
             Some((u, v)) => c[2] <= f64::from(self.depth[v * self.width + u]) + margin,
             None => false,
         }
@@ -143,8 +154,11 @@ impl Visibility {
                 cloud[i]
             )));
         }
-        let spacing = median_spacing(cloud);
-        let radius = opts.splat * spacing;
+        let radius = if opts.occlusion {
+            opts.splat * median_spacing(cloud)
+        } else {
+            0.0
+        };
         // local → world: x_w = k Q x + o; x_c = R x_w + t = k (R Q x + (R o + t) / k)
         let to_world = frame.to_world_affine();
         let k = frame.scale();
@@ -173,8 +187,12 @@ impl Visibility {
                     camera: camera.scaled(width as u64, height as u64),
                     width,
                     height,
-                    depth: vec![f32::INFINITY; width * height],
+                    depth: Vec::new(),
                 };
+                if !opts.occlusion {
+                    return view;
+                }
+                view.depth = vec![f32::INFINITY; width * height];
                 let (fx, fy, _, _) = view.camera.intrinsics();
                 for p in cloud {
                     let c = view.to_cam(p);
@@ -289,13 +307,12 @@ mod tests {
     #[test]
     fn a_surface_is_seen_in_front_of_the_cloud_facing_the_cameras_in_their_images() {
         let cams = owned();
-        let v = Visibility::new(
-            &refs(&cams),
-            &LocalFrame::default(),
-            &plate(),
-            &VisibilityOptions::default(),
-        )
-        .expect("visibility");
+        let occluding = VisibilityOptions {
+            occlusion: true,
+            ..VisibilityOptions::default()
+        };
+        let v = Visibility::new(&refs(&cams), &LocalFrame::default(), &plate(), &occluding)
+            .expect("visibility");
         assert_eq!(v.len(), 2);
         let up = [0.0, 0.0, 1.0];
         assert!(v.sees(&[0.1, 0.2, 0.0], &up), "on the plate");
@@ -308,6 +325,20 @@ mod tests {
         assert!(!v.sees(&[0.0, 0.0, 6.0], &up), "behind the cameras");
         // a point off the plate's edge, under its level, is seen: nothing is in front
         assert!(v.sees(&[1.5, 0.0, -0.3], &up));
+        // without occlusion, what faces the cameras in their images is seen
+        let plain = Visibility::new(
+            &refs(&cams),
+            &LocalFrame::default(),
+            &plate(),
+            &VisibilityOptions::default(),
+        )
+        .expect("plain");
+        assert!(plain.sees(&[0.1, 0.2, -0.3], &up), "under the plate");
+        assert!(
+            !plain.sees(&[0.1, 0.2, 1.0], &[0.0, 0.0, -1.0]),
+            "facing away"
+        );
+        assert!(!plain.sees(&[20.0, 0.0, 0.0], &up), "outside the images");
         // three views needed, two cameras: nothing is seen
         let three = VisibilityOptions {
             min_views: 3,
@@ -342,13 +373,11 @@ mod tests {
                 (c, im)
             })
             .collect();
-        let v = Visibility::new(
-            &refs(&world_cams),
-            &f,
-            &plate(),
-            &VisibilityOptions::default(),
-        )
-        .expect("vis");
+        let occluding = VisibilityOptions {
+            occlusion: true,
+            ..VisibilityOptions::default()
+        };
+        let v = Visibility::new(&refs(&world_cams), &f, &plate(), &occluding).expect("vis");
         let up = [0.0, 0.0, 1.0];
         assert!(v.sees(&[0.1, 0.2, 0.0], &up));
         assert!(v.sees(&[0.1, 0.2, 0.2], &up));

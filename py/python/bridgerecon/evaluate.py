@@ -497,10 +497,17 @@ def _fitted(
     keep: list[str] | None = None,
 ) -> dict[str, Any]:
     """One decoded tree fitted to its sample's ``fit_cloud`` and measured again; the
-    rows at ``keep`` keep their counts and steps (:func:`read_rows`)."""
+    rows at ``keep`` keep their counts and steps (:func:`read_rows`); with the sample's
+    ``fit_views`` (its cameras), the surface the cameras cannot see counts at half weight
+    (recon's ``ReconOptions::visibility``)."""
     t0 = time.time()
     fitted, rep = rs.tree_fit_to_points(
-        pred, c["fit_cloud"], c["obb"], max_evaluations=evaluations, keep=keep or []
+        pred,
+        c["fit_cloud"],
+        c["obb"],
+        max_evaluations=evaluations,
+        keep=keep or [],
+        views=c.get("fit_views"),
     )
     out: dict[str, Any] = {"seconds": time.time() - t0, **rep}
     cmp = rs.tree_compare(fitted, c["tree_json"])
