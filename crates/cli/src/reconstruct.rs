@@ -112,9 +112,9 @@ pub struct ReconstructArgs {
     /// middle).
     #[arg(long)]
     pub no_tower_heights: bool,
-    /// Let every point of the model's surface count in the fit: by default the
-    /// points that no two registered cameras see (facing away from them, or outside
-    /// their images) leave the model's side of the fit's cost.
+    /// Let every point of the model's surface count in full in the fit: by default
+    /// the points that no two registered cameras see (facing away from them, or
+    /// outside their images) count at half weight on the model's side of its cost.
     #[arg(long)]
     pub no_visibility: bool,
     /// Set the row of piers and the abutment from the points under the deck with an

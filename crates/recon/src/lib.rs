@@ -290,11 +290,11 @@ pub struct ReconOptions {
     /// irregular leaf reaching over half the box's height stretched to span it) and
     /// kept by the fit; off leaves them as decoded and lets the fit move them.
     pub tower_heights: bool,
-    /// The fit's model side leaves out (or weighs down) the surface points that no
-    /// two of the workspace's registered cameras see
-    /// ([`bridgerecon_tree::FitOptions::views`]: facing away, outside every image,
-    /// or, with a finite margin, behind the cloud's surface); `None`: every point
-    /// counts. The depth maps read at most [`VISIBILITY_POINTS`] of the crop.
+    /// The fit's model side weighs down the surface points that no two of the
+    /// workspace's registered cameras see ([`bridgerecon_tree::FitOptions::views`]:
+    /// facing away from them, outside their images; with occlusion, behind the
+    /// cloud's surface, the depth maps made from at most [`VISIBILITY_POINTS`] of the
+    /// crop); `None`: every point counts.
     pub visibility: Option<VisibilityOptions>,
     /// [`ReconOptions::pier_rows`] for an estimated box too. Off by default: on the 20
     /// table bridges' estimated boxes the piers alone came out no closer (3.507 m /
@@ -383,8 +383,8 @@ impl Default for ReconOptions {
     }
 }
 
-/// The crop's points the fit's depth maps read at most ([`ReconOptions::visibility`],
-/// evenly thinned).
+/// The crop's points the fit's depth maps read at most ([`ReconOptions::visibility`]
+/// with occlusion, evenly thinned).
 pub const VISIBILITY_POINTS: usize = 200_000;
 
 /// The visibility the fit uses by default ([`ReconOptions::visibility`]).
@@ -2953,6 +2953,39 @@ mod tests {
     use super::*;
     use bridgerecon_geom::Cuboid;
     use bridgerecon_tree::Node;
+
+    /// A decoded tower is stretched to the box's floor and top, its former foot and
+    /// top reported in metres from the box's middle, and the fit is told to keep its
+    /// height; a short irregular block is left alone.
+    #[test]
+    fn towers_stand_on_the_box_floor_and_reach_its_top() {
+        use bridgerecon_geom::Aabb;
+        use bridgerecon_tree::{Irregular, Shape};
+        let block = |z0: f64, z1: f64| {
+            Node::shape(Shape::Irregular(Irregular::new(
+                Aabb {
+                    min: [1.0, -0.05, z0],
+                    max: [1.1, 0.05, z1],
+                },
+                [4, 4, 4],
+                vec![1.0; 64],
+            )))
+        };
+        let mut root = Node::split(block(-0.4, 0.45), block(-0.5, -0.2));
+        let frame = LocalFrame::from_obb7([0.0, 0.0, 0.0, 400.0, 40.0, 25.0, 50.0]).expect("frame");
+        let ch = set_tower_heights(&mut root, &frame);
+        assert_eq!(ch.len(), 1, "{ch:?}");
+        assert_eq!(ch[0].path, "/0");
+        assert!(
+            (ch[0].z_m[0] + 20.0).abs() < 1e-9 && (ch[0].z_m[1] - 22.5).abs() < 1e-9,
+            "{ch:?}"
+        );
+        assert_eq!(
+            read_rows(None, &[], &[], None, &[], &ch),
+            [format!("/0{}", bridgerecon_tree::KEEP_HEIGHT)]
+        );
+        assert!(set_tower_heights(&mut root, &frame).is_empty(), "done once");
+    }
 
     /// The bridge of roi's pier tests in a box 400 m long, 40 m wide, 100 m high
     /// (local x in [-2, 2]): a deck from z = -0.1 to 0, a tower's legs at |x| = 0.8

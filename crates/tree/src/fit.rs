@@ -155,9 +155,10 @@ pub struct FitOptions {
     /// becomes 377 beams 0.02 apart).
     pub min_row_fill: f64,
     /// The cameras the cloud was seen from ([`Visibility`]): a model surface point
-    /// none of them sees (behind the cloud's surface, facing away, outside every
-    /// image) leaves the model's side of the cost (its distance to the box still
-    /// counts). `None` (the default): every point counts.
+    /// that no two of them see (facing away from them, outside their images; with
+    /// occlusion, behind the cloud's surface) counts on the model's side of the cost
+    /// at [`Visibility::hidden_weight`] (its distance to the box in full). `None`
+    /// (the default): every point counts.
     pub views: Option<Arc<Visibility>>,
 }
 

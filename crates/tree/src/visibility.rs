@@ -1,19 +1,19 @@
-//! Which points of a model the cameras could have seen, judged from the cloud.
+//! Which points of a model the cameras could have seen.
 //!
 //! A photogrammetric cloud holds only surfaces that two or more cameras saw: a
-//! tower's foot behind an abutment, a deck's underside seen from above, an
-//! abutment's buried wall or a member's back have no points, however well the
-//! model places them. The fit's model side (a mean distance from the model's
-//! surface to the cloud) prices such surfaces as if they were misplaced and shrinks
-//! them (the true trees of synthetic test bridges, fitted to their clouds, went
-//! from a Chamfer / height of 0.0085 to 0.0178: towers shortened at both ends,
-//! abutments lifted, ...). [`Visibility`] answers, for a point on a model's surface
-//! and its outward normal, whether at least [`VisibilityOptions::min_views`]
-//! cameras see it: it lies in front of the camera and inside its image, its
-//! surface faces the camera, and no cloud point stands in front of it there (a
-//! depth map per camera, made once from the cloud, each point splatted over the
-//! pixels its neighbourhood covers). Points no camera sees leave the model's side
-//! of the fit's cost ([`crate::FitOptions::views`]).
+//! deck's or a cable's underside seen from above, a member's back, the parts outside
+//! every photograph have no points, however well the model places them. The fit's
+//! model side (a mean distance from the model's surface to the cloud) prices such
+//! surfaces as if they were misplaced and shrinks them (the true trees of 10
+//! synthetic test bridges, fitted to their clouds, went from a Chamfer / height of
+//! 0.0085 to 0.0178). [`Visibility`] answers, for a point on a model's surface and
+//! its outward normal, whether at least [`VisibilityOptions::min_views`] cameras see
+//! it: it lies in front of the camera and inside its image, and its surface faces
+//! the camera; with [`VisibilityOptions::occlusion`] also no cloud point stands in
+//! front of it there (a depth map per camera, made once from the cloud, each point
+//! splatted over the pixels its neighbourhood covers). The points no camera sees
+//! count at [`VisibilityOptions::hidden_weight`] on the model's side of the fit's
+//! cost ([`crate::FitOptions::views`]).
 
 use crate::{LocalFrame, Result, TreeError};
 use bridgerecon_geom::{Camera, Image, PointIndex};
@@ -43,7 +43,11 @@ pub struct VisibilityOptions {
     /// (its nearest neighbour's distance) in the depth maps.
     pub splat: f64,
     /// A point no camera sees counts on the model's side of the fit's cost at this
-    /// weight (a seen one at 1; 0: not at all).
+    /// weight (a seen one at 1; 0: not at all). On the 100 synthetic test bridges
+    /// (the towers' heights set, `bench/chamfer_parts.py`'s fits) the fitted models'
+    /// mean Chamfer / height was 0.0248 without visibility, 0.0242 at 0 (median
+    /// 0.0226 → 0.0231, closer on 47) and 0.0238 at 0.5 (median 0.0223, closer on
+    /// 59): left out entirely, what the cameras cannot see has nothing to hold it.
     pub hidden_weight: f64,
 }
 
