@@ -89,12 +89,25 @@ impl View {
         [0, 1, 2].map(|i| r[i][0] * p[0] + r[i][1] * p[1] + r[i][2] * p[2] + self.translation[i])
     }
 
-    /// The pixel (column, row) of a camera-frame point in front of the camera.
+    /// The pixel (column, row) of a camera-frame point in front of the camera. A
+    /// point where the lens's distortion folds back (its pixel not off the principal
+    /// point in its own direction, or a point a little farther off the axis landing
+    /// no farther along it) is outside: the distortion polynomial maps points far off
+    /// the field back into the image.
     fn pixel(&self, c: [f64; 3]) -> Option<(usize, usize)> {
         if c[2] <= 0.0 {
             return None;
         }
         let [u, v] = self.camera.cam_to_pixel(c)?;
+        if c[0] != 0.0 || c[1] != 0.0 {
+            let (fx, fy, cx, cy) = self.camera.intrinsics();
+            let along = |u: f64, v: f64| (u - cx) / fx * c[0] + (v - cy) / fy * c[1];
+            let [u2, v2] = self.camera.cam_to_pixel([1.01 * c[0], 1.01 * c[1], c[2]])?;
+            let (s1, s2) = (along(u, v), along(u2, v2));
+            if !(s1 > 0.0 && s2 > s1) {
+                return None;
+            }
+        }
         (u >= 0.0 && v >= 0.0 && u < self.width as f64 && v < self.height as f64)
             .then_some((u as usize, v as usize))
     }
@@ -388,6 +401,34 @@ mod tests {
         assert!(!v.sees(&[0.1, 0.2, -0.3], &up));
         assert!(!v.sees(&[0.1, 0.2, 0.2], &[0.0, 0.0, -1.0]));
         assert!(!v.sees(&[20.0, 0.0, 0.0], &up));
+    }
+
+    /// A lens with strong barrel distortion maps a point far off its field back into
+    /// the image (normalised x 1.6: 1.6 (1 - 0.5 · 1.6²) = -0.45); it is not seen.
+    #[test]
+    fn points_far_off_a_distorted_lens_field_are_outside() {
+        let cam = Camera::new(
+            1,
+            CameraModel::SimpleRadial,
+            400,
+            300,
+            vec![150.0, 200.0, 150.0, -0.5],
+        )
+        .expect("camera");
+        assert!(cam
+            .cam_to_pixel([1.6, 0.0, 1.0])
+            .is_some_and(|[u, _]| (0.0..400.0).contains(&u)));
+        let im =
+            Image::look_at(1, 1, "v", [0.0, 0.0, 5.0], [0.0; 3], [0.0, 1.0, 0.0]).expect("pose");
+        let one = VisibilityOptions {
+            min_views: 1,
+            ..VisibilityOptions::default()
+        };
+        let v =
+            Visibility::new(&[(&cam, &im)], &LocalFrame::default(), &plate(), &one).expect("vis");
+        // looking down from z = 5 the camera's x is the world's x
+        assert!(v.sees(&[0.5, 0.0, 0.0], &[0.0; 3]));
+        assert!(!v.sees(&[8.0, 0.0, 0.0], &[0.0; 3]), "1.6 off the axis");
     }
 
     #[test]
