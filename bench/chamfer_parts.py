@@ -36,7 +36,7 @@ from bridgerecon.evaluate import (
     IDENTITY_OBB,
     checkpoint_heads,
     decoded,
-    read_rows,
+    rows_read,
     set_rows,
     split_samples,
 )
@@ -102,14 +102,7 @@ def main() -> int:
         if d["root"] is None:
             continue
         pred, rec = set_rows(json.dumps(d["root"]), c)
-        keep = read_rows(
-            rec.get("deck_panels"),
-            rec.get("cable_fans"),
-            rec.get("pier_rows"),
-            rec.get("abutment"),
-            rec.get("mirror_planes"),
-            rec.get("tower_heights"),
-        )
+        keep = rows_read(rec)
         fitted, _ = rs.tree_fit_to_points(
             pred, c["fit_cloud"], c["obb"], max_evaluations=10000, keep=keep, views=c.get("fit_views")
         )

@@ -432,14 +432,7 @@ def evaluate_samples(
                             surface_points,
                             fit_evaluations,
                             max_components,
-                            read_rows(
-                                rec.get("deck_panels"),
-                                rec.get("cable_fans"),
-                                rec.get("pier_rows"),
-                                rec.get("abutment"),
-                                rec.get("mirror_planes"),
-                                rec.get("tower_heights"),
-                            ),
+                            rows_read(rec),
                         )
                 except (rs.BridgeReconError, ValueError) as e:  # recorded per bridge
                     rec["error"] = str(e)
@@ -548,6 +541,18 @@ def read_rows(
     rows += [abutment["path"]] if abutment else []
     rows += [m["path"] for m in mirror_planes or []]
     return rows + [t["path"] + "@z" for t in tower_heights or []]
+
+
+def rows_read(rec: dict[str, Any]) -> list[str]:
+    """:func:`read_rows` of what :func:`set_rows` did (its record)."""
+    return read_rows(
+        rec.get("deck_panels"),
+        rec.get("cable_fans"),
+        rec.get("pier_rows"),
+        rec.get("abutment"),
+        rec.get("mirror_planes"),
+        rec.get("tower_heights"),
+    )
 
 
 def _fitted_summary(per: list[dict[str, Any]], n: int) -> dict[str, Any] | None:
