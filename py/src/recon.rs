@@ -642,9 +642,21 @@ fn tree_fit_to_points<'py>(
                     .map_err(|_| errors::invalid(format!("visibility[{k:?}]: expected {what}")))
             };
             match k.as_str() {
-                "resolution" => vis_opts.resolution = x.extract()?,
-                "min_views" => vis_opts.min_views = x.extract()?,
-                "occlusion" => vis_opts.occlusion = x.extract()?,
+                "resolution" => {
+                    vis_opts.resolution = x.extract().map_err(|_| {
+                        errors::invalid(format!("visibility[{k:?}]: expected a whole number"))
+                    })?
+                }
+                "min_views" => {
+                    vis_opts.min_views = x.extract().map_err(|_| {
+                        errors::invalid(format!("visibility[{k:?}]: expected a whole number"))
+                    })?
+                }
+                "occlusion" => {
+                    vis_opts.occlusion = x.extract().map_err(|_| {
+                        errors::invalid(format!("visibility[{k:?}]: expected True or False"))
+                    })?
+                }
                 "margin" => vis_opts.margin = num("a number")?,
                 "splat" => vis_opts.splat = num("a number")?,
                 "hidden_weight" => vis_opts.hidden_weight = num("a number")?,

@@ -294,6 +294,8 @@ def test_surfaces_no_camera_sees_count_less_in_the_fit(tmp_path):
         ({"width": 0}, "image size"),
         ({"visibility": {"hidden_weight": 2.0}}, "hidden_weight"),
         ({"visibility": {"sharpness": 1.0}}, "unknown option"),
+        ({"visibility": {"min_views": "two"}}, "min_views"),
+        ({"visibility": {"occlusion": "yes"}}, "occlusion"),
     ],
 )
 def test_bad_views_are_refused_by_name(change, word):
@@ -302,9 +304,12 @@ def test_bad_views_are_refused_by_name(change, word):
     views.update(change)
     with pytest.raises(br.InvalidInputError, match=word):
         br.tree_fit_to_points(deck_only(), np.zeros((10, 3)), OBB, views=views, visibility=vis)
+
+
+def test_views_without_their_poses_are_refused_by_name():
+    v = looking_down([[0.0, 0.0, 5.0]])
+    del v["tvec"]
     with pytest.raises(br.InvalidInputError, match="tvec"):
-        v = looking_down([[0.0, 0.0, 5.0]])
-        del v["tvec"]
         br.tree_fit_to_points(deck_only(), np.zeros((10, 3)), OBB, views=v)
 
 

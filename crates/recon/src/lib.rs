@@ -1635,11 +1635,15 @@ fn run_box(
                         .values()
                         .filter_map(|im| rec.cameras.get(&im.camera_id).map(|c| (c, im)))
                         .collect();
-                    let stride = all.len().div_ceil(VISIBILITY_POINTS).max(1);
-                    let thin: Vec<[f64; 3]> = all.iter().step_by(stride).copied().collect();
-                    Some(std::sync::Arc::new(Visibility::new(
-                        &images, &frame, &thin, vo,
-                    )?))
+                    // only the depth maps read the cloud: thinned for them alone
+                    let v = if vo.occlusion {
+                        let stride = all.len().div_ceil(VISIBILITY_POINTS).max(1);
+                        let thin: Vec<[f64; 3]> = all.iter().step_by(stride).copied().collect();
+                        Visibility::new(&images, &frame, &thin, vo)?
+                    } else {
+                        Visibility::new(&images, &frame, &all, vo)?
+                    };
+                    Some(std::sync::Arc::new(v))
                 }
                 None => None,
             };
