@@ -16,7 +16,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "py" / "python"))
 
 from bridgerecon.config import config_from_dict
-from bridgerecon.evaluate import COUNT_MODES, evaluate_torch
+from bridgerecon.evaluate import COUNT_MODES, SURFACE_POINTS, evaluate_torch
 from bridgerecon.models import BridgeNet
 
 
@@ -72,6 +72,13 @@ def main() -> int:
         "--fit-evaluations", type=int, default=10000, help="the fit's cost evaluations at most"
     )
     ap.add_argument(
+        "--surface-points",
+        type=int,
+        default=SURFACE_POINTS,
+        help="surface samples per model for the Chamfer (default %(default)s, as the CLI's "
+        "eval; the floor, two samplings of the truth, is reported beside it)",
+    )
+    ap.add_argument(
         "--per-bridge", default=None, help="also write every bridge's figures to this JSON file"
     )
     a = ap.parse_args()
@@ -93,6 +100,7 @@ def main() -> int:
         split=a.split,
         fit_points=a.fit_points,
         fit_evaluations=a.fit_evaluations,
+        surface_points=a.surface_points,
     )
     m["count_mode"] = a.count_mode
     m["deck_panels"] = not a.no_deck_panels

@@ -445,14 +445,19 @@ fn tree_set_pier_rows<'py>(
     Ok((d.to_json_string(), out.into_any()))
 }
 
-/// tree_set_abutment(doc, piers, piers_band, cables, cables_base, obb) -> (str, dict | None)
+/// tree_set_abutment(doc, piers, piers_band, cables, cables_base, obb, half_deck_m=None) -> (str, dict | None)
 ///
 /// recon's `set_abutment`: the decoded tree's abutment (the single block reaching the
-/// box's bottom farthest along the bridge) set upright where the points under the
-/// deck show the deck ending on a column (arguments as `tree_set_pier_rows`). Returns
-/// the tree's JSON and `{"path", "faces_m": [decoded, set], "top_m"}` (metres from
-/// the middle, folded; the top above the box's bottom), or None where nothing was set.
+/// box's bottom farthest along the bridge) set upright under the deck's end
+/// (arguments as `tree_set_pier_rows`): with `half_deck_m` (the half deck's length in
+/// metres, `tree_set_deck_panels`' `half_deck_m`), from 1 m inside it to 7 m on or the
+/// box's end; without, where the points under the deck show the deck ending on a
+/// column. Returns the tree's JSON and `{"path", "faces_m": [decoded, set], "top_m",
+/// "faces_from"}` (metres from the middle, folded; the top above the box's bottom;
+/// `"deck end"` or `"column"`), or None where nothing was set.
 #[pyfunction]
+#[pyo3(signature = (doc, piers, piers_band, cables, cables_base, obb, half_deck_m=None))]
+#[allow(clippy::too_many_arguments)]
 fn tree_set_abutment<'py>(
     py: Python<'py>,
     doc: &Bound<'py, PyAny>,
@@ -461,12 +466,14 @@ fn tree_set_abutment<'py>(
     cables: Vec<f32>,
     cables_base: f64,
     obb: Vec<f64>,
+    half_deck_m: Option<f64>,
 ) -> PyResult<(String, Bound<'py, PyAny>)> {
     let mut d = crate::tree::doc_arg(doc, "doc")?;
     let frame = frame_arg(&obb)?;
     let (p, c) = under_deck(piers, piers_band, cables, cables_base)?;
+    let deck_end = half_deck_m.map(|m| m / frame.dz);
     let change = py
-        .detach(|| bridgerecon_recon::set_abutment(&mut d.root, &p, &c, &frame))
+        .detach(|| bridgerecon_recon::set_abutment(&mut d.root, &p, &c, &frame, deck_end))
         .map_err(recon_err)?;
     let out = match change {
         Some(ch) => {
@@ -474,6 +481,7 @@ fn tree_set_abutment<'py>(
             e.set_item("path", &ch.path)?;
             e.set_item("faces_m", ch.faces_m.map(|f| f.to_vec()).to_vec())?;
             e.set_item("top_m", ch.top_m)?;
+            e.set_item("faces_from", ch.faces_from)?;
             e.into_any()
         }
         None => py.None().into_bound(py),

@@ -60,7 +60,14 @@ def pier_row(doc):
 def sample(seed):
     # the views the evaluation's samples have: the simulated cloud is what they see
     return br.synth_training_sample(
-        seed, size=64, views=(6, 6), points=(100, 100), deck_cables=True, deck_piers=True
+        seed,
+        size=64,
+        views=(6, 6),
+        points=(100, 100),
+        deck_cables=True,
+        deck_piers=True,
+        probe_points=512,
+        deck_strip=True,
     )
 
 
@@ -142,6 +149,57 @@ def test_an_abutment_decoded_short_of_the_deck_end_is_set_where_the_deck_ends():
     assert set_ >= 15, set_
 
 
+def test_an_abutment_is_set_under_the_deck_end_the_panels_placed():
+    errors = {"inner": [], "outer": [], "half width": []}
+    for seed in SEEDS:
+        d = sample(seed)
+        truth = json.loads(d["tree_json"])
+        dz, half = d["obb"][6], 0.5 * d["obb"][3]
+        path, true_block = next(
+            (p, n) for p, n in leaf_paths(truth["root"]) if n[1].get("family") == "abutment"
+        )
+        t = true_block[1]
+        faces = [(abs(t["a"][0]) + k * 0.5 * t["w"]) * dz for k in (-1, 1)]
+        bad = json.loads(d["tree_json"])
+        block = dict(leaf_paths(bad["root"]))[path][1]
+        x = block["a"][0] - 30.0 / dz
+        block["a"], block["b"] = [x - 0.02, 0.05, -0.3], [x + 0.02, 0.05, -0.3]
+        block["w"], block["h"] = 0.1, 0.3
+        strip = np.asarray(d["strip"], dtype=np.float32).ravel().tolist()
+        cables = d["cables"].ravel().tolist()
+        doc, panels = br.tree_set_deck_panels(
+            json.dumps(bad), strip, list(d["obb"]), cables=cables, cables_base=d["cables_base"]
+        )
+        assert panels is not None, seed
+        fixed, ch = br.tree_set_abutment(
+            doc,
+            d["piers"].ravel().tolist(),
+            tuple(d["piers_band"]),
+            cables,
+            d["cables_base"],
+            list(d["obb"]),
+            half_deck_m=panels["half_deck_m"],
+        )
+        assert ch is not None and ch["path"] == path and ch["faces_from"] == "deck end", (seed, ch)
+        lo, hi = ch["faces_m"][1]
+        assert lo == pytest.approx(panels["half_deck_m"] - 1.0)
+        assert hi == pytest.approx(min(half, lo + 7.0))
+        errors["inner"].append(abs(lo - faces[0]))
+        errors["outer"].append(abs(hi - faces[1]))
+        got = dict(leaf_paths(json.loads(fixed)["root"]))[path][1]
+        assert got["a"][2] == -0.5 and got["a"][:2] == got["b"][:2] and got["a"][1] == 0.0, got
+        errors["half width"].append(abs(0.5 * (got["h"] - t["h"])) * dz)
+    e = {k: np.array(v) for k, v in errors.items()}
+    # measured (metres): the inner face a median 1.19 off, at most 2.78; the outer
+    # where the box ends it on all 40; the half width a median 0.26 off, at most 0.60
+    # (0 on the 17 box girders, whose abutments reach 1 m beyond their sides; a
+    # truss's reaches 2 m beyond its planes' axes, 1 m less half a chord beyond its
+    # chords' faces)
+    assert np.median(e["inner"]) < 2.0 and e["inner"].max() < 4.0, e["inner"]
+    assert (e["outer"] < 1e-6).sum() >= 36 and e["outer"].max() < 7.0, e["outer"]
+    assert np.median(e["half width"]) < 0.5 and e["half width"].max() < 1.0, e["half width"]
+
+
 def test_a_bridge_without_piers_or_a_tree_without_a_row_is_left_alone():
     for seed in SEEDS:
         d = sample(seed)
@@ -170,6 +228,9 @@ def test_bad_input_is_refused_by_name():
         br.tree_set_abutment(json.dumps(doc), piers[:-1], band, cables, base, obb)
     with pytest.raises(br.InvalidInputError, match="piers_band"):
         br.tree_set_abutment(json.dumps(doc), piers, (0.0, np.inf), cables, base, obb)
+    for bad in (-5.0, 0.0, np.nan):
+        with pytest.raises(br.InvalidInputError, match="deck's end"):
+            br.tree_set_abutment(json.dumps(doc), piers, band, cables, base, obb, half_deck_m=bad)
 
 
 def test_deck_piers_bin_the_points_under_the_deck_along_the_folded_half():

@@ -209,6 +209,7 @@ def _evaluate(a: argparse.Namespace) -> int:
         box_girder=not a.no_box_girder,
         fit_points=a.fit_points,
         fit_evaluations=a.fit_evaluations,
+        **({"surface_points": a.surface_points} if a.surface_points else {}),
     )
     text = json.dumps(metrics, indent=1)
     print(text)
@@ -330,6 +331,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     e.add_argument(
         "--fit-evaluations", type=int, default=10000, help="the fit's cost evaluations at most"
+    )
+    e.add_argument(
+        "--surface-points",
+        type=int,
+        default=None,
+        help="surface samples per model for the Chamfer (default: evaluate.SURFACE_POINTS, "
+        "1000000, as the CLI's eval; 'chamfer_floor_mean' is the same metric between two "
+        "samplings of the truth)",
     )
     e.set_defaults(fn=_evaluate)
     tb = sub.add_parser("train-box", help="train the box networks (obb_bird, obb_front)")

@@ -6,7 +6,9 @@ model (:class:`TorchHeads`) or a bundle's ONNX files in onnxruntime (:class:`Ort
 :func:`evaluate_samples` compares the decoded trees with the ground truth through
 ``bridgerecon_rs`` (``tree_compare``, ``tree_stats``, ``export_tree`` meshes,
 ``sample_surface`` and ``chamfer``), all in the bridge-local frame, whose height is 1,
-so the Chamfer reported is Chamfer / bridge height. Like recon, a decoded tree first
+so the Chamfer reported is Chamfer / bridge height, between :data:`SURFACE_POINTS`
+samples of either surface by default (with the same metric between two samplings of
+the truth, its floor, beside it). Like recon, a decoded tree first
 has the translations whose copies would leave the box cut back
 (``rs.tree_clamp_to_box``), after its repeated leaves are dropped
 (``rs.tree_drop_duplicate_leaves``) and its directions near a box axis turned onto it.
@@ -27,6 +29,13 @@ import torch
 from . import data
 from .config import Config
 from .onnx_export import SIGNATURES
+
+#: Surface samples per model for the Chamfer, as the CLI's ``eval`` takes by default.
+#: Two samplings of the same surface are apart by the samples' spacing alone: on the
+#: synthetic test split's first 5 bridges, the true trees' floor is 0.0078 of their
+#: height at 100 000 samples, 0.0045 at 300 000, 0.0025 at 1 000 000 and 0.0015 at
+#: 3 000 000, and the fitted models' Chamfer 0.0280, 0.0247, 0.0228 and 0.0220.
+SURFACE_POINTS = 1_000_000
 
 #: The snap angles of recon's repairs after decoding (``ReconOptions::snap_angle`` and
 #: ``snap_reflect_angle``; radians): translation directions, reflection normals.
@@ -280,6 +289,7 @@ def set_rows(
     box_girder: bool = True,
     mirror_planes: bool = True,
     tower_heights: bool = True,
+    abutment_deck_end: bool = True,
 ) -> tuple[str, dict[str, Any]]:
     """What recon does to a decoded tree (JSON) between decoding and the fit, for the
     sample ``c`` (its box the true one): repeated leaves dropped, directions near a
@@ -291,7 +301,10 @@ def set_rows(
     (``--fit-points``), first its mirror planes set: across the bridge onto the box's
     middle, along it where that cloud mirrors itself (recon's ``set_mirror_planes``,
     which reads the whole crop); with ``tower_heights``, then its towers stretched to
-    the box's height (recon's ``set_tower_heights``). Returns the tree and
+    the box's height (recon's ``set_tower_heights``); with ``pier_rows``, the
+    abutment set under the deck's end (recon's ``set_abutment``): with
+    ``abutment_deck_end``, where the panels placed it (their ``half_deck_m``), else
+    where the points under the deck show it ending on a column. Returns the tree and
     what each step did (``duplicates``, ``snapped``, ``mirror_planes``,
     ``tower_heights``, ``deck_panels``, ``cable_fans``, ``pier_rows``, ``abutment``,
     ``clamped``)."""
@@ -336,7 +349,8 @@ def set_rows(
             c["obb"],
         )
         pred, rec["pier_rows"] = rs.tree_set_pier_rows(pred, *under)
-        pred, rec["abutment"] = rs.tree_set_abutment(pred, *under)
+        half_deck = (rec.get("deck_panels") or {}).get("half_deck_m") if abutment_deck_end else None
+        pred, rec["abutment"] = rs.tree_set_abutment(pred, *under, half_deck_m=half_deck)
     pred, clamps = rs.tree_clamp_to_box(pred, c["obb"])
     rec["clamped"] = len(clamps)
     return pred, rec
@@ -347,7 +361,7 @@ def evaluate_samples(
     samples: list[dict[str, Any]],
     *,
     batch: int = 16,
-    surface_points: int = 100000,
+    surface_points: int = SURFACE_POINTS,
     max_components: int = 100000,
     duplicate_tolerance: float = 0.02,
     count_mode: str = "none",
@@ -654,11 +668,13 @@ def evaluate_torch(
     pier_rows: bool = True,
     split: str = "test",
     box_girder: bool = True,
+    surface_points: int = SURFACE_POINTS,
 ) -> dict[str, Any]:
     """Test-split metrics of a torch model: free decoding (:func:`evaluate_samples`) plus
     the teacher-forced loss and node accuracy along the true trees; with
     ``fit_points`` > 0 also the decoded trees fitted to that many points of each
-    sample's cloud (``fitted``). ``split="val"``: the validation split instead (its
+    sample's cloud (``fitted``); ``surface_points`` as :func:`evaluate_samples`
+    takes it. ``split="val"``: the validation split instead (its
     config's count; ``count`` is the test split's)."""
     from .train import run_epoch
 
@@ -674,6 +690,7 @@ def evaluate_torch(
         fit_evaluations=fit_evaluations,
         pier_rows=pier_rows,
         box_girder=box_girder,
+        surface_points=surface_points,
     )
     for s in samples:  # the cache's samples stay as they were
         s.pop("fit_cloud", None)
@@ -693,6 +710,7 @@ def evaluate_bundle(
     fit_evaluations: int = 10000,
     pier_rows: bool = True,
     box_girder: bool = True,
+    surface_points: int = SURFACE_POINTS,
 ) -> dict[str, Any]:
     """Test-split metrics of a bundle, run in onnxruntime (``fit_points`` as in
     :func:`evaluate_torch`)."""
@@ -707,4 +725,5 @@ def evaluate_bundle(
         fit_evaluations=fit_evaluations,
         pier_rows=pier_rows,
         box_girder=box_girder,
+        surface_points=surface_points,
     )
