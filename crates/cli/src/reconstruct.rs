@@ -95,8 +95,11 @@ pub struct ReconstructArgs {
     /// the piers that the points under the deck show beyond the outermost tower,
     /// standing evenly from it (a tree without a row gets one put in before its
     /// abutment; a row where the cloud shows no pier is taken out), and the abutment
-    /// is set upright where they show the deck ending (`report.json`: `pier_rows`
-    /// with each row's `edit`: set, added or removed; `abutment`).
+    /// is set upright under the deck's end, 1 m in under it to 7 m on or the box's
+    /// end and 1 m wider than the deck each side (where the panels placed the deck's
+    /// end; else where the points under the deck show it ending) (`report.json`:
+    /// `pier_rows` with each row's `edit`: set, added or removed; `abutment`, its
+    /// `faces_from`).
     #[arg(long)]
     pub no_pier_rows: bool,
     /// Keep the decoder's mirror planes: by default the tree's reflections across the

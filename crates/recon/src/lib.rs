@@ -277,7 +277,7 @@ pub struct ReconOptions {
     /// beyond the outermost tower, a tree without a row gets one put in and a row
     /// where no pier shows is taken out ([`set_pier_rows`]: on the 100 synthetic test
     /// bridges the rows come out right on 93 against 32 as decoded), and its
-    /// abutment the place where they show the deck ending ([`set_abutment`]), with a
+    /// abutment set under the deck's end ([`set_abutment`]), with a
     /// given box ([`ObbMode::Given`]: the box's end bounds the piers' spacing); off
     /// keeps the decoded row and abutment. With an estimated box only when
     /// [`ReconOptions::pier_rows_estimated`].
@@ -2859,7 +2859,10 @@ pub fn set_abutment(
     let faces = match deck_end {
         Some(e) => {
             let inner = (e - ABUTMENT_BEARING_M / dz).min(half);
-            Some(([inner, (inner + ABUTMENT_LENGTH_M / dz).min(half)], "deck end"))
+            Some((
+                [inner, (inner + ABUTMENT_LENGTH_M / dz).min(half)],
+                "deck end",
+            ))
         }
         None => {
             let opts = bridgerecon_roi::PierOptions::default();
