@@ -35,9 +35,7 @@ from bridgerecon import data
 from bridgerecon.evaluate import (
     IDENTITY_OBB,
     checkpoint_heads,
-    decoded,
-    rows_read,
-    set_rows,
+    decoded_fitted,
     split_samples,
 )
 
@@ -98,14 +96,7 @@ def main() -> int:
     samples = split_samples(cfg, "test", a.count, a.cache)
     data.add_fit_clouds(samples, cfg, a.fit_points)
     per = []
-    for c, d in decoded(heads, samples):
-        if d["root"] is None:
-            continue
-        pred, rec = set_rows(json.dumps(d["root"]), c)
-        keep = rows_read(rec)
-        fitted, _ = rs.tree_fit_to_points(
-            pred, c["fit_cloud"], c["obb"], max_evaluations=10000, keep=keep, views=c.get("fit_views")
-        )
+    for c, fitted in decoded_fitted(heads, samples):
         exact = bool(rs.tree_compare(fitted, c["tree_json"])["structure_match"])
         with tempfile.TemporaryDirectory() as tmp:
             p = parts(fitted, c["tree_json"], Path(tmp))

@@ -27,9 +27,7 @@ from bridgerecon import data
 from bridgerecon.evaluate import (
     _surface,
     checkpoint_heads,
-    decoded,
-    rows_read,
-    set_rows,
+    decoded_fitted,
     split_samples,
 )
 
@@ -48,13 +46,7 @@ def main() -> int:
     samples = split_samples(cfg, "test", a.count, a.cache)
     data.add_fit_clouds(samples, cfg, a.fit_points)
     per = []
-    for c, d in decoded(heads, samples):
-        if d["root"] is None:
-            continue
-        pred, rec = set_rows(json.dumps(d["root"]), c)
-        fitted, _ = rs.tree_fit_to_points(
-            pred, c["fit_cloud"], c["obb"], max_evaluations=10000, keep=rows_read(rec), views=c.get("fit_views")
-        )
+    for c, fitted in decoded_fitted(heads, samples):
         r = {"seed": c["seed"], "fitted": {}, "floor": {}, "seconds": {}}
         with tempfile.TemporaryDirectory() as tmp:
             for n in counts:

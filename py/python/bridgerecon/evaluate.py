@@ -654,6 +654,26 @@ def decoded(heads, samples: list[dict[str, Any]], batch: int = 16):
         yield from zip(chunk, decode(heads, codes))
 
 
+def decoded_fitted(heads, samples: list[dict[str, Any]], fit_evaluations: int = 10000):
+    """``(sample, fitted tree JSON)`` for every sample whose tree decodes
+    (:func:`decoded`): its rows set (:func:`set_rows`), then fitted to its ``fit_cloud``
+    as the evaluation's ``--fit-points`` fits it (the rows read kept, the sample's
+    cameras), for the benches that measure the fitted models."""
+    for c, d in decoded(heads, samples):
+        if d["root"] is None:
+            continue
+        pred, rec = set_rows(json.dumps(d["root"]), c)
+        fitted, _ = rs.tree_fit_to_points(
+            pred,
+            c["fit_cloud"],
+            c["obb"],
+            max_evaluations=fit_evaluations,
+            keep=rows_read(rec),
+            views=c.get("fit_views"),
+        )
+        yield c, fitted
+
+
 def evaluate_torch(
     model,
     cfg: Config,
