@@ -2841,7 +2841,9 @@ pub const ABUTMENT_LENGTH_M: f64 = 7.0;
 /// Where neither is set the decoder puts the abutment tens of metres short of the
 /// deck's end, and the fit does not bring it back: the fitted models' Chamfer /
 /// height came out at 0.0311 against 0.0350 with the true abutments in place of the
-/// fitted ones (25 exact-structure trees).
+/// fitted ones (25 exact-structure trees). Set so, the 100 test bridges' fitted
+/// models came out at 0.0223 against 0.0243 with the column's abutments
+/// (`bench/chamfer_parts.py`, closer on 88, farther on 11), the abutments' share 0.0031 → 0.0012.
 pub fn set_abutment(
     root: &mut bridgerecon_tree::Node,
     piers: &bridgerecon_roi::DeckPiers,
