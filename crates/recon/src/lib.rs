@@ -2835,7 +2835,7 @@ pub const ABUTMENT_LENGTH_M: f64 = 7.0;
 /// block.
 ///
 /// The cloud shows little of an abutment: the ground rises to the deck's level over
-/// it, and its column shows on 55 of the synthetic test split's 100 bridges (faces a
+/// it, and its column shows on 56 of the synthetic test split's 100 bridges (faces a
 /// median 2.2 m off, 90 % within 4.9 m), where the deck's end less 1 m is 1.4 m off
 /// (90 % within 2.6 m) on the same bridges and 1.7 m on all 100 (90 % within 2.8 m).
 /// Where neither is set the decoder puts the abutment tens of metres short of the
