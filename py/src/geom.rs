@@ -234,7 +234,12 @@ fn sample_surface<'py>(
     Ok(points_out(py, &pts))
 }
 
-fn camera_arg(model: &str, width: u64, height: u64, params: Vec<f64>) -> PyResult<geom::Camera> {
+pub(crate) fn camera_arg(
+    model: &str,
+    width: u64,
+    height: u64,
+    params: Vec<f64>,
+) -> PyResult<geom::Camera> {
     let m = geom::CameraModel::from_name(model).ok_or_else(|| {
         let names: Vec<&str> = geom::CameraModel::all().iter().map(|m| m.name()).collect();
         errors::invalid(format!(

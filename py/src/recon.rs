@@ -641,42 +641,11 @@ fn tree_fit_to_points<'py>(
     let pts = crate::geom::points_arg(points, "points")?;
     let frame = frame_arg(&obb)?;
     let cameras = views.as_ref().map(views_arg).transpose()?;
-    let mut vis_opts = bridgerecon_tree::VisibilityOptions::default();
-    if let Some(v) = &visibility {
-        for (k, x) in v.iter() {
-            let k: String = k.extract()?;
-            let num = |what: &str| -> PyResult<f64> {
-                x.extract::<f64>()
-                    .map_err(|_| errors::invalid(format!("visibility[{k:?}]: expected {what}")))
-            };
-            match k.as_str() {
-                "resolution" => {
-                    vis_opts.resolution = x.extract().map_err(|_| {
-                        errors::invalid(format!("visibility[{k:?}]: expected a whole number"))
-                    })?
-                }
-                "min_views" => {
-                    vis_opts.min_views = x.extract().map_err(|_| {
-                        errors::invalid(format!("visibility[{k:?}]: expected a whole number"))
-                    })?
-                }
-                "occlusion" => {
-                    vis_opts.occlusion = x.extract().map_err(|_| {
-                        errors::invalid(format!("visibility[{k:?}]: expected True or False"))
-                    })?
-                }
-                "margin" => vis_opts.margin = num("a number")?,
-                "splat" => vis_opts.splat = num("a number")?,
-                "hidden_weight" => vis_opts.hidden_weight = num("a number")?,
-                _ => {
-                    return Err(errors::invalid(format!(
-                        "visibility: unknown option {k:?} (resolution, min_views, occlusion, \
-                         margin, splat, hidden_weight)"
-                    )))
-                }
-            }
-        }
-    }
+    let vis_opts = visibility
+        .as_ref()
+        .map(visibility_arg)
+        .transpose()?
+        .unwrap_or_default();
     if cloud_points == 0 || max_evaluations == 0 {
         return Err(errors::invalid(
             "cloud_points and max_evaluations: expected at least 1",
@@ -762,6 +731,37 @@ fn tree_fit_to_points<'py>(
     Ok((d.to_json_string(), e))
 }
 
+/// The `VisibilityOptions` of a `visibility=` dict (by name; the others default).
+fn visibility_arg(v: &Bound<'_, PyDict>) -> PyResult<bridgerecon_tree::VisibilityOptions> {
+    fn named<'py, T: pyo3::conversion::FromPyObjectOwned<'py>>(
+        x: &Bound<'py, PyAny>,
+        k: &str,
+        what: &str,
+    ) -> PyResult<T> {
+        x.extract()
+            .map_err(|_| errors::invalid(format!("visibility[{k:?}]: expected {what}")))
+    }
+    let mut o = bridgerecon_tree::VisibilityOptions::default();
+    for (k, x) in v.iter() {
+        let k: String = k.extract()?;
+        match k.as_str() {
+            "resolution" => o.resolution = named(&x, &k, "a whole number")?,
+            "min_views" => o.min_views = named(&x, &k, "a whole number")?,
+            "occlusion" => o.occlusion = named(&x, &k, "True or False")?,
+            "margin" => o.margin = named(&x, &k, "a number")?,
+            "splat" => o.splat = named(&x, &k, "a number")?,
+            "hidden_weight" => o.hidden_weight = named(&x, &k, "a number")?,
+            _ => {
+                return Err(errors::invalid(format!(
+                    "visibility: unknown option {k:?} (resolution, min_views, occlusion, \
+                     margin, splat, hidden_weight)"
+                )))
+            }
+        }
+    }
+    Ok(o)
+}
+
 /// The cameras of a `views=` dict: `qvec` (V, 4) and `tvec` (V, 3) (COLMAP poses,
 /// world → camera), `camera_model` (a COLMAP model name), `camera_params`, `width`
 /// and `height` (one intrinsic camera for all), as `synth_training_sample` gives them.
@@ -772,11 +772,14 @@ fn views_arg(
         v.get_item(k)?
             .ok_or_else(|| errors::invalid(format!("views: missing {k:?}")))
     };
+    // numbers of any dtype: a numpy array's list, else the sequence itself
+    let listed = |k: &str| -> PyResult<Bound<'_, PyAny>> {
+        let x = get(k)?;
+        Ok(x.call_method0("tolist").unwrap_or(x))
+    };
     let rows = |k: &str, n: usize| -> PyResult<Vec<Vec<f64>>> {
-        let a: Vec<Vec<f64>> = get(k)?
-            .call_method0("tolist")
-            .and_then(|x| x.extract())
-            .or_else(|_| get(k)?.extract())
+        let a: Vec<Vec<f64>> = listed(k)?
+            .extract()
             .map_err(|_| errors::invalid(format!("views[{k:?}]: expected (V, {n}) numbers")))?;
         if let Some(r) = a
             .iter()
@@ -797,19 +800,14 @@ fn views_arg(
         )));
     }
     let name: String = get("camera_model")?.extract()?;
-    let model = bridgerecon_geom::CameraModel::from_name(&name)
-        .ok_or_else(|| errors::invalid(format!("views: unknown camera model {name:?}")))?;
-    let params: Vec<f64> = get("camera_params")?
-        .call_method0("tolist")
-        .and_then(|x| x.extract())
-        .or_else(|_| get("camera_params")?.extract())
+    let params: Vec<f64> = listed("camera_params")?
+        .extract()
         .map_err(|_| errors::invalid("views[\"camera_params\"]: expected numbers"))?;
     let (w, h): (u64, u64) = (get("width")?.extract()?, get("height")?.extract()?);
     if w == 0 || h == 0 {
         return Err(errors::invalid(format!("views: image size {w} x {h}")));
     }
-    let camera = bridgerecon_geom::Camera::new(1, model, w, h, params)
-        .map_err(|e| errors::invalid(format!("views: {e}")))?;
+    let camera = crate::geom::camera_arg(&name, w, h, params)?;
     Ok(q.into_iter()
         .zip(t)
         .enumerate()
@@ -818,7 +816,7 @@ fn views_arg(
                 id: i as u32 + 1,
                 qvec: [q[0], q[1], q[2], q[3]],
                 tvec: [t[0], t[1], t[2]],
-                camera_id: 1,
+                camera_id: camera.id,
                 name: format!("view_{i:03}"),
                 points2d: Vec::new(),
             };

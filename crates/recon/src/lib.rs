@@ -374,7 +374,7 @@ impl Default for ReconOptions {
             pier_rows: true,
             mirror_planes: true,
             tower_heights: true,
-            visibility: Some(fit_visibility()),
+            visibility: Some(VisibilityOptions::default()),
             pier_rows_estimated: false,
             compare_boxes: true,
             screen_evaluations: 1000,
@@ -386,11 +386,6 @@ impl Default for ReconOptions {
 /// The crop's points the fit's depth maps read at most ([`ReconOptions::visibility`]
 /// with occlusion, evenly thinned).
 pub const VISIBILITY_POINTS: usize = 200_000;
-
-/// The visibility the fit uses by default ([`ReconOptions::visibility`]).
-pub fn fit_visibility() -> VisibilityOptions {
-    VisibilityOptions::default()
-}
 
 /// The rows whose copy counts and steps were read from the cloud: the deck's panel
 /// row and the hanger rows set to it ([`set_deck_panels`]) and its box girder's
