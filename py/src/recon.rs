@@ -341,7 +341,8 @@ fn frame_arg(obb: &[f64]) -> PyResult<bridgerecon_tree::LocalFrame> {
 /// tower out; `tower_m`: the tower anchors' x and the first and last one's height,
 /// metres, or None where the decoded ones were kept; `face_m`: [decoded, taken] the
 /// tower face the fan's range starts from, `face_from`: "cables", "strip" or
-/// "decoded", where it was taken from; `range_m`, `range_from`: the range the deck
+/// "decoded", where it was taken from, `tower_faces_m`: both faces of that tower,
+/// metres (folded; None where the decoded face was kept); `range_m`, `range_from`: the range the deck
 /// anchors were looked for in, metres, and "towers" (halfway to the next tower) or
 /// "decoded" (the decoded fans' reach); `fit`: the fan's mean distance from the
 /// anchors seen, in steps, and the share of its anchors seen; `count_from`:
@@ -383,6 +384,7 @@ fn tree_set_cable_fans<'py>(
         e.set_item("anchors_m", ch.anchors_m.clone())?;
         e.set_item("tower_m", ch.tower_m.map(|t| t.to_vec()))?;
         e.set_item("face_m", ch.face_m.to_vec())?;
+        e.set_item("tower_faces_m", ch.tower_faces_m.map(|f| f.to_vec()))?;
         e.set_item("face_from", ch.face_from)?;
         e.set_item("range_m", ch.range_m.to_vec())?;
         e.set_item("range_from", ch.range_from)?;
@@ -391,6 +393,105 @@ fn tree_set_cable_fans<'py>(
         out.append(e)?;
     }
     Ok((d.to_json_string(), out.into_any()))
+}
+
+/// tree_set_fan_planes(doc, points, cables_base, obb) -> (str, list[dict])
+///
+/// recon's `set_fan_planes`: every cable fan's stays laid in the plane across the
+/// bridge that the points along them show (run after `tree_set_cable_fans`, which
+/// places them along the bridge and up the tower). `points` is the cloud in the
+/// bridge-local frame of the box `obb` (tx ty rz dx dy tz dz in metres; a training
+/// sample's `fit_cloud`), `cables_base` the top of its deck's band (a sample's
+/// `cables_base`). Returns the tree's JSON and one `{"path", "plane": "middle" |
+/// "sides", "deck_y_m": [decoded, set], "tower_y_m": [decoded, set], "points"}` per
+/// fan laid (metres from the middle).
+#[pyfunction]
+fn tree_set_fan_planes<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    points: &Bound<'py, PyAny>,
+    cables_base: f64,
+    obb: Vec<f64>,
+) -> PyResult<(String, Bound<'py, PyList>)> {
+    let mut d = crate::tree::doc_arg(doc, "doc")?;
+    let frame = frame_arg(&obb)?;
+    if !cables_base.is_finite() {
+        return Err(errors::invalid(format!(
+            "cables_base: expected a finite height, got {cables_base}"
+        )));
+    }
+    let pts = crate::geom::points_arg(points, "points")?;
+    if pts.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(errors::invalid("points: NaN or Inf in the cloud"));
+    }
+    let local: Vec<[f32; 3]> = pts.iter().map(|p| p.map(|x| x as f32)).collect();
+    let changes = py
+        .detach(|| bridgerecon_recon::set_fan_planes(&mut d.root, &local, cables_base, &frame))
+        .map_err(recon_err)?;
+    let out = PyList::empty(py);
+    for ch in &changes {
+        let e = PyDict::new(py);
+        e.set_item("path", &ch.path)?;
+        e.set_item("plane", ch.plane)?;
+        e.set_item("deck_y_m", ch.deck_y_m.to_vec())?;
+        e.set_item("tower_y_m", ch.tower_y_m.to_vec())?;
+        e.set_item("points", ch.points)?;
+        out.append(e)?;
+    }
+    Ok((d.to_json_string(), out))
+}
+
+/// tree_set_tower_places(doc, cable_fans, obb) -> (str, list[dict])
+///
+/// recon's `set_tower_places`: the towers (irregular leaves over half the box's
+/// height) moved and stretched along the bridge onto the towers the cable fans were
+/// read against. `cable_fans` is `tree_set_cable_fans`' list (each fan's `path` and
+/// `tower_faces_m` are read; a fan whose `tower_faces_m` is None gives none), `obb`
+/// the box (tx ty rz dx dy tz dz in metres). Returns the tree's JSON and one
+/// `{"path", "x_m": [[decoded low, high], [set low, high]], "fan"}` per tower placed
+/// (metres from the middle); `tree_fit_to_points` keeps them there when `path + "@x"`
+/// is in its `keep`.
+#[pyfunction]
+fn tree_set_tower_places<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    cable_fans: &Bound<'py, PyAny>,
+    obb: Vec<f64>,
+) -> PyResult<(String, Bound<'py, PyList>)> {
+    let mut d = crate::tree::doc_arg(doc, "doc")?;
+    let frame = frame_arg(&obb)?;
+    let mut fans = Vec::new();
+    for (i, f) in cable_fans.try_iter()?.enumerate() {
+        let f = f?;
+        let field = |k: &str| {
+            f.get_item(k).map_err(|_| {
+                errors::invalid(format!("cable_fans[{i}]: expected a dict with {k:?}"))
+            })
+        };
+        let path: String = field("path")?.extract().map_err(|_| {
+            errors::invalid(format!("cable_fans[{i}][\"path\"]: expected a string"))
+        })?;
+        let faces: Option<[f64; 2]> = field("tower_faces_m")?.extract().map_err(|_| {
+            errors::invalid(format!(
+                "cable_fans[{i}][\"tower_faces_m\"]: expected two numbers or None"
+            ))
+        })?;
+        if let Some(t) = faces {
+            fans.push((path, t));
+        }
+    }
+    let changes = py
+        .detach(|| bridgerecon_recon::set_tower_places(&mut d.root, &fans, &frame))
+        .map_err(recon_err)?;
+    let out = PyList::empty(py);
+    for ch in &changes {
+        let e = PyDict::new(py);
+        e.set_item("path", &ch.path)?;
+        e.set_item("x_m", ch.x_m.iter().map(|x| x.to_vec()).collect::<Vec<_>>())?;
+        e.set_item("fan", &ch.fan)?;
+        out.append(e)?;
+    }
+    Ok((d.to_json_string(), out))
 }
 
 /// tree_set_pier_rows(doc, piers, piers_band, cables, cables_base, obb) -> (str, list)
@@ -599,7 +700,8 @@ fn under_deck(
 /// (`tree::fit_to_points_keeping`: recon keeps those the cloud gave, the paths of
 /// `tree_set_deck_panels`' row and hangers and `tree_set_cable_fans`' fans; a kept
 /// reflection keeps its plane, as `tree_set_mirror_planes`' are kept; a leaf's path
-/// with `@z` keeps its height, as `tree_set_tall_heights`' towers); `truncate`,
+/// with `@z` keeps its height, as `tree_set_tall_heights`' towers, with `@x` its
+/// place along the bridge, as `tree_set_tower_places`' towers); `truncate`,
 /// `model_truncate` and `area_weighted` set the cost's final truncation,
 /// the model side's truncation and its area weighting (`FitOptions`; None: the
 /// defaults recon fits with). `views` (a dict as `synth_training_sample` gives its
@@ -879,6 +981,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model_verify, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_deck_panels, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_cable_fans, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_set_fan_planes, m)?)?;
+    m.add_function(wrap_pyfunction!(tree_set_tower_places, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_pier_rows, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_abutment, m)?)?;
     m.add_function(wrap_pyfunction!(tree_set_mirror_planes, m)?)?;

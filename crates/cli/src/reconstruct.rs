@@ -77,7 +77,8 @@ pub struct ReconstructArgs {
     /// default each gets the count, first anchor and step of the deck anchors that
     /// the points above the deck show (each point projected from its tower anchor
     /// onto the deck), and its tower anchors where those points gather best
-    /// (`report.json`: `cable_fans`).
+    /// (`report.json`: `cable_fans`); then its stays are laid in the plane across
+    /// the bridge that the points along them show (`report.json`: `fan_planes`).
     #[arg(long)]
     pub no_cable_fans: bool,
     /// Set the cable fans from the points above the deck with an estimated box too

@@ -21,6 +21,7 @@
 //! * [`deck`] — the deck's panels counted on its strip ([`deck_panels`]).
 //! * [`cables`] — a cable-stayed fan's deck anchors in the points above the deck
 //!   ([`deck_cables`], [`cable_anchors`]).
+//! * [`planes`] — the plane across the bridge a fan's stays lie in ([`fan_plane`]).
 //! * [`photo`] — the grey channel: a photograph resampled to the network size
 //!   ([`grey_view`]), the same call for training renders and real photographs.
 //!
@@ -47,6 +48,7 @@ pub mod mirror;
 pub mod obb;
 pub mod photo;
 pub mod piers;
+pub mod planes;
 pub mod probe;
 pub mod refine;
 pub mod sphere;
@@ -77,6 +79,7 @@ pub use piers::{
     deck_end, deck_piers, no_piers_beyond, pier_columns, pier_row, ColumnKind, DeckPiers,
     PierColumn, PierOptions, PierRow, PIER_DECK_ROWS, PIER_LENGTH, PIER_ROWS, PIER_UNDER_ROWS,
 };
+pub use planes::{fan_plane, FanPlane, FanStays, PlaneOptions};
 pub use probe::{
     close_ups, deck_band, deck_band_core, deck_section, deck_strip, probe_points, profile_view,
     CloseUps, DeckSection, PROBE_POSITIONS, PROFILE_BINS, PROFILE_BINS_X, STRIP_LENGTH,

@@ -6,6 +6,7 @@
 
 use crate::node::{Node, Shape, SimilarParams};
 use crate::path;
+use crate::{Result, TreeError};
 
 /// A translation that [`clamp_to_box`] kept inside the box.
 #[derive(Debug, Clone, PartialEq)]
@@ -468,6 +469,90 @@ pub fn set_tall_heights(root: &mut Node, lo: f64, hi: f64, min_span: f64) -> Vec
     out
 }
 
+/// An irregular leaf whose placed box reaches over at least a share of the box's
+/// height ([`tall_leaves`]): a tower. Its path and its placed box's extent along the
+/// bridge (local `x`, the original's: a mirrored copy lies mirrored).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TowerLeaf {
+    pub path: String,
+    pub x: [f64; 2],
+}
+
+/// The irregular leaves of `root` whose placed boxes reach over at least `min_span`
+/// of the height `[lo, hi]` (local z), in pre-order: the towers
+/// [`set_tall_heights`] stretches.
+pub fn tall_leaves(root: &Node, lo: f64, hi: f64, min_span: f64) -> Vec<TowerLeaf> {
+    fn walk(n: &Node, path: &str, min: f64, out: &mut Vec<TowerLeaf>) {
+        match n {
+            Node::Split(l, r) => {
+                walk(l, &crate::path::child(path, "0"), min, out);
+                walk(r, &crate::path::child(path, "1"), min, out);
+            }
+            Node::Similar(c, _) => walk(c, &crate::path::child(path, "s"), min, out),
+            Node::Shape(l) => {
+                let Shape::Irregular(g) = &l.shape else {
+                    return;
+                };
+                let [x, z] = [0, 2].map(|k| extent(&g.corners(), k));
+                if z[1] - z[0] > 0.0 && z[1] - z[0] >= min {
+                    out.push(TowerLeaf {
+                        path: path.to_string(),
+                        x,
+                    });
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    if lo.is_finite() && hi.is_finite() && hi > lo && min_span.is_finite() {
+        walk(root, crate::path::ROOT, min_span * (hi - lo), &mut out);
+    }
+    out
+}
+
+/// The lowest and highest of `corners` along axis `k`.
+fn extent(corners: &[[f64; 3]; 8], k: usize) -> [f64; 2] {
+    corners
+        .iter()
+        .fold([f64::INFINITY, f64::NEG_INFINITY], |e, c| {
+            [e[0].min(c[k]), e[1].max(c[k])]
+        })
+}
+
+/// Moves and stretches the irregular leaf at `at` along the bridge so that its placed
+/// box spans `x` (local, `x[0] < x[1]`; a tower placed where the cloud shows it),
+/// its shape kept; returns the extent it had. Errors when `at` names no irregular
+/// leaf, or `x` is not a finite rising pair.
+pub fn set_leaf_x(root: &mut Node, at: &str, x: [f64; 2]) -> Result<[f64; 2]> {
+    if !(x[0].is_finite() && x[1].is_finite() && x[1] > x[0]) {
+        return Err(TreeError::invalid(
+            at,
+            format!("a leaf's extent along the bridge must rise, got {x:?}"),
+        ));
+    }
+    let Some(Node::Shape(l)) = root.at_mut(at) else {
+        return Err(TreeError::invalid(at, "no shape leaf at this path"));
+    };
+    let Shape::Irregular(g) = &mut l.shape else {
+        return Err(TreeError::invalid(at, "not an irregular leaf"));
+    };
+    let from = extent(&g.corners(), 0);
+    let span = from[1] - from[0];
+    if span.is_nan() || span <= 0.0 {
+        return Err(TreeError::invalid(
+            at,
+            "the leaf has no length along the bridge",
+        ));
+    }
+    // x ↦ a (x − from₀) + x₀
+    let a = (x[1] - x[0]) / span;
+    for v in g.placement.linear[0].iter_mut() {
+        *v *= a;
+    }
+    g.placement.translation[0] = a * (g.placement.translation[0] - from[0]) + x[0];
+    Ok(from)
+}
+
 /// A reflection's plane that [`set_mirror_planes`] moved: its path, the axis of its
 /// normal (0 = x, 1 = y) and its place along that axis before and after (local units).
 #[derive(Debug, Clone, PartialEq)]
@@ -736,5 +821,50 @@ mod tall_tests {
         assert!(set_tall_heights(&mut t, -0.5, 0.5, 0.5).is_empty());
         assert!(set_tall_heights(&mut t, 0.5, -0.5, 0.5).is_empty());
         assert!(set_tall_heights(&mut t, f64::NAN, 0.5, 0.5).is_empty());
+    }
+
+    #[test]
+    fn a_tower_is_found_and_placed_along_the_bridge() {
+        // block(z0, z1) spans x 0.2..0.3
+        let mut t = Node::split(block(-0.42, 0.46), block(-0.5, -0.3));
+        let towers = tall_leaves(&t, -0.5, 0.5, 0.5);
+        assert_eq!(towers.len(), 1, "the short block is no tower");
+        assert_eq!(towers[0].path, "/0");
+        assert!((towers[0].x[0] - 0.2).abs() < 1e-12 && (towers[0].x[1] - 0.3).abs() < 1e-12);
+        let from = set_leaf_x(&mut t, "/0", [0.5, 0.58]).expect("placed");
+        assert!((from[0] - 0.2).abs() < 1e-12 && (from[1] - 0.3).abs() < 1e-12);
+        let Node::Split(l, r) = &t else { panic!() };
+        let Node::Shape(lf) = &**l else { panic!() };
+        let Shape::Irregular(g) = &lf.shape else {
+            panic!()
+        };
+        for p in g.corners() {
+            // along the bridge onto the new faces, its height and width as they were
+            assert!(
+                (p[0] - 0.5).abs() < 1e-12 || (p[0] - 0.58).abs() < 1e-12,
+                "{p:?}"
+            );
+            assert!(
+                (p[2] + 0.42).abs() < 1e-12 || (p[2] - 0.46).abs() < 1e-12,
+                "{p:?}"
+            );
+        }
+        assert_eq!(z_of(r), [-0.5, -0.3]);
+        // falling faces, no leaf, a cuboid: refused, nothing changed
+        let before = t.clone();
+        let e = set_leaf_x(&mut t, "/0", [0.6, 0.5]).expect_err("refused");
+        assert!(
+            e.to_string().contains("/0") && e.to_string().contains("rise"),
+            "{e}"
+        );
+        assert!(set_leaf_x(&mut t, "/2", [0.5, 0.6]).is_err());
+        let mut beam = Node::shape(Shape::Cuboid(Cuboid {
+            a: [0.0, 0.0, -0.45],
+            b: [0.0, 0.0, 0.4],
+            w: 0.1,
+            h: 0.1,
+        }));
+        assert!(set_leaf_x(&mut beam, "/", [0.5, 0.6]).is_err());
+        assert_eq!(t, before);
     }
 }

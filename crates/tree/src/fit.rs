@@ -51,6 +51,11 @@ use std::sync::Mutex;
 /// [`crate::set_tall_heights`]).
 pub const KEEP_HEIGHT: &str = "@z";
 
+/// A keep path ([`fit_to_points_keeping`]) that names a shape leaf followed by this
+/// keeps the leaf's numbers along the bridge only (its place and length along `x`:
+/// a tower placed where the cable fans read it).
+pub const KEEP_ALONG: &str = "@x";
+
 /// The period and fill moves read at most this many cloud points (evenly thinned).
 const SLAB_POINTS: usize = 200_000;
 
@@ -1514,7 +1519,8 @@ pub fn fit_to_points(root: &mut Node, points: &[[f64; 3]], opts: &FitOptions) ->
 /// fit would shrink to the part the cloud shows); one that names a reflection keeps
 /// its plane (a mirror plane read from the cloud's symmetry); a leaf's path followed
 /// by [`KEEP_HEIGHT`] keeps its vertical place and size (a tower's height read from
-/// the box); a path that names none of these keeps nothing.
+/// the box), followed by [`KEEP_ALONG`] its place and size along the bridge; a path that
+/// names none of these keeps nothing.
 pub fn fit_to_points_keeping(
     root: &mut Node,
     points: &[[f64; 3]],
@@ -1671,6 +1677,10 @@ fn fit_scoped(
                     && keep
                         .iter()
                         .any(|k| k.strip_suffix(KEEP_HEIGHT) == Some(path.as_str()));
+                let along = leaf
+                    && keep
+                        .iter()
+                        .any(|k| k.strip_suffix(KEEP_ALONG) == Some(path.as_str()));
                 params_of(n)
                     .into_iter()
                     .filter(move |p| {
@@ -1691,6 +1701,14 @@ fn fit_scoped(
                                         | Param::Scale(2)
                                         | Param::Coord(2)
                                         | Param::Coord(5)
+                                ))
+                            && !(along
+                                && matches!(
+                                    p,
+                                    Param::Shift(0)
+                                        | Param::Scale(0)
+                                        | Param::Coord(0)
+                                        | Param::Coord(3)
                                 ))
                     })
                     .map(move |p| (i, path.clone(), p))

@@ -49,8 +49,8 @@ pub use mesh::{mesh_irregulars, MeshOptions, OCCUPANCY_ISO};
 pub use stats::{shape_data_size, TreeStats};
 
 pub use clamp::{
-    clamp_to_box, frame_bounds, set_mirror_planes, set_tall_heights, snap_directions,
-    snap_directions_with, Clamp, MirrorPlane, TallLeaf,
+    clamp_to_box, frame_bounds, set_leaf_x, set_mirror_planes, set_tall_heights, snap_directions,
+    snap_directions_with, tall_leaves, Clamp, MirrorPlane, TallLeaf, TowerLeaf,
 };
 pub use component::Component;
 pub use dedup::{drop_duplicate_leaves, DUPLICATE_MIN_RUN};
@@ -58,7 +58,7 @@ pub use error::{Result, TreeError};
 pub use fill::{fill_unexplained, FillOptions, FillPart, FillReport};
 pub use fit::{
     fit_subtree, fit_to_points, fit_to_points_keeping, row_fills, FitOptions, FitReport,
-    KEEP_HEIGHT,
+    KEEP_ALONG, KEEP_HEIGHT,
 };
 pub use frame::{reframe, LocalFrame};
 pub use node::{
@@ -67,8 +67,8 @@ pub use node::{
 };
 pub use row::{
     cable_fans, deck_fans, deck_half_width, deck_row, insert_before, pier_row_node, pier_rows,
-    remove_from_split, set_cable_fan, set_fan_anchors, set_fan_step, set_pier_row, set_row,
-    set_row_segment, single_cuboids, CableFan, DeckFan, FanChange, PierRowAt, PierRowSpec,
+    remove_from_split, set_cable_fan, set_fan_anchors, set_fan_plane, set_fan_step, set_pier_row,
+    set_row, set_row_segment, single_cuboids, CableFan, DeckFan, FanChange, PierRowAt, PierRowSpec,
     RowChange, SegmentChange,
 };
 pub use search::{plain_distance, search_structure, SearchOptions, SearchReport, SearchTry};

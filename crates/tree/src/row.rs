@@ -418,6 +418,8 @@ pub struct CableFan {
     pub deck_z: f64,
     /// The first deck anchor's `y`.
     pub deck_y: f64,
+    /// The first tower anchor's `y`.
+    pub tower_y: f64,
 }
 
 /// Which endpoint of a fan's leaf steps along the length: `Some(true)` for the
@@ -481,6 +483,7 @@ pub fn cable_fans(root: &Node) -> Vec<CableFan> {
             deck_x: [deck[0], deck[0] + last * dd * ud[0] / ld],
             deck_z: deck[2],
             deck_y: deck[1],
+            tower_y: tower[1],
         });
     });
     out
@@ -672,6 +675,71 @@ pub fn set_fan_anchors(
         (*d1, *dir1, sag[0]) = (rise, [0.0, 0.0, 1.0], 0.0);
     } else {
         (*d2, *dir2, sag[1]) = (rise, [0.0, 0.0, 1.0], 0.0);
+    }
+    Ok(FanChange {
+        path: at.to_string(),
+        count: [*count, *count],
+        steps: [before, [*d1, *d2]],
+    })
+}
+
+/// Lays the stays of the cable fan at `path` ([`cable_fans`]) in the plane across
+/// the bridge that meets the deck at `deck_y` and the tower at `tower_y`
+/// (as recon reads it from the cloud): a fan of the middle (`centre`) gets
+/// them as they are; a fan of the sides, mirrored about the middle, keeps the side
+/// its deck anchors are on and gets their distances from the middle. The steps
+/// between its copies lose their part across the bridge (each copy advances along
+/// and up as far as before), so every stay lies in the plane. Errors when `path`
+/// names no cable fan, or an offset is not finite (or, for the sides, negative).
+pub fn set_fan_plane(
+    root: &mut Node,
+    at: &str,
+    deck_y: f64,
+    tower_y: f64,
+    centre: bool,
+) -> Result<FanChange> {
+    if !(deck_y.is_finite() && tower_y.is_finite() && (centre || deck_y.min(tower_y) >= 0.0)) {
+        return Err(TreeError::invalid(
+            at,
+            format!(
+                "a fan's plane needs finite offsets (the sides' not negative), got deck {deck_y}, tower {tower_y}"
+            ),
+        ));
+    }
+    let node = root
+        .at_mut(at)
+        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
+    let FanParts {
+        leaf,
+        count,
+        d1,
+        d2,
+        dir1,
+        dir2,
+        b_is_deck,
+        ..
+    } = fan_parts(node, at)?;
+    let before = [*d1, *d2];
+    let (a, b) = match &mut leaf.shape {
+        Shape::Cylinder(m) => (&mut m.a, &mut m.b),
+        Shape::Cuboid(m) => (&mut m.a, &mut m.b),
+        Shape::Irregular(_) => unreachable!("deck_end refuses irregular leaves"),
+    };
+    let (tower, deck) = if b_is_deck { (a, b) } else { (b, a) };
+    let side = if deck[1] < 0.0 { -1.0 } else { 1.0 };
+    let (dy, ty) = if centre {
+        (deck_y, tower_y)
+    } else {
+        (side * deck_y, side * tower_y)
+    };
+    deck[1] = dy;
+    tower[1] = ty;
+    for (d, u) in [(&mut *d1, &mut *dir1), (&mut *d2, &mut *dir2)] {
+        let (full, flat) = (norm(*u), u[0].hypot(u[2]));
+        if flat > 0.0 && full > 0.0 {
+            *d *= flat / full;
+            *u = [u[0] / flat, 0.0, u[2] / flat];
+        }
     }
     Ok(FanChange {
         path: at.to_string(),
@@ -1423,6 +1491,59 @@ mod tests {
         assert!(set_fan_anchors(&mut u, "/1", 2.1, [0.3, 0.46], 0.35).is_err());
         assert!(set_fan_anchors(&mut u, "/1", f64::NAN, [0.3, 0.46], -0.25).is_err());
         assert_eq!(u, hangers_and_fan(), "nothing changed");
+    }
+
+    #[test]
+    fn a_fans_stays_are_laid_in_the_plane_read() {
+        // the fan's deck anchors on the side y < 0, its copies drifting across
+        let mut t = hangers_and_fan();
+        if let Some(Node::Similar(child, SimilarParams::Translate2D { dir2, .. })) = t.at_mut("/1")
+        {
+            *dir2 = [-1.0, 0.1, 0.0];
+            if let Node::Shape(l) = child.as_mut() {
+                if let Shape::Cylinder(c) = &mut l.shape {
+                    c.b[1] = -0.2;
+                }
+            }
+        }
+        let advance = |t: &Node| {
+            let cyl: Vec<_> = assemble(t, &LocalFrame::IDENTITY, &AssembleOptions::exact())
+                .expect("assemble")
+                .into_iter()
+                .filter_map(|c| match c.local {
+                    Shape::Cylinder(q) if q.a[0] > 1.9 => Some(q),
+                    _ => None,
+                })
+                .collect::<Vec<_>>();
+            cyl
+        };
+        let before = advance(&t);
+        set_fan_plane(&mut t, "/1", 0.12, 0.03, false).expect("set");
+        let after = advance(&t);
+        assert_eq!(after.len(), 9);
+        for (b, a) in before.iter().zip(&after) {
+            // every stay in the plane, on the deck anchors' side, as far along and up
+            assert!(
+                (a.b[1] + 0.12).abs() < 1e-12 && (a.a[1] + 0.03).abs() < 1e-12,
+                "{a:?}"
+            );
+            assert!((a.b[0] - b.b[0]).abs() < 1e-12 && (a.a[2] - b.a[2]).abs() < 1e-12);
+        }
+        assert!((cable_fans(&t)[0].tower_y + 0.03).abs() < 1e-12);
+        // a fan of the middle gets the offsets as read
+        set_fan_plane(&mut t, "/1", 0.01, -0.02, true).expect("set");
+        let fan = &cable_fans(&t)[0];
+        assert!((fan.deck_y - 0.01).abs() < 1e-12 && (fan.tower_y + 0.02).abs() < 1e-12);
+        // no fan, an offset not finite, a side's offset negative: refused, nothing changed
+        let mut u = hangers_and_fan();
+        assert!(set_fan_plane(&mut u, "/0", 0.1, 0.0, false).is_err());
+        assert!(set_fan_plane(&mut u, "/1", f64::NAN, 0.0, true).is_err());
+        let e = set_fan_plane(&mut u, "/1", 0.1, -0.01, false).expect_err("refused");
+        assert!(
+            e.to_string().contains("not negative") && e.to_string().contains("/1"),
+            "{e}"
+        );
+        assert_eq!(u, hangers_and_fan());
     }
 
     #[test]

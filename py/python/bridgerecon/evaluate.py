@@ -290,11 +290,15 @@ def set_rows(
     mirror_planes: bool = True,
     tower_heights: bool = True,
     abutment_deck_end: bool = True,
+    fan_planes: bool = True,
+    tower_places: bool = True,
 ) -> tuple[str, dict[str, Any]]:
     """What recon does to a decoded tree (JSON) between decoding and the fit, for the
     sample ``c`` (its box the true one): repeated leaves dropped, directions near a
     box axis turned onto it, the rows read from the sample's deck strip, the points
-    above its deck and under it (see :func:`evaluate_samples`), then translations
+    above its deck and under it (see :func:`evaluate_samples`; with ``fan_planes`` and a
+    sample that has its ``fit_cloud``, the cable fans then laid in the planes across the
+    bridge that cloud shows along their stays, recon's ``set_fan_planes``), then translations
     whose copies leave the box cut; with ``box_girder``, a box girder's segment set to
     the deck's section where the panels are set (the sample's ``piers_band``, recon's
     ``set_box_girder``); with ``mirror_planes`` and a sample that has its ``fit_cloud``
@@ -306,7 +310,7 @@ def set_rows(
     ``abutment_deck_end``, where the panels placed it (their ``half_deck_m``), else
     where the points under the deck show it ending on a column. Returns the tree and
     what each step did (``duplicates``, ``snapped``, ``mirror_planes``,
-    ``tower_heights``, ``deck_panels``, ``cable_fans``, ``pier_rows``, ``abutment``,
+    ``tower_heights``, ``deck_panels``, ``cable_fans``, ``fan_planes``, ``pier_rows``, ``abutment``,
     ``clamped``)."""
     rec: dict[str, Any] = {}
     pred, rec["duplicates"] = rs.tree_drop_duplicate_leaves(pred, duplicate_tolerance)
@@ -340,6 +344,10 @@ def set_rows(
                 np.asarray(c["cables_fine"], dtype=np.float32).ravel().tolist() if "cables_fine" in c else None
             ),
         )
+        if fan_planes and "fit_cloud" in c:
+            pred, rec["fan_planes"] = rs.tree_set_fan_planes(pred, c["fit_cloud"], c["cables_base"], c["obb"])
+        if tower_places:
+            pred, rec["tower_places"] = rs.tree_set_tower_places(pred, rec["cable_fans"], c["obb"])
     if pier_rows and "piers" in c and cables is not None:
         under = (
             np.asarray(c["piers"], dtype=np.float32).ravel().tolist(),
@@ -538,13 +546,15 @@ def read_rows(
     abutment: dict | None = None,
     mirror_planes: list | None = None,
     tower_heights: list | None = None,
+    tower_places: list | None = None,
 ) -> list[str]:
     """The paths of what the cloud gave its numbers (recon's ``read_rows``): the panel
     row, its hangers and its box girder's segment (``tree_set_deck_panels``' change), the cable fans
     (``tree_set_cable_fans``' changes), the row of piers (``tree_set_pier_rows``'
     change), the abutment (``tree_set_abutment``'s), the mirror planes
     (``tree_set_mirror_planes``'), the towers kept in height (``tree_set_tall_heights``',
-    their paths with ``@z``)."""
+    their paths with ``@z``) and along the bridge (``tree_set_tower_places``', their
+    paths with ``@x``)."""
     rows = []
     if deck_panels:
         rows += [deck_panels["path"], *(h["path"] for h in deck_panels.get("hangers", []))]
@@ -554,7 +564,8 @@ def read_rows(
     rows += [r["path"] for r in pier_rows or []]
     rows += [abutment["path"]] if abutment else []
     rows += [m["path"] for m in mirror_planes or []]
-    return rows + [t["path"] + "@z" for t in tower_heights or []]
+    rows += [t["path"] + "@z" for t in tower_heights or []]
+    return rows + [t["path"] + "@x" for t in tower_places or []]
 
 
 def rows_read(rec: dict[str, Any]) -> list[str]:
@@ -566,6 +577,7 @@ def rows_read(rec: dict[str, Any]) -> list[str]:
         rec.get("abutment"),
         rec.get("mirror_planes"),
         rec.get("tower_heights"),
+        rec.get("tower_places"),
     )
 
 
