@@ -8,7 +8,7 @@ import json
 import bridgerecon_rs as rs
 import numpy as np
 import pytest
-from treewalk import SAMPLE, translations
+from treewalk import SAMPLE, leaf_paths, translations
 
 # the evaluation's cloud of a sample: 24 000 points, bridge-local
 CLOUD = {**SAMPLE, "deck_cables": True, "points": (24000, 24000)}
@@ -19,19 +19,6 @@ def cable_stayed(seeds, **opts):
         d = rs.synth_training_sample(seed, **opts)
         if json.loads(d["params_json"])["family"].startswith("cable_stayed"):
             yield seed, d
-
-
-def leaves(node, path="", out=None):
-    """Every shape leaf of a tree document's ``root``: ``(path, leaf dict)``."""
-    out = [] if out is None else out
-    if node[0] == "split":
-        leaves(node[1], path + "/0", out)
-        leaves(node[2], path + "/1", out)
-    elif node[0] == "similar":
-        leaves(node[1], path + "/s", out)
-    else:
-        out.append((path or "/", node[1]))
-    return out
 
 
 def test_stays_decoded_off_their_plane_are_laid_back_in_it():
@@ -87,7 +74,8 @@ def test_towers_decoded_along_the_bridge_stand_where_the_fans_read_them():
         true = {c["path"]: c["x_m"][0] for c in truth}
         # decoded 20 m outwards (2 m for the middle's, which still stands across it)
         bad = json.loads(d["tree_json"])
-        for path, leaf in leaves(bad["root"]):
+        for path, node in leaf_paths(bad["root"]):
+            leaf = node[1]
             if leaf["type"] == "irregular" and path in true:
                 shift = 2.0 if true[path][0] < 0 < true[path][1] else 20.0
                 leaf["placement"]["translation"][0] += shift / dz

@@ -8,6 +8,7 @@ import json
 import bridgerecon_rs as br
 import numpy as np
 import pytest
+from treewalk import leaf_paths
 
 #: The first 40 training seeds hold 26 bridges with auxiliary piers.
 SEEDS = range(40)
@@ -34,17 +35,6 @@ def leaves(node, out=None):
     else:
         out.append(node[1])
     return out
-
-
-def leaf_paths(node, path=""):
-    """(path, shape node) of every leaf, in the tree-path syntax."""
-    if node[0] == "split":
-        yield from leaf_paths(node[1], path + "/0")
-        yield from leaf_paths(node[2], path + "/1")
-    elif node[0] == "similar":
-        yield from leaf_paths(node[1], path + "/s")
-    else:
-        yield path, node
 
 
 def pier_row(doc):

@@ -1,5 +1,5 @@
-"""Helpers shared by the deck-panel and cable-fan tests: a small synthetic sample's
-options and a walk over a tree document's translations."""
+"""Helpers shared by the deck-panel, cable-fan and pier tests: a small synthetic
+sample's options and walks over a tree document's translations and leaves."""
 
 #: A small training sample with the deck strip (the cables added where asked for).
 SAMPLE = {
@@ -25,3 +25,15 @@ def translations(node, kind, path="", out=None):
             out.append((path or "/", node))
         translations(node[1], kind, path + "/s", out)
     return out
+
+
+def leaf_paths(node, path=""):
+    """(path, shape node) of every leaf of a tree document's ``root``, in the tree-path
+    syntax, pre-order."""
+    if node[0] == "split":
+        yield from leaf_paths(node[1], path + "/0")
+        yield from leaf_paths(node[2], path + "/1")
+    elif node[0] == "similar":
+        yield from leaf_paths(node[1], path + "/s")
+    else:
+        yield path, node

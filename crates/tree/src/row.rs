@@ -502,6 +502,29 @@ struct FanParts<'a> {
     b_is_deck: bool,
 }
 
+/// The parts of the cable fan at `at` in `root` ([`fan_parts`]); an error naming `at`
+/// when no node is there.
+fn fan_at<'a>(root: &'a mut Node, at: &str) -> Result<FanParts<'a>> {
+    let node = root
+        .at_mut(at)
+        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
+    fan_parts(node, at)
+}
+
+/// A fan's member's tower and deck endpoints (`b_is_deck`: [`FanParts::b_is_deck`]).
+fn tower_and_deck(leaf: &mut crate::node::Leaf, b_is_deck: bool) -> (&mut [f64; 3], &mut [f64; 3]) {
+    let (a, b) = match &mut leaf.shape {
+        Shape::Cylinder(m) => (&mut m.a, &mut m.b),
+        Shape::Cuboid(m) => (&mut m.a, &mut m.b),
+        Shape::Irregular(_) => unreachable!("deck_end refuses irregular leaves"),
+    };
+    if b_is_deck {
+        (a, b)
+    } else {
+        (b, a)
+    }
+}
+
 /// The parts of the cable fan `node` (at `at`); an error naming `at` when it is none.
 fn fan_parts<'a>(node: &'a mut Node, at: &str) -> Result<FanParts<'a>> {
     let Node::Similar(
@@ -589,17 +612,7 @@ pub fn set_cable_fan(
         1.0
     };
     let (before, old_count) = ([*d1, *d2], *c);
-    match &mut leaf.shape {
-        Shape::Cylinder(m) => {
-            let e = if b_is_deck { &mut m.b } else { &mut m.a };
-            e[0] = first_x;
-        }
-        Shape::Cuboid(m) => {
-            let e = if b_is_deck { &mut m.b } else { &mut m.a };
-            e[0] = first_x;
-        }
-        Shape::Irregular(_) => unreachable!("deck_end refuses irregular leaves"),
-    }
+    tower_and_deck(leaf, b_is_deck).1[0] = first_x;
     let (s1, s2) = if k_deck == 1 {
         (s_tower, s_deck)
     } else {
@@ -643,9 +656,6 @@ pub fn set_fan_anchors(
             ),
         ));
     }
-    let node = root
-        .at_mut(at)
-        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
     let FanParts {
         leaf,
         count,
@@ -655,14 +665,9 @@ pub fn set_fan_anchors(
         dir2,
         sag,
         b_is_deck,
-    } = fan_parts(node, at)?;
+    } = fan_at(root, at)?;
     let before = [*d1, *d2];
-    let (a, b) = match &mut leaf.shape {
-        Shape::Cylinder(m) => (&mut m.a, &mut m.b),
-        Shape::Cuboid(m) => (&mut m.a, &mut m.b),
-        Shape::Irregular(_) => unreachable!("deck_end refuses irregular leaves"),
-    };
-    let (tower, deck) = if b_is_deck { (a, b) } else { (b, a) };
+    let (tower, deck) = tower_and_deck(leaf, b_is_deck);
     tower[0] = tower_x;
     tower[2] = tower_z[0];
     deck[2] = deck_z;
@@ -706,9 +711,6 @@ pub fn set_fan_plane(
             ),
         ));
     }
-    let node = root
-        .at_mut(at)
-        .ok_or_else(|| TreeError::invalid(at, "no node at this path"))?;
     let FanParts {
         leaf,
         count,
@@ -718,14 +720,9 @@ pub fn set_fan_plane(
         dir2,
         b_is_deck,
         ..
-    } = fan_parts(node, at)?;
+    } = fan_at(root, at)?;
     let before = [*d1, *d2];
-    let (a, b) = match &mut leaf.shape {
-        Shape::Cylinder(m) => (&mut m.a, &mut m.b),
-        Shape::Cuboid(m) => (&mut m.a, &mut m.b),
-        Shape::Irregular(_) => unreachable!("deck_end refuses irregular leaves"),
-    };
-    let (tower, deck) = if b_is_deck { (a, b) } else { (b, a) };
+    let (tower, deck) = tower_and_deck(leaf, b_is_deck);
     let side = if deck[1] < 0.0 { -1.0 } else { 1.0 };
     let (dy, ty) = if centre {
         (deck_y, tower_y)
