@@ -395,6 +395,16 @@ fn tree_set_cable_fans<'py>(
     Ok((d.to_json_string(), out.into_any()))
 }
 
+/// A bridge-local cloud argument (`points`, (N, 3)) as the readings take it: f32, every
+/// coordinate finite.
+fn local_cloud_arg(points: &Bound<'_, PyAny>) -> PyResult<Vec<[f32; 3]>> {
+    let pts = crate::geom::points_arg(points, "points")?;
+    if pts.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(errors::invalid("points: NaN or Inf in the cloud"));
+    }
+    Ok(pts.iter().map(|p| p.map(|x| x as f32)).collect())
+}
+
 /// tree_set_fan_planes(doc, points, cables_base, obb) -> (str, list[dict])
 ///
 /// recon's `set_fan_planes`: every cable fan's stays laid in the plane across the
@@ -420,11 +430,7 @@ fn tree_set_fan_planes<'py>(
             "cables_base: expected a finite height, got {cables_base}"
         )));
     }
-    let pts = crate::geom::points_arg(points, "points")?;
-    if pts.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(errors::invalid("points: NaN or Inf in the cloud"));
-    }
-    let local: Vec<[f32; 3]> = pts.iter().map(|p| p.map(|x| x as f32)).collect();
+    let local = local_cloud_arg(points)?;
     let changes = py
         .detach(|| bridgerecon_recon::set_fan_planes(&mut d.root, &local, cables_base, &frame))
         .map_err(recon_err)?;
@@ -609,11 +615,7 @@ fn tree_set_mirror_planes<'py>(
 ) -> PyResult<(String, Bound<'py, PyList>)> {
     let mut d = crate::tree::doc_arg(doc, "doc")?;
     let frame = frame_arg(&obb)?;
-    let pts = crate::geom::points_arg(points, "points")?;
-    if pts.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(errors::invalid("points: NaN or Inf in the cloud"));
-    }
-    let local: Vec<[f32; 3]> = pts.iter().map(|p| p.map(|x| x as f32)).collect();
+    let local = local_cloud_arg(points)?;
     let changes = py
         .detach(|| bridgerecon_recon::set_mirror_planes(&mut d.root, &local, &frame, true))
         .map_err(recon_err)?;

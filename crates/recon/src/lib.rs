@@ -3615,13 +3615,10 @@ mod tests {
         assert_eq!(root, before);
     }
 
-    /// A deck 2 × 1 (local = world): the wide box's model covers it but for a rim
-    /// 0.02 wide, the narrow box's model (half the width) covers its own crop exactly.
-    /// Each on its own crop, the narrow box looks closer; on both crops together, the
-    /// members it crops away count and the wide box is closer.
     /// The decoded towers, mirrored at |x| = 0.8, are moved onto the faces a fan read
-    /// at 0.9-0.95; a tower across the middle takes the middle's read tower on both
-    /// sides; a read tower farther than a quarter of the half length moves nothing.
+    /// at 0.9-0.95; a tower across the middle, or decoded beside it, takes the middle's
+    /// read tower on both sides; one across it takes no tower read beside it; a read
+    /// tower farther than a quarter of the half length moves nothing.
     #[test]
     fn towers_stand_where_the_fans_read_them() {
         use bridgerecon_tree::{Irregular, Shape};
@@ -3758,6 +3755,10 @@ mod tests {
         assert_eq!(far, before);
     }
 
+    /// A deck 2 × 1 (local = world): the wide box's model covers it but for a rim
+    /// 0.02 wide, the narrow box's model (half the width) covers its own crop exactly.
+    /// Each on its own crop, the narrow box looks closer; on both crops together, the
+    /// members it crops away count and the wide box is closer.
     #[test]
     fn boxes_are_judged_on_one_cloud_not_each_on_its_own_crop() {
         let deck = |w: f64| {

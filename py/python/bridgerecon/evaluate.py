@@ -298,7 +298,9 @@ def set_rows(
     box axis turned onto it, the rows read from the sample's deck strip, the points
     above its deck and under it (see :func:`evaluate_samples`; with ``fan_planes`` and a
     sample that has its ``fit_cloud``, the cable fans then laid in the planes across the
-    bridge that cloud shows along their stays, recon's ``set_fan_planes``), then translations
+    bridge that cloud shows along their stays, recon's ``set_fan_planes``; with
+    ``tower_places``, the towers then placed along the bridge where the fans read them,
+    recon's ``set_tower_places``), then translations
     whose copies leave the box cut; with ``box_girder``, a box girder's segment set to
     the deck's section where the panels are set (the sample's ``piers_band``, recon's
     ``set_box_girder``); with ``mirror_planes`` and a sample that has its ``fit_cloud``
@@ -310,7 +312,8 @@ def set_rows(
     ``abutment_deck_end``, where the panels placed it (their ``half_deck_m``), else
     where the points under the deck show it ending on a column. Returns the tree and
     what each step did (``duplicates``, ``snapped``, ``mirror_planes``,
-    ``tower_heights``, ``deck_panels``, ``cable_fans``, ``fan_planes``, ``pier_rows``, ``abutment``,
+    ``tower_heights``, ``deck_panels``, ``cable_fans``, ``fan_planes``, ``tower_places``,
+    ``pier_rows``, ``abutment``,
     ``clamped``)."""
     rec: dict[str, Any] = {}
     pred, rec["duplicates"] = rs.tree_drop_duplicate_leaves(pred, duplicate_tolerance)
