@@ -1821,9 +1821,9 @@ pub const MIDDLE_TOWER_M: f64 = 1.0;
 /// decoded across the middle takes only such a one. Left alone where no fan read a
 /// tower near it.
 ///
-/// On the synthetic test split's decoded trees (the rows read), the 102 towers placed
-/// had their farther face a median 3.1 m from the true one (90 % within 42.7 m); set
-/// here, 0.3 m (90 % within 0.8 m, 93 within 1 m).
+/// On the synthetic test split's decoded trees (the rows read), the 98 towers placed
+/// had their farther face a median 3.4 m from the true one (90 % within 42.8 m); set
+/// here, 0.3 m (90 % within 0.7 m, 91 within 1 m).
 pub fn set_tower_places(
     root: &mut bridgerecon_tree::Node,
     fans: &[(String, [f64; 2])],
@@ -2549,8 +2549,8 @@ pub struct FanPlaneChange {
 /// The decoder places the stays across the bridge far less well than along it: on
 /// the synthetic test split's 120 fans (the decoded trees, the rows read, 24 000
 /// points of each cloud), the deck anchors lay a median 3.5 m across from the true
-/// ones and the tower anchors 3.3 m (20 and 21 within 1 m); laid in the plane read,
-/// 0.2 m and 0.1 m (106 and 111 within 1 m).
+/// ones and the tower anchors 3.3 m (20 and 21 within 1 m); laid in the plane read
+/// (all 120), 0.13 m and 0.02 m (110 and 111 within 1 m).
 pub fn set_fan_planes(
     root: &mut bridgerecon_tree::Node,
     local: &[[f32; 3]],

@@ -11,7 +11,7 @@
 //! On the synthetic test split's 120 fans of the decoded trees (the rows read, the
 //! evaluation's 24 000 points of each cloud), the decoded deck anchors lay a median
 //! 3.5 m across from the true ones (20 within 1 m), the tower anchors 3.3 m (21); read
-//! here, 0.2 m (106 within 1 m) and 0.1 m (111).
+//! here (all 120), 0.13 m (110 within 1 m) and 0.02 m (111).
 
 use crate::{Result, RoiError};
 
