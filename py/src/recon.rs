@@ -229,11 +229,7 @@ fn tree_set_deck_panels<'py>(
     cables: Option<Vec<f32>>,
     cables_base: f64,
 ) -> PyResult<(String, Bound<'py, PyAny>)> {
-    if !cables_base.is_finite() {
-        return Err(errors::invalid(format!(
-            "cables_base: expected a finite height, got {cables_base}"
-        )));
-    }
+    cables_base_arg(cables_base)?;
     let cables = cables.map(|cells| bridgerecon_roi::DeckCables {
         base_z: cables_base,
         cells,
@@ -361,11 +357,7 @@ fn tree_set_cable_fans<'py>(
 ) -> PyResult<(String, Bound<'py, PyAny>)> {
     let mut d = crate::tree::doc_arg(doc, "doc")?;
     let frame = frame_arg(&obb)?;
-    if !cables_base.is_finite() {
-        return Err(errors::invalid(format!(
-            "cables_base: expected a finite height, got {cables_base}"
-        )));
-    }
+    cables_base_arg(cables_base)?;
     let c = bridgerecon_roi::DeckCables {
         base_z: cables_base,
         cells: cables,
@@ -393,6 +385,17 @@ fn tree_set_cable_fans<'py>(
         out.append(e)?;
     }
     Ok((d.to_json_string(), out.into_any()))
+}
+
+/// A `cables_base` argument (the top of the deck's band, local units): finite.
+fn cables_base_arg(cables_base: f64) -> PyResult<()> {
+    if cables_base.is_finite() {
+        Ok(())
+    } else {
+        Err(errors::invalid(format!(
+            "cables_base: expected a finite height, got {cables_base}"
+        )))
+    }
 }
 
 /// A bridge-local cloud argument (`points`, (N, 3)) as the readings take it: f32, every
@@ -425,11 +428,7 @@ fn tree_set_fan_planes<'py>(
 ) -> PyResult<(String, Bound<'py, PyList>)> {
     let mut d = crate::tree::doc_arg(doc, "doc")?;
     let frame = frame_arg(&obb)?;
-    if !cables_base.is_finite() {
-        return Err(errors::invalid(format!(
-            "cables_base: expected a finite height, got {cables_base}"
-        )));
-    }
+    cables_base_arg(cables_base)?;
     let local = local_cloud_arg(points)?;
     let changes = py
         .detach(|| bridgerecon_recon::set_fan_planes(&mut d.root, &local, cables_base, &frame))

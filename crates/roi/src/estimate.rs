@@ -238,7 +238,7 @@ pub fn min_area_rect(hull: &[[f64; 2]]) -> Option<Rect> {
 }
 
 /// `q`-quantile of `v` (nearest rank on the sorted values, `q ∈ [0, 1]`); reorders `v`.
-fn quantile(v: &mut [f64], q: f64) -> f64 {
+pub(crate) fn quantile(v: &mut [f64], q: f64) -> f64 {
     let k = ((v.len() - 1) as f64 * q).round() as usize;
     let (_, x, _) = v.select_nth_unstable_by(k.min(v.len() - 1), f64::total_cmp);
     *x

@@ -13,6 +13,7 @@
 //! 3.5 m across from the true ones (20 within 1 m), the tower anchors 3.3 m (21); read
 //! here (all 120), 0.13 m (110 within 1 m) and 0.02 m (111).
 
+use crate::estimate::quantile;
 use crate::{Result, RoiError};
 
 /// A fan's stays as the tree holds them (bridge-local units, either half of the
@@ -190,7 +191,7 @@ pub fn fan_plane(
             .filter(|a| a[0] < opts.low_share && (a[1].abs() < centre_y) == centre)
             .map(|a| a[1].abs())
             .collect();
-        (v.len() >= opts.min_low.max(1)).then(|| median(&mut v))
+        (v.len() >= opts.min_low.max(1)).then(|| quantile(&mut v, 0.5))
     };
     let decoded = fan.deck_y.abs();
     let Some((centre, y0)) = [(true, low_median(true)), (false, low_median(false))]
@@ -217,7 +218,7 @@ pub fn fan_plane(
         return Ok(None);
     };
     let (deck_y, tower_y) = (line[0], line[0] + line[1]);
-    if used < opts.min_points || deck_y.abs() > half_y || tower_y.abs() > half_y {
+    if deck_y.abs() > half_y || tower_y.abs() > half_y {
         return Ok(None);
     }
     let (deck_y, tower_y) = if centre {
@@ -261,7 +262,7 @@ fn trimmed_line(points: &[[f64; 2]], opts: &PlaneOptions) -> Option<([f64; 2], u
             .iter()
             .map(|p| (p[1] - c[0] - c[1] * p[0]).abs())
             .collect();
-        let cut = opts.trim * median(&mut res);
+        let cut = opts.trim * quantile(&mut res, 0.5);
         let next: Vec<[f64; 2]> = keep
             .iter()
             .filter(|p| (p[1] - c[0] - c[1] * p[0]).abs() <= cut)
@@ -273,12 +274,6 @@ fn trimmed_line(points: &[[f64; 2]], opts: &PlaneOptions) -> Option<([f64; 2], u
         keep = next;
     }
     line
-}
-
-/// The median of `v` (reordered; the upper middle of an even count). `v` not empty.
-fn median(v: &mut [f64]) -> f64 {
-    let k = v.len() / 2;
-    *v.select_nth_unstable_by(k, f64::total_cmp).1
 }
 
 #[cfg(test)]

@@ -426,45 +426,23 @@ pub struct TallLeaf {
 /// fit to the cloud shortens them at both ends: their feet and tops hold few
 /// points.
 pub fn set_tall_heights(root: &mut Node, lo: f64, hi: f64, min_span: f64) -> Vec<TallLeaf> {
-    fn walk(n: &mut Node, path: &str, lo: f64, hi: f64, min_span: f64, out: &mut Vec<TallLeaf>) {
-        match n {
-            Node::Split(l, r) => {
-                walk(l, &crate::path::child(path, "0"), lo, hi, min_span, out);
-                walk(r, &crate::path::child(path, "1"), lo, hi, min_span, out);
-            }
-            Node::Similar(c, _) => walk(c, &crate::path::child(path, "s"), lo, hi, min_span, out),
-            Node::Shape(l) => {
-                let Shape::Irregular(g) = &mut l.shape else {
-                    return;
-                };
-                let z = g.corners().map(|c| c[2]);
-                let (zlo, zhi) = z
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-                        (a.min(v), b.max(v))
-                    });
-                let span = zhi - zlo;
-                if !(span > 0.0 && span >= min_span * (hi - lo))
-                    || ((zlo - lo).abs() < 1e-12 && (zhi - hi).abs() < 1e-12)
-                {
-                    return;
-                }
-                // z ↦ a (z − zlo) + lo
-                let a = (hi - lo) / span;
-                for x in g.placement.linear[2].iter_mut() {
-                    *x *= a;
-                }
-                g.placement.translation[2] = a * (g.placement.translation[2] - zlo) + lo;
-                out.push(TallLeaf {
-                    path: path.to_string(),
-                    from: [zlo, zhi],
-                });
-            }
-        }
-    }
     let mut out = Vec::new();
-    if lo.is_finite() && hi.is_finite() && hi > lo {
-        walk(root, crate::path::ROOT, lo, hi, min_span, &mut out);
+    for leaf in tall_leaves(root, lo, hi, min_span) {
+        let Some(Node::Shape(l)) = root.at_mut(&leaf.path) else {
+            continue;
+        };
+        let Shape::Irregular(g) = &mut l.shape else {
+            continue;
+        };
+        let from = extent(&g.corners(), 2);
+        if (from[0] - lo).abs() < 1e-12 && (from[1] - hi).abs() < 1e-12 {
+            continue;
+        }
+        stretch(g, 2, from, [lo, hi]);
+        out.push(TallLeaf {
+            path: leaf.path,
+            from,
+        });
     }
     out
 }
@@ -544,13 +522,18 @@ pub fn set_leaf_x(root: &mut Node, at: &str, x: [f64; 2]) -> Result<[f64; 2]> {
             "the leaf has no length along the bridge",
         ));
     }
-    // x ↦ a (x − from₀) + x₀
-    let a = (x[1] - x[0]) / span;
-    for v in g.placement.linear[0].iter_mut() {
+    stretch(g, 0, from, x);
+    Ok(from)
+}
+
+/// Moves and stretches an irregular leaf's placement along axis `k` so that what
+/// spanned `from` spans `to` (`from` not empty): `v ↦ a (v − from₀) + to₀`.
+fn stretch(g: &mut crate::node::Irregular, k: usize, from: [f64; 2], to: [f64; 2]) {
+    let a = (to[1] - to[0]) / (from[1] - from[0]);
+    for v in g.placement.linear[k].iter_mut() {
         *v *= a;
     }
-    g.placement.translation[0] = a * (g.placement.translation[0] - from[0]) + x[0];
-    Ok(from)
+    g.placement.translation[k] = a * (g.placement.translation[k] - from[0]) + to[0];
 }
 
 /// A reflection's plane that [`set_mirror_planes`] moved: its path, the axis of its
